@@ -1,0 +1,29 @@
+"""frictionlab: friction compensation in servo systems, for the lab and the classroom.
+
+The public API (see the README for a map of the code)::
+
+    import frictionlab as fl
+    r = fl.simulate(fl.TABLE1_CORRECTED, fl.SMC_OB(), duration=20.0)
+    r.metrics(window=(10, 20)); r.plot()
+"""
+
+from ._backend import HAVE_EXTENSION
+from ._config import show_config
+from .controllers import PID, SMC, SMC_OB, Measurement, OpenLoop
+from .observers import LuGreObserver
+from .params import (CANUDAS1995, TABLE1_CORRECTED, TABLE1_PRINTED, ActuatorParams, LuGreParams,
+                     PlantParams, SensorParams, preset)
+from .results import Result, load
+from .signals import PAPER_REFERENCE, Reference, Signal, paper_disturbance
+from .signals import ramp, sine, step
+from .simulate import simulate
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "simulate", "Result", "load", "show_config", "HAVE_EXTENSION",
+    "PlantParams", "LuGreParams", "SensorParams", "ActuatorParams", "preset",
+    "TABLE1_PRINTED", "TABLE1_CORRECTED", "CANUDAS1995",
+    "Signal", "Reference", "sine", "step", "ramp", "PAPER_REFERENCE", "paper_disturbance",
+    "SMC", "SMC_OB", "PID", "OpenLoop", "LuGreObserver", "Measurement",
+]

@@ -1,0 +1,32 @@
+"""``show_config()``: which backend is in use, and the versions around it."""
+
+from __future__ import annotations
+
+import platform
+import sys
+from importlib import metadata
+
+__all__ = ["show_config", "config"]
+
+
+def config() -> dict:
+    """The backend and versions as a dict (what :func:`show_config` prints)."""
+    from . import __version__, _backend
+
+    info = {"frictionlab": __version__,
+            "backend": "compiled Cython kernels" if _backend.HAVE_EXTENSION
+            else "Python twins (compiled kernels not importable)",
+            "engine": getattr(_backend.engine, "__file__", None),
+            "python": sys.version.split()[0], "platform": platform.platform()}
+    for dist in ("numpy", "scipy", "matplotlib", "cython", "control", "tqdm"):
+        try:
+            info[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            info[dist] = "not installed"
+    return info
+
+
+def show_config() -> None:
+    """Print which backend is in use and the versions of the dependencies."""
+    for key, value in config().items():
+        print(f"{key:>12}: {value}")

@@ -1,0 +1,122 @@
+# Plant, exogenous signals and the hybrid exp-z/RK4 integrator (spec §e.1):
+# the C mirror of frictionlab/plant.py and frictionlab/signals.py.
+from libc.math cimport fabs, sin, floor
+from frictionlab._kernels.lugre cimport LuGre, z_dot, bristle_rate, z_exact_step
+
+cdef struct Plant:
+    double J            # inertia (mass)                                kg·m² (kg)
+    double spring       # restoring stiffness toward θ = 0              N·m/rad
+    double rate_bound   # σ0 / min(Fc, Fs): λ(v) ≤ rate_bound·|v|       1/rad
+    LuGre fr            # true friction
+
+cdef struct Signal:
+    bint zero           # identically zero: skipped
+    double offset       # constant part                                 unit of the signal
+    double slope        # linear part                                   unit/s
+    double amplitude    # sine amplitude                                unit
+    double omega        # sine angular frequency 2πf                    rad/s
+    double phase        # sine phase                                    rad
+    const double* times # piecewise-linear breakpoints (NULL: none)     s
+    const double* values  # values at the breakpoints                   unit
+    Py_ssize_t n        # number of breakpoints
+    Py_ssize_t cursor   # last interval used (times are visited in order)
+
+
+cdef inline double signal_eval(Signal* s, double t) noexcept nogil:
+    cdef double y = s.offset + s.slope * t
+    cdef Py_ssize_t i
+    if s.amplitude != 0.0:
+        y += s.amplitude * sin(s.omega * t + s.phase)
+    if s.n > 0:
+        if t <= s.times[0]:
+            y += s.values[0]
+        elif t >= s.times[s.n - 1]:
+            y += s.values[s.n - 1]
+        else:
+            i = s.cursor
+            if t < s.times[i]:
+                i = 0
+            while s.times[i + 1] <= t:
+                i += 1
+            s.cursor = i
+            y += s.values[i] + (t - s.times[i]) / (s.times[i + 1] - s.times[i]) * (
+                s.values[i + 1] - s.values[i])
+    return y
+
+
+cdef inline double exogenous(double u, Signal* drive, Signal* load, double t) noexcept nogil:
+    # net input u + drive(t) - τ_d(t)
+    if not drive.zero:
+        u += signal_eval(drive, t)
+    if not load.zero:
+        u -= signal_eval(load, t)
+    return u
+
+
+cdef inline double omega_dot(const Plant* P, double theta, double omega, double z,
+                             double w) noexcept nogil:
+    # J ω' = w − (σ0 z + σ1 z' + σ2 ω) − k θ, paper eq. (1)
+    cdef double zd = z_dot(&P.fr, omega, z)
+    cdef double tau_f = P.fr.sigma0 * z + P.fr.sigma1 * zd + P.fr.sigma2 * omega
+    return (w - tau_f - P.spring * theta) / P.J
+
+
+cdef inline bint rk4_allowed(const Plant* P, double omega, double h) noexcept nogil:
+    # λ(ω) h < 0.5 (spec §e.1); the cheap bound first, exp only near the limit
+    if fabs(omega) * P.rate_bound * h < 0.5:
+        return True
+    return bristle_rate(&P.fr, omega) * h < 0.5
+
+
+cdef inline void rk4_full(const Plant* P, const double* x, double* out, double w0, double wm,
+                          double w1, double h) noexcept nogil:
+    # one classical RK4 step on (θ, ω, z)
+    cdef double th = x[0], om = x[1], z = x[2], hh = 0.5 * h
+    cdef double k1t = om, k1o = omega_dot(P, th, om, z, w0), k1z = z_dot(&P.fr, om, z)
+    cdef double t2 = th + hh * k1t, o2 = om + hh * k1o, z2 = z + hh * k1z
+    cdef double k2t = o2, k2o = omega_dot(P, t2, o2, z2, wm), k2z = z_dot(&P.fr, o2, z2)
+    cdef double t3 = th + hh * k2t, o3 = om + hh * k2o, z3 = z + hh * k2z
+    cdef double k3t = o3, k3o = omega_dot(P, t3, o3, z3, wm), k3z = z_dot(&P.fr, o3, z3)
+    cdef double t4 = th + h * k3t, o4 = om + h * k3o, z4 = z + h * k3z
+    cdef double k4t = o4, k4o = omega_dot(P, t4, o4, z4, w1), k4z = z_dot(&P.fr, o4, z4)
+    out[0] = th + (h / 6.0) * (k1t + 2.0 * k2t + 2.0 * k3t + k4t)
+    out[1] = om + (h / 6.0) * (k1o + 2.0 * k2o + 2.0 * k3o + k4o)
+    out[2] = z + (h / 6.0) * (k1z + 2.0 * k2z + 2.0 * k3z + k4z)
+
+
+cdef inline void strang_step(const Plant* P, double* x, double w0, double wm, double w1,
+                             double h) noexcept nogil:
+    # exact z half-step, RK4 on (θ, ω) with z frozen, exact z half-step (spec §e.1)
+    cdef double th = x[0], om = x[1], hh = 0.5 * h
+    cdef double z = z_exact_step(&P.fr, x[2], om, hh)
+    cdef double k1o = omega_dot(P, th, om, z, w0)
+    cdef double k2t = om + hh * k1o
+    cdef double k2o = omega_dot(P, th + hh * om, k2t, z, wm)
+    cdef double k3t = om + hh * k2o
+    cdef double k3o = omega_dot(P, th + hh * k2t, k3t, z, wm)
+    cdef double k4t = om + h * k3o
+    cdef double k4o = omega_dot(P, th + h * k3t, k4t, z, w1)
+    x[0] = th + (h / 6.0) * (om + 2.0 * k2t + 2.0 * k3t + k4t)
+    x[1] = om + (h / 6.0) * (k1o + 2.0 * k2o + 2.0 * k3o + k4o)
+    x[2] = z_exact_step(&P.fr, z, x[1], hh)
+
+
+cdef inline void advance(const Plant* P, double* x, double u, Signal* drive, Signal* load,
+                         double t0, double T, int nsub) noexcept nogil:
+    # x(t0) -> x(t0 + T) with u held (ZOH), nsub hybrid sub-steps
+    cdef double h = T / nsub, t, w0, wm, w1
+    cdef double trial[3]
+    cdef int i
+    for i in range(nsub):
+        t = t0 + i * h
+        w0 = exogenous(u, drive, load, t)
+        wm = exogenous(u, drive, load, t + 0.5 * h)
+        w1 = exogenous(u, drive, load, t + h)
+        if rk4_allowed(P, x[1], h):
+            rk4_full(P, x, trial, w0, wm, w1, h)
+            if rk4_allowed(P, trial[1], h):
+                x[0] = trial[0]
+                x[1] = trial[1]
+                x[2] = trial[2]
+                continue
+        strang_step(P, x, w0, wm, w1, h)

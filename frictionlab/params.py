@@ -1,0 +1,329 @@
+"""Parameter values: frozen, validated dataclasses and the presets.
+
+Every model parameter of frictionlab lives in one of these dataclasses. They are
+validated once, on construction: a bad value raises ``ValueError`` naming the
+field and the rule it breaks, so nothing downstream has to re-check.
+
+Naming
+------
+The code uses the LuGre names of Canudas de Wit et al. (1995). The seed paper
+writes the same quantities with other symbols:
+
+==========  ===============  =====================================  =================
+code        paper            meaning                                unit (rotary)
+==========  ===============  =====================================  =================
+``sigma0``  μ0               bristle stiffness                      N·m/rad
+``sigma1``  μ1               bristle damping                        N·m·s/rad
+``sigma2``  μ2               viscous coefficient                    N·m·s/rad
+``Fc``      τc (T_c)         Coulomb level                          N·m
+``Fs``      τs (T_s)         stiction level                         N·m
+``vs``      ωs               Stribeck velocity                      rad/s
+``J``       J                inertia (mass for the translational)   kg·m² (kg)
+==========  ===============  =====================================  =================
+
+For the translational unit mass of the classic experiments read N for N·m and
+m for rad.
+
+Examples
+--------
+>>> from frictionlab import params
+>>> p = params.TABLE1_CORRECTED
+>>> p.friction.Fs
+0.011
+>>> p.scaled(J=1.2).J  # 20 % more inertia, e.g. scenario E
+0.0002952
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+__all__ = [
+    "LuGreParams",
+    "PlantParams",
+    "ActuatorParams",
+    "SensorParams",
+    "TABLE1_PRINTED",
+    "TABLE1_CORRECTED",
+    "CANUDAS1995",
+    "PRESETS",
+    "preset",
+]
+
+
+def _require(ok: bool, owner: str, name: str, rule: str, value) -> None:
+    if not ok:
+        raise ValueError(f"{owner}.{name} = {value!r}: {rule}")
+
+
+def _finite(owner: str, name: str, value) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{owner}.{name} = {value!r}: must be a real number") from None
+    _require(math.isfinite(number), owner, name, "must be finite (not NaN or inf)", value)
+    return number
+
+
+class _Validated:
+    """Mix-in: ``replace`` and ``scaled`` for frozen dataclasses."""
+
+    def replace(self, **changes):
+        """Return a copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def scaled(self, **factors):
+        """Return a copy with fields multiplied by factors, e.g. ``scaled(Fc=1.3)``."""
+        changes = {}
+        for name, factor in factors.items():
+            if name not in {f.name for f in dataclasses.fields(self)}:
+                raise ValueError(f"{type(self).__name__} has no field {name!r} to scale")
+            changes[name] = getattr(self, name) * factor
+        return self.replace(**changes)
+
+    def as_dict(self) -> dict:
+        """Plain dict of the fields (nested dataclasses become dicts)."""
+        return dataclasses.asdict(self)
+
+
+@dataclasses.dataclass(frozen=True)
+class LuGreParams(_Validated):
+    """LuGre friction parameters (paper eqs. (2)–(5)).
+
+    Parameters
+    ----------
+    sigma0 : float
+        Bristle stiffness σ0 (paper μ0), N·m/rad, > 0.
+    sigma1 : float
+        Bristle damping σ1 (paper μ1), N·m·s/rad, ≥ 0.
+    sigma2 : float
+        Viscous coefficient σ2 (paper μ2), N·m·s/rad, ≥ 0.
+    Fc : float
+        Coulomb level (paper τc), N·m, > 0.
+    Fs : float
+        Stiction level (paper τs), N·m, > 0 and ≥ Fc unless
+        ``allow_inverse_stribeck`` is set.
+    vs : float
+        Stribeck velocity (paper ωs), rad/s, > 0.
+    allow_inverse_stribeck : bool
+        Accept Fs < Fc (an inverse Stribeck curve, as in the paper's Table 1
+        as printed; see spec erratum 24).
+    """
+
+    sigma0: float
+    sigma1: float
+    sigma2: float
+    Fc: float
+    Fs: float
+    vs: float
+    allow_inverse_stribeck: bool = False
+
+    def __post_init__(self):
+        owner = "LuGreParams"
+        for name in ("sigma0", "sigma1", "sigma2", "Fc", "Fs", "vs"):
+            object.__setattr__(self, name, _finite(owner, name, getattr(self, name)))
+        _require(self.sigma0 > 0, owner, "sigma0", "bristle stiffness must be > 0", self.sigma0)
+        _require(self.sigma1 >= 0, owner, "sigma1", "bristle damping must be >= 0", self.sigma1)
+        _require(self.sigma2 >= 0, owner, "sigma2", "viscous coefficient must be >= 0", self.sigma2)
+        _require(self.Fc > 0, owner, "Fc", "Coulomb level must be > 0", self.Fc)
+        _require(self.Fs > 0, owner, "Fs", "stiction level must be > 0", self.Fs)
+        _require(self.vs > 0, owner, "vs", "Stribeck velocity must be > 0", self.vs)
+        _require(
+            self.Fs >= self.Fc or self.allow_inverse_stribeck,
+            owner,
+            "Fs",
+            f"stiction level below the Coulomb level Fc = {self.Fc!r} "
+            "(pass allow_inverse_stribeck=True to accept an inverse Stribeck curve)",
+            self.Fs,
+        )
+
+    @property
+    def F_max(self) -> float:
+        """max(Fc, Fs): σ0·|z| never exceeds it (invariant set of spec §b.1)."""
+        return max(self.Fc, self.Fs)
+
+
+@dataclasses.dataclass(frozen=True)
+class PlantParams(_Validated):
+    """A rotary servo (or translational mass) with LuGre friction.
+
+    ``J ω' = u − τ_f − τ_d − k_spring θ``, ``θ' = ω`` (paper eq. (1) with
+    erratum 1's θ' = ω added).
+
+    Parameters
+    ----------
+    J : float
+        Inertia, kg·m² (mass in kg for ``kind="translational"``), > 0.
+    friction : LuGreParams
+        Friction parameters.
+    spring : float
+        Restoring stiffness toward θ = 0, N·m/rad (N/m), ≥ 0. Zero for the
+        servo; the stick-slip experiment E6 uses 2 N/m.
+    kind : {"rotary", "translational"}
+        Only changes labels and units in plots and docs.
+    """
+
+    J: float
+    friction: LuGreParams
+    spring: float = 0.0
+    kind: str = "rotary"
+
+    def __post_init__(self):
+        owner = "PlantParams"
+        object.__setattr__(self, "J", _finite(owner, "J", self.J))
+        object.__setattr__(self, "spring", _finite(owner, "spring", self.spring))
+        _require(self.J > 0, owner, "J", "inertia must be > 0", self.J)
+        _require(self.spring >= 0, owner, "spring", "stiffness must be >= 0", self.spring)
+        _require(
+            isinstance(self.friction, LuGreParams), owner, "friction",
+            "must be a LuGreParams", self.friction,
+        )
+        _require(
+            self.kind in ("rotary", "translational"), owner, "kind",
+            "must be 'rotary' or 'translational'", self.kind,
+        )
+
+    def with_friction(self, **factors) -> "PlantParams":
+        """Copy with friction fields scaled, e.g. ``with_friction(Fc=1.3, vs=0.8)``."""
+        return self.replace(friction=self.friction.scaled(**factors))
+
+
+@dataclasses.dataclass(frozen=True)
+class ActuatorParams(_Validated):
+    """Voltage command → torque: amplifier and motor, with saturation and DAC.
+
+    The controller's torque request u is converted to a voltage ``u/gain``,
+    clipped to ±``v_max`` and optionally quantised by a ``dac_bits`` DAC over
+    ±``v_max``; the applied torque is ``gain`` times that voltage (spec §b.4).
+
+    Parameters
+    ----------
+    gain : float
+        Torque per volt K_t·K_a, N·m/V, > 0 (Table 1: 0.24·2.17 = 0.5208).
+    v_max : float
+        Saturation voltage, V, > 0 (may be ``inf`` for an ideal actuator).
+    dac_bits : int
+        DAC resolution over ±v_max; 0 turns quantisation off.
+    """
+
+    gain: float = 0.24 * 2.17
+    v_max: float = 10.0
+    dac_bits: int = 0
+
+    def __post_init__(self):
+        owner = "ActuatorParams"
+        object.__setattr__(self, "gain", _finite(owner, "gain", self.gain))
+        _require(self.gain > 0, owner, "gain", "must be > 0", self.gain)
+        _require(not math.isnan(float(self.v_max)) and float(self.v_max) > 0, owner, "v_max",
+                 "must be > 0", self.v_max)
+        object.__setattr__(self, "v_max", float(self.v_max))
+        _require(isinstance(self.dac_bits, int) and 0 <= self.dac_bits <= 32, owner,
+                 "dac_bits", "must be an integer in 0..32 (0 = no DAC)", self.dac_bits)
+        _require(self.dac_bits == 0 or math.isfinite(self.v_max), owner, "v_max",
+                 "a DAC needs a finite range", self.v_max)
+
+    @property
+    def u_max(self) -> float:
+        """Torque limit gain·v_max, N·m."""
+        return self.gain * self.v_max
+
+    @property
+    def dac_step(self) -> float:
+        """DAC voltage step 2·v_max/2**bits, V (0 when off)."""
+        return 2.0 * self.v_max / 2**self.dac_bits if self.dac_bits else 0.0
+
+
+IDEAL_ACTUATOR = ActuatorParams(gain=1.0, v_max=math.inf)
+
+
+@dataclasses.dataclass(frozen=True)
+class SensorParams(_Validated):
+    """Encoder and velocity estimate (spec §b.4, §f.2a items 1–3).
+
+    Measured position ``θ_m = q (round(θ/q + δ) − round(δ))`` with
+    ``q = 2π / counts_per_rev``; velocity by backward difference
+    ``(θ_m,k − θ_m,k−1)/T`` through a first-order low-pass
+    ``ω_k = a ω_k−1 + (1−a) ω_raw``, ``a = exp(−2π f_c T)``.
+
+    Parameters
+    ----------
+    counts_per_rev : int
+        Encoder counts per revolution after quadrature (8000 = 2000 lines ×4);
+        0 means no quantisation.
+    phase_offset : float
+        δ, the shaft's distance from a count edge at power-up, in counts.
+    velocity_cutoff_hz : float
+        Low-pass cut-off, Hz; ``inf`` means no filter.
+    noise_std : float
+        Std of white position noise added before quantisation, rad.
+    seed : int or None
+        Seed of the ``numpy.random.Generator`` that draws the noise.
+    ideal : bool
+        The controller gets the true θ and ω (scenario F); overrides the rest.
+    """
+
+    counts_per_rev: int = 8000
+    phase_offset: float = 0.0
+    velocity_cutoff_hz: float = 20.0
+    noise_std: float = 0.0
+    seed: int | None = None
+    ideal: bool = False
+
+    def __post_init__(self):
+        owner = "SensorParams"
+        _require(isinstance(self.counts_per_rev, int) and self.counts_per_rev >= 0, owner,
+                 "counts_per_rev", "must be an integer >= 0 (0 = no quantisation)",
+                 self.counts_per_rev)
+        object.__setattr__(self, "phase_offset", _finite(owner, "phase_offset", self.phase_offset))
+        cutoff = float(self.velocity_cutoff_hz)
+        _require(not math.isnan(cutoff) and cutoff > 0, owner, "velocity_cutoff_hz",
+                 "must be > 0 (inf = no filter)", self.velocity_cutoff_hz)
+        object.__setattr__(self, "velocity_cutoff_hz", cutoff)
+        object.__setattr__(self, "noise_std", _finite(owner, "noise_std", self.noise_std))
+        _require(self.noise_std >= 0, owner, "noise_std", "must be >= 0", self.noise_std)
+
+    @property
+    def resolution(self) -> float:
+        """Encoder quantum q = 2π/counts_per_rev, rad (0 when not quantised)."""
+        return 2.0 * math.pi / self.counts_per_rev if self.counts_per_rev else 0.0
+
+    def filter_pole(self, T: float) -> float:
+        """Low-pass coefficient a = exp(−2π f_c T) at sample period T."""
+        return math.exp(-2.0 * math.pi * self.velocity_cutoff_hz * T)
+
+
+IDEAL_SENSOR = SensorParams(ideal=True)
+
+#: The paper's Table 1 exactly as printed (τs = 0.0011 < τc, erratum 24).
+TABLE1_PRINTED = PlantParams(
+    J=0.000246,
+    friction=LuGreParams(sigma0=0.225, sigma1=0.0055, sigma2=0.00023, Fc=0.0088, Fs=0.0011,
+                         vs=0.025, allow_inverse_stribeck=True),
+)
+#: Table 1 with the dropped zero restored: τs = 0.011 N·m (spec errata 24–25). The default.
+TABLE1_CORRECTED = TABLE1_PRINTED.replace(
+    friction=LuGreParams(sigma0=0.225, sigma1=0.0055, sigma2=0.00023, Fc=0.0088, Fs=0.011,
+                         vs=0.025)
+)
+#: The classic stiff set of Canudas de Wit et al. (1995): unit mass, SI units.
+CANUDAS1995 = PlantParams(
+    J=1.0,
+    friction=LuGreParams(sigma0=1e5, sigma1=math.sqrt(1e5), sigma2=0.4, Fc=1.0, Fs=1.5,
+                         vs=0.001),
+    kind="translational",
+)
+
+PRESETS = {
+    "table1_printed": TABLE1_PRINTED,
+    "table1_corrected": TABLE1_CORRECTED,
+    "canudas1995": CANUDAS1995,
+}
+
+
+def preset(name: str) -> PlantParams:
+    """Return a plant preset by name (``table1_printed``, ``table1_corrected``, ``canudas1995``)."""
+    try:
+        return PRESETS[name.lower()]
+    except KeyError:
+        raise ValueError(f"unknown plant preset {name!r}; choose one of {sorted(PRESETS)}") from None

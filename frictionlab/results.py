@@ -1,0 +1,167 @@
+"""Result of a simulation: arrays, metrics, plot, save/load.
+
+The arrays are filled by the loop in flat ``array.array`` buffers and turned
+into numpy arrays on first access, so a run costs no numpy import until its
+data are looked at.
+
+=================  ======  ========  ==========================================
+attribute          shape   unit      meaning
+=================  ======  ========  ==========================================
+``t``              N+1     s         sample instants t_k = kT
+``theta``          N+1     rad       true position θ(t_k)
+``omega``          N+1     rad/s     true velocity
+``z``              N+1     rad       true bristle state
+``theta_m``        N       rad       measured position (encoder)
+``omega_m``        N       rad/s     measured (filtered) velocity
+``theta_d``        N       rad       reference
+``omega_d``        N       rad/s     reference velocity
+``u``              N       N·m       torque requested by the controller
+``u_applied``      N       N·m       torque after saturation / DAC
+``error``          N       rad       true tracking error θ_d − θ at t_k
+``channels[name]`` N       varies    controller internals (e, s, ẑ, τ̂_f, ...)
+=================  ======  ========  ==========================================
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+__all__ = ["Result", "load"]
+
+_SAMPLE_FIELDS = ("theta_m", "omega_m", "theta_d", "omega_d", "u", "u_applied")
+
+
+class Result:
+    """Arrays and metadata of one run (see the module docstring for the fields)."""
+
+    def __init__(self, T: float, states, samples, channels, channel_names, meta: dict):
+        self.T = float(T)
+        self.channel_names = tuple(channel_names)
+        self.meta = meta
+        self._raw = (states, samples, channels)
+        self._arrays = None
+
+    # -- arrays ---------------------------------------------------------------
+    def _materialise(self):
+        if self._arrays is None:
+            import numpy as np
+
+            states, samples, channels = self._raw
+            s = np.frombuffer(states, dtype=float).reshape(-1, 3)
+            n = s.shape[0] - 1
+            m = np.frombuffer(samples, dtype=float)[: 6 * n].reshape(n, 6)
+            nch = len(self.channel_names)
+            c = np.frombuffer(channels, dtype=float)[: nch * n].reshape(n, nch)
+            a = {"t": np.arange(n + 1) * self.T, "theta": s[:, 0], "omega": s[:, 1], "z": s[:, 2]}
+            a.update({name: m[:, i] for i, name in enumerate(_SAMPLE_FIELDS)})
+            a["channels"] = {name: c[:, i] for i, name in enumerate(self.channel_names)}
+            self._arrays = a
+        return self._arrays
+
+    def __getattr__(self, name):
+        if name.startswith("_"):
+            raise AttributeError(name)
+        arrays = self._materialise()
+        if name in arrays:
+            return arrays[name]
+        raise AttributeError(f"Result has no field {name!r}; channels: {self.channel_names}")
+
+    def __getitem__(self, name: str):
+        """A field or a controller channel by name, e.g. ``r["zhat"]``."""
+        a = self._materialise()
+        if name in a["channels"]:
+            return a["channels"][name]
+        if name in a and name != "channels":
+            return a[name]
+        raise KeyError(f"{name!r} is neither a field nor a channel ({self.channel_names})")
+
+    @property
+    def n_samples(self) -> int:
+        """Number of control samples N."""
+        return len(self._raw[0]) // 3 - 1
+
+    @property
+    def error(self):
+        """True tracking error θ_d − θ at the sample instants (before u_k acts), rad."""
+        a = self._materialise()
+        return a["theta_d"] - a["theta"][:-1]
+
+    # -- metrics --------------------------------------------------------------
+    def metrics(self, window: tuple[float, float] | None = None) -> dict:
+        """RMS and max tracking error and RMS of u_k − u_{k−1} over a window.
+
+        Parameters
+        ----------
+        window : (t_start, t_end), s, optional
+            Samples with t_start ≤ t_k ≤ t_end; default the whole run.
+
+        Returns
+        -------
+        dict
+            ``rms_error`` and ``max_error`` (rad), ``rms_du`` (N·m).
+        """
+        import numpy as np
+
+        t = self.t[:-1]
+        lo, hi = window if window is not None else (0.0, math.inf)
+        if lo > hi:
+            raise ValueError(f"metrics window {window!r}: start after end")
+        eps = 1e-9 * self.T
+        mask = (t >= lo - eps) & (t <= hi + eps)
+        if not mask.any():
+            raise ValueError(f"metrics window {window!r} holds no sample of this run "
+                             f"(0 to {t[-1]:g} s)")
+        e = self.error[mask]
+        du = np.diff(self.u)[mask[1:]]
+        return {"rms_error": float(np.sqrt(np.mean(e * e))),
+                "max_error": float(np.max(np.abs(e))),
+                "rms_du": float(np.sqrt(np.mean(du * du))) if du.size else 0.0}
+
+    # -- presentation -----------------------------------------------------------
+    def plot(self, channels: tuple[str, ...] = (), ax=None):
+        """Position tracking, error and control input (and chosen channels).
+
+        Returns the matplotlib Figure.
+        """
+        from .plotting import plot_result
+
+        return plot_result(self, channels=channels, axes=ax)
+
+    def to_timeresponse(self):
+        """Convert to python-control's ``TimeResponseData`` (needs ``control``)."""
+        import control
+        import numpy as np
+
+        a = self._materialise()
+        n = self.n_samples
+        return control.TimeResponseData(
+            a["t"][:n], np.vstack([a["theta"][:n], a["theta_m"]]),
+            np.vstack([a["theta"][:n], a["omega"][:n], a["z"][:n]]), a["u_applied"],
+            output_labels=["theta", "theta_m"], state_labels=["theta", "omega", "z"],
+            input_labels=["u"], title="frictionlab simulation")
+
+    def __repr__(self):
+        names = ", ".join(self.channel_names) or "none"
+        return (f"<Result {self.n_samples} samples at T = {self.T * 1e3:g} ms "
+                f"({self.n_samples * self.T:g} s), channels: {names}>")
+
+    # -- persistence ------------------------------------------------------------
+    def save(self, path) -> None:
+        """Write a ``.npz`` with the arrays and the parameters as JSON metadata."""
+        import numpy as np
+
+        states, samples, channels = (np.frombuffer(b, dtype=float) for b in self._raw)
+        np.savez_compressed(path, states=states, samples=samples, channels=channels,
+                            T=self.T, channel_names=np.array(self.channel_names, dtype=str),
+                            meta=json.dumps(self.meta, default=str))
+
+
+def load(path) -> Result:
+    """Read a Result written by :meth:`Result.save`."""
+    import numpy as np
+
+    with np.load(path, allow_pickle=False) as f:
+        return Result(float(f["T"]), f["states"].copy(), f["samples"].copy(),
+                      f["channels"].copy(), [str(c) for c in f["channel_names"]],
+                      json.loads(str(f["meta"])))

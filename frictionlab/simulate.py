@@ -1,0 +1,224 @@
+"""The sampled-data closed loop: plant + actuator + sensor + controller + reference.
+
+Per sample k, at t_k = kT (spec §c, §f.2a):
+
+1. the sensor reads the true state (encoder quantisation, backward-difference
+   velocity through a low-pass, optional seeded noise; or the true θ, ω);
+2. the reference gives θ_d, ω_d, ω̇_d;
+3. the controller computes u_k from its current states, then updates them;
+4. the actuator saturates (and optionally quantises) u_k;
+5. the plant is integrated over [t_k, t_k + T] with u_k held (ZOH) by the
+   hybrid exp-z/RK4 scheme with ``substeps`` sub-steps; the load τ_d(t) and any
+   continuous drive are evaluated at every RK4 stage.
+
+Why a fixed-step sampled-data runner rather than an adaptive ODE solver for the
+closed loop: the controller is discrete (4 ms, like the rig), so the input is
+piecewise constant and every adaptive step would have to restart at each sample
+kink — 5000 solver restarts for a 20-s run. Fixed sub-steps between samples
+give the same accuracy (spec §e.2: ≤ 3.5e-10 rad against Radau) at a
+small fraction of the cost, and make the kernel and its Python twin agree to
+rounding. ``frictionlab.control_compat`` shows python-control's
+``input_output_response`` agreeing with it on an open-loop input.
+"""
+
+from __future__ import annotations
+
+import array
+import math
+
+from . import _backend
+from .controllers import Measurement, OpenLoop
+from .params import ActuatorParams, PlantParams, SensorParams
+from .plant import Actuator, Sensor, advance
+from .results import Result
+from .signals import PAPER_REFERENCE, Reference, Signal
+
+__all__ = ["simulate"]
+
+_ZERO = Signal()
+
+
+def _check_settings(plant, duration, T, substeps, x0, reference, disturbance, sensor, actuator):
+    if not isinstance(plant, PlantParams):
+        raise ValueError(f"simulate: plant = {plant!r} must be a PlantParams (e.g. "
+                         "frictionlab.TABLE1_CORRECTED)")
+    if not (isinstance(T, (int, float)) and math.isfinite(T) and T > 0):
+        raise ValueError(f"simulate: T = {T!r}: sample period must be > 0 s")
+    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
+        raise ValueError(f"simulate: duration = {duration!r}: must be > 0 s")
+    if not (isinstance(substeps, int) and substeps >= 1):
+        raise ValueError(f"simulate: substeps = {substeps!r}: must be an integer >= 1")
+    if len(x0) != 3 or not all(math.isfinite(float(v)) for v in x0):
+        raise ValueError(f"simulate: x0 = {x0!r}: must be three finite numbers (θ, ω, z)")
+    if not isinstance(reference, Reference):
+        raise ValueError(f"simulate: reference = {reference!r} must be a Reference "
+                         "(frictionlab.signals.sine/step/ramp/from_callable)")
+    if not isinstance(disturbance, Signal):
+        raise ValueError(f"simulate: disturbance = {disturbance!r} must be a Signal")
+    if not isinstance(sensor, SensorParams):
+        raise ValueError(f"simulate: sensor = {sensor!r} must be a SensorParams")
+    if not isinstance(actuator, ActuatorParams):
+        raise ValueError(f"simulate: actuator = {actuator!r} must be an ActuatorParams")
+
+
+def _noise(sensor: SensorParams, n: int):
+    if sensor.noise_std == 0.0 or sensor.ideal:
+        return None
+    import numpy as np
+
+    rng = np.random.default_rng(sensor.seed)
+    return rng.normal(0.0, sensor.noise_std, n)
+
+
+def simulate(plant: PlantParams, controller, reference: Reference = PAPER_REFERENCE, *,
+             duration: float = 20.0, T: float = 0.004, substeps: int = 10,
+             sensor: SensorParams | None = None, actuator: ActuatorParams | None = None,
+             disturbance: Signal = _ZERO, x0=(0.0, 0.0, 0.0), backend: str = "auto",
+             progress: bool = False) -> Result:
+    """Run the sampled-data closed loop and return a :class:`~frictionlab.results.Result`.
+
+    Parameters
+    ----------
+    plant : PlantParams
+        The *true* plant (e.g. ``TABLE1_CORRECTED`` or a mismatched copy).
+    controller
+        A built-in (:class:`~frictionlab.controllers.SMC`, ``PID``, ``OpenLoop``, …)
+        or any object following the controller protocol (``step(t, meas) -> u``).
+        Nominal values a built-in leaves as ``None`` are taken from ``plant``.
+    reference : Reference
+        θ_d(t); default the paper's 0.1 sin(2π·0.2 t) rad.
+    duration : float
+        Simulated time, s; N = round(duration / T) samples.
+    T : float
+        Sample period, s (default 4 ms as in the paper).
+    substeps : int
+        Integrator sub-steps per sample (default 10).
+    sensor : SensorParams, optional
+        Default: 8000-count encoder, 20 Hz velocity filter (spec §b.4).
+    actuator : ActuatorParams, optional
+        Default: ±10 V at 0.5208 N·m/V, no DAC.
+    disturbance : Signal
+        Load torque τ_d(t), N·m (positive decelerates).
+    x0 : (θ, ω, z)
+        Initial plant state.
+    backend : {"auto", "kernel", "python"}
+        ``kernel``: the C loop (a Python-protocol controller is called from it
+        each sample); ``python``: the readable twins throughout; ``auto``:
+        the kernel when compiled.
+    progress : bool
+        Show a tqdm progress bar (the run is done in chunks).
+
+    Returns
+    -------
+    Result
+
+    Examples
+    --------
+    >>> import frictionlab as fl
+    >>> r = fl.simulate(fl.TABLE1_CORRECTED, fl.SMC(), duration=2.0)
+    >>> r.n_samples
+    500
+    """
+    sensor = SensorParams() if sensor is None else sensor
+    actuator = ActuatorParams() if actuator is None else actuator
+    _check_settings(plant, duration, T, substeps, x0, reference, disturbance, sensor, actuator)
+    if backend not in ("auto", "kernel", "python"):
+        raise ValueError(f"simulate: backend = {backend!r}: choose 'auto', 'kernel' or 'python'")
+    if backend == "kernel" and not _backend.HAVE_EXTENSION:
+        raise ValueError("simulate: backend = 'kernel' but the compiled kernels are not available")
+    use_kernel = backend == "kernel" or (backend == "auto" and _backend.HAVE_EXTENSION)
+
+    n = int(round(duration / T))
+    builtin = hasattr(controller, "bind") and hasattr(controller, "stepper")
+    if builtin:
+        controller = controller.bind(plant)
+    elif not callable(getattr(controller, "step", None)):
+        raise ValueError(f"simulate: controller = {controller!r} has no step(t, meas) method")
+    drive = (controller.signal if isinstance(controller, OpenLoop) and not controller.sampled
+             else _ZERO)
+    noise = _noise(sensor, n)
+    meta = {"plant": plant.as_dict(), "sensor": sensor.as_dict(), "actuator": actuator.as_dict(),
+            "controller": repr(controller), "reference": repr(reference),
+            "disturbance": repr(disturbance), "T": T, "substeps": substeps,
+            "duration": n * T, "x0": list(map(float, x0)),
+            "backend": "kernel" if use_kernel else "python"}
+    states = array.array("d", bytes(8 * 3 * (n + 1)))
+    samples = array.array("d", bytes(8 * 6 * n))
+
+    if use_kernel:
+        kernel = _backend.kernel_for(controller, T) if builtin else None
+        if kernel is None:
+            py_ctrl = controller.stepper(T) if builtin else controller
+            kernel = _backend.engine.PythonControllerKernel(py_ctrl, Measurement)
+        kernel.reset()
+        channels = array.array("d", bytes(8 * len(kernel.channel_names) * n))
+        loop = _backend.engine.Loop(
+            (plant.J, plant.spring, _friction_tuple(plant)),
+            (sensor.ideal, sensor.resolution, sensor.phase_offset, sensor.filter_pole(T)),
+            (actuator.gain, actuator.v_max, actuator.dac_step, actuator.dac_bits),
+            _reference_tuple(reference, n, T), _backend.signal_tuple(drive),
+            _backend.signal_tuple(disturbance), kernel, T, substeps,
+            tuple(map(float, x0)), array.array("d", noise) if noise is not None else None)
+        for k0, k1 in _chunks(n, progress):
+            loop.run(k0, k1, states, samples, channels)
+        names = kernel.channel_names
+    else:
+        stepper = controller.stepper(T) if builtin else controller
+        names = tuple(getattr(stepper, "channel_names", ()))
+        channels = array.array("d", bytes(8 * len(names) * n))
+        _run_python(plant, stepper, Sensor(sensor, T), Actuator(actuator), reference, drive,
+                    disturbance, T, substeps, n, x0, noise, states, samples, channels,
+                    progress)
+    return Result(T, states, samples, channels, names, meta)
+
+
+def _friction_tuple(plant: PlantParams) -> tuple:
+    f = plant.friction
+    return (f.sigma0, f.sigma1, f.sigma2, f.Fc, f.Fs, f.vs)
+
+
+def _reference_tuple(reference: Reference, n: int, T: float) -> tuple:
+    if reference.kind == "callable":
+        table = array.array("d")
+        for k in range(n):
+            table.extend(reference(k * T))
+        return ("table", 0.0, 0.0, 0.0, table)
+    return (reference.kind, reference.amplitude, reference.frequency, reference.t0, None)
+
+
+def _chunks(n: int, progress: bool):
+    if not progress:
+        yield 0, n
+        return
+    from tqdm.auto import tqdm
+
+    size = max(1, n // 100)
+    with tqdm(total=n, unit="sample", desc="simulate") as bar:
+        for k0 in range(0, n, size):
+            k1 = min(n, k0 + size)
+            yield k0, k1
+            bar.update(k1 - k0)
+
+
+def _run_python(plant, stepper, sensor, actuator, reference, drive, load, T, substeps, n, x0,
+                noise, states, samples, channels, progress):
+    """The readable loop: the same order of operations as ``_engine.Loop.run``."""
+    reset = getattr(stepper, "reset", None)
+    if reset is not None:
+        reset()
+    names = tuple(getattr(stepper, "channel_names", ()))
+    nch = len(names)
+    x = tuple(map(float, x0))
+    for k0, k1 in _chunks(n, progress):
+        for k in range(k0, k1):
+            t = k * T
+            states[3 * k: 3 * k + 3] = array.array("d", x)
+            theta_m, omega_m = sensor.measure(x[0], x[1], noise[k] if noise is not None else 0.0)
+            thd, wd, wdd = reference(t)
+            u = float(stepper.step(t, Measurement(theta_m, omega_m, thd, wd, wdd)))
+            ua = actuator.apply(u)
+            samples[6 * k: 6 * k + 6] = array.array("d", (theta_m, omega_m, thd, wd, u, ua))
+            if nch:
+                channels[nch * k: nch * (k + 1)] = array.array("d", stepper.channels())
+            x = advance(plant, x, ua, t, T, substeps, drive, load)
+    states[3 * n: 3 * n + 3] = array.array("d", x)

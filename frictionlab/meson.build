@@ -1,14 +1,12 @@
-py.install_sources(
-  '__init__.py', '__main__.py', 'params.py', 'friction.py', 'signals.py', 'plant.py',
-  'observers.py', 'controllers.py', 'simulate.py', 'results.py', 'plotting.py',
-  '_backend.py', '_config.py',
-  subdir: 'frictionlab',
+# Pure-Python modules and the .pxd reference cards are installed as a tree, so a
+# new module needs no edit here; the Cython sources are compiled below.
+install_subdir(
+  '.',
+  install_dir: py.get_install_dir() / 'frictionlab',
+  exclude_files: ['meson.build', '_kernels/_engine.pyx'],
+  exclude_directories: ['__pycache__', '_kernels/__pycache__'],
 )
-py.install_sources(
-  '_kernels/__init__.py', '_kernels/lugre.pxd', '_kernels/plant.pxd', '_kernels/io.pxd',
-  '_kernels/observer.pxd',
-  subdir: 'frictionlab/_kernels',
-)
+
 py.extension_module(
   '_engine', '_kernels/_engine.pyx',
   cython_args: cython_args,

@@ -54,9 +54,8 @@ cdef inline double exogenous(double u, Signal* drive, Signal* load, double t) no
 
 
 cdef inline double omega_dot(const Plant* P, double theta, double omega, double z,
-                             double w) noexcept nogil:
-    # J ω' = w − (σ0 z + σ1 z' + σ2 ω) − k θ, paper eq. (1)
-    cdef double zd = z_dot(&P.fr, omega, z)
+                             double zd, double w) noexcept nogil:
+    # J ω' = w − (σ0 z + σ1 z' + σ2 ω) − k θ, paper eq. (1), with z' = zd given
     cdef double tau_f = P.fr.sigma0 * z + P.fr.sigma1 * zd + P.fr.sigma2 * omega
     return (w - tau_f - P.spring * theta) / P.J
 
@@ -70,18 +69,24 @@ cdef inline bint rk4_allowed(const Plant* P, double omega, double h) noexcept no
 
 cdef inline void rk4_full(const Plant* P, const double* x, double* out, double w0, double wm,
                           double w1, double h) noexcept nogil:
-    # one classical RK4 step on (θ, ω, z)
+    # one classical RK4 step on (θ, ω, z); z' is evaluated once per stage
     cdef double th = x[0], om = x[1], z = x[2], hh = 0.5 * h
-    cdef double k1t = om, k1o = omega_dot(P, th, om, z, w0), k1z = z_dot(&P.fr, om, z)
+    cdef double k1t = om, k1z = z_dot(&P.fr, om, z), k1o = omega_dot(P, th, om, z, k1z, w0)
     cdef double t2 = th + hh * k1t, o2 = om + hh * k1o, z2 = z + hh * k1z
-    cdef double k2t = o2, k2o = omega_dot(P, t2, o2, z2, wm), k2z = z_dot(&P.fr, o2, z2)
+    cdef double k2t = o2, k2z = z_dot(&P.fr, o2, z2), k2o = omega_dot(P, t2, o2, z2, k2z, wm)
     cdef double t3 = th + hh * k2t, o3 = om + hh * k2o, z3 = z + hh * k2z
-    cdef double k3t = o3, k3o = omega_dot(P, t3, o3, z3, wm), k3z = z_dot(&P.fr, o3, z3)
+    cdef double k3t = o3, k3z = z_dot(&P.fr, o3, z3), k3o = omega_dot(P, t3, o3, z3, k3z, wm)
     cdef double t4 = th + h * k3t, o4 = om + h * k3o, z4 = z + h * k3z
-    cdef double k4t = o4, k4o = omega_dot(P, t4, o4, z4, w1), k4z = z_dot(&P.fr, o4, z4)
+    cdef double k4t = o4, k4z = z_dot(&P.fr, o4, z4), k4o = omega_dot(P, t4, o4, z4, k4z, w1)
     out[0] = th + (h / 6.0) * (k1t + 2.0 * k2t + 2.0 * k3t + k4t)
     out[1] = om + (h / 6.0) * (k1o + 2.0 * k2o + 2.0 * k3o + k4o)
     out[2] = z + (h / 6.0) * (k1z + 2.0 * k2z + 2.0 * k3z + k4z)
+
+
+cdef inline double omega_dot_frozen(const Plant* P, double theta, double omega, double z,
+                                    double w) noexcept nogil:
+    # ω' with z frozen (Strang inner step): z' = ω − λ(ω) z still depends on ω
+    return omega_dot(P, theta, omega, z, z_dot(&P.fr, omega, z), w)
 
 
 cdef inline void strang_step(const Plant* P, double* x, double w0, double wm, double w1,
@@ -89,13 +94,13 @@ cdef inline void strang_step(const Plant* P, double* x, double w0, double wm, do
     # exact z half-step, RK4 on (θ, ω) with z frozen, exact z half-step (spec §e.1)
     cdef double th = x[0], om = x[1], hh = 0.5 * h
     cdef double z = z_exact_step(&P.fr, x[2], om, hh)
-    cdef double k1o = omega_dot(P, th, om, z, w0)
+    cdef double k1o = omega_dot_frozen(P, th, om, z, w0)
     cdef double k2t = om + hh * k1o
-    cdef double k2o = omega_dot(P, th + hh * om, k2t, z, wm)
+    cdef double k2o = omega_dot_frozen(P, th + hh * om, k2t, z, wm)
     cdef double k3t = om + hh * k2o
-    cdef double k3o = omega_dot(P, th + hh * k2t, k3t, z, wm)
+    cdef double k3o = omega_dot_frozen(P, th + hh * k2t, k3t, z, wm)
     cdef double k4t = om + h * k3o
-    cdef double k4o = omega_dot(P, th + h * k3t, k4t, z, w1)
+    cdef double k4o = omega_dot_frozen(P, th + h * k3t, k4t, z, w1)
     x[0] = th + (h / 6.0) * (om + 2.0 * k2t + 2.0 * k3t + k4t)
     x[1] = om + (h / 6.0) * (k1o + 2.0 * k2o + 2.0 * k3o + k4o)
     x[2] = z_exact_step(&P.fr, z, x[1], hh)

@@ -13,7 +13,8 @@ Per sample k (spec §c, §f.2a item 7): measure → reference → controller ste
 from libc.math cimport sin, cos, floor
 from libc.stdlib cimport malloc, free
 
-from frictionlab._kernels.lugre cimport LuGre
+from frictionlab._kernels.lugre cimport (LuGre, stribeck_level, bristle_rate, z_dot, lugre_force,
+                                         z_exact_step)
 from frictionlab._kernels.plant cimport Plant, Signal, advance, signal_eval
 from frictionlab._kernels.io cimport Sensor, Actuator, measure, actuate, clip
 from frictionlab._kernels.observer cimport FixedObserver, observe, observer_commit
@@ -384,3 +385,13 @@ def advance_plant(tuple plant, tuple x, double u, double t0, double T, int nsub,
     xs[0], xs[1], xs[2] = x
     advance(&P, xs, u, &d, &l, t0, T, nsub)
     return (xs[0], xs[1], xs[2])
+
+
+def lugre_eval(tuple p, double v, double z, double h):
+    """The kernel's friction functions at one point, for the twin tests.
+
+    Returns ``(S(v), λ(v), z', F, z after an exact step h)``.
+    """
+    cdef LuGre f = _lugre(p)
+    return (stribeck_level(&f, v), bristle_rate(&f, v), z_dot(&f, v, z), lugre_force(&f, v, z),
+            z_exact_step(&f, z, v, h))

@@ -9,8 +9,10 @@ The public API (see the README for a map of the code)::
 
 from ._backend import HAVE_EXTENSION
 from ._config import show_config
-from .controllers import PID, SMC, SMC_OB, Measurement, OpenLoop
+from .controllers import PID, SMC, SMC_OB, SMC_RFNS, Measurement, OpenLoop, variant
 from .observers import LuGreObserver
+from .rfnn import RFNN
+from .robust import AdaptiveBound
 from .params import (CANUDAS1995, TABLE1_CORRECTED, TABLE1_PRINTED, ActuatorParams, LuGreParams,
                      PlantParams, SensorParams, preset)
 from .results import Result, load
@@ -25,5 +27,6 @@ __all__ = [
     "PlantParams", "LuGreParams", "SensorParams", "ActuatorParams", "preset",
     "TABLE1_PRINTED", "TABLE1_CORRECTED", "CANUDAS1995",
     "Signal", "Reference", "sine", "step", "ramp", "PAPER_REFERENCE", "paper_disturbance",
-    "SMC", "SMC_OB", "PID", "OpenLoop", "LuGreObserver", "Measurement",
+    "SMC", "SMC_OB", "SMC_RFNS", "PID", "OpenLoop", "variant", "LuGreObserver", "RFNN",
+    "AdaptiveBound", "Measurement",
 ]

@@ -43,9 +43,12 @@ def kernel_for(controller, T: float):
     from .controllers import PID, SMC, OpenLoop
 
     if isinstance(controller, SMC):
-        obs = controller.observer.kernel_config() if controller.observer else None
-        return engine.SMCKernel(controller.J, controller.k1, controller.alpha, controller.K_sw,
-                                controller.phi, controller.u_max, T, obs)
+        c = controller
+        return engine.SMCKernel(
+            c.J, c.k1, c.alpha, c.K_sw, c.phi, c.u_max, T,
+            c.observer.kernel_config() if c.observer else None,
+            c.rfnn.kernel_config(T) if c.rfnn else None,
+            c.bound.kernel_config(T, c.phi) if c.bound else None)
     if isinstance(controller, PID):
         obs = controller.observer.kernel_config() if controller.observer else None
         return engine.PIDKernel(controller.kp, controller.ki, controller.kd, controller.u_max,

@@ -35,10 +35,12 @@ import math
 from typing import NamedTuple
 
 from .observers import LuGreObserver
-from .params import PlantParams
-from .signals import Signal
+from .params import LuGreParams, PlantParams
+from .rfnn import RFNN
+from .robust import AdaptiveBound
+from .signals import Reference, Signal
 
-__all__ = ["Measurement", "OpenLoop", "PID", "SMC", "SMC_OB"]
+__all__ = ["Measurement", "OpenLoop", "PID", "SMC", "SMC_OB", "SMC_RFNS", "variant"]
 
 
 class Measurement(NamedTuple):
@@ -82,7 +84,8 @@ class OpenLoop:
         _check("OpenLoop", "signal", self.signal, "must be a frictionlab.Signal",
                isinstance(self.signal, Signal))
 
-    def bind(self, plant: PlantParams) -> "OpenLoop":
+    def bind(self, plant: PlantParams, reference: Reference) -> "OpenLoop":
+        """Nothing to fill in."""
         return self
 
     def stepper(self, T: float) -> "_OpenLoopStepper":
@@ -136,12 +139,17 @@ class PID:
             _check("PID", name, v, "must be a finite number >= 0",
                    isinstance(v, (int, float)) and math.isfinite(v) and v >= 0)
         _check("PID", "u_max", self.u_max, "must be > 0", self.u_max > 0)
+        _check("PID", "observer", self.observer, "must be a fixed LuGreObserver (all eta = 0) or "
+               "None: the adaptation laws need the sliding variable s of an SMC",
+               self.observer is None or (isinstance(self.observer, LuGreObserver)
+                                         and not self.observer.adaptive))
 
     @property
     def channel_names(self):
         return ("e", "integral") + (("zhat", "tau_f_hat") if self.observer else ())
 
-    def bind(self, plant: PlantParams) -> "PID":
+    def bind(self, plant: PlantParams, reference: Reference) -> "PID":
+        """Fill the observer's nominal friction from the plant where unset."""
         if self.observer is None:
             return self
         return dataclasses.replace(self, observer=self.observer.bind(plant.friction))
@@ -159,7 +167,7 @@ class _PIDStepper:
 
     def reset(self):
         self.integral = 0.0
-        self.e = 0.0
+        self.record = [0.0] * len(self.channel_names)
         if self.obs:
             self.obs.reset()
 
@@ -168,9 +176,11 @@ class _PIDStepper:
         e = m.theta_d - m.theta
         ed = m.omega_d - m.omega
         v = c.kp * e + c.ki * self.integral + c.kd * ed
+        self.record = [e, self.integral]
         if self.obs:
+            self.record.append(self.obs.zhat)
             v += self.obs.observe(m.omega, e)
-        self.e = e
+            self.record.append(self.obs.tau_f)
         u = _clip(v, c.u_max)
         if not ((v > c.u_max and e > 0.0) or (v < -c.u_max and e < 0.0)):
             self.integral += self.T * e
@@ -179,16 +189,25 @@ class _PIDStepper:
         return u
 
     def channels(self):
-        base = (self.e, self.integral)
-        return base + ((self.obs.zhat, self.obs.tau_f) if self.obs else ())
+        return tuple(self.record)
+
+
+_OBSERVER_CHANNELS = ("zhat", "zhat_dot", "tau_f_hat", "mu0_hat", "mu1_hat", "mu2_hat")
+_RFNN_CHANNELS = ("tau_d_hat", "W_norm")
+_BOUND_CHANNELS = ("tau_us_hat", "E_hat")
 
 
 @dataclasses.dataclass(frozen=True)
 class SMC:
-    """Sliding-surface feedback, spec §c.1–c.2 (paper eq. (9) without estimates).
+    """Sliding-mode control (paper eq. (9)), spec §c.1–c.4, with optional estimates.
 
-    ``s = ė + k1 e``, ``u = J_n (ω̇_d + k1 ė) + α s + K_sw sat(s/φ) (+ τ̂_f)``,
-    clipped to ±u_max. Defaults are spec §f.1.
+    ``s = ė + k1 e`` and
+    ``u = Π(J_n(ω̇_d + k1 ė) + α s + K_sw sat(s/φ) + τ̂_f + τ̂_d + τ̂_us)``
+    where τ̂_f comes from a LuGre ``observer`` (SMC_OB), τ̂_d = ŴᵀU from an
+    ``rfnn`` and τ̂_us = Ê sat(s/φ) from an adaptive ``bound`` (SMC_RFNS); each
+    is left out when None. Defaults are spec §f.1. Per sample: u_k from the
+    current states, then Ŵ and Ê with s_k, then the observer's adaptation with
+    the old ẑ_k, then ẑ_{k+1} is stored (spec §f.2a item 7).
 
     Parameters
     ----------
@@ -199,13 +218,21 @@ class SMC:
     alpha : float
         s-gain α, N·m·s/rad (≥ 0).
     K_sw : float
-        Switching gain, N·m (≥ 0; 0 = no switching term).
+        Switching gain, N·m (≥ 0; 0 = none, the default: it chatters at 4 ms).
     phi : float
         Boundary layer φ of sat(s/φ), rad/s (> 0).
     u_max : float
         Output limit, N·m (default ±10 V · 0.5208 N·m/V).
     observer : LuGreObserver or None
-        Fixed LuGre friction compensation τ̂_f (SMC_OB with η = 0), injection on s.
+        Friction compensation τ̂_f, injection on s.
+    rfnn : RFNN or None
+        Estimate τ̂_d of the lumped uncertainty.
+    bound : AdaptiveBound or None
+        Robust term τ̂_us.
+
+    Recorded channels: ``e, s`` and, with each part, ``zhat, zhat_dot, tau_f_hat,
+    mu0_hat, mu1_hat, mu2_hat`` / ``tau_d_hat, W_norm`` / ``tau_us_hat, E_hat`` —
+    the values used to compute u_k.
     """
 
     J: float | None = None
@@ -215,6 +242,8 @@ class SMC:
     phi: float = 0.1
     u_max: float = 10.0 * 0.24 * 2.17
     observer: LuGreObserver | None = None
+    rfnn: RFNN | None = None
+    bound: AdaptiveBound | None = None
 
     def __post_init__(self):
         _check("SMC", "J", self.J, "must be > 0 (or None for the plant's)",
@@ -226,25 +255,105 @@ class SMC:
                math.isfinite(self.K_sw) and self.K_sw >= 0)
         _check("SMC", "phi", self.phi, "boundary layer must be > 0", self.phi > 0)
         _check("SMC", "u_max", self.u_max, "must be > 0", self.u_max > 0)
-        _check("SMC", "observer", self.observer, "must be a LuGreObserver or None",
-               self.observer is None or isinstance(self.observer, LuGreObserver))
+        for name, cls in (("observer", LuGreObserver), ("rfnn", RFNN), ("bound", AdaptiveBound)):
+            value = getattr(self, name)
+            _check("SMC", name, value, f"must be a {cls.__name__} or None",
+                   value is None or isinstance(value, cls))
+
+    @property
+    def law(self) -> str:
+        """The observer's law set ("paper" when there is none)."""
+        return self.observer.law if self.observer else "paper"
 
     @property
     def channel_names(self):
-        return ("e", "s") + (("zhat", "tau_f_hat") if self.observer else ())
+        return (("e", "s") + (_OBSERVER_CHANNELS if self.observer else ())
+                + (_RFNN_CHANNELS if self.rfnn else ()) + (_BOUND_CHANNELS if self.bound else ()))
 
-    def bind(self, plant: PlantParams) -> "SMC":
+    def bind(self, plant: PlantParams, reference: Reference) -> "SMC":
+        """Fill nominal values from the plant and the RFNN's scaling from the reference."""
         return dataclasses.replace(
             self, J=self.J if self.J is not None else plant.J,
-            observer=self.observer.bind(plant.friction) if self.observer else None)
+            observer=self.observer.bind(plant.friction) if self.observer else None,
+            rfnn=self.rfnn.bind(self.law, reference, self.k1, self.phi) if self.rfnn else None)
 
     def stepper(self, T: float) -> "_SMCStepper":
         return _SMCStepper(self, T)
 
 
-def SMC_OB(observer: LuGreObserver | None = None, **gains) -> SMC:
-    """SMC with fixed-parameter LuGre friction compensation (spec §c.3 with η = 0)."""
-    return SMC(observer=observer or LuGreObserver(), **gains)
+def SMC_OB(law: str = "paper", *, nominal: LuGreParams | None = None,
+           eta=(10.0, 0.1, 10.0), sigma_mu: float = 0.05, kz: float = 3.0,
+           observer: LuGreObserver | None = None, **gains) -> SMC:
+    """SMC with the adaptive LuGre friction observer (spec §c.3).
+
+    Parameters
+    ----------
+    law : {"paper", "psv"}
+        The paper's laws (16)–(18), corrected, or the provably stable variant.
+    nominal : LuGreParams or None
+        Identified friction (None: the simulated plant's).
+    eta : (η0, η1, η2)
+        Adaptation gains; (0, 0, 0) gives fixed-parameter compensation.
+    sigma_mu : float
+        σ-modification toward nominal, 1/s.
+    kz : float
+        The PSV's s-injection gain (ignored by the paper law, which has none).
+    observer : LuGreObserver, optional
+        Full control over the observer (then the arguments above are unused).
+    **gains
+        SMC fields (k1, alpha, phi, J, ...).
+    """
+    if observer is None:
+        observer = LuGreObserver(nominal=nominal, law=law, eta=eta, sigma_mu=sigma_mu,
+                                 k=kz if law == "psv" else 0.0)
+    return SMC(observer=observer, **gains)
+
+
+def SMC_RFNS(law: str = "paper", *, rules: str = "full",
+             inputs=("omega_d", "omega_d_dot"), nominal: LuGreParams | None = None,
+             rfnn: RFNN | None = None, bound: AdaptiveBound | None = None, **observer_and_gains
+             ) -> SMC:
+    """SMC_OB plus the RFNN estimate τ̂_d and the adaptive-bound robust term (spec §c.4).
+
+    Parameters
+    ----------
+    law : {"paper", "psv"}
+        Observer law set; also sets η_w (0.3 paper, 0.1 PSV).
+    rules : {"full", "diag"}
+        25 rules, or the paper's 5 diagonal rules.
+    inputs : tuple of str
+        RFNN inputs (see :data:`frictionlab.rfnn.INPUTS`).
+    nominal : LuGreParams or None
+        Identified friction.
+    rfnn, bound : optional
+        Full settings (override ``rules`` and ``inputs``).
+    **observer_and_gains
+        Passed on to :func:`SMC_OB` (eta, sigma_mu, kz, k1, alpha, ...).
+    """
+    rfnn = rfnn or RFNN(rules=rules, inputs=inputs)
+    return dataclasses.replace(SMC_OB(law, nominal=nominal, **observer_and_gains), rfnn=rfnn,
+                               bound=bound or AdaptiveBound())
+
+
+def variant(name: str, nominal: LuGreParams | None = None) -> SMC:
+    """The controller variants the paper reproduction compares, by name.
+
+    ``SMC``, ``SMC_OB_paper``, ``SMC_RFNS_paper``, ``SMC_RFNS_paper_diag``,
+    ``SMC_OB_psv``, ``SMC_RFNS_psv``, with the defaults of spec §f.1.
+    """
+    builders = {
+        "SMC": lambda: SMC(),
+        "SMC_OB_paper": lambda: SMC_OB("paper", nominal=nominal),
+        "SMC_RFNS_paper": lambda: SMC_RFNS("paper", nominal=nominal),
+        "SMC_RFNS_paper_diag": lambda: SMC_RFNS("paper", rules="diag", nominal=nominal),
+        "SMC_OB_psv": lambda: SMC_OB("psv", nominal=nominal),
+        "SMC_RFNS_psv": lambda: SMC_RFNS("psv", nominal=nominal),
+    }
+    try:
+        return builders[name]()
+    except KeyError:
+        raise ValueError(f"unknown controller variant {name!r}; choose one of "
+                         f"{sorted(builders)}") from None
 
 
 class _SMCStepper:
@@ -252,12 +361,30 @@ class _SMCStepper:
         self.c, self.T = c, T
         self.channel_names = c.channel_names
         self.obs = c.observer.stepper(T) if c.observer else None
+        self.net = c.rfnn.stepper(T) if c.rfnn else None
+        self.bound = c.bound.stepper(T, c.phi) if c.bound else None
         self.reset()
 
     def reset(self):
-        self.e = self.s = 0.0
-        if self.obs:
-            self.obs.reset()
+        self.s_prev = None
+        self.record = [0.0] * len(self.channel_names)
+        for part in (self.obs, self.net, self.bound):
+            if part:
+                part.reset()
+
+    def _rfnn_inputs(self, m, e, ed, s):
+        kind = self.c.rfnn.inputs[0]
+        if kind == "omega_d":
+            raw = (m.omega_d, m.omega_d_dot)
+        elif kind == "s":
+            if self.s_prev is None:
+                self.s_prev = s
+            raw = (s, (s - self.s_prev) / self.T)
+            self.s_prev = s
+        else:
+            raw = (e, ed)
+        sc = self.c.rfnn.input_scale
+        return raw[0] / sc[0], raw[1] / sc[1]
 
     def step(self, t, m):
         c = self.c
@@ -267,12 +394,31 @@ class _SMCStepper:
         v = c.J * (m.omega_d_dot + c.k1 * ed) + c.alpha * s  # c.1 step 4
         if c.K_sw != 0.0:
             v += c.K_sw * _clip(s / c.phi, 1.0)               # c.2 step 5
+        rec = [e, s]
         if self.obs:
-            v += self.obs.observe(m.omega, s)                 # c.3 step 9
+            zhat = self.obs.zhat
+            v += self.obs.observe(m.omega, s)                 # c.3 steps 5-9
+            o = self.obs
+            rec += [zhat, o.zhat_dot, o.tau_f, o.mu0, o.mu1, o.mu2]
+        if self.net:
+            tau_d = self.net.forward(*self._rfnn_inputs(m, e, ed, s))   # c.4 steps 12-16
+            v += tau_d
+            rec += [tau_d, self.net.weight_norm]
+        if self.bound:
+            tau_us = self.bound.term(s)
+            v += tau_us
+            rec += [tau_us, self.bound.E]
+        self.record = rec
+        if self.net:                                          # c.4 step 18 (+ optional BP)
+            if c.rfnn.learns_structure:
+                self.net.backprop(self.T * s)
+            self.net.adapt_weights(s)
+        if self.bound:                                        # c.4 step 19
+            self.bound.adapt(s)
+        if self.obs:                                          # c.3 step 11
+            self.obs.adapt(m.omega, s)
             self.obs.commit()
-        self.e, self.s = e, s
-        return _clip(v, c.u_max)
+        return _clip(v, c.u_max)                              # c.4 step 17
 
     def channels(self):
-        base = (self.e, self.s)
-        return base + ((self.obs.zhat, self.obs.tau_f) if self.obs else ())
+        return tuple(self.record)

@@ -131,7 +131,7 @@ def simulate(plant: PlantParams, controller, reference: Reference = PAPER_REFERE
     n = int(round(duration / T))
     builtin = hasattr(controller, "bind") and hasattr(controller, "stepper")
     if builtin:
-        controller = controller.bind(plant)
+        controller = controller.bind(plant, reference)
     elif not callable(getattr(controller, "step", None)):
         raise ValueError(f"simulate: controller = {controller!r} has no step(t, meas) method")
     drive = (controller.signal if isinstance(controller, OpenLoop) and not controller.sampled

@@ -64,7 +64,7 @@ def test_kernel_and_python_twin_agree(name):
 def test_python_protocol_controller_gives_the_built_in_trajectory():
     ctrl = fl.SMC_OB()
     builtin = fl.simulate(M1, ctrl, duration=3.0, disturbance=fl.paper_disturbance())
-    stepper = ctrl.bind(M1).stepper(0.004)     # a plain Python object with step/reset
+    stepper = ctrl.bind(M1, fl.PAPER_REFERENCE).stepper(0.004)     # a plain Python object with step/reset
     via_protocol = fl.simulate(M1, stepper, duration=3.0, disturbance=fl.paper_disturbance())
     assert via_protocol.channel_names == builtin.channel_names
     np.testing.assert_array_equal(via_protocol.theta, builtin.theta)
@@ -96,7 +96,7 @@ def test_errors_inside_a_python_controller_propagate():
 
 @needs_kernel
 def test_controller_kernel_steps_on_its_own_like_its_twin():
-    ctrl = fl.SMC_OB().bind(fl.TABLE1_CORRECTED)
+    ctrl = fl.SMC_OB().bind(fl.TABLE1_CORRECTED, fl.PAPER_REFERENCE)
     kern = __import__("frictionlab._backend", fromlist=["x"]).kernel_for(ctrl, 0.004)
     twin = ctrl.stepper(0.004)
     rng = np.random.default_rng(0)

@@ -17,7 +17,11 @@ from frictionlab._kernels.lugre cimport (LuGre, stribeck_level, bristle_rate, z_
                                          z_exact_step)
 from frictionlab._kernels.plant cimport Plant, Signal, advance, signal_eval
 from frictionlab._kernels.io cimport Sensor, Actuator, measure, actuate, clip
-from frictionlab._kernels.observer cimport FixedObserver, observe, observer_commit
+from frictionlab._kernels.observer cimport Observer, observe, adapt, observer_commit
+from frictionlab._kernels.rfnn cimport (RFNN, MAX_MF, rfnn_forward, rfnn_adapt_weights,
+                                       rfnn_backprop)
+from frictionlab._kernels.robust cimport Bound, bound_term, bound_adapt
+from libc.math cimport sqrt
 
 # indices into the per-sample input vector y handed to controllers
 cdef enum:
@@ -34,16 +38,51 @@ cdef LuGre _lugre(tuple p):
     return f
 
 
-cdef FixedObserver _observer(dict o, double T):
-    cdef FixedObserver obs
+cdef Observer _observer(dict o, double T):
+    cdef Observer obs
     obs.nom = _lugre(o["nominal"])
     obs.T = T
     obs.k = o["k"]
     obs.z_max = o["z_max"]
     obs.instantaneous = o["instantaneous"]
     obs.rate_injected = o["rate_injected"]
+    obs.psv = o["psv"]
+    obs.eta0, obs.eta1, obs.eta2 = o["eta"]
+    obs.adaptive = obs.eta0 > 0 or obs.eta1 > 0 or obs.eta2 > 0
+    obs.sigma_mu = o["sigma_mu"]
+    (obs.lo0, obs.hi0), (obs.lo1, obs.hi1), (obs.lo2, obs.hi2) = o["boxes"]
+    obs.mu0, obs.mu1, obs.mu2 = obs.nom.sigma0, obs.nom.sigma1, obs.nom.sigma2
     obs.zhat = obs.zhat_next = obs.zhat_dot = obs.tau_f = 0.0
     return obs
+
+
+cdef RFNN _rfnn(dict c):
+    cdef RFNN R
+    cdef int i, j, n = len(c["means"])
+    R.n_mf = n
+    R.full = c["full"]
+    R.n_rules = n * n if R.full else n
+    R.product_form = c["product"]
+    for i in range(2):
+        for j in range(n):
+            R.m[i * MAX_MF + j] = c["means"][j]
+            R.sig[i * MAX_MF + j] = c["width"]
+            R.mu[i * MAX_MF + j] = 0.0
+        R.r[i] = c["recurrent"]
+        R.O[i] = R.O_prev[i] = 0.0
+    for j in range(R.n_rules):
+        R.U[j] = R.W[j] = 0.0
+    R.T, R.eta_w, R.sigma_w, R.W_max = c["T"], c["eta_w"], c["sigma_w"], c["W_max"]
+    R.eta_m, R.eta_sig, R.eta_r = c["learn"]
+    R.sig_min = 1e-3
+    return R
+
+
+cdef Bound _bound(tuple b):
+    cdef Bound B
+    B.E0, B.eta, B.dead_zone, B.sigma, B.E_max, B.phi, B.T, B.printed = b
+    B.E = B.E0
+    return B
 
 
 cdef class ControllerKernel:
@@ -107,9 +146,10 @@ cdef class PIDKernel(ControllerKernel):
     """u = kp e + ki I + kd ė (+ τ̂_f), conditional-integration anti-windup at ±u_max."""
 
     cdef double kp, ki, kd, u_max, T
-    cdef double integral, e
+    cdef double integral
+    cdef double rec[4]
     cdef bint has_observer
-    cdef FixedObserver obs
+    cdef Observer obs
     cdef dict _obs_cfg
 
     def __init__(self, double kp, double ki, double kd, double u_max, double T, observer=None):
@@ -122,7 +162,7 @@ cdef class PIDKernel(ControllerKernel):
 
     def reset(self):
         self.integral = 0.0
-        self.e = 0.0
+        self.rec[0] = self.rec[1] = self.rec[2] = self.rec[3] = 0.0
         if self.has_observer:
             self.obs = _observer(self._obs_cfg, self.T)
 
@@ -130,9 +170,12 @@ cdef class PIDKernel(ControllerKernel):
         cdef double e = y[Y_THD] - y[Y_THETA]
         cdef double ed = y[Y_WD] - y[Y_OMEGA]
         cdef double v = self.kp * e + self.ki * self.integral + self.kd * ed
+        self.rec[0] = e
+        self.rec[1] = self.integral
         if self.has_observer:
+            self.rec[2] = self.obs.zhat
             v += observe(&self.obs, y[Y_OMEGA], e)
-        self.e = e
+            self.rec[3] = self.obs.tau_f
         u[0] = clip(v, -self.u_max, self.u_max)
         if not ((v > self.u_max and e > 0.0) or (v < -self.u_max and e < 0.0)):
             self.integral += self.T * e
@@ -141,56 +184,120 @@ cdef class PIDKernel(ControllerKernel):
         return 0
 
     cdef void channels(self, double* out) noexcept nogil:
-        out[0] = self.e
-        out[1] = self.integral
-        if self.has_observer:
-            out[2] = self.obs.zhat
-            out[3] = self.obs.tau_f
+        cdef Py_ssize_t i
+        for i in range(self.n_channels):
+            out[i] = self.rec[i]
 
 
 cdef class SMCKernel(ControllerKernel):
-    """Sliding-surface feedback (spec §c.1-c.2), optionally with a fixed LuGre observer (§c.3)."""
+    """Sliding-mode control with optional observer, RFNN and adaptive bound (spec §c.1-c.4)."""
 
     cdef double J, k1, alpha, K_sw, phi, u_max, T
-    cdef double e, s
-    cdef bint has_observer
-    cdef FixedObserver obs
-    cdef dict _obs_cfg
+    cdef bint has_observer, has_rfnn, has_bound
+    cdef Observer obs
+    cdef RFNN net
+    cdef Bound bound
+    cdef int rfnn_inputs            # 0: (ω_d, ω̇_d), 1: (s, ṡ), 2: (e, ė)
+    cdef double scale1, scale2      # RFNN input scaling
+    cdef bint learn_structure
+    cdef double s_prev
+    cdef bint started
+    cdef double rec[16]
+    cdef dict _obs_cfg, _rfnn_cfg
+    cdef tuple _bound_cfg
 
     def __init__(self, double J, double k1, double alpha, double K_sw, double phi,
-                 double u_max, double T, observer=None):
+                 double u_max, double T, observer=None, rfnn=None, bound=None):
         self.J, self.k1, self.alpha, self.K_sw, self.phi = J, k1, alpha, K_sw, phi
         self.u_max, self.T = u_max, T
         self.has_observer = observer is not None
-        self._obs_cfg = observer
-        self._set_channels(("e", "s") + (("zhat", "tau_f_hat") if self.has_observer else ()))
+        self.has_rfnn = rfnn is not None
+        self.has_bound = bound is not None
+        self._obs_cfg, self._rfnn_cfg, self._bound_cfg = observer, rfnn, bound
+        if self.has_rfnn:
+            self.rfnn_inputs = rfnn["inputs"]
+            self.scale1, self.scale2 = rfnn["scale"]
+            self.learn_structure = any(rate > 0 for rate in rfnn["learn"])
+        self._set_channels(("e", "s")
+            + (("zhat", "zhat_dot", "tau_f_hat", "mu0_hat", "mu1_hat", "mu2_hat")
+               if self.has_observer else ())
+            + (("tau_d_hat", "W_norm") if self.has_rfnn else ())
+            + (("tau_us_hat", "E_hat") if self.has_bound else ()))
         self.reset()
 
     def reset(self):
-        self.e = self.s = 0.0
+        cdef int i
+        for i in range(16):
+            self.rec[i] = 0.0
+        self.started = False
+        self.s_prev = 0.0
         if self.has_observer:
             self.obs = _observer(self._obs_cfg, self.T)
+        if self.has_rfnn:
+            self.net = _rfnn(self._rfnn_cfg)
+        if self.has_bound:
+            self.bound = _bound(self._bound_cfg)
 
     cdef int step(self, double t, const double* y, double* u) except -1 nogil:
-        cdef double e = y[Y_THD] - y[Y_THETA]
+        cdef double e = y[Y_THD] - y[Y_THETA]                                  # c.1 step 3
         cdef double ed = y[Y_WD] - y[Y_OMEGA]
         cdef double s = ed + self.k1 * e
-        cdef double v = self.J * (y[Y_WDD] + self.k1 * ed) + self.alpha * s   # c.1 step 4
+        cdef double v = self.J * (y[Y_WDD] + self.k1 * ed) + self.alpha * s    # c.1 step 4
+        cdef double x1, x2, value, norm2
+        cdef int i = 2, l
         if self.K_sw != 0.0:
             v += self.K_sw * clip(s / self.phi, -1.0, 1.0)                      # c.2 step 5
+        self.rec[0] = e
+        self.rec[1] = s
         if self.has_observer:
-            v += observe(&self.obs, y[Y_OMEGA], s)                              # c.3 step 9
+            self.rec[i] = self.obs.zhat
+            v += observe(&self.obs, y[Y_OMEGA], s)                              # c.3 steps 5-9
+            self.rec[i + 1] = self.obs.zhat_dot
+            self.rec[i + 2] = self.obs.tau_f
+            self.rec[i + 3] = self.obs.mu0
+            self.rec[i + 4] = self.obs.mu1
+            self.rec[i + 5] = self.obs.mu2
+            i += 6
+        if self.has_rfnn:                                                       # c.4 steps 12-16
+            if self.rfnn_inputs == 0:
+                x1, x2 = y[Y_WD], y[Y_WDD]
+            elif self.rfnn_inputs == 1:
+                if not self.started:
+                    self.s_prev = s
+                x1, x2 = s, (s - self.s_prev) / self.T
+                self.s_prev = s
+            else:
+                x1, x2 = e, ed
+            self.started = True
+            value = rfnn_forward(&self.net, x1 / self.scale1, x2 / self.scale2)
+            v += value
+            norm2 = 0.0
+            for l in range(self.net.n_rules):
+                norm2 += self.net.W[l] * self.net.W[l]
+            self.rec[i] = value
+            self.rec[i + 1] = sqrt(norm2)
+            i += 2
+        if self.has_bound:
+            value = bound_term(&self.bound, s)
+            v += value
+            self.rec[i] = value
+            self.rec[i + 1] = self.bound.E
+        if self.has_rfnn:                                                       # c.4 step 18
+            if self.learn_structure:
+                rfnn_backprop(&self.net, self.T * s)
+            rfnn_adapt_weights(&self.net, s)
+        if self.has_bound:                                                      # c.4 step 19
+            bound_adapt(&self.bound, s)
+        if self.has_observer:                                                   # c.3 step 11
+            adapt(&self.obs, y[Y_OMEGA], s)
             observer_commit(&self.obs)
-        self.e, self.s = e, s
-        u[0] = clip(v, -self.u_max, self.u_max)
+        u[0] = clip(v, -self.u_max, self.u_max)                                 # c.4 step 17
         return 0
 
     cdef void channels(self, double* out) noexcept nogil:
-        out[0] = self.e
-        out[1] = self.s
-        if self.has_observer:
-            out[2] = self.obs.zhat
-            out[3] = self.obs.tau_f
+        cdef Py_ssize_t i
+        for i in range(self.n_channels):
+            out[i] = self.rec[i]
 
 
 cdef class PythonControllerKernel(ControllerKernel):

@@ -273,10 +273,10 @@ class RFNNState:
     def fit(self, samples, targets, epochs: int = 20, rate: float = 0.5) -> list:
         """Offline supervised fitting (a teaching aid): LMS on Ŵ plus back-propagation.
 
-        For each sample the network is reset to O = 0 (a static map), the output
-        weights take the normalised LMS step ``Ŵ += rate·δ·U/‖U‖²`` and, when
-        the settings enable it, the structure takes a back-propagation step with
-        the same δ = target − output.
+        For each sample the network is reset to O = 0 (a static map) and, with
+        δ = target − output, the output weights take the LMS step
+        ``Ŵ += rate·δ·U`` and, when the settings enable it, the structure takes
+        the back-propagation step of :meth:`backprop` with the same δ.
 
         Parameters
         ----------
@@ -284,7 +284,7 @@ class RFNNState:
         targets : sequence of float
         epochs : int
         rate : float
-            LMS step, in (0, 2) for convergence.
+            LMS step; stable for ``0 < rate < 2/‖U‖²`` (‖U‖ ≤ number of rules).
 
         Returns
         -------
@@ -298,10 +298,7 @@ class RFNNState:
                 delta = y - self.forward(x1, x2)
                 if self.settings.learns_structure:
                     self.backprop(delta)
-                    self.O = [0.0, 0.0]
-                    delta = y - self.forward(x1, x2)
-                norm2 = sum(u * u for u in self.U) or 1.0
-                self.W = [w + rate * delta * u / norm2 for w, u in zip(self.W, self.U)]
+                self.W = [w + rate * delta * u for w, u in zip(self.W, self.U)]
             sq = 0.0
             for (x1, x2), y in zip(samples, targets):
                 self.O = [0.0, 0.0]

@@ -1,0 +1,260 @@
+"""The ``frictionlab`` command line (also ``python -m frictionlab``).
+
+::
+
+    frictionlab simulate --config FILE.toml --out DIR   # result.npz, metrics.json, result.png
+    frictionlab reproduce canudas1995 --out DIR         # a registered reproduction
+    frictionlab bench [--json FILE] [--quick]           # the benchmark suite
+    frictionlab info                                    # backend and versions
+
+A bad argument or config exits with status 2 and one line on stderr,
+``frictionlab: error: ...``, naming the option or config key and what is wrong.
+``simulate`` checks its config and output directory before it runs and writes
+its files only after the run has succeeded. Long runs show a tqdm progress bar
+on stderr; ``--no-progress`` turns it off. The config format is described in
+:mod:`frictionlab.config`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import io
+import json
+import math
+import os
+import pathlib
+import sys
+
+from . import __version__
+
+__all__ = ["main", "REPRODUCE_TARGETS"]
+
+#: ``reproduce`` targets: name → (module, description). The module provides
+#: ``reproduce(out_dir, progress=True) -> dict`` and writes into ``out_dir``.
+REPRODUCE_TARGETS = {
+    "canudas1995": ("frictionlab.experiments.canudas1995",
+                    "the classic LuGre experiments E1-E8 (Canudas de Wit et al. 1995)"),
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    """``ArgumentParser`` whose usage errors are one line (status 2, as argparse's)."""
+
+    def error(self, message):
+        self.exit(2, f"frictionlab: error: {message} (see '{self.prog} --help')\n")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be an integer >= 1")
+    return value
+
+
+_EXAMPLES = """examples:
+  frictionlab simulate --config examples/scenario_m1_smc_ob.toml --out runs/m1
+  frictionlab reproduce canudas1995 --out runs/canudas1995
+  frictionlab bench --quick --json bench.json
+"""
+
+
+def _formatter(prog: str) -> argparse.HelpFormatter:
+    return argparse.RawDescriptionHelpFormatter(prog, max_help_position=28)
+
+
+def _parser() -> _Parser:
+    parser = _Parser(prog="frictionlab", formatter_class=_formatter, epilog=_EXAMPLES,
+                     description="Friction compensation in servo systems: simulate, "
+                     "reproduce the papers' experiments, benchmark.")
+    parser.add_argument("--version", action="version", version=f"frictionlab {__version__}")
+    commands = parser.add_subparsers(title="commands", dest="command", required=True)
+    progress = _Parser(add_help=False)
+    progress.add_argument("--no-progress", dest="progress", action="store_false",
+                          help="do not show a progress bar")
+
+    p = commands.add_parser("simulate", parents=[progress], help="run one simulation from a "
+                            "TOML config", description="Run one simulation from a TOML config "
+                            "(see examples/*.toml) and write result.npz, metrics.json and "
+                            "result.png into the output directory.")
+    p.add_argument("--config", required=True, type=pathlib.Path, metavar="FILE.toml",
+                   help="the simulation config")
+    p.add_argument("--out", required=True, type=pathlib.Path, metavar="DIR",
+                   help="output directory (created if needed)")
+    p.set_defaults(run=_simulate)
+
+    targets = "; ".join(f"{name}: {desc}" for name, (_, desc) in REPRODUCE_TARGETS.items())
+    p = commands.add_parser("reproduce", parents=[progress], help="reproduce a paper's "
+                            "experiments", description=f"Reproduce a paper's experiments "
+                            f"and write metrics.json and figures. Targets: {targets}.")
+    p.add_argument("target", choices=sorted(REPRODUCE_TARGETS), help="what to reproduce")
+    p.add_argument("--out", required=True, type=pathlib.Path, metavar="DIR",
+                   help="output directory (created if needed)")
+    p.set_defaults(run=_reproduce)
+
+    p = commands.add_parser("bench", parents=[progress], help="run the benchmark suite",
+                            description="Run the benchmark suite and print its summary.")
+    p.add_argument("--json", type=pathlib.Path, metavar="FILE",
+                   help="also write the full results as JSON")
+    p.add_argument("--rounds", type=_positive_int, metavar="N",
+                   help="timing rounds per benchmark (default: the suite's)")
+    p.add_argument("--quick", action="store_true", help="a short smoke run")
+    p.set_defaults(run=_bench)
+
+    p = commands.add_parser("info", help="show the backend and versions",
+                            description="Show which backend runs and the dependency versions.")
+    p.set_defaults(run=_info)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments without the program name; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        Exit status: 0 on success, 2 for a bad argument, config or output path.
+    """
+    try:
+        args = _parser().parse_args(argv)
+    except SystemExit as exc:  # --help, --version, or a usage error already reported
+        return int(exc.code or 0)
+    try:
+        return args.run(args)
+    except KeyboardInterrupt:
+        message = "interrupted"
+    except OSError as exc:
+        message = f"{exc.filename}: {exc.strerror}" if exc.filename else str(exc)
+    except (ValueError, ImportError) as exc:
+        message = str(exc)
+    print("frictionlab: error: " + " ".join(message.split()), file=sys.stderr)
+    return 2
+
+
+# -- output ------------------------------------------------------------------------------------
+
+def _check_writable_dir(path: pathlib.Path, option: str) -> None:
+    """Fail before a run if ``path`` cannot become a writable directory."""
+    if path.exists() and not path.is_dir():
+        raise ValueError(f"{option} {path}: exists and is not a directory")
+    existing = next(p for p in (path, *path.parents) if p.exists())
+    if not existing.is_dir():
+        raise ValueError(f"{option} {path}: {existing} is not a directory")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise ValueError(f"{option} {path}: {existing} is not writable")
+
+
+def _publish(out: pathlib.Path, files: dict) -> None:
+    """Write ``{name: bytes}`` into ``out``, each file atomically."""
+    out.mkdir(parents=True, exist_ok=True)
+    for name, data in files.items():
+        partial = out / f".{name}.partial"
+        try:
+            partial.write_bytes(data)
+            os.replace(partial, out / name)
+        finally:
+            partial.unlink(missing_ok=True)
+
+
+def _jsonable(value):
+    """Nested data as strict JSON values: non-finite floats become "inf" / "nan"."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    return value
+
+
+def _print_summary(summary) -> None:
+    if isinstance(summary, dict):
+        for key, value in summary.items():
+            print(f"  {key}: {json.dumps(_jsonable(value), default=str)}")
+
+
+# -- commands ----------------------------------------------------------------------------------
+
+def _simulate(args) -> int:
+    from . import config
+    from .simulate import simulate
+
+    cfg = config.load(args.config)
+    _check_writable_dir(args.out, "--out")
+    result = simulate(**cfg.simulate_kwargs(), progress=args.progress)
+    metrics = result.metrics(cfg.window)
+
+    npz = io.BytesIO()
+    result.save(npz)
+    report = {"title": cfg.title, "config_file": str(args.config),
+              "window": list(cfg.window) if cfg.window else None, "metrics": metrics,
+              "config": cfg.source, "settings": result.meta, "frictionlab": __version__}
+    import matplotlib
+    import matplotlib.pyplot as plt
+
+    matplotlib.use("Agg")
+    fig = result.plot()
+    png = io.BytesIO()
+    fig.savefig(png, format="png", dpi=120)
+    plt.close(fig)
+    files = {"result.npz": npz.getvalue(), "metrics.json": json.dumps(
+        _jsonable(report), indent=2, default=str, allow_nan=False).encode() + b"\n",
+        "result.png": png.getvalue()}
+    _publish(args.out, files)
+
+    unit, force = ("m", "N") if cfg.plant.kind == "translational" else ("rad", "N·m")
+    span = f"[{cfg.window[0]:g}, {cfg.window[1]:g}] s" if cfg.window else "the whole run"
+    print(f"simulate {args.config}: {cfg.source['controller']['type']}, "
+          f"{result.n_samples} samples at T = {cfg.T * 1e3:g} ms ({result.n_samples * cfg.T:g} s)")
+    print(f"  over {span}: rms error {metrics['rms_error']:.4g} {unit}, "
+          f"max error {metrics['max_error']:.4g} {unit}, rms du {metrics['rms_du']:.4g} {force}")
+    print(f"  wrote {', '.join(str(args.out / name) for name in files)}")
+    return 0
+
+
+def _reproduce(args) -> int:
+    module_name, _ = REPRODUCE_TARGETS[args.target]
+    _check_writable_dir(args.out, "--out")
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        raise ImportError(f"reproduce {args.target}: {module_name} is not available "
+                          f"({exc})") from None
+    args.out.mkdir(parents=True, exist_ok=True)
+    summary = module.reproduce(args.out, progress=args.progress)
+    print(f"reproduce {args.target}: wrote {args.out}")
+    _print_summary(summary)
+    return 0
+
+
+def _bench(args) -> int:
+    if args.json is not None:
+        if args.json.is_dir():
+            raise ValueError(f"--json {args.json}: is a directory")
+        _check_writable_dir(args.json.parent, "--json")
+    try:
+        from . import benchmarks
+    except ModuleNotFoundError as exc:
+        raise ImportError(f"bench: frictionlab.benchmarks is not available ({exc})") from None
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+    summary = benchmarks.run(json_path=args.json, rounds=args.rounds, quick=args.quick,
+                             progress=args.progress)
+    print("bench" + (f": wrote {args.json}" if args.json is not None else ""))
+    _print_summary(summary)
+    return 0
+
+
+def _info(args) -> int:
+    from . import show_config
+
+    show_config()
+    return 0

@@ -96,7 +96,8 @@ def _parser() -> _Parser:
     p.set_defaults(run=_reproduce)
 
     p = commands.add_parser("bench", parents=[progress], help="run the benchmark suite",
-                            description="Run the benchmark suite and print its summary.")
+                            description="Run the benchmark suite (spec/bench-workload.md) "
+                            "and print its table.")
     p.add_argument("--json", type=pathlib.Path, metavar="FILE",
                    help="also write the full results as JSON")
     p.add_argument("--rounds", type=_positive_int, metavar="N",
@@ -175,12 +176,6 @@ def _jsonable(value):
     return value
 
 
-def _print_summary(summary) -> None:
-    if isinstance(summary, dict):
-        for key, value in summary.items():
-            print(f"  {key}: {json.dumps(_jsonable(value), default=str)}")
-
-
 # -- commands ----------------------------------------------------------------------------------
 
 def _simulate(args) -> int:
@@ -229,9 +224,9 @@ def _reproduce(args) -> int:
         raise ImportError(f"reproduce {args.target}: {module_name} is not available "
                           f"({exc})") from None
     args.out.mkdir(parents=True, exist_ok=True)
-    summary = module.reproduce(args.out, progress=args.progress)
-    print(f"reproduce {args.target}: wrote {args.out}")
-    _print_summary(summary)
+    module.reproduce(args.out, progress=args.progress)
+    written = ", ".join(sorted(p.name for p in args.out.iterdir() if not p.name.startswith(".")))
+    print(f"reproduce {args.target}: wrote {args.out}: {written}")
     return 0
 
 
@@ -246,10 +241,10 @@ def _bench(args) -> int:
         raise ImportError(f"bench: frictionlab.benchmarks is not available ({exc})") from None
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-    summary = benchmarks.run(json_path=args.json, rounds=args.rounds, quick=args.quick,
-                             progress=args.progress)
-    print("bench" + (f": wrote {args.json}" if args.json is not None else ""))
-    _print_summary(summary)
+    benchmarks.run(json_path=args.json, rounds=args.rounds, quick=args.quick,
+                   progress=args.progress)  # prints its own table
+    if args.json is not None:
+        print(f"bench: wrote {args.json}")
     return 0
 
 

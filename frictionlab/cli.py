@@ -176,6 +176,20 @@ def _jsonable(value):
     return value
 
 
+def _png(result) -> bytes:
+    """``Result.plot()`` rendered off-screen as PNG bytes."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = result.plot()
+    png = io.BytesIO()
+    fig.savefig(png, format="png", dpi=120)
+    plt.close(fig)
+    return png.getvalue()
+
+
 # -- commands ----------------------------------------------------------------------------------
 
 def _simulate(args) -> int:
@@ -192,17 +206,9 @@ def _simulate(args) -> int:
     report = {"title": cfg.title, "config_file": str(args.config),
               "window": list(cfg.window) if cfg.window else None, "metrics": metrics,
               "config": cfg.source, "settings": result.meta, "frictionlab": __version__}
-    import matplotlib
-    import matplotlib.pyplot as plt
-
-    matplotlib.use("Agg")
-    fig = result.plot()
-    png = io.BytesIO()
-    fig.savefig(png, format="png", dpi=120)
-    plt.close(fig)
     files = {"result.npz": npz.getvalue(), "metrics.json": json.dumps(
         _jsonable(report), indent=2, default=str, allow_nan=False).encode() + b"\n",
-        "result.png": png.getvalue()}
+        "result.png": _png(result)}
     _publish(args.out, files)
 
     unit, force = ("m", "N") if cfg.plant.kind == "translational" else ("rad", "N·m")

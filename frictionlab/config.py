@@ -78,8 +78,20 @@ CONTROLLER_TYPES = {"smc": SMC, "smc_ob": SMC, "pid": PID, "open_loop": OpenLoop
 REFERENCE_TYPES = {"sine": sine, "step": step, "ramp": ramp}
 
 _DEFAULTS = {name: p.default for name, p in inspect.signature(simulate).parameters.items()}
-_DESCRIBE = {bool: "a boolean (true or false)", int: "an integer", float: "a number",
-             str: "a string", tuple: "an array of numbers"}
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+#: Field type → (what the TOML value must be, its test).
+_TYPES = {
+    bool: ("a boolean (true or false)", lambda v: isinstance(v, bool)),
+    int: ("an integer", lambda v: isinstance(v, int) and not isinstance(v, bool)),
+    float: ("a number", _is_number),
+    str: ("a string", lambda v: isinstance(v, str)),
+    tuple: ("an array of numbers", lambda v: isinstance(v, list) and all(map(_is_number, v))),
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -251,14 +263,10 @@ def _keys(section: str, table: dict, keys, subtables=()) -> dict:
 
 
 def _coerce(section: str, key: str, value, kind):
-    ok = {bool: isinstance(value, bool),
-          int: isinstance(value, int) and not isinstance(value, bool),
-          float: isinstance(value, (int, float)) and not isinstance(value, bool),
-          str: isinstance(value, str),
-          tuple: isinstance(value, list) and all(
-              isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)}[kind]
-    if not ok:
-        raise ValueError(f"{_at(section)}{key} = {value!r}: must be {_DESCRIBE[kind]}")
+    """Check a TOML value against a field type; numbers become float, arrays tuples."""
+    what, ok = _TYPES[kind]
+    if not ok(value):
+        raise ValueError(f"{_at(section)}{key} = {value!r}: must be {what}")
     if kind is float:
         return float(value)
     return tuple(map(float, value)) if kind is tuple else value
@@ -344,7 +352,7 @@ def _reference(table: dict | None) -> Reference:
         return PAPER_REFERENCE
     kind = _choice("reference", "type", table, REFERENCE_TYPES)
     func = REFERENCE_TYPES[kind]
-    values = _values("reference", table, _schema(func, exclude=("return",)), extra=("type",))
+    values = _values("reference", table, _schema(func), extra=("type",))
     del values["type"]
     return _build("reference", func, **values)
 

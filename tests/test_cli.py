@@ -5,7 +5,6 @@ import json
 import math
 import subprocess
 import sys
-import tomllib
 import types
 
 import numpy as np
@@ -13,6 +12,11 @@ import pytest
 
 import frictionlab as fl
 from frictionlab import cli
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
 
 # A short mismatched SMC_OB run with a load torque and a seeded noisy encoder.
 CONFIG = """\
@@ -233,6 +237,14 @@ def test_reproduce_runs_a_registered_target(tmp_path, capsys, monkeypatch):
     assert cli.main(["reproduce", "fake", "--out", str(out), "--no-progress"]) == 0
     assert calls == [(out, False)]
     assert f"reproduce fake: wrote {out}: metrics.json" in capsys.readouterr().out
+
+
+def test_reproduce_refuses_a_bad_out_path_before_importing(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(cli.REPRODUCE_TARGETS, "ghost", ("frictionlab.no_such_module", "x"))
+    blocker = tmp_path / "blocker"
+    blocker.write_text("")
+    assert cli.main(["reproduce", "ghost", "--out", str(blocker)]) == 2
+    one_error_line(capsys, f"--out {blocker}: exists and is not a directory")
 
 
 def test_reproduce_reports_a_missing_module_in_one_line(tmp_path, capsys, monkeypatch):

@@ -142,7 +142,7 @@ def to_nonlinear_iosystem(plant: PlantParams, name: str = "servo") -> "control.N
     def plant_for(params: dict) -> PlantParams:
         # python-control passes the merged parameter dict on every call; build
         # (and validate) a PlantParams only when the values change.
-        key = tuple(params.get(n) for n in PARAMETER_NAMES)
+        key = tuple(sorted(params.items()))
         if key != cache["key"]:
             cache["plant"], cache["key"] = params_to_plant(params, plant), key
         return cache["plant"]

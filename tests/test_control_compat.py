@@ -52,7 +52,7 @@ def test_bad_parameter_values_are_rejected_by_name():
     with pytest.raises(ValueError, match=r"LuGreParams\.sigma0 = -1\.0"):
         sys_.dynamics(0.0, [0, 0, 0], [0], params={"sigma0": -1.0})
     with pytest.raises(ValueError, match="unknown plant parameter.*'mass'"):
-        params_to_plant({"mass": 1.0}, P)
+        sys_.dynamics(0.0, [0, 0, 0], [0], params={"mass": 1.0})
     with pytest.raises(ValueError, match="must be a PlantParams"):
         to_nonlinear_iosystem(P.friction)
 

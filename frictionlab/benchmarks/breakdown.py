@@ -59,17 +59,22 @@ def kernel_breakdown(c_ref=None, rounds: int = 15, n: int = wl.N) -> dict:
             k.reset()
             return k
 
-        def make_loop(kernel):
+        def make_loop(kernel, nsub=wl.M):
             return _backend.engine.Loop(
                 (plant.J, plant.spring, S._friction_tuple(plant)),
                 (sensor.ideal, sensor.resolution, sensor.phase_offset, sensor.filter_pole(T)),
                 (act.gain, act.v_max, act.dac_step, act.dac_bits),
                 S._reference_tuple(ref, n, T), _backend.signal_tuple(zero),
-                _backend.signal_tuple(zero), kernel, T, wl.M, (0.0, 0.0, 0.0), None)
+                _backend.signal_tuple(zero), kernel, T, nsub, (0.0, 0.0, 0.0), None)
 
         def buffers(nch):
             return (array.array("d", bytes(8 * 3 * (n + 1))), array.array("d", bytes(8 * 6 * n)),
                     array.array("d", bytes(8 * nch * n)))
+
+        def buffers_repeat(nch):
+            # the proposed allocation: one malloc + memcpy doubling, no bytes temporary
+            z = array.array("d", [0.0])
+            return z * (3 * (n + 1)), z * (6 * n), z * (nch * n)
 
         def meta(bound):
             return {"plant": plant.as_dict(), "sensor": sensor.as_dict(),
@@ -80,7 +85,8 @@ def kernel_breakdown(c_ref=None, rounds: int = 15, n: int = wl.N) -> dict:
 
         samples = {k: [] for k in ("simulate", "loop_run", "c_reference", "simulate_1_sample",
                                    "check_settings", "bind", "kernel_for_reset",
-                                   "loop_init", "buffers", "meta_dict", "result_init")}
+                                   "loop_init", "buffers", "buffers_repeat", "meta_dict",
+                                   "result_init", "loop_run_1_substep", "loop_run_20_substeps")}
         pc = time.perf_counter
         for _ in range(rounds):
             t0 = pc()
@@ -116,17 +122,35 @@ def kernel_breakdown(c_ref=None, rounds: int = 15, n: int = wl.N) -> dict:
             bufs = buffers(len(kernel.channel_names))
             samples["buffers"].append(pc() - t0)
             t0 = pc()
+            buffers_repeat(len(kernel.channel_names))
+            samples["buffers_repeat"].append(pc() - t0)
+            for nsub, key in ((1, "loop_run_1_substep"), (20, "loop_run_20_substeps")):
+                lp = make_loop(make_kernel(bound), nsub)
+                bb = buffers(len(kernel.channel_names))
+                t0 = pc()
+                lp.run(0, n, *bb)
+                samples[key].append(pc() - t0)
+            t0 = pc()
             m = meta(bound)
             samples["meta_dict"].append(pc() - t0)
             t0 = pc()
             fl.Result(T, *bufs, kernel.channel_names, m)
             samples["result_init"].append(pc() - t0)
         med = {k: _median(v) for k, v in samples.items()}
-        out = {"median_s": med, "rounds": rounds}
+        low = {k: min(v) if v else None for k, v in samples.items()}
+        out = {"median_s": med, "min_s": low, "rounds": rounds}
         sim, run = med["simulate"], med["loop_run"]
         out["python_overhead_s"] = sim - run
         out["python_overhead_fraction"] = (sim - run) / sim
         out["loop_run_per_rk4_step_ns"] = run / (n * wl.M) * 1e9
+        # cost model from 1 / 10 / 20 sub-steps (minima: least disturbed by other load):
+        # per RK4 step, and per sample without its sub-steps
+        step = (low["loop_run_20_substeps"] - low["loop_run"]) / (10 * n)
+        out["cost_model_from_minima"] = {
+            "rk4_step_ns": step * 1e9,
+            "rhs_evaluation_ns": step / 4 * 1e9,
+            "per_sample_fixed_ns": (low["loop_run_1_substep"] - step * n) / n * 1e9,
+            "rk4_fraction_of_loop_run": step * n * wl.M / low["loop_run"]}
         if med["c_reference"]:
             c = med["c_reference"]
             out["c_over_loop_run"] = c / run

@@ -26,7 +26,7 @@ from . import workload as wl
 
 __all__ = ["run", "TARGETS", "DEFAULT_ROUNDS", "QUICK_ROUNDS"]
 
-DEFAULT_ROUNDS = 11
+DEFAULT_ROUNDS = 15
 QUICK_ROUNDS = 2
 #: kernel/C calls per round (alternating), full and quick
 INNER_FAST = 5
@@ -155,7 +155,7 @@ def run(json_path=None, rounds: int | None = None, quick: bool = False,
     json_path : str or path-like, optional
         Write the result dict there as JSON.
     rounds : int, optional
-        Interleaved rounds (default 11; quick: 2). Each round runs every
+        Interleaved rounds (default 15; quick: 2). Each round runs every
         implementation once (the kernel and the C reference several times,
         alternating).
     quick : bool

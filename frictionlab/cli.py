@@ -3,7 +3,8 @@
 ::
 
     frictionlab simulate --config FILE.toml --out DIR   # result.npz, metrics.json, result.png
-    frictionlab reproduce canudas1995 --out DIR         # a registered reproduction
+    frictionlab reproduce paper --out DIR [--quick]     # the seed paper, scenarios A-H
+    frictionlab reproduce canudas1995 --out DIR         # the classic LuGre experiments
     frictionlab bench [--json FILE] [--quick]           # the benchmark suite
     frictionlab info                                    # backend and versions
 
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import inspect
 import io
 import json
 import math
@@ -31,10 +33,13 @@ from . import __version__
 __all__ = ["main", "REPRODUCE_TARGETS"]
 
 #: ``reproduce`` targets: name → (module, description). The module provides
-#: ``reproduce(out_dir, progress=True) -> dict`` and writes into ``out_dir``.
+#: ``reproduce(out_dir, progress=True) -> dict`` (and ``quick=`` where it has a quick
+#: mode) and writes into ``out_dir``.
 REPRODUCE_TARGETS = {
     "canudas1995": ("frictionlab.experiments.canudas1995",
                     "the classic LuGre experiments E1-E8 (Canudas de Wit et al. 1995)"),
+    "paper": ("frictionlab.experiments.paper",
+              "the seed paper's SMC / SMC_OB / SMC_RFNS comparison, scenarios A-H"),
 }
 
 
@@ -57,6 +62,7 @@ def _positive_int(text: str) -> int:
 
 _EXAMPLES = """examples:
   frictionlab simulate --config examples/scenario_m1_smc_ob.toml --out runs/m1
+  frictionlab reproduce paper --out runs/paper
   frictionlab reproduce canudas1995 --out runs/canudas1995
   frictionlab bench --quick --json bench.json
 """
@@ -93,6 +99,8 @@ def _parser() -> _Parser:
     p.add_argument("target", choices=sorted(REPRODUCE_TARGETS), help="what to reproduce")
     p.add_argument("--out", required=True, type=pathlib.Path, metavar="DIR",
                    help="output directory (created if needed)")
+    p.add_argument("--quick", action="store_true",
+                   help="a shorter run (fewer scenarios), where the target has one")
     p.set_defaults(run=_reproduce)
 
     p = commands.add_parser("bench", parents=[progress], help="run the benchmark suite",
@@ -229,8 +237,13 @@ def _reproduce(args) -> int:
     except ModuleNotFoundError as exc:
         raise ImportError(f"reproduce {args.target}: {module_name} is not available "
                           f"({exc})") from None
+    options = {"progress": args.progress}
+    if args.quick:
+        if "quick" not in inspect.signature(module.reproduce).parameters:
+            raise ValueError(f"reproduce {args.target} has no --quick mode")
+        options["quick"] = True
     args.out.mkdir(parents=True, exist_ok=True)
-    module.reproduce(args.out, progress=args.progress)
+    module.reproduce(args.out, **options)
     written = ", ".join(sorted(p.name for p in args.out.iterdir() if not p.name.startswith(".")))
     print(f"reproduce {args.target}: wrote {args.out}: {written}")
     return 0

@@ -15,12 +15,16 @@ units (``examples/*.toml`` are documented examples)::
     [plant.scale]                           # then multiply J or LuGre values by factors
     Fc = 1.3
 
-    [controller]             # type: smc | smc_ob | pid | open_loop
+    [controller]             # type: smc | smc_ob | smc_rfns | pid | open_loop
     type = "smc_ob"
     k1 = 40.0                               # the gains of SMC, PID (fields of the dataclass)
     nominal = "table1_corrected"            # the controller's model: "plant" or a preset
-    [controller.observer]                   # smc_ob, pid: frictionlab.LuGreObserver fields
-    k = 0.0
+    [controller.observer]                   # smc_ob, smc_rfns, pid: LuGreObserver fields
+    law = "psv"                             #   smc_ob/smc_rfns default to the adaptive laws:
+                                            #   eta = [10, 0.1, 10], k = 3 for "psv"
+    [controller.rfnn]                       # smc_rfns: frictionlab.RFNN fields
+    rules = "diag"                          #   inputs = ["omega_d", "omega_d_dot"], ...
+    [controller.bound]                      # smc_rfns: frictionlab.AdaptiveBound fields
 
     [reference]              # type: sine (amplitude, frequency) | step (amplitude, t0)
     type = "sine"            #       | ramp (slope, t0); default the paper's 0.1 sin(2π·0.2 t)
@@ -62,6 +66,8 @@ import typing
 
 from .controllers import PID, SMC, OpenLoop
 from .observers import LuGreObserver
+from .rfnn import INPUTS, RFNN
+from .robust import AdaptiveBound
 from .params import PRESETS, ActuatorParams, LuGreParams, PlantParams, SensorParams
 from .signals import PAPER_REFERENCE, Reference, Signal, ramp, sine, step
 from .simulate import simulate
@@ -73,7 +79,11 @@ __all__ = ["SimulationConfig", "load", "from_dict", "SECTIONS", "CONTROLLER_TYPE
 SECTIONS = ("plant", "controller", "reference", "disturbance", "sensor", "actuator",
             "simulation")
 #: ``[controller] type`` → the settings class it builds.
-CONTROLLER_TYPES = {"smc": SMC, "smc_ob": SMC, "pid": PID, "open_loop": OpenLoop}
+CONTROLLER_TYPES = {"smc": SMC, "smc_ob": SMC, "smc_rfns": SMC, "pid": PID,
+                    "open_loop": OpenLoop}
+#: ``[controller] type`` → the sub-tables it accepts.
+_CONTROLLER_PARTS = {"smc": (), "smc_ob": ("observer",), "smc_rfns": ("observer", "rfnn", "bound"),
+                     "pid": ("observer",), "open_loop": ()}
 #: ``[reference] type`` → the function that builds it.
 REFERENCE_TYPES = {"sine": sine, "step": step, "ramp": ramp}
 
@@ -331,20 +341,46 @@ def _controller(table: dict):
         del values["type"]
         sampled = values.pop("sampled", True)
         return _build("controller", OpenLoop, _build("controller", Signal, **values), sampled)
-    values = _values("controller", table, _schema(cls, exclude=("observer",)),
-                     extra=("type", "nominal"), subtables=("observer",) if kind != "smc" else ())
+    parts = _CONTROLLER_PARTS[kind]
+    values = _values("controller", table, _schema(cls, exclude=("observer", "rfnn", "bound")),
+                     extra=("type", "nominal"), subtables=parts)
     del values["type"]
     nominal = PRESETS.get(_choice("controller", "nominal", table, ("plant", *PRESETS),
                                   default="plant"))  # None for "plant": the simulated one
     values.pop("nominal", None)
     if cls is SMC and nominal is not None:
         values.setdefault("J", nominal.J)
-    if "observer" in table or kind == "smc_ob":
-        obs = _values("controller.observer", table.get("observer", {}),
-                      _schema(LuGreObserver, exclude=("nominal",)))
-        values["observer"] = _build("controller.observer", LuGreObserver,
-                                    nominal=nominal.friction if nominal else None, **obs)
+    if "observer" in table or kind in ("smc_ob", "smc_rfns"):
+        values["observer"] = _observer(table.get("observer", {}), nominal,
+                                       adaptive=kind != "pid")
+    if kind == "smc_rfns":
+        values["rfnn"] = _rfnn(table.get("rfnn", {}))
+        values["bound"] = _build("controller.bound", AdaptiveBound, **_values(
+            "controller.bound", table.get("bound", {}), _schema(AdaptiveBound)))
     return _build("controller", cls, **values)
+
+
+def _observer(table: dict, nominal: PlantParams | None, adaptive: bool) -> LuGreObserver:
+    """``[controller.observer]``; SMC_OB's adaptive defaults unless ``adaptive`` is False."""
+    obs = _values("controller.observer", table, _schema(LuGreObserver, exclude=("nominal",)))
+    if adaptive:
+        obs.setdefault("eta", (10.0, 0.1, 10.0))
+        obs.setdefault("k", 3.0 if obs.get("law", "paper") == "psv" else 0.0)
+    return _build("controller.observer", LuGreObserver,
+                  nominal=nominal.friction if nominal else None, **obs)
+
+
+def _rfnn(table: dict) -> RFNN:
+    """``[controller.rfnn]``: RFNN fields; ``inputs`` is an array of two strings."""
+    table = dict(_table("controller.rfnn", table))
+    inputs = table.pop("inputs", None)
+    values = _values("controller.rfnn", table, _schema(RFNN, exclude=("inputs",)))
+    if inputs is not None:
+        if not (isinstance(inputs, list) and tuple(inputs) in INPUTS):
+            raise ValueError(f"[controller.rfnn] inputs = {inputs!r}: choose one of "
+                             f"{[list(k) for k in INPUTS]}")
+        values["inputs"] = tuple(inputs)
+    return _build("controller.rfnn", RFNN, **values)
 
 
 def _reference(table: dict | None) -> Reference:

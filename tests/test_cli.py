@@ -52,7 +52,8 @@ def direct_run():
     nominal = fl.TABLE1_CORRECTED
     return fl.simulate(nominal.with_friction(Fc=1.3, Fs=1.3),
                        fl.SMC(J=nominal.J, alpha=0.03,
-                              observer=fl.LuGreObserver(nominal=nominal.friction, k=2.0)),
+                              observer=fl.LuGreObserver(nominal=nominal.friction, k=2.0,
+                                                         eta=(10.0, 0.1, 10.0))),
                        disturbance=fl.Signal(offset=0.002, amplitude=0.0015, frequency=0.5),
                        sensor=fl.SensorParams(noise_std=2e-4, seed=3),
                        actuator=fl.ActuatorParams(v_max=math.inf), duration=1.2)

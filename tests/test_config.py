@@ -35,7 +35,8 @@ def test_scenario_m1_example_builds_the_spec_scenario():
                                               sigma2=1.3)
     assert cfg.controller == fl.SMC(J=nominal.J, k1=40.0, alpha=0.02, K_sw=0.0, phi=0.1,
                                     u_max=5.208,
-                                    observer=fl.LuGreObserver(nominal=nominal.friction))
+                                    observer=fl.LuGreObserver(nominal=nominal.friction,
+                                                              eta=(10.0, 0.1, 10.0)))
     assert cfg.reference == fl.sine(0.1, 0.2)
     assert cfg.disturbance == fl.paper_disturbance(0.002)
     assert cfg.sensor == fl.SensorParams()
@@ -64,7 +65,7 @@ def test_plant_overrides_then_scale_factors():
 def test_nominal_preset_fixes_the_controllers_model_but_explicit_J_wins():
     plant = {"scale": {"J": 1.2}}
     exact = from_dict({"controller": {"type": "smc_ob"}, "plant": plant}).controller
-    assert exact.J is None and exact.observer == fl.LuGreObserver()   # filled from the plant
+    assert exact.J is None and exact.observer == fl.LuGreObserver(eta=(10.0, 0.1, 10.0))
     c = from_dict({"controller": {"type": "smc_ob", "nominal": "table1_printed"},
                    "plant": plant}).controller
     assert c.J == fl.TABLE1_PRINTED.J and c.observer.nominal == fl.TABLE1_PRINTED.friction
@@ -76,7 +77,8 @@ def test_nominal_preset_fixes_the_controllers_model_but_explicit_J_wins():
 @pytest.mark.parametrize("table, expected", [
     ({"type": "smc", "k1": 30, "K_sw": 0.01}, fl.SMC(k1=30.0, K_sw=0.01)),
     ({"type": "smc_ob", "observer": {"k": 5.0, "rate": "instantaneous", "z_max": 0.1}},
-     fl.SMC_OB(fl.LuGreObserver(k=5.0, rate="instantaneous", z_max=0.1))),
+     fl.SMC(observer=fl.LuGreObserver(k=5.0, rate="instantaneous", z_max=0.1,
+                                     eta=(10.0, 0.1, 10.0)))),
     ({"type": "pid", "kp": 2, "ki": 1, "u_max": 1.0}, fl.PID(kp=2.0, ki=1.0, u_max=1.0)),
     ({"type": "pid", "observer": {"k": 10}}, fl.PID(observer=fl.LuGreObserver(k=10.0))),
     ({"type": "open_loop", "amplitude": 0.02, "frequency": 0.5, "sampled": False},
@@ -123,7 +125,7 @@ def _with(section, table):
     (_with("controller", {"type": "smc", "observer": {}}),
      r"^\[controller\] unknown key 'observer'"),
     (_with("controller", {"type": "smc_ob", "observer": {"gain": 1}}),
-     r"^\[controller.observer\] unknown key 'gain'; allowed: k, rate, rate_includes_injection"),
+     r"^\[controller.observer\] unknown key 'gain'; allowed: eta, k, law"),
     (_with("controller", {"type": "open_loop", "kp": 1}), r"^\[controller\] unknown key 'kp'"),
     (_with("plant", {"scale": {"kind": 2}}), r"^\[plant.scale\] unknown key 'kind'; allowed: Fc,"),
     (_with("sensor", {"bits": 12}), r"^\[sensor\] unknown key 'bits'"),
@@ -132,7 +134,7 @@ def _with(section, table):
      r"^\[reference\] unknown key 't0'; allowed: amplitude, frequency, type$"),
     ({}, r"^missing section \[controller\]"),
     ({"controller": {}},
-     r"^\[controller\] missing key 'type' \(one of: open_loop, pid, smc, smc_ob\)"),
+     r"^\[controller\] missing key 'type' \(one of: open_loop, pid, smc, smc_ob, smc_rfns\)"),
     (_with("reference", {"amplitude": 1}), r"^\[reference\] missing key 'type'"),
     # types name the field
     ({**SMC, "plant": 3}, r"^\[plant\] must be a table, not int 3$"),
@@ -241,3 +243,28 @@ def test_without_tomllib_or_tomli_the_error_says_what_to_install(monkeypatch):
     monkeypatch.setitem(sys.modules, "tomli", None)
     with pytest.raises(ModuleNotFoundError, match="pip install tomli"):
         config.load("unused.toml")
+
+
+def test_smc_rfns_type_builds_observer_network_and_bound():
+    cfg = from_dict({"controller": {
+        "type": "smc_rfns", "observer": {"law": "psv"},
+        "rfnn": {"rules": "diag", "inputs": ["s", "s_dot"], "eta_w": 0.2},
+        "bound": {"law": "printed", "E_max": 0.01}}})
+    c = cfg.controller
+    assert c.observer == fl.LuGreObserver(law="psv", eta=(10.0, 0.1, 10.0), k=3.0)
+    assert c.rfnn == fl.RFNN(rules="diag", inputs=("s", "s_dot"), eta_w=0.2)
+    assert c.bound == fl.AdaptiveBound(law="printed", E_max=0.01)
+    assert fl.simulate(**{**cfg.simulate_kwargs(), "duration": 0.2}).n_samples == 50
+
+
+@pytest.mark.parametrize("table, message", [
+    ({"type": "smc_rfns", "rfnn": {"inputs": ["theta", "omega"]}},
+     r"^\[controller.rfnn\] inputs = \['theta', 'omega'\]: choose one of"),
+    ({"type": "smc_rfns", "rfnn": {"rules": "all"}}, r"^\[controller.rfnn\] RFNN.rules = 'all'"),
+    ({"type": "smc_rfns", "bound": {"lag": 1}}, r"^\[controller.bound\] unknown key 'lag'"),
+    ({"type": "smc_ob", "rfnn": {}}, r"^\[controller\] unknown key 'rfnn'"),
+    ({"type": "smc_ob", "observer": {"law": "best"}}, r"LuGreObserver.law = 'best'"),
+])
+def test_smc_rfns_errors_name_the_field(table, message):
+    with pytest.raises(ValueError, match=message):
+        from_dict({"controller": table})

@@ -34,6 +34,7 @@ import dataclasses
 import math
 from typing import NamedTuple
 
+from ._validate import real, require
 from .observers import LuGreObserver
 from .params import LuGreParams, PlantParams
 from .rfnn import RFNN
@@ -54,8 +55,18 @@ class Measurement(NamedTuple):
 
 
 def _check(owner, name, value, rule, ok):
-    if not ok:
-        raise ValueError(f"{owner}.{name} = {value!r}: {rule}")
+    require(ok, owner, name, rule, value)
+
+
+def _gains(obj, owner: str, rules: dict) -> None:
+    """Convert numeric fields to float and check ``rules[name] = (test, rule text)``."""
+    for name, (test, rule) in rules.items():
+        value = getattr(obj, name)
+        if value is None and name == "J":        # None: the simulated plant's inertia
+            continue
+        number = real(owner, name, value, allow_inf=name == "u_max")
+        require(test(number), owner, name, rule, value)
+        object.__setattr__(obj, name, number)
 
 
 def _clip(x: float, limit: float) -> float:
@@ -134,11 +145,9 @@ class PID:
     observer: LuGreObserver | None = None
 
     def __post_init__(self):
-        for name in ("kp", "ki", "kd"):
-            v = getattr(self, name)
-            _check("PID", name, v, "must be a finite number >= 0",
-                   isinstance(v, (int, float)) and math.isfinite(v) and v >= 0)
-        _check("PID", "u_max", self.u_max, "must be > 0", self.u_max > 0)
+        nonneg = (lambda v: v >= 0, "must be >= 0")
+        _gains(self, "PID", {"kp": nonneg, "ki": nonneg, "kd": nonneg,
+                             "u_max": (lambda v: v > 0, "must be > 0")})
         _check("PID", "observer", self.observer, "must be a fixed LuGreObserver (all eta = 0) or "
                "None: the adaptation laws need the sliding variable s of an SMC",
                self.observer is None or (isinstance(self.observer, LuGreObserver)
@@ -246,15 +255,12 @@ class SMC:
     bound: AdaptiveBound | None = None
 
     def __post_init__(self):
-        _check("SMC", "J", self.J, "must be > 0 (or None for the plant's)",
-               self.J is None or (math.isfinite(self.J) and self.J > 0))
-        _check("SMC", "k1", self.k1, "must be finite and > 0", math.isfinite(self.k1) and self.k1 > 0)
-        _check("SMC", "alpha", self.alpha, "must be finite and >= 0",
-               math.isfinite(self.alpha) and self.alpha >= 0)
-        _check("SMC", "K_sw", self.K_sw, "must be finite and >= 0",
-               math.isfinite(self.K_sw) and self.K_sw >= 0)
-        _check("SMC", "phi", self.phi, "boundary layer must be > 0", self.phi > 0)
-        _check("SMC", "u_max", self.u_max, "must be > 0", self.u_max > 0)
+        positive = (lambda v: v > 0, "must be > 0")
+        nonneg = (lambda v: v >= 0, "must be >= 0")
+        _gains(self, "SMC", {"J": (lambda v: v > 0, "must be > 0 (or None for the plant's)"),
+                             "k1": positive, "alpha": nonneg, "K_sw": nonneg,
+                             "phi": (lambda v: v > 0, "boundary layer must be > 0"),
+                             "u_max": positive})
         for name, cls in (("observer", LuGreObserver), ("rfnn", RFNN), ("bound", AdaptiveBound)):
             value = getattr(self, name)
             _check("SMC", name, value, f"must be a {cls.__name__} or None",

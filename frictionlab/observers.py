@@ -36,6 +36,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from ._validate import real
 from .friction import phi1, stribeck_level
 from .params import LuGreParams
 
@@ -48,7 +49,7 @@ def _clip(x, lo, hi):
 
 def _box(owner, name, box):
     try:
-        lo, hi = (float(b) for b in box)
+        lo, hi = (real(owner, name, b, allow_inf=True) for b in box)
     except (TypeError, ValueError):
         raise ValueError(f"{owner}.{name} = {box!r}: must be a pair (low, high)") from None
     if not (0 <= lo <= hi) or math.isnan(hi):
@@ -107,16 +108,16 @@ class LuGreObserver:
         if self.law not in ("paper", "psv"):
             raise ValueError(f"{owner}.law = {self.law!r}: must be 'paper' or 'psv'")
         try:
-            eta = tuple(float(e) for e in self.eta)
+            eta = tuple(real(owner, "eta", e) for e in self.eta)
         except (TypeError, ValueError):
-            raise ValueError(f"{owner}.eta = {self.eta!r}: must be three numbers") from None
-        if len(eta) != 3 or not all(math.isfinite(e) and e >= 0 for e in eta):
+            raise ValueError(f"{owner}.eta = {self.eta!r}: must be three finite gains >= 0") from None
+        if len(eta) != 3 or not all(e >= 0 for e in eta):
             raise ValueError(f"{owner}.eta = {self.eta!r}: must be three finite gains >= 0")
         object.__setattr__(self, "eta", eta)
-        if not (math.isfinite(self.sigma_mu) and self.sigma_mu >= 0):
+        object.__setattr__(self, "sigma_mu", real(owner, "sigma_mu", self.sigma_mu))
+        if self.sigma_mu < 0:
             raise ValueError(f"{owner}.sigma_mu = {self.sigma_mu!r}: must be finite and >= 0")
-        if not math.isfinite(self.k):
-            raise ValueError(f"{owner}.k = {self.k!r}: must be finite")
+        object.__setattr__(self, "k", real(owner, "k", self.k))
         for name in ("mu0_box", "mu1_box", "mu2_box"):
             object.__setattr__(self, name, _box(owner, name, getattr(self, name)))
         if self.mu0_box[0] <= 0 and self.adaptive:
@@ -124,8 +125,10 @@ class LuGreObserver:
                              "(projection away from 0 keeps ẑ bounded, spec §d.6)")
         if self.rate not in ("interval", "instantaneous"):
             raise ValueError(f"{owner}.rate = {self.rate!r}: must be 'interval' or 'instantaneous'")
-        if self.z_max is not None and not self.z_max > 0:
-            raise ValueError(f"{owner}.z_max = {self.z_max!r}: must be > 0")
+        if self.z_max is not None:
+            object.__setattr__(self, "z_max", real(owner, "z_max", self.z_max))
+            if not self.z_max > 0:
+                raise ValueError(f"{owner}.z_max = {self.z_max!r}: must be > 0")
 
     @property
     def adaptive(self) -> bool:

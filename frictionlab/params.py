@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from ._validate import integer, real as _finite, require as _require
 
 __all__ = [
     "LuGreParams",
@@ -50,20 +51,6 @@ __all__ = [
     "PRESETS",
     "preset",
 ]
-
-
-def _require(ok: bool, owner: str, name: str, rule: str, value) -> None:
-    if not ok:
-        raise ValueError(f"{owner}.{name} = {value!r}: {rule}")
-
-
-def _finite(owner: str, name: str, value) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{owner}.{name} = {value!r}: must be a real number") from None
-    _require(math.isfinite(number), owner, name, "must be finite (not NaN or inf)", value)
-    return number
 
 
 class _Validated:
@@ -215,11 +202,11 @@ class ActuatorParams(_Validated):
         owner = "ActuatorParams"
         object.__setattr__(self, "gain", _finite(owner, "gain", self.gain))
         _require(self.gain > 0, owner, "gain", "must be > 0", self.gain)
-        _require(not math.isnan(float(self.v_max)) and float(self.v_max) > 0, owner, "v_max",
-                 "must be > 0", self.v_max)
-        object.__setattr__(self, "v_max", float(self.v_max))
-        _require(isinstance(self.dac_bits, int) and 0 <= self.dac_bits <= 32, owner,
-                 "dac_bits", "must be an integer in 0..32 (0 = no DAC)", self.dac_bits)
+        object.__setattr__(self, "v_max", _finite(owner, "v_max", self.v_max, allow_inf=True))
+        _require(self.v_max > 0, owner, "v_max", "must be > 0", self.v_max)
+        integer(owner, "dac_bits", self.dac_bits)
+        _require(0 <= self.dac_bits <= 32, owner, "dac_bits",
+                 "must be an integer in 0..32 (0 = no DAC)", self.dac_bits)
         _require(self.dac_bits == 0 or math.isfinite(self.v_max), owner, "v_max",
                  "a DAC needs a finite range", self.v_max)
 
@@ -272,16 +259,19 @@ class SensorParams(_Validated):
 
     def __post_init__(self):
         owner = "SensorParams"
-        _require(isinstance(self.counts_per_rev, int) and self.counts_per_rev >= 0, owner,
-                 "counts_per_rev", "must be an integer >= 0 (0 = no quantisation)",
-                 self.counts_per_rev)
+        integer(owner, "counts_per_rev", self.counts_per_rev)
+        _require(self.counts_per_rev >= 0, owner, "counts_per_rev",
+                 "must be an integer >= 0 (0 = no quantisation)", self.counts_per_rev)
         object.__setattr__(self, "phase_offset", _finite(owner, "phase_offset", self.phase_offset))
-        cutoff = float(self.velocity_cutoff_hz)
-        _require(not math.isnan(cutoff) and cutoff > 0, owner, "velocity_cutoff_hz",
-                 "must be > 0 (inf = no filter)", self.velocity_cutoff_hz)
+        cutoff = _finite(owner, "velocity_cutoff_hz", self.velocity_cutoff_hz, allow_inf=True)
+        _require(cutoff > 0, owner, "velocity_cutoff_hz", "must be > 0 (inf = no filter)",
+                 self.velocity_cutoff_hz)
         object.__setattr__(self, "velocity_cutoff_hz", cutoff)
         object.__setattr__(self, "noise_std", _finite(owner, "noise_std", self.noise_std))
         _require(self.noise_std >= 0, owner, "noise_std", "must be >= 0", self.noise_std)
+        if self.seed is not None:
+            integer(owner, "seed", self.seed)
+            _require(self.seed >= 0, owner, "seed", "must be an integer >= 0 or None", self.seed)
 
     @property
     def resolution(self) -> float:

@@ -129,7 +129,12 @@ class Result:
         return plot_result(self, channels=channels, axes=ax)
 
     def to_timeresponse(self):
-        """Convert to python-control's ``TimeResponseData`` (needs ``control``)."""
+        """Convert to python-control's ``TimeResponseData`` (needs ``control``).
+
+        Outputs are the true and the measured position, states (θ, ω, z), and the
+        input is the applied torque ``u_applied`` at the samples (any load τ_d(t)
+        or continuous drive is not included; see ``meta``).
+        """
         import control
         import numpy as np
 
@@ -139,7 +144,7 @@ class Result:
             a["t"][:n], np.vstack([a["theta"][:n], a["theta_m"]]),
             np.vstack([a["theta"][:n], a["omega"][:n], a["z"][:n]]), a["u_applied"],
             output_labels=["theta", "theta_m"], state_labels=["theta", "omega", "z"],
-            input_labels=["u"], title="frictionlab simulation")
+            input_labels=["u_applied"], title="frictionlab simulation")
 
     def __repr__(self):
         names = ", ".join(self.channel_names) or "none"

@@ -36,6 +36,8 @@ import dataclasses
 import math
 import warnings
 
+from ._validate import real
+
 __all__ = ["RFNN", "RFNNState", "INPUTS"]
 
 #: Selectable input pairs and what they mean (spec §c.4 step 12).
@@ -103,15 +105,18 @@ class RFNN:
             raise ValueError(f"{owner}.inputs = {self.inputs!r}: choose one of "
                              f"{[list(k) for k in INPUTS]}")
         if self.input_scale is not None:
-            scale = tuple(float(v) for v in self.input_scale)
-            if len(scale) != 2 or not all(math.isfinite(v) and v > 0 for v in scale):
+            scale = tuple(real(owner, "input_scale", v) for v in self.input_scale)
+            if len(scale) != 2 or not all(v > 0 for v in scale):
                 raise ValueError(f"{owner}.input_scale = {self.input_scale!r}: two numbers > 0")
             object.__setattr__(self, "input_scale", scale)
-        means = tuple(float(m) for m in self.means)
-        if not 1 <= len(means) <= _MAX_MF or not all(math.isfinite(m) for m in means):
+        means = tuple(real(owner, "means", m) for m in self.means)
+        if not 1 <= len(means) <= _MAX_MF:
             raise ValueError(f"{owner}.means = {self.means!r}: 1 to {_MAX_MF} finite numbers")
         object.__setattr__(self, "means", means)
-        if not (math.isfinite(self.width) and self.width > 0):
+        for name in ("width", "recurrent", "sigma_w", "W_max", "learn_means", "learn_widths",
+                     "learn_recurrent") + (("eta_w",) if self.eta_w is not None else ()):
+            object.__setattr__(self, name, real(owner, name, getattr(self, name)))
+        if not self.width > 0:
             raise ValueError(f"{owner}.width = {self.width!r}: must be > 0")
         if not abs(self.recurrent) < 1:
             raise ValueError(f"{owner}.recurrent = {self.recurrent!r}: |r| must be < 1 (stable node)")
@@ -123,11 +128,11 @@ class RFNN:
             warnings.warn("RFNN(form='product') is the paper's (27) as printed: with O(0) = 0 the "
                           "recurrent node stays 0 forever and the network is degenerate "
                           "(spec erratum 18)", UserWarning, stacklevel=3)
-        if self.eta_w is not None and not (math.isfinite(self.eta_w) and self.eta_w >= 0):
+        if self.eta_w is not None and not self.eta_w >= 0:
             raise ValueError(f"{owner}.eta_w = {self.eta_w!r}: must be finite and >= 0")
         for name in ("sigma_w", "W_max", "learn_means", "learn_widths", "learn_recurrent"):
             v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0) or (name == "W_max" and v == 0):
+            if not v >= 0 or (name == "W_max" and v == 0):
                 raise ValueError(f"{owner}.{name} = {v!r}: must be finite and "
                                  f"{'> 0' if name == 'W_max' else '>= 0'}")
 

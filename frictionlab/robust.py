@@ -14,7 +14,7 @@ it) Ê climbs to its cap and the control increments grow. The compiled mirror is
 from __future__ import annotations
 
 import dataclasses
-import math
+from ._validate import real
 
 __all__ = ["AdaptiveBound", "BoundState"]
 
@@ -49,9 +49,10 @@ class AdaptiveBound:
 
     def __post_init__(self):
         for name in ("E0", "eta", "dead_zone", "sigma", "E_max"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+            v = real("AdaptiveBound", name, getattr(self, name))
+            if v < 0:
                 raise ValueError(f"AdaptiveBound.{name} = {v!r}: must be finite and >= 0")
+            object.__setattr__(self, name, v)
         if self.E0 > self.E_max:
             raise ValueError(f"AdaptiveBound.E0 = {self.E0!r}: must be <= E_max = {self.E_max!r}")
         if self.law not in ("deadzone", "printed"):

@@ -19,19 +19,10 @@ import bisect
 import dataclasses
 import math
 from typing import Callable, Sequence
+from ._validate import real as _num
 
 __all__ = ["Signal", "Reference", "sine", "step", "ramp", "from_callable", "PAPER_REFERENCE",
            "paper_disturbance"]
-
-
-def _num(owner: str, name: str, value) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{owner}.{name} = {value!r}: must be a real number") from None
-    if not math.isfinite(x):
-        raise ValueError(f"{owner}.{name} = {value!r}: must be finite")
-    return x
 
 
 @dataclasses.dataclass(frozen=True)

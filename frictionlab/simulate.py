@@ -38,15 +38,19 @@ __all__ = ["simulate"]
 _ZERO = Signal()
 
 
+def _is_number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
 def _check_settings(plant, duration, T, substeps, x0, reference, disturbance, sensor, actuator):
     if not isinstance(plant, PlantParams):
         raise ValueError(f"simulate: plant = {plant!r} must be a PlantParams (e.g. "
                          "frictionlab.TABLE1_CORRECTED)")
-    if not (isinstance(T, (int, float)) and math.isfinite(T) and T > 0):
+    if not (_is_number(T) and math.isfinite(T) and T > 0):
         raise ValueError(f"simulate: T = {T!r}: sample period must be > 0 s")
-    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
+    if not (_is_number(duration) and math.isfinite(duration) and duration > 0):
         raise ValueError(f"simulate: duration = {duration!r}: must be > 0 s")
-    if not (isinstance(substeps, int) and substeps >= 1):
+    if not (isinstance(substeps, int) and not isinstance(substeps, bool) and substeps >= 1):
         raise ValueError(f"simulate: substeps = {substeps!r}: must be an integer >= 1")
     if len(x0) != 3 or not all(math.isfinite(float(v)) for v in x0):
         raise ValueError(f"simulate: x0 = {x0!r}: must be three finite numbers (θ, ω, z)")

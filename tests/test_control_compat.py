@@ -131,6 +131,6 @@ def test_result_to_timeresponse_carries_the_arrays_and_labels():
     np.testing.assert_array_equal(resp.inputs, [r.u_applied])
     assert resp.output_labels == ["theta", "theta_m"]
     assert resp.state_labels == ["theta", "omega", "z"]
-    assert resp.input_labels == ["u"]
+    assert resp.input_labels == ["u_applied"]
     t, y = resp                                   # unpacks like python-control's own
     assert t.shape == (n,) and y.shape == (2, n)

@@ -93,3 +93,24 @@ def test_derived_quantities():
     s = P.SensorParams()
     assert s.resolution == pytest.approx(2 * math.pi / 8000)
     assert s.filter_pole(0.004) == pytest.approx(0.6049, abs=1e-4)   # spec §b.4
+
+
+@pytest.mark.parametrize("build, message", [
+    (lambda: P.ActuatorParams(dac_bits=True), "ActuatorParams.dac_bits = True: must be an integer"),
+    (lambda: P.SensorParams(seed=-1), "SensorParams.seed = -1: must be an integer >= 0"),
+    (lambda: P.SensorParams(seed=1.5), "SensorParams.seed = 1.5: must be an integer"),
+    (lambda: P.LuGreParams(**{**GOOD, "Fc": True}), "LuGreParams.Fc = True: must be a real number"),
+])
+def test_booleans_and_bad_seeds_are_refused(build, message):
+    with pytest.raises(ValueError, match=message):
+        build()
+
+
+def test_non_numbers_in_controller_settings_are_value_errors():
+    import frictionlab as fl
+
+    for build in (lambda: fl.SMC(u_max="x"), lambda: fl.PID(kd=None),
+                  lambda: fl.LuGreObserver(k="fast"), lambda: fl.RFNN(width="wide"),
+                  lambda: fl.AdaptiveBound(eta=[1])):
+        with pytest.raises(ValueError, match="must be a real number"):
+            build()

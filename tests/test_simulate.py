@@ -182,9 +182,9 @@ def test_bad_plant_and_controller_are_named():
         fl.simulate("table1", fl.SMC())
     with pytest.raises(ValueError, match="has no step"):
         fl.simulate(fl.TABLE1_CORRECTED, object())
-    with pytest.raises(ValueError, match=r"SMC.k1 = -1: must be finite and > 0"):
+    with pytest.raises(ValueError, match=r"SMC.k1 = -1: must be > 0"):
         fl.SMC(k1=-1)
-    with pytest.raises(ValueError, match=r"PID.kp = nan"):
+    with pytest.raises(ValueError, match=r"PID.kp = nan: must be finite"):
         fl.PID(kp=math.nan)
     with pytest.raises(ValueError, match="LuGreObserver.rate = 'euler'"):
         fl.LuGreObserver(rate="euler")

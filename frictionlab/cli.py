@@ -27,6 +27,7 @@ import math
 import os
 import pathlib
 import sys
+import time
 
 from . import __version__
 
@@ -243,9 +244,11 @@ def _reproduce(args) -> int:
             raise ValueError(f"reproduce {args.target} has no --quick mode")
         options["quick"] = True
     args.out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
     module.reproduce(args.out, **options)
+    elapsed = time.perf_counter() - start
     written = ", ".join(sorted(p.name for p in args.out.iterdir() if not p.name.startswith(".")))
-    print(f"reproduce {args.target}: wrote {args.out}: {written}")
+    print(f"reproduce {args.target}: wrote {args.out} in {elapsed:.1f} s: {written}")
     return 0
 
 

@@ -4,6 +4,7 @@ import inspect
 import json
 import math
 import subprocess
+import re
 import sys
 import types
 
@@ -237,7 +238,8 @@ def test_reproduce_runs_a_registered_target(tmp_path, capsys, monkeypatch):
     out = tmp_path / "new" / "dir"
     assert cli.main(["reproduce", "fake", "--out", str(out), "--no-progress"]) == 0
     assert calls == [(out, False)]
-    assert f"reproduce fake: wrote {out}: metrics.json" in capsys.readouterr().out
+    assert re.search(rf"reproduce fake: wrote {re.escape(str(out))} in \d+\.\d s: metrics.json",
+                     capsys.readouterr().out)
 
 
 def test_reproduce_refuses_a_bad_out_path_before_importing(tmp_path, capsys, monkeypatch):

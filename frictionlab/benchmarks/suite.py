@@ -268,6 +268,13 @@ def run(json_path=None, rounds: int | None = None, quick: bool = False,
     ratios = {f"{name}_over_kernel": ratio(name)
               for name in ("c", "python", "solve_ivp", "control", "python_spec")}
     ratios["c_over_kernel_paired"] = statistics.median(pair_ratios) if pair_ratios else None
+    # the same ratios from each implementation's fastest call: on a shared machine the
+    # minima are the least disturbed by other load (a cross-check, not the headline)
+    minima = {p.name: min(times[p.name]) * (wl.N / horizon[p.name])
+              for p in peers if times[p.name]}
+    ratios_min = {f"{name}_over_kernel": (minima[name] / minima["kernel"]
+                                          if name in minima and "kernel" in minima else None)
+                  for name in ("c", "python", "solve_ivp", "control", "python_spec")}
 
     # -- agreement with the Python twin (theta_k) and of u_k
     agreement, agreement_u = {}, {}
@@ -324,6 +331,8 @@ def run(json_path=None, rounds: int | None = None, quick: bool = False,
         "agreement_samples": agreement_samples,
         "import_and_run_s": import_and_run,
         "medians_s": medians,
+        "minima_s": minima,
+        "ratios_from_minima": ratios_min,
         "rounds": {"rounds": rounds, "kernel_and_c_calls_per_round": inner,
                    "timed_calls": {k: len(v) for k, v in times.items()}},
         "scaled": scaled,
@@ -382,7 +391,8 @@ def _print_table(r: dict) -> None:
     print(f"{'import+run':<14}{_fmt(t['value'], '.4g'):>11}{'':>10}{t['target']:>10}{met:>6}"
           "   (fresh interpreter, s)")
     if ratios.get("c_over_kernel_paired") is not None:
-        print(f"c_over_kernel from paired calls: {ratios['c_over_kernel_paired']:.3f}")
+        print(f"c_over_kernel from paired calls: {ratios['c_over_kernel_paired']:.3f}; "
+              f"from minima: {_fmt(r['ratios_from_minima'].get('c_over_kernel'), '.3f')}")
     kb = r["profile"]["kernel_breakdown"]
     if "median_s" in kb:
         m = kb["median_s"]

@@ -268,13 +268,13 @@ def run(json_path=None, rounds: int | None = None, quick: bool = False,
     ratios = {f"{name}_over_kernel": ratio(name)
               for name in ("c", "python", "solve_ivp", "control", "python_spec")}
     ratios["c_over_kernel_paired"] = statistics.median(pair_ratios) if pair_ratios else None
-    # the same ratios from each implementation's fastest call: on a shared machine the
-    # minima are the least disturbed by other load (a cross-check, not the headline)
+    # c_over_kernel from the fastest calls: on a shared machine the minima are the least
+    # disturbed by other load. A cross-check for the kernel/C pair only (same number of
+    # calls each); the slow peers have fewer calls, so their minima are not comparable.
     minima = {p.name: min(times[p.name]) * (wl.N / horizon[p.name])
               for p in peers if times[p.name]}
-    ratios_min = {f"{name}_over_kernel": (minima[name] / minima["kernel"]
-                                          if name in minima and "kernel" in minima else None)
-                  for name in ("c", "python", "solve_ivp", "control", "python_spec")}
+    ratios_min = {"c_over_kernel": (minima["c"] / minima["kernel"]
+                                    if "c" in minima and "kernel" in minima else None)}
 
     # -- agreement with the Python twin (theta_k) and of u_k
     agreement, agreement_u = {}, {}

@@ -156,14 +156,10 @@ def make_spec(params: dict | None = None, nominal: dict | None = None,
             zh = zh + omega * Ts
         return u, zh
 
-    class Spec:
-        pass
+    from types import SimpleNamespace
 
-    spec = Spec()
-    spec.rhs, spec.rhs_ivp, spec.rk4, spec.advance, spec.control = rhs, rhs_ivp, rk4, advance, control
-    spec.T, spec.M, spec.h = Ts, substeps, h
-    spec.params, spec.nominal, spec.gains = P, C, G
-    return spec
+    return SimpleNamespace(rhs=rhs, rhs_ivp=rhs_ivp, rk4=rk4, advance=advance, control=control,
+                           T=Ts, M=substeps, h=h, params=P, nominal=C, gains=G)
 
 
 def spec_loop(n: int = N, spec=None) -> tuple[list, list]:

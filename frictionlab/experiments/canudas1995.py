@@ -1,0 +1,935 @@
+"""The classic LuGre experiments E1–E8 of Canudas de Wit et al. (1995).
+
+C. Canudas de Wit, H. Olsson, K. J. Åström, P. Lischinsky, "A new model for
+control of systems with friction", IEEE Trans. Automatic Control 40(3):419–425,
+1995 (§IV–§V); contract: ``spec/lugre-experiments.md``. All experiments use the
+stiff parameter set :data:`frictionlab.params.CANUDAS1995` (unit mass, SI units:
+σ0 = 1e5 N/m, σ1 = √1e5 N·s/m, σ2 = 0.4 N·s/m, Fc = 1 N, Fs = 1.5 N,
+vs = 1 mm/s) and start from x = v = z = 0.
+
+What each experiment shows
+--------------------------
+E1 — Stribeck curve (:func:`e1_stribeck`)
+    The steady-state friction ``Fss(v) = S(v) + σ2 v`` for v > 0: from Fs at
+    rest down to Fc over a few vs, then the viscous rise. The dynamic model,
+    driven at each constant v until z has settled, lands exactly on the formula:
+    the curve is the model's set of equilibria.
+E2 — Step in velocity (:func:`e2_step_velocity`)
+    v jumps from 0 to 2 mm/s. Friction does not jump to its steady value: it
+    starts at ``F(0⁺) = (σ1 + σ2) v`` (z = 0, z' = v) and rises exponentially
+    with time constant ``S(v)/(σ0 v)`` (a few ms) to ``Fss(v)``.
+E3 — Frictional lag (:func:`e3_frictional_lag`)
+    v(t) = 1e-3 (cos ωt + 1.5) m/s. Friction is larger while the velocity
+    increases than while it decreases (hysteresis), and the loop widens with ω.
+E4 — Presliding displacement (:func:`e4_presliding`)
+    A force below the break-away level moves the mass only a few tens of µm,
+    spring-like through the bristles (with some creep); the force–displacement
+    curve is a hysteresis loop with non-local memory.
+E5 — Break-away force vs rate of force application (:func:`e5_breakaway`)
+    Under u = r·t the mass breaks away at a force that *decreases* as the rate
+    r grows: at a fast ramp the bristles have no time to reach the stiction
+    level. Two definitions are reported: (A) the first local maximum of the
+    friction force F(t), (B) the applied force when v first exceeds vs. They
+    agree at slow rates; from r ≈ 20 N/s on, v passes vs before F peaks and
+    the peak becomes a shallow bump.
+E6 — Stick-slip (:func:`e6_stick_slip`)
+    A mass pulled through a spring (k = 2 N/m) whose free end moves at
+    0.1 m/s sticks until the spring force reaches the break-away level, then
+    slips and sticks again: a periodic stick-slip motion.
+E7 — PID hunting (:func:`e7_pid_hunting`)
+    A PID position loop (integral action) on the mass with friction never
+    settles: the integral builds up while the mass sticks, it breaks away,
+    overshoots and sticks on the other side — a limit cycle around the set
+    point ("hunting").
+E8 — Observer-based friction compensation (:func:`e8_observer_compensation`)
+    The same PID plus the LuGre observer's estimate F̂ removes the limit
+    cycle: the position converges to the set point.
+
+Numerics
+--------
+The velocity-driven experiments E1–E3 need no mass: z is integrated along the
+prescribed v(t) with :func:`frictionlab.friction.z_exact_step` (the exact
+exponential with v frozen; frozen at the step midpoint, which makes the scheme
+second order). The force-driven and closed-loop experiments E4–E8 use
+:func:`frictionlab.simulate` at T = 1 ms with the default hybrid integrator (10
+sub-steps), an ideal sensor and an ideal actuator. Crossings and extrema are
+located between the samples on a dense output: z re-advanced from the last grid
+point (E1–E3), or the plant re-integrated from the last sample with the same
+held input and drive (:func:`frictionlab.plant.advance`, E4–E8).
+
+Every experiment returns an :class:`Experiment` (metrics + arrays) and has a
+figure function; :func:`run_all` gives the metrics of all eight and
+:func:`reproduce` writes them with the figures.
+
+Examples
+--------
+>>> from frictionlab.experiments import canudas1995 as c95
+>>> e2 = c95.e2_step_velocity()
+>>> round(e2.metrics["tau_s"] * 1e3, 3)   # ms: S(v)/(σ0 v)
+5.046
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import pathlib
+import time
+
+import numpy as np
+from scipy.optimize import brentq, minimize_scalar
+
+from ..controllers import PID, OpenLoop
+from ..friction import bristle_rate, lugre_force, steady_state_force, z_exact_step
+from ..observers import LuGreObserver
+from ..params import CANUDAS1995, ActuatorParams, PlantParams, SensorParams
+from ..plant import advance
+from ..plotting import new_figure
+from ..signals import Signal, step
+from ..simulate import simulate
+
+__all__ = [
+    "Experiment",
+    "e1_stribeck", "e2_step_velocity", "e3_frictional_lag", "e4_presliding",
+    "e5_breakaway", "e6_stick_slip", "e7_pid_hunting", "e8_observer_compensation",
+    "figure_e1", "figure_e2", "figure_e3", "figure_e4", "figure_e5", "figure_e6",
+    "figure_e7", "figure_e8",
+    "EXPERIMENTS", "run_all", "reproduce",
+]
+
+#: Sample period of every experiment, s (spec: "run at dt = 1 ms").
+DT = 1e-3
+#: Integrator sub-steps per sample (the package default).
+SUBSTEPS = 10
+
+#: E1 velocities, m/s (spec table).
+E1_VELOCITIES = (1e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2, 0.1)
+#: E3 angular frequencies of the velocity input, rad/s.
+E3_OMEGAS = (1.0, 10.0, 25.0)
+#: E4 force profile: breakpoints (s) and applied force (N).
+E4_TIMES = (0.0, 10.0, 15.0, 35.0, 40.0, 60.0, 65.0)
+E4_FORCES = (0.0, 1.425, 1.425, -1.425, -1.425, 1.425, 1.425)
+#: E5 rates of force application, N/s.
+E5_RATES = (1.0, 2.0, 5.0, 10.0, 15.0, 20.0, 30.0, 40.0)
+#: The E7/E8 PID gains: u = kp e + ki ∫e − kd v with e = 1 − x.
+PID_GAINS = {"kp": 3.0, "ki": 4.0, "kd": 6.0}
+
+_SENSOR = SensorParams(ideal=True)
+_ACTUATOR = ActuatorParams(gain=1.0, v_max=math.inf)
+_ZERO = Signal()
+
+
+@dataclasses.dataclass
+class Experiment:
+    """Outcome of one experiment.
+
+    Attributes
+    ----------
+    name : str
+        ``"E1"`` … ``"E8"``.
+    title : str
+        What the experiment is (used as the figure title).
+    metrics : dict
+        The experiment's entry in ``metrics.json``: SI units, plain floats,
+        lists of floats and bools.
+    data : dict
+        Arrays behind the figure (documented by each experiment function),
+        always including ``"z"``: the bristle state along the whole
+        integration (an array, or a list of arrays for several runs), m.
+    """
+
+    name: str
+    title: str
+    metrics: dict
+    data: dict
+
+    def figure(self):
+        """Draw this experiment's standard figure; returns the matplotlib Figure."""
+        return _FIGURES[self.name](self)
+
+
+# ---------------------------------------------------------------------------
+# Numerical helpers: grids with dense output, crossings, extrema
+# ---------------------------------------------------------------------------
+
+class _VelocityRun:
+    """z along a prescribed velocity v(t) by exact steps with v frozen at the midpoint.
+
+    The grid is ``t_j = j·h``; between grid points :meth:`z_at` advances z from
+    the grid point before t by one (shorter) exact step of the same scheme.
+    """
+
+    def __init__(self, velocity, duration: float, h: float, friction, z0: float = 0.0):
+        self.velocity, self.h, self.p = velocity, h, friction
+        n = int(math.ceil(duration / h - 1e-9))
+        zs = [z0]
+        z = z0
+        for j in range(n):
+            z = z_exact_step(z, velocity((j + 0.5) * h), h, friction)
+            zs.append(z)
+        self.n = n
+        self.t = h * np.arange(n + 1)
+        self.z = np.array(zs)
+
+    def z_at(self, t: float) -> float:
+        """z(t), m, from the grid point before t."""
+        j = min(max(int(t / self.h), 0), self.n - 1)
+        s = t - j * self.h
+        if s <= 0.0:
+            return float(self.z[j])
+        return z_exact_step(float(self.z[j]), self.velocity(j * self.h + 0.5 * s), s, self.p)
+
+    def force_at(self, t: float) -> float:
+        """Friction force F(t), N."""
+        return lugre_force(self.velocity(t), self.z_at(t), self.p)
+
+    def forces(self, j0: int = 0, j1: int | None = None) -> np.ndarray:
+        """F on the grid points j0..j1 (inclusive), N."""
+        j1 = self.n if j1 is None else j1
+        t = self.t[j0: j1 + 1]
+        return np.fromiter((lugre_force(self.velocity(tj), zj, self.p)
+                            for tj, zj in zip(t, self.z[j0: j1 + 1])), float, len(t))
+
+
+class _Trajectory:
+    """A :func:`simulate` run with dense output between its samples.
+
+    :meth:`state` re-integrates the plant from the sample before t over the
+    remaining part of the sample, with the same held input u_k and the same
+    continuous drive, by the package's integrator (Python twin).
+    """
+
+    def __init__(self, result, plant: PlantParams, drive: Signal, substeps: int):
+        self.plant, self.drive, self.substeps = plant, drive, substeps
+        self.T = result.T
+        self.t = result.t
+        self.x = result.theta
+        self.v = result.omega
+        self.z = result.z
+        self.u = result.u_applied
+        self.n = result.n_samples
+
+    def state(self, t: float) -> tuple:
+        """(x, v, z) at time t."""
+        k = min(max(int(t / self.T), 0), self.n - 1)
+        s = t - k * self.T
+        x0 = (float(self.x[k]), float(self.v[k]), float(self.z[k]))
+        if s <= 0.0:
+            return x0
+        return advance(self.plant, x0, float(self.u[k]), k * self.T, s, self.substeps,
+                       self.drive)
+
+    def position(self, t: float) -> float:
+        """x(t), m."""
+        return self.state(t)[0]
+
+    def velocity(self, t: float) -> float:
+        """v(t), m/s."""
+        return self.state(t)[1]
+
+    def force_at(self, t: float) -> float:
+        """Friction force F(t), N."""
+        _, v, z = self.state(t)
+        return lugre_force(v, z, self.plant.friction)
+
+    def forces(self) -> np.ndarray:
+        """F at the samples, N (``lugre_force`` on the recorded v, z)."""
+        p = self.plant.friction
+        return np.fromiter((lugre_force(v, z, p) for v, z in zip(self.v, self.z)), float,
+                           len(self.v))
+
+
+def _root(f, a: float, b: float) -> float:
+    """Root of f in [a, b] (Brent); f(a) and f(b) must bracket it."""
+    fa, fb = f(a), f(b)
+    if fa == 0.0:
+        return a
+    if fb == 0.0:
+        return b
+    if fa * fb > 0.0:
+        raise RuntimeError(f"no sign change of the dense output on [{a!r}, {b!r}]")
+    return brentq(f, a, b, xtol=1e-13, rtol=4 * np.finfo(float).eps)
+
+
+def _upward_crossings(f, t: np.ndarray, y: np.ndarray, level: float,
+                      window: tuple = (-math.inf, math.inf)) -> list:
+    """Times where y = f(t) crosses ``level`` upwards, inside ``window``.
+
+    The samples find the interval; Brent's method on the dense output f finds
+    the time inside it.
+    """
+    d = y - level
+    ks = np.nonzero((d[:-1] < 0.0) & (d[1:] >= 0.0))[0]
+    times = [_root(lambda s: f(s) - level, t[k], t[k + 1]) for k in ks]
+    return [tc for tc in times if window[0] <= tc <= window[1]]
+
+
+def _downward_zero(f, t: np.ndarray, y: np.ndarray, k0: int) -> float:
+    """First time after sample k0 where y = f(t) goes from > 0 to ≤ 0."""
+    ks = np.nonzero((y[k0:-1] > 0.0) & (y[k0 + 1:] <= 0.0))[0]
+    if not ks.size:
+        raise RuntimeError("no downward zero crossing found")
+    k = k0 + int(ks[0])
+    return _root(f, t[k], t[k + 1])
+
+
+def _refine_extremum(f, t: np.ndarray, k: int, sign: float = 1.0,
+                     bounds: tuple = (-math.inf, math.inf)) -> tuple:
+    """Refine a sampled maximum (sign = +1) or minimum (−1) at sample k.
+
+    Maximises sign·f over ``[t_{k−1}, t_{k+1}] ∩ bounds`` on the dense output
+    (bounded Brent); returns (t*, f(t*)), never worse than the sample itself.
+    """
+    lo = max(t[max(k - 1, 0)], bounds[0])
+    hi = min(t[min(k + 1, len(t) - 1)], bounds[1])
+    best = (float(t[k]), f(float(t[k])))
+    if hi > lo:
+        opt = minimize_scalar(lambda s: -sign * f(s), bounds=(lo, hi), method="bounded",
+                              options={"xatol": 1e-10})
+        if -sign * opt.fun > sign * best[1]:
+            best = (float(opt.x), f(float(opt.x)))
+    return best
+
+
+def _window_extremum(f, t: np.ndarray, y: np.ndarray, window: tuple, sign: float) -> tuple:
+    """Maximum (sign = +1) or minimum (−1) of f over a time window: (t*, f(t*))."""
+    idx = np.nonzero((t >= window[0]) & (t <= window[1]))[0]
+    k = int(idx[np.argmax(sign * y[idx])])
+    return _refine_extremum(f, t, k, sign, bounds=window)
+
+
+def _first_local_max(y: np.ndarray, k0: int = 1, k1: int | None = None) -> int:
+    """Index of the first sample k in [k0, k1) with y[k−1] < y[k] ≥ y[k+1]."""
+    k1 = len(y) - 1 if k1 is None else k1
+    k0 = max(k0, 1)
+    ks = np.nonzero((y[k0 - 1:k1 - 1] < y[k0:k1]) & (y[k0:k1] >= y[k0 + 1:k1 + 1]))[0]
+    if not ks.size:
+        raise RuntimeError("no local maximum found")
+    return k0 + int(ks[0])
+
+
+def _last_local_max(y: np.ndarray, k_end: int) -> int:
+    """Index of the last sample k < k_end with y[k−1] < y[k] ≥ y[k+1]."""
+    ks = np.nonzero((y[:k_end - 1] < y[1:k_end]) & (y[1:k_end] >= y[2:k_end + 1]))[0]
+    if not ks.size:
+        raise RuntimeError("no local maximum found")
+    return 1 + int(ks[-1])
+
+
+def _simulate(plant: PlantParams, controller, duration: float, dt: float, substeps: int,
+              reference=None):
+    """``simulate`` with the experiments' ideal sensor and actuator."""
+    kwargs = {} if reference is None else {"reference": reference}
+    return simulate(plant, controller, duration=duration, T=dt, substeps=substeps,
+                    sensor=_SENSOR, actuator=_ACTUATOR, **kwargs)
+
+
+# ---------------------------------------------------------------------------
+# E1–E3: velocity-driven (no mass)
+# ---------------------------------------------------------------------------
+
+def e1_stribeck(plant: PlantParams = CANUDAS1995, velocities=E1_VELOCITIES, *,
+                dt: float = DT, substeps: int = SUBSTEPS, settle: float = 40.0) -> Experiment:
+    """E1: the Stribeck curve Fss(v), from the formula and from the settled dynamic model.
+
+    Parameters
+    ----------
+    plant : PlantParams
+        Only its friction is used.
+    velocities : sequence of float
+        Constant velocities v > 0, m/s.
+    dt, substeps : float, int
+        The exact z step is h = dt/substeps, s (exact for constant v, so h
+        only sets the output grid).
+    settle : float
+        Each dynamic run lasts ``settle`` bristle time constants 1/λ(v)
+        (40: the transient has decayed to e⁻⁴⁰ ≈ 4e-18 of its start).
+
+    Returns
+    -------
+    Experiment
+        metrics ``v`` (m/s), ``F`` = Fss(v) from the formula (N),
+        ``F_dynamic`` = F at the end of the dynamic run (N); data ``v_curve``,
+        ``F_curve`` (the formula on a log grid) and ``z`` (one array per run).
+    """
+    p = plant.friction
+    h = dt / substeps
+    F, F_dyn, zs = [], [], []
+    for v in map(float, velocities):
+        run = _VelocityRun(lambda t, v=v: v, settle / bristle_rate(v, p), h, p)
+        F.append(steady_state_force(v, p))
+        F_dyn.append(lugre_force(v, float(run.z[-1]), p))
+        zs.append(run.z)
+    v_curve = np.logspace(math.log10(min(velocities)) - 1, math.log10(max(velocities)), 300)
+    # float(): friction._sign cannot take numpy scalars (see the report)
+    F_curve = np.array([steady_state_force(float(v), p) for v in v_curve])
+    return Experiment("E1", "E1 — Stribeck curve (steady-state friction)",
+                      {"v": [float(v) for v in velocities], "F": [float(f) for f in F],
+                       "F_dynamic": [float(f) for f in F_dyn]},
+                      {"v_curve": v_curve, "F_curve": F_curve, "z": zs})
+
+
+def e2_step_velocity(plant: PlantParams = CANUDAS1995, velocity: float = 2e-3, *,
+                     duration: float = 0.2, dt: float = DT,
+                     substeps: int = SUBSTEPS) -> Experiment:
+    """E2: friction after a step of v from 0 to ``velocity`` at t = 0, z(0) = 0.
+
+    Parameters
+    ----------
+    plant : PlantParams
+        Only its friction is used.
+    velocity : float
+        Velocity after the step, m/s (spec: 2 mm/s).
+    duration : float
+        Length of the run, s; its end gives the settled value (0.2 s ≈ 40
+        time constants).
+    dt, substeps : float, int
+        The exact z step is h = dt/substeps, s (exact for constant v).
+
+    Returns
+    -------
+    Experiment
+        metrics ``F0`` = F(0⁺) (N), ``tau_s`` (s): the time at which F has
+        covered 1 − 1/e of its rise from F0 to ``F_final`` (the rise is an
+        exact exponential, so this is its time constant), ``F_final`` (N);
+        data ``t``, ``F``, ``z``.
+    """
+    p = plant.friction
+    run = _VelocityRun(lambda t: velocity, duration, dt / substeps, p)
+    F = run.forces()
+    F0 = lugre_force(velocity, 0.0, p)        # z(0⁺) = 0, z'(0⁺) = v
+    F_final = float(F[-1])
+    target = F0 + (1.0 - math.exp(-1.0)) * (F_final - F0)
+    tau = _upward_crossings(run.force_at, run.t, F, target)[0]
+    return Experiment("E2", "E2 — friction after a step in velocity (0 → 2 mm/s)",
+                      {"F0": float(F0), "tau_s": float(tau), "F_final": F_final},
+                      {"t": run.t, "F": F, "z": run.z})
+
+
+def e3_frictional_lag(plant: PlantParams = CANUDAS1995, omegas=E3_OMEGAS, *,
+                      amplitude: float = 1e-3, offset: float = 1.5e-3, v_gap: float = 1e-3,
+                      periods_discarded: int = 5, dt: float = DT,
+                      substeps: int = 20) -> Experiment:
+    """E3: frictional lag — the (v, F) hysteresis loop under v(t) = A cos ωt + offset.
+
+    Parameters
+    ----------
+    plant : PlantParams
+        Only its friction is used.
+    omegas : sequence of float
+        Angular frequencies of the velocity input, rad/s.
+    amplitude, offset : float
+        v(t) = offset + amplitude·cos ωt, m/s (spec: 1e-3 (cos ωt + 1.5)).
+    v_gap : float
+        Velocity at which the loop's width is read, m/s (spec: 1 mm/s).
+    periods_discarded : int
+        Periods integrated before the one that is reported (spec: ≥ 5).
+    dt, substeps : float, int
+        z step h = dt/substeps with v frozen at the step midpoint (second
+        order). The default 50 µs keeps the error of F below ~1e-8 N at ω = 25
+        (measured against a Radau reference in the tests).
+
+    Returns
+    -------
+    Experiment
+        metrics ``omega`` (rad/s), ``gap_at_1mm_s`` = F(v increasing) −
+        F(v decreasing) at v = v_gap (N), ``F_min``, ``F_max`` over the
+        reported period (N), lists over ω; data ``loops`` (one dict per ω with
+        ``v``, ``F`` over the reported period) and ``z`` (one array per ω).
+    """
+    p = plant.friction
+    c = (v_gap - offset) / amplitude
+    if not -1.0 < c < 1.0:
+        raise ValueError(f"e3_frictional_lag: v_gap = {v_gap!r} is not inside the velocity range")
+    phase = math.acos(c)     # ωt at which v = v_gap while v decreases (2π − phase: increases)
+    gaps, F_min, F_max, loops, zs = [], [], [], [], []
+    for w in omegas:
+        period = 2.0 * math.pi / w
+        t0 = periods_discarded * period
+
+        def v_of_t(t, w=w):
+            return offset + amplitude * math.cos(w * t)
+
+        run = _VelocityRun(v_of_t, t0 + period, dt / substeps, p)
+        j0 = int(math.ceil(t0 / run.h - 1e-9))
+        F = run.forces(j0)
+        t = run.t[j0:]
+        gaps.append(run.force_at(t0 + (2.0 * math.pi - phase) / w)
+                    - run.force_at(t0 + phase / w))
+        F_min.append(_refine_extremum(run.force_at, t, int(np.argmin(F)), -1.0)[1])
+        F_max.append(_refine_extremum(run.force_at, t, int(np.argmax(F)), 1.0)[1])
+        loops.append({"omega": w, "v": np.array([v_of_t(tj) for tj in t]), "F": F})
+        zs.append(run.z)
+    return Experiment("E3", "E3 — frictional lag: friction vs oscillating velocity",
+                      {"omega": [float(w) for w in omegas], "gap_at_1mm_s": [float(g) for g in gaps],
+                       "F_min": [float(f) for f in F_min], "F_max": [float(f) for f in F_max]},
+                      {"loops": loops, "z": zs})
+
+
+# ---------------------------------------------------------------------------
+# E4–E6: force-driven mass
+# ---------------------------------------------------------------------------
+
+def e4_presliding(plant: PlantParams = CANUDAS1995, *, times=E4_TIMES, forces=E4_FORCES,
+                  report_times=(10.0, 15.0, 35.0, 40.0, 60.0, 65.0), dt: float = DT,
+                  substeps: int = SUBSTEPS) -> Experiment:
+    """E4: presliding displacement under a piecewise-linear force below break-away.
+
+    Parameters
+    ----------
+    plant : PlantParams
+    times, forces : sequence of float
+        Breakpoints (s) and applied force (N) of the piecewise-linear drive
+        (spec: 0 → 1.425 N over 10 s, hold, → −1.425 N by 35 s, hold, → +1.425 N
+        by 60 s, hold to 65 s); the run lasts until the last breakpoint.
+    report_times : sequence of float
+        Times at which x is reported, s (multiples of dt: sample instants).
+    dt, substeps : float, int
+        Sample period (s) and integrator sub-steps.
+
+    Returns
+    -------
+    Experiment
+        metrics ``t`` (s), ``x`` at those times (m); data ``t``, ``u``, ``x``,
+        ``v``, ``z`` at the samples.
+    """
+    drive = Signal.piecewise_linear(times, forces)
+    r = _simulate(plant, OpenLoop(drive, sampled=False), times[-1], dt, substeps)
+    ks = [int(round(tr / dt)) for tr in report_times]
+    if any(abs(k * dt - tr) > 1e-9 for k, tr in zip(ks, report_times)):
+        raise ValueError(f"e4_presliding: report_times {report_times!r} must be multiples of dt")
+    u = np.array([drive(t) for t in r.t])
+    return Experiment("E4", "E4 — presliding displacement",
+                      {"t": [float(tr) for tr in report_times],
+                       "x": [float(r.theta[k]) for k in ks]},
+                      {"t": r.t, "u": u, "x": r.theta, "v": r.omega, "z": r.z})
+
+
+def e5_breakaway(plant: PlantParams = CANUDAS1995, rates=E5_RATES, *, dt: float = DT,
+                 substeps: int = SUBSTEPS) -> Experiment:
+    """E5: break-away force as a function of the rate r of the applied force u = r·t.
+
+    Each rate is simulated until the applied force reaches 1.5·Fs (plus 50 ms).
+
+    Parameters
+    ----------
+    plant : PlantParams
+    rates : sequence of float
+        Rates of force application r > 0, N/s.
+    dt, substeps : float, int
+        Sample period (s) and integrator sub-steps.
+
+    Returns
+    -------
+    Experiment
+        metrics ``rate`` (N/s); ``breakaway_A`` (N): definition A, the
+        friction force F at its first local maximum; ``breakaway_B`` (N):
+        definition B, the applied force r·t when v first exceeds vs. Data:
+        ``runs``, one dict per rate with ``t``, ``u``, ``F``, ``v``, ``t_A``,
+        ``t_B``; ``z`` (one array per rate).
+    """
+    p = plant.friction
+    A, B, runs, zs = [], [], [], []
+    for rate in rates:
+        drive = Signal(slope=rate)
+        duration = 1.5 * p.Fs / rate + 0.05
+        traj = _Trajectory(_simulate(plant, OpenLoop(drive, sampled=False), duration, dt,
+                                     substeps), plant, drive, substeps)
+        F = traj.forces()
+        # A: the first local maximum of F(t); at high rates a shallow bump after v > vs
+        t_A, F_A = _refine_extremum(traj.force_at, traj.t, _first_local_max(F))
+        # B: the applied force when v first exceeds vs
+        crossings = _upward_crossings(traj.velocity, traj.t, traj.v, p.vs)
+        if not crossings:
+            raise RuntimeError(f"e5_breakaway: v never exceeded vs at rate {rate!r} N/s")
+        t_B = crossings[0]
+        A.append(F_A)
+        B.append(rate * t_B)
+        runs.append({"rate": rate, "t": traj.t, "u": rate * traj.t, "F": F, "v": traj.v,
+                     "t_A": t_A, "t_B": t_B})
+        zs.append(traj.z)
+    return Experiment("E5", "E5 — break-away force vs rate of force application",
+                      {"rate": [float(r) for r in rates],
+                       "breakaway_A": [float(a) for a in A], "breakaway_B": [float(b) for b in B]},
+                      {"runs": runs, "z": zs})
+
+
+def e6_stick_slip(plant: PlantParams = CANUDAS1995, *, spring: float = 2.0,
+                  pull_velocity: float = 0.1, duration: float = 30.0,
+                  slip_velocity: float = 0.01, dt: float = DT,
+                  substeps: int = SUBSTEPS) -> Experiment:
+    """E6: stick-slip of a mass pulled through a spring whose free end moves at constant speed.
+
+    The spring force k(vp·t − x) is split into the plant's spring −k·x
+    (``PlantParams.spring``) and the drive k·vp·t (a continuous ramp).
+
+    Parameters
+    ----------
+    plant : PlantParams
+        Its ``spring`` is replaced by ``spring``.
+    spring : float
+        Spring stiffness k, N/m (spec: 2).
+    pull_velocity : float
+        Speed vp of the spring's free end, m/s (spec: 0.1).
+    duration : float
+        s (spec: 30).
+    slip_velocity : float
+        A slip starts when v crosses this level upwards, m/s (spec: 0.01).
+    dt, substeps : float, int
+        Sample period (s) and integrator sub-steps.
+
+    Returns
+    -------
+    Experiment
+        metrics ``slip_onsets`` (s); ``peak_friction`` (N): for each slip, the
+        last local maximum of F before its onset (the force at which the mass
+        broke away); ``peak_velocity`` (m/s): for each slip, the maximum of v
+        between its onset and the next one (or the end); ``x_final`` = x at
+        the end (m). Data ``t``, ``x``, ``v``, ``F``, ``z``, ``spring_end``.
+    """
+    P = plant.replace(spring=spring)
+    drive = Signal(slope=spring * pull_velocity)
+    traj = _Trajectory(_simulate(P, OpenLoop(drive, sampled=False), duration, dt, substeps),
+                       P, drive, substeps)
+    F = traj.forces()
+    onsets = _upward_crossings(traj.velocity, traj.t, traj.v, slip_velocity)
+    peak_F, peak_v = [], []
+    ends = onsets[1:] + [traj.t[-1]]
+    for t_on, t_end in zip(onsets, ends):
+        k_on = int(t_on / dt)
+        peak_F.append(_refine_extremum(traj.force_at, traj.t, _last_local_max(F, k_on))[1])
+        peak_v.append(_window_extremum(traj.velocity, traj.t, traj.v, (t_on, t_end), 1.0)[1])
+    return Experiment("E6", "E6 — stick-slip (spring k = 2 N/m pulled at 0.1 m/s)",
+                      {"slip_onsets": [float(t) for t in onsets],
+                       "peak_friction": [float(f) for f in peak_F],
+                       "peak_velocity": [float(v) for v in peak_v],
+                       "x_final": float(traj.x[-1])},
+                      {"t": traj.t, "x": traj.x, "v": traj.v, "F": F, "z": traj.z,
+                       "spring_end": pull_velocity * traj.t})
+
+
+# ---------------------------------------------------------------------------
+# E7–E8: closed loop
+# ---------------------------------------------------------------------------
+
+def e7_pid_hunting(plant: PlantParams = CANUDAS1995, *, kp: float = PID_GAINS["kp"],
+                   ki: float = PID_GAINS["ki"], kd: float = PID_GAINS["kd"],
+                   setpoint: float = 1.0, duration: float = 100.0,
+                   cycle_window=(50.0, 100.0), period_window=(30.0, 100.0),
+                   dt: float = DT, substeps: int = SUBSTEPS) -> Experiment:
+    """E7: hunting — the limit cycle of a PID position loop with friction.
+
+    ``u = kp (x_d − x) + ki ∫(x_d − x) − kd v`` sampled at dt (the package's
+    :class:`~frictionlab.controllers.PID`, ideal sensor, set point x_d).
+
+    Parameters
+    ----------
+    plant : PlantParams
+    kp, ki, kd : float
+        N/m, N/(m·s), N·s/m (spec: 3, 4, 6).
+    setpoint : float
+        x_d, m (a step at t = 0).
+    duration : float
+        s (spec: 100).
+    cycle_window : (float, float)
+        Where the limit cycle's min and max of x are taken, s.
+    period_window : (float, float)
+        Where the upward crossings of x = x_d give the period, s (the period
+        over [30, 100] s differs by ~0.3 % from the settled one: spec note).
+    dt, substeps : float, int
+        Sample period (s) and integrator sub-steps.
+
+    Returns
+    -------
+    Experiment
+        metrics ``overshoot`` = x − x_d at the first maximum of x after it
+        first exceeds x_d (m), ``t_overshoot`` (s), ``cycle_min``,
+        ``cycle_max`` (m), ``cycle_period`` = mean spacing of the upward
+        crossings (s). Data ``t``, ``x``, ``v``, ``u``, ``z``, ``crossings``.
+    """
+    traj = _Trajectory(_simulate(plant, PID(kp=kp, ki=ki, kd=kd), duration, dt, substeps,
+                                 step(setpoint)), plant, _ZERO, substeps)
+    k_up = int(np.argmax(traj.x > setpoint))
+    t_os = _downward_zero(traj.velocity, traj.t, traj.v, k_up)
+    cycle_min = _window_extremum(traj.position, traj.t, traj.x, cycle_window, -1.0)[1]
+    cycle_max = _window_extremum(traj.position, traj.t, traj.x, cycle_window, 1.0)[1]
+    ups = _upward_crossings(traj.position, traj.t, traj.x, setpoint, period_window)
+    if len(ups) < 2:
+        raise RuntimeError("e7_pid_hunting: fewer than two upward crossings — no limit cycle")
+    return Experiment("E7", "E7 — PID hunting (limit cycle caused by friction)",
+                      {"overshoot": float(traj.position(t_os) - setpoint),
+                       "t_overshoot": float(t_os), "cycle_min": float(cycle_min),
+                       "cycle_max": float(cycle_max),
+                       "cycle_period": float((ups[-1] - ups[0]) / (len(ups) - 1))},
+                      {"t": traj.t, "x": traj.x, "v": traj.v, "u": traj.u, "z": traj.z,
+                       "crossings": np.array(ups), "setpoint": setpoint})
+
+
+def e8_observer_compensation(plant: PlantParams = CANUDAS1995, *,
+                             kp: float = PID_GAINS["kp"], ki: float = PID_GAINS["ki"],
+                             kd: float = PID_GAINS["kd"], k: float = 10.0,
+                             setpoint: float = 1.0, duration: float = 100.0,
+                             error_window=(3.0, 5.0), settle_window=(20.0, 100.0),
+                             limit_cycle_tol: float = 1e-3, dt: float = DT,
+                             substeps: int = SUBSTEPS) -> Experiment:
+    """E8: E7's PID plus observer-based friction compensation.
+
+    ``u = PID + F̂``, ``F̂ = σ0 ẑ + σ1 ẑ' + σ2 v`` with
+    ``ẑ' = v − σ0|v|ẑ/S(v) + k·(x_d − x)`` (the injection enters ẑ' in F̂, as in
+    Canudas de Wit et al.): :class:`~frictionlab.observers.LuGreObserver`
+    with ``rate="instantaneous", rate_includes_injection=True``, the exact
+    nominal friction.
+
+    Parameters
+    ----------
+    plant : PlantParams
+    kp, ki, kd : float
+        PID gains (as E7).
+    k : float
+        Observer injection gain, 1/s (spec: 10).
+    setpoint : float
+        x_d, m.
+    duration : float
+        s (spec: 100).
+    error_window : (float, float)
+        Window of the reported max |x − x_d|, s (spec: 3–5 s).
+    settle_window : (float, float)
+        Window in which a remaining limit cycle is looked for, s.
+    limit_cycle_tol : float
+        A limit cycle remains if |x − x_d| > this anywhere in settle_window, m.
+    dt, substeps : float, int
+        Sample period (s) and integrator sub-steps.
+
+    Returns
+    -------
+    Experiment
+        metrics ``peak`` = max x (m), ``t_peak`` (s), ``max_error_3_5`` =
+        max |x − x_d| over error_window (m), ``limit_cycle`` (bool). Data
+        ``t``, ``x``, ``v``, ``u``, ``z``, ``zhat`` (observer state at the
+        samples, m).
+    """
+    observer = LuGreObserver(k=k, rate="instantaneous", rate_includes_injection=True)
+    r = _simulate(plant, PID(kp=kp, ki=ki, kd=kd, observer=observer), duration, dt,
+                  substeps, step(setpoint))
+    traj = _Trajectory(r, plant, _ZERO, substeps)
+    t_peak, peak = _window_extremum(traj.position, traj.t, traj.x, (0.0, duration), 1.0)
+    err = np.abs(traj.x - setpoint)
+    _, max_err = _window_extremum(lambda s: abs(traj.position(s) - setpoint), traj.t, err,
+                                  error_window, 1.0)
+    late = (traj.t >= settle_window[0]) & (traj.t <= settle_window[1])
+    return Experiment("E8", "E8 — PID with observer-based friction compensation",
+                      {"peak": float(peak), "t_peak": float(t_peak),
+                       "max_error_3_5": float(max_err),
+                       "limit_cycle": bool(np.any(err[late] > limit_cycle_tol))},
+                      {"t": traj.t, "x": traj.x, "v": traj.v, "u": traj.u, "z": traj.z,
+                       "zhat": r["zhat"], "setpoint": setpoint})
+
+
+# ---------------------------------------------------------------------------
+# Figures
+# ---------------------------------------------------------------------------
+
+def figure_e1(e: Experiment):
+    """E1: Stribeck curve (formula) with the settled dynamic model's points."""
+    fig, ax = new_figure(1, 1)
+    a = ax[0, 0]
+    a.semilogx(e.data["v_curve"], e.data["F_curve"], lw=1.5, label="Fss(v) = S(v) + σ2 v")
+    a.semilogx(e.metrics["v"], e.metrics["F_dynamic"], "o", mfc="none",
+               label="dynamic model, settled")
+    a.set_xlabel("velocity v [m/s]")
+    a.set_ylabel("friction force F [N]")
+    a.set_title(e.title)
+    a.legend(fontsize=8)
+    return fig
+
+
+def figure_e2(e: Experiment):
+    """E2: F(t) after the velocity step, with F(0⁺), the time constant and the settled value."""
+    fig, ax = new_figure(1, 1)
+    a = ax[0, 0]
+    m = e.metrics
+    show = e.data["t"] <= 8 * m["tau_s"]
+    a.plot(e.data["t"][show] * 1e3, e.data["F"][show], lw=1.5, label="F(t)")
+    a.axhline(m["F_final"], color="k", ls="--", lw=0.8, label="settled value")
+    a.axvline(m["tau_s"] * 1e3, color="C1", ls=":", lw=1, label="time constant")
+    a.plot([0.0], [m["F0"]], "o", color="C3", label="F(0⁺)")
+    a.set_xlabel("time t [ms]")
+    a.set_ylabel("friction force F [N]")
+    a.set_title(e.title)
+    a.legend(fontsize=8)
+    return fig
+
+
+def figure_e3(e: Experiment):
+    """E3: the (v, F) hysteresis loops for each ω."""
+    fig, ax = new_figure(1, 1)
+    a = ax[0, 0]
+    for loop in e.data["loops"]:
+        a.plot(loop["v"] * 1e3, loop["F"], lw=1.2, label=f"ω = {loop['omega']:g} rad/s")
+    a.set_xlabel("velocity v [mm/s]")
+    a.set_ylabel("friction force F [N]")
+    a.set_title(e.title)
+    a.legend(fontsize=8)
+    return fig
+
+
+def figure_e4(e: Experiment):
+    """E4: the force and displacement over time, and the force–displacement loop."""
+    fig, ax = new_figure(1, 2, figsize=(9.0, 3.4))
+    d = e.data
+    ax[0, 0].plot(d["t"], d["x"] * 1e6, lw=1.2, label="x")
+    ax[0, 0].set_xlabel("time t [s]")
+    ax[0, 0].set_ylabel("position x [µm]")
+    twin = ax[0, 0].twinx()
+    twin.plot(d["t"], d["u"], color="C1", lw=0.8)
+    twin.set_ylabel("applied force u [N]", color="C1")
+    ax[0, 1].plot(d["x"] * 1e6, d["u"], lw=1.2)
+    ax[0, 1].set_xlabel("position x [µm]")
+    ax[0, 1].set_ylabel("applied force u [N]")
+    fig.suptitle(e.title)
+    return fig
+
+
+def figure_e5(e: Experiment):
+    """E5: break-away force (definitions A and B) vs rate; F against the applied force."""
+    fig, ax = new_figure(1, 2, figsize=(9.0, 3.4))
+    m = e.metrics
+    ax[0, 0].plot(m["rate"], m["breakaway_A"], "o-", label="A: first local max of F")
+    ax[0, 0].plot(m["rate"], m["breakaway_B"], "s--", label="B: u when v first exceeds vs")
+    ax[0, 0].set_xlabel("rate of force application r [N/s]")
+    ax[0, 0].set_ylabel("break-away force [N]")
+    ax[0, 0].legend(fontsize=8)
+    for run in e.data["runs"]:
+        ax[0, 1].plot(run["u"], run["F"], lw=1, label=f"r = {run['rate']:g} N/s")
+    ax[0, 1].set_xlabel("applied force u = r·t [N]")
+    ax[0, 1].set_ylabel("friction force F [N]")
+    ax[0, 1].legend(fontsize=6, ncol=2)
+    fig.suptitle(e.title)
+    return fig
+
+
+def figure_e6(e: Experiment):
+    """E6: position (with the spring's end), velocity and friction over time."""
+    fig, ax = new_figure(3, 1, sharex=True)
+    d = e.data
+    ax[0, 0].plot(d["t"], d["x"], lw=1.2, label="mass x")
+    ax[0, 0].plot(d["t"], d["spring_end"], "k--", lw=0.8, label="spring end vp·t")
+    ax[0, 0].set_ylabel("position [m]")
+    ax[0, 0].legend(fontsize=8)
+    ax[1, 0].plot(d["t"], d["v"], lw=1)
+    for t_on in e.metrics["slip_onsets"]:
+        ax[1, 0].axvline(t_on, color="C3", ls=":", lw=0.8)
+    ax[1, 0].set_ylabel("velocity v [m/s]")
+    ax[2, 0].plot(d["t"], d["F"], lw=1)
+    ax[2, 0].set_ylabel("friction F [N]")
+    ax[2, 0].set_xlabel("time t [s]")
+    ax[0, 0].set_title(e.title)
+    return fig
+
+
+def figure_e7(e: Experiment):
+    """E7: position under PID control, with the limit cycle's band."""
+    fig, ax = new_figure(2, 1, sharex=True)
+    d, m = e.data, e.metrics
+    ax[0, 0].plot(d["t"], d["x"], lw=1)
+    ax[0, 0].axhline(d["setpoint"], color="k", ls="--", lw=0.8)
+    ax[0, 0].axhspan(m["cycle_min"], m["cycle_max"], color="C1", alpha=0.15,
+                     label="limit cycle (min–max)")
+    ax[0, 0].set_ylabel("position x [m]")
+    ax[0, 0].legend(fontsize=8)
+    ax[1, 0].plot(d["t"][:-1], d["u"], lw=0.8)
+    ax[1, 0].set_ylabel("control force u [N]")
+    ax[1, 0].set_xlabel("time t [s]")
+    ax[0, 0].set_title(e.title)
+    return fig
+
+
+def figure_e8(e: Experiment):
+    """E8: position, |error| (log scale) and true vs estimated bristle state."""
+    fig, ax = new_figure(3, 1, sharex=True)
+    d = e.data
+    t = d["t"]
+    ax[0, 0].plot(t, d["x"], lw=1)
+    ax[0, 0].axhline(d["setpoint"], color="k", ls="--", lw=0.8)
+    ax[0, 0].set_ylabel("position x [m]")
+    ax[1, 0].semilogy(t, np.maximum(np.abs(d["x"] - d["setpoint"]), 1e-16), lw=1)
+    ax[1, 0].set_ylabel("|x − x_d| [m]")
+    ax[2, 0].plot(t, d["z"] * 1e6, lw=1, label="z (plant)")
+    ax[2, 0].plot(t[:-1], d["zhat"] * 1e6, lw=1, ls="--", label="ẑ (observer)")
+    ax[2, 0].set_ylabel("bristle state [µm]")
+    ax[2, 0].set_xlabel("time t [s]")
+    ax[2, 0].legend(fontsize=8)
+    ax[0, 0].set_title(e.title)
+    for a in ax[:, 0]:
+        a.set_xlim(0.0, min(t[-1], 10.0))
+    return fig
+
+
+_FIGURES = {"E1": figure_e1, "E2": figure_e2, "E3": figure_e3, "E4": figure_e4,
+            "E5": figure_e5, "E6": figure_e6, "E7": figure_e7, "E8": figure_e8}
+
+#: The experiment functions by name, in order.
+EXPERIMENTS = {"E1": e1_stribeck, "E2": e2_step_velocity, "E3": e3_frictional_lag,
+               "E4": e4_presliding, "E5": e5_breakaway, "E6": e6_stick_slip,
+               "E7": e7_pid_hunting, "E8": e8_observer_compensation}
+
+
+def _run(progress: bool, on_result=None) -> dict:
+    metrics = {}
+    for name, func in EXPERIMENTS.items():
+        start = time.perf_counter()
+        e = func()
+        metrics[name] = e.metrics
+        if on_result is not None:
+            on_result(e)
+        if progress:
+            print(f"{name}: {e.title} ({time.perf_counter() - start:.2f} s)", flush=True)
+    return metrics
+
+
+def run_all(progress: bool = False) -> dict:
+    """Run E1–E8 with the spec's settings and return their metrics.
+
+    Parameters
+    ----------
+    progress : bool
+        Print one line per experiment as it finishes.
+
+    Returns
+    -------
+    dict
+        ``{"E1": {...}, …, "E8": {...}}``: the metrics of each
+        :class:`Experiment` (SI units; plain floats, lists and bools).
+    """
+    return _run(progress)
+
+
+def reproduce(out_dir, progress: bool = True) -> dict:
+    """Run E1–E8, write ``metrics.json`` and ``E1.png`` … ``E8.png`` to out_dir.
+
+    Parameters
+    ----------
+    out_dir : str or path-like
+        Created if missing.
+    progress : bool
+        Print one line per experiment as it finishes.
+
+    Returns
+    -------
+    dict
+        The metrics, as written to ``metrics.json`` (see :func:`run_all`).
+    """
+    import matplotlib.pyplot as plt
+
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+
+    def save(e: Experiment):
+        fig = e.figure()
+        fig.savefig(out / f"{e.name}.png", dpi=110)
+        plt.close(fig)
+
+    metrics = _run(progress, save)
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    return metrics

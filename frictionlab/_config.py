@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
-import platform
 import sys
-from importlib import metadata
 
 __all__ = ["show_config", "config"]
 
 
 def config() -> dict:
     """The backend and versions as a dict (what :func:`show_config` prints)."""
+    import platform
+    from importlib import metadata
+
     from . import __version__, _backend
 
     info = {"frictionlab": __version__,

@@ -35,7 +35,7 @@ import math
 from typing import NamedTuple
 
 from ._validate import real, require
-from .observers import LuGreObserver
+from .observers import LuGreObserver, lyapunov_function
 from .params import LuGreParams, PlantParams
 from .rfnn import RFNN
 from .robust import AdaptiveBound
@@ -285,6 +285,17 @@ class SMC:
 
     def stepper(self, T: float) -> "_SMCStepper":
         return _SMCStepper(self, T)
+
+    def diagnostics(self, result, plant: PlantParams) -> dict:
+        """Channels computed after a run from the truth: ``V``, the Lyapunov candidate.
+
+        Defined for an adaptive SMC_OB without RFNN or bound (their W* and E are
+        unknown); see :func:`frictionlab.observers.lyapunov_function`.
+        """
+        if self.observer is None or self.rfnn or self.bound or not self.observer.adaptive:
+            return {}
+        V = lyapunov_function(result, plant, self.observer, plant.J)
+        return {} if V is None else {"V": V}
 
 
 def SMC_OB(law: str = "paper", *, nominal: LuGreParams | None = None,

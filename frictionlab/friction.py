@@ -61,7 +61,7 @@ def viscous(v: float, sigma2: float) -> float:
 
 def stribeck_level(v: float, p: LuGreParams) -> float:
     """Stribeck level ``S(v) = Fc + (Fs − Fc) exp(−(v/vs)²)`` [N·m] (paper eq. (4): S = 1/g)."""
-    r = v / p.vs
+    r = v * (1.0 / p.vs)          # as the kernel: 1/vs once, then a product
     return p.Fc + (p.Fs - p.Fc) * math.exp(-r * r)
 
 

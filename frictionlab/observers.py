@@ -20,7 +20,7 @@ One observer covers the three uses of the package (spec §c.3, §d.4–d.5):
   the adapted gain θ̂0 is the *output* stiffness:
       τ̂_f = θ̂0 ẑ + μ̂1 ẑ'_m + μ̂2 ω,  θ̂0' = η0 ẑ s,  μ̂1' = η1 ẑ'_m s,  μ̂2' = η2 ω s.
   With V = ½Js² + θ0/(2kz) z̃² + Σ μ̃²/(2η) the cross terms cancel exactly
-  (see :func:`lyapunov_psv`).
+  (see :func:`lyapunov_function`).
 
 Per sample (spec §c.3 steps 5–11): with ω and err held over the period the
 observer is advanced *exactly*,
@@ -40,7 +40,7 @@ from ._validate import real
 from .friction import phi1, stribeck_level
 from .params import LuGreParams
 
-__all__ = ["LuGreObserver", "ObserverState", "lyapunov_psv"]
+__all__ = ["LuGreObserver", "ObserverState", "lyapunov_function"]
 
 
 def _clip(x, lo, hi):
@@ -215,37 +215,44 @@ class ObserverState:
         self.zhat = _clip(self.zhat_next, -zmax, zmax)
 
 
-def lyapunov_psv(result, plant, observer: LuGreObserver, J: float):
-    """The PSV Lyapunov function of spec §d.5 along a run, without W̃ and Ẽ terms.
+def lyapunov_function(result, plant, observer: LuGreObserver, J: float):
+    """The Lyapunov candidate of the observer's law set along a run (a simulation diagnostic).
 
-    ``V = ½ J s² + θ0/(2 kz) z̃² + θ̃0²/(2η0) + μ̃1²/(2η1) + μ̃2²/(2η2)`` with the
-    true θ0 = σ0, μ1 = σ1, μ2 = σ2 of ``plant`` and z̃ = z − ẑ. It is a
-    Lyapunov function only inside the model class (A1) (uniform friction
-    variation, ωs known, τ_d = 0) and the validity region |ω| < c f* τ_min.
+    * ``law="psv"`` (spec §d.5, without the W̃ and Ẽ terms):
+      ``V = ½ J s² + θ0/(2 kz) z̃² + θ̃0²/(2η0) + μ̃1²/(2η1) + μ̃2²/(2η2)``. It is a
+      Lyapunov function inside the model class (A1) (uniform friction variation,
+      ωs known, τ_d = 0) and the validity region |ω| < c f* τ_min.
+    * ``law="paper"``: the paper's (14) as printed,
+      ``V1 = ½ J s² + ½ z̃² + Σ μ̃i²/(2ηi)`` — dimensionally inconsistent
+      (erratum 8) and not decreasing in general (errata 13, 17): shown to see why.
+
+    Both use the true θ0 = σ0, μ1 = σ1, μ2 = σ2 of ``plant`` and z̃ = z − ẑ.
 
     Parameters
     ----------
     result : Result
-        A run of an ``SMC_OB(law="psv")`` (channels s, zhat, mu0_hat, ...).
+        A run of an adaptive ``SMC_OB`` (channels s, zhat, mu0_hat, mu1_hat, mu2_hat).
     plant : PlantParams
         The true plant.
     observer : LuGreObserver
-        The (bound) PSV observer of the run; all η must be > 0.
+        The (bound) observer of the run.
     J : float
         The true inertia, kg·m².
 
     Returns
     -------
-    numpy.ndarray
-        V at the sample instants, J (N·m·rad).
+    numpy.ndarray or None
+        V at the sample instants (J), or None when the candidate is not defined
+        (an η is 0, or the PSV has kz ≤ 0).
     """
-    if observer.law != "psv" or not all(e > 0 for e in observer.eta) or observer.k <= 0:
-        raise ValueError("lyapunov_psv: needs a PSV observer with k > 0 and all η > 0")
+    if not all(e > 0 for e in observer.eta) or (observer.law == "psv" and observer.k <= 0):
+        return None
     f = plant.friction
     s = result["s"]
     z_tilde = result.z[:-1] - result["zhat"]
     eta0, eta1, eta2 = observer.eta
-    return (0.5 * J * s * s + f.sigma0 / (2 * observer.k) * z_tilde ** 2
+    weight = f.sigma0 / observer.k if observer.law == "psv" else 1.0
+    return (0.5 * J * s * s + 0.5 * weight * z_tilde ** 2
             + (f.sigma0 - result["mu0_hat"]) ** 2 / (2 * eta0)
             + (f.sigma1 - result["mu1_hat"]) ** 2 / (2 * eta1)
             + (f.sigma2 - result["mu2_hat"]) ** 2 / (2 * eta2))

@@ -65,8 +65,10 @@ def omega_dot(P: PlantParams, theta: float, omega: float, z: float, w: float) ->
     """``ω' = (w − τ_f − k θ)/J`` with net input w = u + drive − τ_d [rad/s²]."""
     fr = P.friction
     zd = lugre_z_dot(omega, z, fr)
-    tau_f = fr.sigma0 * z + fr.sigma1 * zd + fr.sigma2 * omega
-    return (w - tau_f - P.spring * theta) / P.J
+    net = w - fr.sigma0 * z - fr.sigma2 * omega        # the order of the kernel's ω'
+    if P.spring != 0.0:
+        net = net - P.spring * theta
+    return (net - fr.sigma1 * zd) * (1.0 / P.J)
 
 
 def _rate_bound(P: PlantParams) -> float:

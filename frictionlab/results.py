@@ -24,7 +24,6 @@ attribute          shape   unit      meaning
 
 from __future__ import annotations
 
-import json
 import math
 
 __all__ = ["Result", "load"]
@@ -38,9 +37,17 @@ class Result:
     def __init__(self, T: float, states, samples, channels, channel_names, meta: dict):
         self.T = float(T)
         self.channel_names = tuple(channel_names)
-        self.meta = meta
+        self._meta = meta
         self._raw = (states, samples, channels)
         self._arrays = None
+        self._extra = {}
+
+    @property
+    def meta(self) -> dict:
+        """Run settings (parameters as dicts, reprs); built on first access."""
+        if callable(self._meta):
+            self._meta = self._meta()
+        return self._meta
 
     # -- arrays ---------------------------------------------------------------
     def _materialise(self):
@@ -51,11 +58,11 @@ class Result:
             s = np.frombuffer(states, dtype=float).reshape(-1, 3)
             n = s.shape[0] - 1
             m = np.frombuffer(samples, dtype=float)[: 6 * n].reshape(n, 6)
-            nch = len(self.channel_names)
+            nch = len(self.channel_names) - len(self._extra)
             c = np.frombuffer(channels, dtype=float)[: nch * n].reshape(n, nch)
             a = {"t": np.arange(n + 1) * self.T, "theta": s[:, 0], "omega": s[:, 1], "z": s[:, 2]}
             a.update({name: m[:, i] for i, name in enumerate(_SAMPLE_FIELDS)})
-            a["channels"] = {name: c[:, i] for i, name in enumerate(self.channel_names)}
+            a["channels"] = {name: c[:, i] for i, name in enumerate(self.channel_names[:nch])}
             self._arrays = a
         return self._arrays
 
@@ -75,6 +82,20 @@ class Result:
         if name in a and name != "channels":
             return a[name]
         raise KeyError(f"{name!r} is neither a field nor a channel ({self.channel_names})")
+
+    def add_channel(self, name: str, values) -> None:
+        """Attach a derived channel (N values), e.g. a Lyapunov function computed after the run."""
+        import numpy as np
+
+        values = np.asarray(values, dtype=float)
+        if values.shape != (self.n_samples,):
+            raise ValueError(f"add_channel: {name!r} has shape {values.shape}, expected "
+                             f"({self.n_samples},)")
+        if name in self.channel_names:
+            raise ValueError(f"add_channel: a channel {name!r} exists already")
+        self._materialise()["channels"][name] = values
+        self._extra[name] = values
+        self.channel_names += (name,)
 
     @property
     def n_samples(self) -> int:
@@ -154,9 +175,14 @@ class Result:
     # -- persistence ------------------------------------------------------------
     def save(self, path) -> None:
         """Write a ``.npz`` with the arrays and the parameters as JSON metadata."""
+        import json
+
         import numpy as np
 
-        states, samples, channels = (np.frombuffer(b, dtype=float) for b in self._raw)
+        states, samples = (np.frombuffer(b, dtype=float) for b in self._raw[:2])
+        ch = self._materialise()["channels"]
+        channels = (np.column_stack([ch[name] for name in self.channel_names]).ravel()
+                    if self.channel_names else np.zeros(0))
         np.savez_compressed(path, states=states, samples=samples, channels=channels,
                             T=self.T, channel_names=np.array(self.channel_names, dtype=str),
                             meta=json.dumps(self.meta, default=str))
@@ -164,6 +190,8 @@ class Result:
 
 def load(path) -> Result:
     """Read a Result written by :meth:`Result.save`."""
+    import json
+
     import numpy as np
 
     with np.load(path, allow_pickle=False) as f:

@@ -141,13 +141,17 @@ def simulate(plant: PlantParams, controller, reference: Reference = PAPER_REFERE
     drive = (controller.signal if isinstance(controller, OpenLoop) and not controller.sampled
              else _ZERO)
     noise = _noise(sensor, n)
-    meta = {"plant": plant.as_dict(), "sensor": sensor.as_dict(), "actuator": actuator.as_dict(),
-            "controller": repr(controller), "reference": repr(reference),
-            "disturbance": repr(disturbance), "T": T, "substeps": substeps,
-            "duration": n * T, "x0": list(map(float, x0)),
-            "backend": "kernel" if use_kernel else "python"}
-    states = array.array("d", bytes(8 * 3 * (n + 1)))
-    samples = array.array("d", bytes(8 * 6 * n))
+    backend_used = "kernel" if use_kernel else "python"
+
+    def meta():                     # built when first read (Result.meta)
+        return {"plant": plant.as_dict(), "sensor": sensor.as_dict(),
+                "actuator": actuator.as_dict(), "controller": repr(controller),
+                "reference": repr(reference), "disturbance": repr(disturbance), "T": T,
+                "substeps": substeps, "duration": n * T, "x0": list(map(float, x0)),
+                "backend": backend_used}
+
+    states = _zeros(3 * (n + 1))
+    samples = _zeros(6 * n)
 
     if use_kernel:
         kernel = _backend.kernel_for(controller, T) if builtin else None
@@ -155,7 +159,7 @@ def simulate(plant: PlantParams, controller, reference: Reference = PAPER_REFERE
             py_ctrl = controller.stepper(T) if builtin else controller
             kernel = _backend.engine.PythonControllerKernel(py_ctrl, Measurement)
         kernel.reset()
-        channels = array.array("d", bytes(8 * len(kernel.channel_names) * n))
+        channels = _zeros(len(kernel.channel_names) * n)
         loop = _backend.engine.Loop(
             (plant.J, plant.spring, _friction_tuple(plant)),
             (sensor.ideal, sensor.resolution, sensor.phase_offset, sensor.filter_pole(T)),
@@ -169,11 +173,23 @@ def simulate(plant: PlantParams, controller, reference: Reference = PAPER_REFERE
     else:
         stepper = controller.stepper(T) if builtin else controller
         names = tuple(getattr(stepper, "channel_names", ()))
-        channels = array.array("d", bytes(8 * len(names) * n))
+        channels = _zeros(len(names) * n)
         _run_python(plant, stepper, Sensor(sensor, T), Actuator(actuator), reference, drive,
                     disturbance, T, substeps, n, x0, noise, states, samples, channels,
                     progress)
-    return Result(T, states, samples, channels, names, meta)
+    result = Result(T, states, samples, channels, names, meta)
+    if builtin and hasattr(controller, "diagnostics"):
+        for name, values in controller.diagnostics(result, plant).items():
+            result.add_channel(name, values)
+    return result
+
+
+_ZERO_D = array.array("d", [0.0])
+
+
+def _zeros(size: int) -> array.array:
+    """A zeroed double buffer in one allocation."""
+    return _ZERO_D * size
 
 
 def _friction_tuple(plant: PlantParams) -> tuple:

@@ -9,7 +9,6 @@ import pytest
 import frictionlab as fl
 from frictionlab.controllers import Measurement
 from frictionlab.experiments import paper
-from frictionlab.observers import lyapunov_psv
 from frictionlab._backend import HAVE_EXTENSION, kernel_for
 
 needs_kernel = pytest.mark.skipif(not HAVE_EXTENSION, reason="compiled kernels not built")
@@ -80,15 +79,28 @@ def test_psv_lyapunov_function_does_not_increase():
     plant = fl.TABLE1_CORRECTED
     rises = {}
     for T in (0.004, 0.002, 0.001):
-        ctrl = fl.SMC_OB("psv").bind(plant, fl.PAPER_REFERENCE)
-        r = fl.simulate(plant, ctrl, duration=20.0, T=T, sensor=IDEAL)
+        r = fl.simulate(plant, fl.SMC_OB("psv"), duration=20.0, T=T, sensor=IDEAL)
         assert np.max(np.abs(r.omega)) < 0.5
-        V = lyapunov_psv(r, plant, ctrl.observer, plant.J)
+        V = r["V"]
         dV = np.diff(V)
         rises[T] = np.sum(dV[dV > 0]) / V[0]
         assert V[-1] < 0.01 * V[0]
     assert rises[0.004] < 0.02
     assert rises[0.002] < rises[0.004] / 3 and rises[0.001] < rises[0.002] / 3
+
+
+def test_lyapunov_channel_is_the_formula_and_only_where_it_exists(tmp_path):
+    plant = fl.TABLE1_CORRECTED.with_friction(Fc=1.2)
+    r = fl.simulate(plant, fl.SMC_OB("paper"), duration=2.0)
+    f = plant.friction
+    z_tilde = r.z[:-1] - r["zhat"]
+    V1 = (0.5 * plant.J * r["s"] ** 2 + 0.5 * z_tilde ** 2 + (f.sigma0 - r["mu0_hat"]) ** 2 / 20
+          + (f.sigma1 - r["mu1_hat"]) ** 2 / 0.2 + (f.sigma2 - r["mu2_hat"]) ** 2 / 20)
+    np.testing.assert_allclose(r["V"], V1, rtol=1e-12)       # the paper's (14), η = (10, .1, 10)
+    r.save(tmp_path / "run.npz")
+    np.testing.assert_array_equal(fl.load(tmp_path / "run.npz")["V"], r["V"])
+    for ctrl in (fl.SMC(), fl.SMC_OB(eta=(0, 0, 0)), fl.SMC_RFNS("psv")):
+        assert "V" not in fl.simulate(plant, ctrl, duration=0.2).channel_names
 
 
 def test_psv_converges_where_the_paper_laws_stall():

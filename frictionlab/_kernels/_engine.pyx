@@ -35,6 +35,7 @@ cdef enum:
 cdef LuGre _lugre(tuple p):
     cdef LuGre f
     f.sigma0, f.sigma1, f.sigma2, f.Fc, f.Fs, f.vs = p
+    f.inv_vs = 1.0 / f.vs
     return f
 
 
@@ -379,6 +380,7 @@ cdef class Loop:
                  tuple drive, tuple load, ControllerKernel ctrl, double T, int nsub,
                  tuple x0, noise):
         self.plant.J, self.plant.spring = plant[0], plant[1]
+        self.plant.inv_J = 1.0 / self.plant.J
         self.plant.fr = _lugre(plant[2])
         self.plant.rate_bound = self.plant.fr.sigma0 / min(self.plant.fr.Fc, self.plant.fr.Fs)
         self.sensor.ideal, self.sensor.q, self.sensor.delta, self.sensor.a = sensor
@@ -485,6 +487,7 @@ def advance_plant(tuple plant, tuple x, double u, double t0, double T, int nsub,
     cdef Signal d, l
     cdef double xs[3]
     P.J, P.spring = plant[0], plant[1]
+    P.inv_J = 1.0 / P.J
     P.fr = _lugre(plant[2])
     P.rate_bound = P.fr.sigma0 / min(P.fr.Fc, P.fr.Fs)
     _fill_signal(&d, drive)

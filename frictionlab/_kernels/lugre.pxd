@@ -9,11 +9,12 @@ cdef struct LuGre:
     double Fc           # Coulomb level (paper τc)                      N·m
     double Fs           # stiction level (paper τs)                     N·m
     double vs           # Stribeck velocity (paper ωs)                  rad/s
+    double inv_vs       # 1/vs, so S(v) needs no division               s/rad
 
 
 cdef inline double stribeck_level(const LuGre* p, double v) noexcept nogil:
     # S(v), paper eq. (4) as 1/g
-    cdef double r = v / p.vs
+    cdef double r = v * p.inv_vs
     return p.Fc + (p.Fs - p.Fc) * exp(-r * r)
 
 

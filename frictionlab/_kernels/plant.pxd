@@ -5,6 +5,7 @@ from frictionlab._kernels.lugre cimport LuGre, z_dot, bristle_rate, z_exact_step
 
 cdef struct Plant:
     double J            # inertia (mass)                                kg·m² (kg)
+    double inv_J        # 1/J, so ω' needs no division                  1/(kg·m²)
     double spring       # restoring stiffness toward θ = 0              N·m/rad
     double rate_bound   # σ0 / min(Fc, Fs): λ(v) ≤ rate_bound·|v|       1/rad
     LuGre fr            # true friction
@@ -55,9 +56,12 @@ cdef inline double exogenous(double u, Signal* drive, Signal* load, double t) no
 
 cdef inline double omega_dot(const Plant* P, double theta, double omega, double z,
                              double zd, double w) noexcept nogil:
-    # J ω' = w − (σ0 z + σ1 z' + σ2 ω) − k θ, paper eq. (1), with z' = zd given
-    cdef double tau_f = P.fr.sigma0 * z + P.fr.sigma1 * zd + P.fr.sigma2 * omega
-    return (w - tau_f - P.spring * theta) / P.J
+    # J ω' = w − (σ0 z + σ1 z' + σ2 ω) − k θ, paper eq. (1), with z' = zd given;
+    # the part independent of z' first, so only σ1 z' waits for z's division
+    cdef double net = w - P.fr.sigma0 * z - P.fr.sigma2 * omega
+    if P.spring != 0.0:
+        net = net - P.spring * theta
+    return (net - P.fr.sigma1 * zd) * P.inv_J
 
 
 cdef inline bint rk4_allowed(const Plant* P, double omega, double h) noexcept nogil:

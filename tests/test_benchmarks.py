@@ -112,7 +112,7 @@ def test_quick_run_writes_json(tmp_path):
                 "machine", "versions", "targets", "targets_met", "peers", "profile"):
         assert key in data, key
     for key in ("c_over_kernel", "python_over_kernel", "solve_ivp_over_kernel",
-                "control_over_kernel"):
+                "control_over_kernel", "kernel_rfns_over_kernel"):
         assert key in data["ratios"], key
     for name in ("kernel", "python", "solve_ivp", "control", "c"):
         assert name in data["agreement_rad"], name
@@ -121,7 +121,21 @@ def test_quick_run_writes_json(tmp_path):
             tol = data["agreement_tolerance_rad"][name]
             assert data["agreement_rad"][name] <= tol, name
     for name in ("c_over_kernel", "python_over_kernel", "solve_ivp_over_kernel",
-                 "control_over_kernel", "import_and_run_s"):
+                 "control_over_kernel", "import_and_run_s", "kernel_rfns_over_kernel"):
         assert {"target", "value", "met"} <= set(data["targets"][name])
+    assert data["agreement_rad"]["kernel_rfns"] is None     # another controller: no agreement
     assert data["quick"] is True and data["scaled"]        # quick runs say they are scaled
     assert result["agreement_rad"] == data["agreement_rad"]
+
+
+def test_rfns_peer_runs_the_full_controller_on_the_workload_loop():
+    from frictionlab.benchmarks.peers import KernelPeer, RFNSKernelPeer
+
+    rfns, base = RFNSKernelPeer(), KernelPeer()
+    rfns.prepare(), base.prepare()
+    r = rfns.simulate(250)
+    assert {"tau_d_hat", "W_norm", "E_hat", "mu0_hat"} <= set(r.channel_names)
+    assert r.meta["sensor"]["ideal"] and r.n_samples == 250
+    theta_rfns, _ = rfns.run(250)
+    theta_base, _ = base.run(250)
+    assert list(theta_rfns) != list(theta_base)

@@ -16,6 +16,9 @@ peer               what is timed
                    update function) interconnected with the discrete SMC +
                    observer, one ``input_output_response`` over the run
 ``c``              ``reference_loop.c`` (``cc -O2``) called through ctypes
+``kernel_rfns``    the kernel with SMC_RFNS (25 rules, paper laws) in place of
+                   SMC + fixed observer: the cost of the full controller
+                   (issue 3: ≤ 1.5× the workload); not held to the agreement rule
 =================  ============================================================
 """
 
@@ -26,7 +29,7 @@ import time
 from . import workload as wl
 
 __all__ = ["Peer", "KernelPeer", "PythonTwinPeer", "SpecPythonPeer", "SolveIvpPeer",
-           "ControlPeer", "CPeer", "all_peers"]
+           "ControlPeer", "CPeer", "RFNSKernelPeer", "all_peers"]
 
 #: solve_ivp settings: the fastest standard choice that agrees with the
 #: fixed-step runs to well inside the ~1e-6 rad requirement (measured ~4e-10 rad).
@@ -43,6 +46,8 @@ class Peer:
     name = "?"
     label = "?"
     fixed_step = True
+    #: False for a peer that runs another controller (no trajectory agreement).
+    same_workload = True
     #: None = available; else the reason it is skipped.
     skipped: str | None = None
 
@@ -63,15 +68,18 @@ class _FrictionlabPeer(Peer):
         import frictionlab as fl
 
         self._fl = fl
-        self._args = (fl.TABLE1_CORRECTED,
-                      fl.SMC(k1=wl.GAINS["k1"], alpha=wl.GAINS["alpha"], u_max=wl.GAINS["umax"],
-                             observer=fl.LuGreObserver(rate="instantaneous")))
+        self._args = (fl.TABLE1_CORRECTED, self.controller(fl))
         self._kwargs = dict(T=wl.T, substeps=wl.M, sensor=fl.SensorParams(ideal=True),
                             actuator=fl.ActuatorParams(gain=1.0, v_max=wl.GAINS["umax"]),
                             backend=self.backend)
         if self.backend == "kernel" and not fl.HAVE_EXTENSION:
             self.skipped = "frictionlab's compiled kernels are not importable"
         return {}
+
+    def controller(self, fl):
+        """The workload's SMC + fixed LuGre observer (instantaneous ẑ')."""
+        return fl.SMC(k1=wl.GAINS["k1"], alpha=wl.GAINS["alpha"], u_max=wl.GAINS["umax"],
+                      observer=fl.LuGreObserver(rate="instantaneous"))
 
     def simulate(self, n: int = wl.N):
         return self._fl.simulate(*self._args, duration=n * wl.T, **self._kwargs)
@@ -86,6 +94,18 @@ class KernelPeer(_FrictionlabPeer):
     name = "kernel"
     label = "frictionlab kernel (simulate, backend='kernel')"
     backend = "kernel"
+
+
+class RFNSKernelPeer(_FrictionlabPeer):
+    name = "kernel_rfns"
+    label = "frictionlab kernel, SMC_RFNS (25 rules, paper laws), same loop otherwise"
+    backend = "kernel"
+    same_workload = False
+
+    def controller(self, fl):
+        """SMC_RFNS with the workload's gains: adaptive observer, 25-rule RFNN, bound."""
+        return fl.SMC_RFNS("paper", k1=wl.GAINS["k1"], alpha=wl.GAINS["alpha"],
+                           u_max=wl.GAINS["umax"])
 
 
 class PythonTwinPeer(_FrictionlabPeer):
@@ -242,4 +262,4 @@ class CPeer(Peer):
 
 def all_peers() -> list:
     return [KernelPeer(), CPeer(), PythonTwinPeer(), SpecPythonPeer(), SolveIvpPeer(),
-            ControlPeer()]
+            ControlPeer(), RFNSKernelPeer()]

@@ -39,6 +39,7 @@ TARGETS = {
     "solve_ivp_over_kernel": (">=", 50.0),
     "control_over_kernel": (">=", 150.0),
     "import_and_run_s": ("<=", 0.15),
+    "kernel_rfns_over_kernel": ("<=", 1.5),
 }
 
 #: samples each peer is timed over: (full, quick); None = the full N
@@ -49,6 +50,7 @@ HORIZONS = {
     "python_spec": (None, 1000),
     "solve_ivp": (None, 250),
     "control": (None, 250),
+    "kernel_rfns": (None, None),
 }
 
 
@@ -266,7 +268,7 @@ def run(json_path=None, rounds: int | None = None, quick: bool = False,
         return x / k if (k and x) else None
 
     ratios = {f"{name}_over_kernel": ratio(name)
-              for name in ("c", "python", "solve_ivp", "control", "python_spec")}
+              for name in ("c", "python", "solve_ivp", "control", "python_spec", "kernel_rfns")}
     ratios["c_over_kernel_paired"] = statistics.median(pair_ratios) if pair_ratios else None
     # c_over_kernel from the fastest calls: on a shared machine the minima are the least
     # disturbed by other load. A cross-check for the kernel/C pair only (same number of
@@ -280,7 +282,7 @@ def run(json_path=None, rounds: int | None = None, quick: bool = False,
     agreement, agreement_u = {}, {}
     ref = outputs.get("python")
     for p in peers:
-        if p.name in outputs and ref is not None:
+        if p.name in outputs and ref is not None and p.same_workload:
             agreement[p.name] = _max_abs_diff(outputs[p.name][0], ref[0])
             agreement_u[p.name] = _max_abs_diff(outputs[p.name][1], ref[1])
         else:
@@ -375,7 +377,7 @@ def _print_table(r: dict) -> None:
            f"{'agreement rad':>15}"
     print(head)
     print("-" * len(head))
-    for name in ("kernel", "c", "python", "python_spec", "solve_ivp", "control"):
+    for name in ("kernel", "c", "python", "python_spec", "solve_ivp", "control", "kernel_rfns"):
         key = f"{name}_over_kernel"
         t = tgt.get(key, {})
         met = {True: "yes", False: "NO", None: "—"}[t.get("met")] if t else ""

@@ -72,7 +72,10 @@ class LuGreObserver:
         Adaptation gains, N·m/rad³, N·m·s²/rad³, N·m·s²/rad³; (0, 0, 0) = fixed.
         Spec §f.1 default for the adaptive controllers: (10, 0.1, 10).
     sigma_mu : float
-        σ-modification rate toward nominal, 1/s (spec default 0.05).
+        Leakage rate toward nominal, 1/s (spec default 0.05).
+    leakage : {"sigma", "e"}
+        σ-modification ``−σ(μ̂ − μn)`` (default) or e-modification
+        ``−σ|s|(μ̂ − μn)`` (Narendra–Annaswamy; the leak vanishes as s → 0, spec §d.6).
     k : float
         Output injection on the feedback error (PSV kz, dimensionless on s;
         1/s on e for PID). The PSV default is 3; the paper's (12) has none.
@@ -93,6 +96,7 @@ class LuGreObserver:
     law: str = "paper"
     eta: tuple = (0.0, 0.0, 0.0)
     sigma_mu: float = 0.05
+    leakage: str = "sigma"
     k: float = 0.0
     mu0_box: tuple = (0.2, 5.0)
     mu1_box: tuple = (0.0, 5.0)
@@ -118,6 +122,8 @@ class LuGreObserver:
         if self.sigma_mu < 0:
             raise ValueError(f"{owner}.sigma_mu = {self.sigma_mu!r}: must be finite and >= 0")
         object.__setattr__(self, "k", real(owner, "k", self.k))
+        if self.leakage not in ("sigma", "e"):
+            raise ValueError(f"{owner}.leakage = {self.leakage!r}: must be 'sigma' or 'e'")
         for name in ("mu0_box", "mu1_box", "mu2_box"):
             object.__setattr__(self, name, _box(owner, name, getattr(self, name)))
         if self.mu0_box[0] <= 0 and self.adaptive:
@@ -153,7 +159,8 @@ class LuGreObserver:
         return {"nominal": (n.sigma0, n.sigma1, n.sigma2, n.Fc, n.Fs, n.vs), "k": float(self.k),
                 "z_max": float(self.z_max), "instantaneous": self.rate == "instantaneous",
                 "rate_injected": bool(self.rate_includes_injection), "psv": self.law == "psv",
-                "eta": self.eta, "sigma_mu": float(self.sigma_mu), "boxes": self.boxes()}
+                "eta": self.eta, "sigma_mu": float(self.sigma_mu), "leakage": self.leakage,
+                "boxes": self.boxes()}
 
     def stepper(self, T: float) -> "ObserverState":
         """A stateful Python twin at sample period T (bound settings only)."""
@@ -197,11 +204,12 @@ class ObserverState:
         return self.tau_f
 
     def adapt(self, omega: float, s: float) -> None:
-        """Step 11: Euler with σ-modification, then projection (old ẑ_k, ẑ'_k)."""
+        """Step 11: Euler with leakage toward nominal, then projection (old ẑ_k, ẑ'_k)."""
         st = self.settings
+        sm = st.sigma_mu * abs(s) if st.leakage == "e" else st.sigma_mu
         if not st.adaptive:
             return
-        n, T, sm = st.nominal, self.T, st.sigma_mu
+        n, T = st.nominal, self.T
         (lo0, hi0), (lo1, hi1), (lo2, hi2) = self.boxes
         eta0, eta1, eta2 = st.eta
         self.mu0 = _clip(self.mu0 + T * (eta0 * self.zhat * s - sm * (self.mu0 - n.sigma0)), lo0, hi0)

@@ -14,6 +14,8 @@ it) Ê climbs to its cap and the control increments grow. The compiled mirror is
 from __future__ import annotations
 
 import dataclasses
+import math
+
 from ._validate import real
 
 __all__ = ["AdaptiveBound", "BoundState"]
@@ -38,6 +40,9 @@ class AdaptiveBound:
     law : {"deadzone", "printed"}
         Step 19 above, or the paper's (25) as printed (``Ê' = η_E |s|``, with the
         projection kept so the drift stops at E_max).
+    shape : {"sat", "tanh"}
+        The boundary-layer function of τ̂_us = Ê·shape(s/φ) (erratum 14; the
+        residual inside the layer is ≤ φ/4 for sat, ≤ 0.2785 φ for tanh, §d.6).
     """
 
     E0: float = 0.0
@@ -46,6 +51,7 @@ class AdaptiveBound:
     sigma: float = 0.0
     E_max: float = 0.02
     law: str = "deadzone"
+    shape: str = "sat"
 
     def __post_init__(self):
         for name in ("E0", "eta", "dead_zone", "sigma", "E_max"):
@@ -57,11 +63,13 @@ class AdaptiveBound:
             raise ValueError(f"AdaptiveBound.E0 = {self.E0!r}: must be <= E_max = {self.E_max!r}")
         if self.law not in ("deadzone", "printed"):
             raise ValueError(f"AdaptiveBound.law = {self.law!r}: must be 'deadzone' or 'printed'")
+        if self.shape not in ("sat", "tanh"):
+            raise ValueError(f"AdaptiveBound.shape = {self.shape!r}: must be 'sat' or 'tanh'")
 
     def kernel_config(self, T: float, phi: float) -> tuple:
         """Plain values for the compiled bound."""
         return (self.E0, self.eta, self.dead_zone, self.sigma, self.E_max, phi, T,
-                self.law == "printed")
+                self.law == "printed", self.shape == "tanh")
 
     def stepper(self, T: float, phi: float) -> "BoundState":
         """A stateful Python twin."""
@@ -80,8 +88,10 @@ class BoundState:
         self.E = self.settings.E0
 
     def term(self, s: float) -> float:
-        """τ̂_us = Ê sat(s/φ), N·m."""
+        """τ̂_us = Ê sat(s/φ) (or Ê tanh(s/φ)), N·m."""
         x = s / self.phi
+        if self.settings.shape == "tanh":
+            return self.E * math.tanh(x)
         return self.E * (-1.0 if x < -1.0 else (1.0 if x > 1.0 else x))
 
     def adapt(self, s: float) -> None:

@@ -35,6 +35,8 @@ def test_full_60s_run_kernel_equals_twin(name):
     fl.SMC_RFNS("paper", inputs=("e", "e_dot"), rules="diag"),
     fl.SMC_RFNS("paper", rfnn=fl.RFNN(learn_means=0.5, learn_widths=0.2, learn_recurrent=0.1)),
     fl.SMC_RFNS("paper", bound=fl.AdaptiveBound(law="printed")),
+    fl.SMC_RFNS("psv", bound=fl.AdaptiveBound(shape="tanh", sigma=0.1, E0=0.001)),
+    fl.SMC_OB("paper", observer=fl.LuGreObserver(eta=(10, 0.1, 10), leakage="e")),
     fl.SMC_OB("psv", K_sw=0.002, kz=1.0),
 ])
 def test_options_kernel_equals_twin_with_encoder(ctrl):
@@ -181,3 +183,20 @@ def test_printed_recurrent_form_warns_and_is_degenerate():
     for k in range(50):
         state.forward(0.5 + 0.01 * k, -0.3)
     assert state.O == [0.0, 0.0]
+
+
+def test_leakage_and_boundary_layer_options():
+    nominal = fl.TABLE1_CORRECTED.friction
+    for leakage, moves in (("sigma", True), ("e", False)):
+        obs = fl.LuGreObserver(nominal, eta=(10, 0.1, 10), leakage=leakage).stepper(0.004)
+        obs.mu0 = 2 * nominal.sigma0
+        obs.observe(0.05, 0.0)
+        obs.adapt(0.05, 0.0)                      # s = 0: only the leak can act
+        assert (obs.mu0 < 2 * nominal.sigma0) is moves
+    b = fl.AdaptiveBound(E0=0.01, shape="tanh").stepper(0.004, 0.1)
+    assert b.term(0.05) == pytest.approx(0.01 * math.tanh(0.5))
+    assert fl.AdaptiveBound(E0=0.01).stepper(0.004, 0.1).term(0.05) == pytest.approx(0.005)
+    with pytest.raises(ValueError, match="LuGreObserver.leakage = 'none'"):
+        fl.LuGreObserver(leakage="none")
+    with pytest.raises(ValueError, match="AdaptiveBound.shape = 'sign'"):
+        fl.AdaptiveBound(shape="sign")

@@ -51,6 +51,7 @@ cdef Observer _observer(dict o, double T):
     obs.eta0, obs.eta1, obs.eta2 = o["eta"]
     obs.adaptive = obs.eta0 > 0 or obs.eta1 > 0 or obs.eta2 > 0
     obs.sigma_mu = o["sigma_mu"]
+    obs.e_modification = o["leakage"] == "e"
     (obs.lo0, obs.hi0), (obs.lo1, obs.hi1), (obs.lo2, obs.hi2) = o["boxes"]
     obs.mu0, obs.mu1, obs.mu2 = obs.nom.sigma0, obs.nom.sigma1, obs.nom.sigma2
     obs.zhat = obs.zhat_next = obs.zhat_dot = obs.tau_f = 0.0
@@ -81,7 +82,7 @@ cdef RFNN _rfnn(dict c):
 
 cdef Bound _bound(tuple b):
     cdef Bound B
-    B.E0, B.eta, B.dead_zone, B.sigma, B.E_max, B.phi, B.T, B.printed = b
+    B.E0, B.eta, B.dead_zone, B.sigma, B.E_max, B.phi, B.T, B.printed, B.smooth = b
     B.E = B.E0
     return B
 

@@ -16,7 +16,8 @@ cdef struct Observer:
     double eta0         # η0: μ̂0 (θ̂0) adaptation gain                   N·m/rad³
     double eta1         # η1: μ̂1 adaptation gain                        N·m·s²/rad³
     double eta2         # η2: μ̂2 adaptation gain                        N·m·s²/rad³
-    double sigma_mu     # σ-modification toward nominal                 1/s
+    double sigma_mu     # leakage rate toward nominal                   1/s
+    bint e_modification # leak σ|s|(μ̂ − μn) (Narendra-Annaswamy) instead of σ(μ̂ − μn)
     double lo0, hi0     # projection box of μ̂0 (θ̂0)                     N·m/rad
     double lo1, hi1     # projection box of μ̂1                          N·m·s/rad
     double lo2, hi2     # projection box of μ̂2                          N·m·s/rad
@@ -51,14 +52,16 @@ cdef inline double observe(Observer* O, double omega, double err) noexcept nogil
 
 
 cdef inline void adapt(Observer* O, double omega, double s) noexcept nogil:
-    # step 11: Euler, σ-modification toward nominal, projection; old ẑ_k and ẑ'_k
+    # step 11: Euler, leakage toward nominal (σ- or e-modification, spec §d.6), projection;
+    # with the old ẑ_k and ẑ'_k
+    cdef double leak = O.sigma_mu * fabs(s) if O.e_modification else O.sigma_mu
     if not O.adaptive:
         return
-    O.mu0 = clip(O.mu0 + O.T * (O.eta0 * O.zhat * s - O.sigma_mu * (O.mu0 - O.nom.sigma0)),
+    O.mu0 = clip(O.mu0 + O.T * (O.eta0 * O.zhat * s - leak * (O.mu0 - O.nom.sigma0)),
                  O.lo0, O.hi0)
-    O.mu1 = clip(O.mu1 + O.T * (O.eta1 * O.zhat_dot * s - O.sigma_mu * (O.mu1 - O.nom.sigma1)),
+    O.mu1 = clip(O.mu1 + O.T * (O.eta1 * O.zhat_dot * s - leak * (O.mu1 - O.nom.sigma1)),
                  O.lo1, O.hi1)
-    O.mu2 = clip(O.mu2 + O.T * (O.eta2 * omega * s - O.sigma_mu * (O.mu2 - O.nom.sigma2)),
+    O.mu2 = clip(O.mu2 + O.T * (O.eta2 * omega * s - leak * (O.mu2 - O.nom.sigma2)),
                  O.lo2, O.hi2)
 
 

@@ -1,6 +1,6 @@
 # Robust term τ̂_us = Ê sat(s/φ) with the adaptive bound Ê (spec §c.4 steps 16, 19, §d.6):
 # the C mirror of frictionlab/robust.py:BoundState.
-from libc.math cimport fabs
+from libc.math cimport fabs, tanh
 from frictionlab._kernels.io cimport clip
 
 cdef struct Bound:
@@ -13,10 +13,13 @@ cdef struct Bound:
     double phi          # boundary layer φ of sat(s/φ)                  rad/s
     double T            # sample period                                 s
     bint printed        # the paper's (25) as printed: Ê' = η_E |s|      -
+    bint smooth         # tanh(s/φ) instead of sat(s/φ)                 -
 
 
 cdef inline double bound_term(const Bound* B, double s) noexcept nogil:
-    # τ̂_us = Ê sat(s/φ), erratum 14
+    # τ̂_us = Ê sat(s/φ) or Ê tanh(s/φ), erratum 14
+    if B.smooth:
+        return B.E * tanh(s / B.phi)
     return B.E * clip(s / B.phi, -1.0, 1.0)
 
 

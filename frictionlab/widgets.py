@@ -1,0 +1,286 @@
+"""Interactive explorers for the course notebooks — the only place ipywidgets are built.
+
+``ipywidgets`` is imported inside the ``explore_*`` functions only, so
+``import frictionlab`` (and this module) never needs it. Each explorer is a thin
+shell around a plain plotting function that works anywhere, headless included:
+
+================================  ===============================================
+explorer (sliders)                plain function it drives
+================================  ===============================================
+:func:`explore_lugre`             :func:`plot_lugre`: Stribeck curve and
+                                  frictional-lag (hysteresis) loop
+:func:`explore_smc`               :func:`plot_smc`: tracking error of SMC /
+                                  SMC_OB / SMC_RFNS on a paper scenario
+================================  ===============================================
+
+Under ``nbmake`` (or any kernel without a front end) the widgets are built and
+the plot function runs once, so the cell is tested; the sliders just render
+nothing. Without ipywidgets the explorers draw the static figure and say why.
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["plot_lugre", "lugre_loop", "plot_smc", "smc_run", "explore_lugre", "explore_smc"]
+
+
+# -- LuGre --------------------------------------------------------------------------------
+
+def _lugre(sigma0, sigma1, sigma2, Fc, Fs, vs):
+    from .params import LuGreParams
+
+    return LuGreParams(sigma0=sigma0, sigma1=sigma1, sigma2=sigma2, Fc=Fc, Fs=Fs, vs=vs,
+                       allow_inverse_stribeck=True)
+
+
+def lugre_loop(p, omega: float, v_mean: float | None = None, v_amp: float | None = None,
+               periods: int = 3, steps_per_period: int = 2000):
+    """Friction along a velocity input ``v(t) = v_mean + v_amp cos(ω t)`` (experiment E3).
+
+    The bristle state is advanced with the exact exponential step
+    (:func:`frictionlab.friction.z_exact_step`), v held per step; the first
+    ``periods − 1`` periods are discarded so the loop has settled.
+
+    Parameters
+    ----------
+    p : LuGreParams
+    omega : float
+        Input frequency, rad/s.
+    v_mean, v_amp : float, optional
+        Default 1.5 vs and vs (the classic 1e-3 (cos ωt + 1.5) for vs = 1e-3).
+
+    Returns
+    -------
+    (v, F) : numpy arrays over the last period (velocity, friction force).
+    """
+    import numpy as np
+
+    from .friction import lugre_force, z_exact_step
+
+    v_mean = 1.5 * p.vs if v_mean is None else v_mean
+    v_amp = p.vs if v_amp is None else v_amp
+    n = periods * steps_per_period
+    h = 2.0 * math.pi / omega / steps_per_period
+    z = 0.0
+    vs_out, F_out = np.empty(steps_per_period), np.empty(steps_per_period)
+    for i in range(n):
+        v = v_mean + v_amp * math.cos(omega * i * h)
+        if i >= n - steps_per_period:
+            j = i - (n - steps_per_period)
+            vs_out[j], F_out[j] = v, lugre_force(v, z, p)
+        z = z_exact_step(z, v, h, p)
+    return vs_out, F_out
+
+
+def plot_lugre(sigma0=1e5, sigma1=math.sqrt(1e5), sigma2=0.4, Fc=1.0, Fs=1.5, vs=1e-3,
+               omegas=(1.0, 10.0, 25.0), kind="translational", axes=None):
+    """Steady-state Stribeck curve and frictional-lag loops for one LuGre parameter set.
+
+    Defaults: the CANUDAS1995 set (N, m, s). ``kind="rotary"`` labels the axes in
+    N·m and rad/s (e.g. for Table 1). Returns the matplotlib Figure.
+    """
+    import numpy as np
+
+    from .friction import passivity_index, steady_state_force
+    from .plotting import new_figure
+
+    p = _lugre(sigma0, sigma1, sigma2, Fc, Fs, vs)
+    force, vel, scale = ("N·m", "rad/s", 1.0) if kind == "rotary" else ("N", "mm/s", 1e3)
+    if axes is None:
+        fig, ax = new_figure(1, 2, figsize=(9, 3.2))
+        ax = ax[0]
+    else:
+        ax = list(axes)
+        fig = ax[0].figure
+    # float(): the scalar reference functions take Python floats
+    v = np.linspace(-6 * vs, 6 * vs, 801)
+    ax[0].plot(v * scale, [steady_state_force(float(x), p) for x in v], lw=1.5)
+    ax[0].axhline(Fc, color="k", lw=0.5, ls=":")
+    ax[0].axhline(-Fc, color="k", lw=0.5, ls=":")
+    ax[0].set_xlabel(f"velocity v [{vel}]")
+    ax[0].set_ylabel(f"steady-state friction F_ss [{force}]")
+    ax[0].set_title("Stribeck curve" + (" (inverse: Fs < Fc)" if Fs < Fc else ""), fontsize=9)
+    vss = np.linspace(0.4 * vs, 2.6 * vs, 200)
+    ax[1].plot(vss * scale, [steady_state_force(float(x), p) for x in vss], "k--", lw=1,
+               label="steady state")
+    for w in omegas:
+        vl, Fl = lugre_loop(p, w)
+        ax[1].plot(vl * scale, Fl, lw=1.2, label=f"ω = {w:g} rad/s")
+    ax[1].set_xlabel(f"velocity v [{vel}]")
+    ax[1].set_ylabel(f"friction F [{force}]")
+    ax[1].legend(loc="best")
+    rho = passivity_index(p)
+    ax[1].set_title(f"frictional lag, v = vs(1.5 + cos ωt); ρ = {rho:.3g} "
+                    f"{force}·s/{'rad' if kind == 'rotary' else 'm'}", fontsize=9)
+    return fig
+
+
+# -- SMC ------------------------------------------------------------------------------------
+
+def smc_run(k1=40.0, alpha=0.02, observer=True, law="paper", rfnn=False, scenario="A",
+            duration=20.0):
+    """One closed-loop run on a paper scenario (encoder phase offset 0); a Result.
+
+    ``observer`` adds the adaptive LuGre observer (SMC_OB), ``rfnn`` the RFNN and the
+    adaptive bound as well (SMC_RFNS); ``law`` picks the law set ("paper" or "psv").
+    """
+    import dataclasses
+
+    from .controllers import SMC, SMC_OB, SMC_RFNS
+    from .experiments import paper
+
+    sc = paper.scenario(scenario)
+    nominal = sc.nominal.friction
+    if rfnn:
+        ctrl = SMC_RFNS(law, nominal=nominal, k1=k1, alpha=alpha)
+    elif observer:
+        ctrl = SMC_OB(law, nominal=nominal, k1=k1, alpha=alpha)
+    else:
+        ctrl = SMC(k1=k1, alpha=alpha)
+    ctrl = dataclasses.replace(ctrl, J=sc.nominal.J)
+    return paper.run_case(sc, "", duration=duration, ctrl=ctrl)
+
+
+def plot_smc(k1=40.0, alpha=0.02, observer=True, law="paper", rfnn=False, scenario="A",
+             duration=20.0, axes=None):
+    """Tracking error and control increments of :func:`smc_run`, with the metrics in the title."""
+    from .plotting import new_figure
+
+    r = smc_run(k1, alpha, observer, law, rfnn, scenario, duration)
+    m = r.metrics((duration / 2, duration))
+    if axes is None:
+        fig, ax = new_figure(2, 1, sharex=True, figsize=(8, 4))
+        ax = ax[:, 0]
+    else:
+        ax = list(axes)
+        fig = ax[0].figure
+    t = r.t[:-1]
+    name = "SMC_RFNS" if rfnn else ("SMC_OB" if observer else "SMC")
+    ax[0].plot(t, r.error * 1e3, lw=0.8)
+    ax[0].set_ylabel("error θ_d − θ [mrad]")
+    ax[0].set_title(f"{name} ({law if observer or rfnn else 'no observer'}), scenario "
+                    f"{scenario}: RMS error {m['rms_error']:.2e} rad, rms du "
+                    f"{m['rms_du']:.2e} N·m over the last half", fontsize=9)
+    ax[1].plot(t[1:], (r.u[1:] - r.u[:-1]) * 1e3, lw=0.5)
+    ax[1].set_ylabel("u_k − u_k−1 [mN·m]")
+    ax[1].set_xlabel("time [s]")
+    return fig
+
+
+# -- explorers ------------------------------------------------------------------------------
+
+def _widgets():
+    try:
+        import ipywidgets
+    except ImportError:  # pragma: no cover - depends on the environment
+        return None
+    return ipywidgets
+
+
+def _show(fig_func):
+    def run(**kwargs):
+        import matplotlib.pyplot as plt
+
+        fig = fig_func(**kwargs)
+        plt.show()
+        plt.close(fig)
+    return run
+
+
+def _display(widget):
+    try:
+        from IPython.display import display
+    except ImportError:  # pragma: no cover
+        return
+    display(widget)
+
+
+def explore_lugre(preset: str = "canudas1995"):
+    """Sliders for σ0, σ1, σ2, Fc, Fs, vs driving :func:`plot_lugre`.
+
+    Parameters
+    ----------
+    preset : str
+        Starting values: a name of :func:`frictionlab.preset`.
+
+    Returns
+    -------
+    ipywidgets.VBox or None
+        The widget (already displayed), or None without ipywidgets (then the
+        static figure of the preset is drawn instead).
+    """
+    from .params import preset as get_preset
+
+    p = get_preset(preset).friction
+    w = _widgets()
+    if w is None:
+        print("ipywidgets is not installed: showing the static figure "
+              "(pip install 'frictionlab[notebook]' for the sliders)")
+        return _show(plot_lugre)(sigma0=p.sigma0, sigma1=p.sigma1, sigma2=p.sigma2, Fc=p.Fc,
+                                 Fs=p.Fs, vs=p.vs, kind=get_preset(preset).kind)
+
+    def log_slider(value, name, unit, lo=1e-3, hi=1e3):
+        return w.FloatLogSlider(value=value, base=10, min=math.log10(value * lo),
+                                max=math.log10(value * hi), step=0.05,
+                                description=f"{name} [{unit}]", readout_format=".3g",
+                                continuous_update=False, style={"description_width": "90px"})
+
+    def lin_slider(value, name, unit, lo=0.0):
+        return w.FloatSlider(value=value, min=lo, max=3 * value if value else 1.0,
+                             step=(3 * value if value else 1.0) / 100,
+                             description=f"{name} [{unit}]", readout_format=".3g",
+                             continuous_update=False, style={"description_width": "90px"})
+
+    rot = get_preset(preset).kind == "rotary"
+    force, length = ("N·m", "rad") if rot else ("N", "m")
+    controls = {
+        "sigma0": log_slider(p.sigma0, "σ0 (μ0)", f"{force}/{length}", 1e-2, 1e2),
+        "sigma1": lin_slider(p.sigma1, "σ1 (μ1)", f"{force}·s/{length}"),
+        "sigma2": lin_slider(p.sigma2, "σ2 (μ2)", f"{force}·s/{length}"),
+        "Fc": lin_slider(p.Fc, "Fc (τc)", force, lo=p.Fc / 100),   # Fc, Fs > 0 (validated)
+        "Fs": lin_slider(p.Fs, "Fs (τs)", force, lo=p.Fs / 100),
+        "vs": log_slider(p.vs, "vs (ωs)", f"{length}/s", 1e-1, 1e1),
+    }
+    import functools
+
+    out = w.interactive_output(_show(functools.partial(plot_lugre, kind=get_preset(preset).kind)),
+                               controls)
+    box = w.VBox([w.HBox([w.VBox(list(controls.values())[:3]),
+                          w.VBox(list(controls.values())[3:])]), out])
+    _display(box)
+    return box
+
+
+def explore_smc(scenario: str = "A", duration: float = 20.0):
+    """k1, α, observer on/off, RFNN on/off and the law set driving :func:`plot_smc`.
+
+    Returns the displayed ``ipywidgets.VBox`` (None without ipywidgets: then the
+    default run is plotted).
+    """
+    w = _widgets()
+    if w is None:
+        print("ipywidgets is not installed: showing the default run "
+              "(pip install 'frictionlab[notebook]' for the sliders)")
+        return _show(plot_smc)(scenario=scenario, duration=duration)
+    style = {"description_width": "110px"}
+    controls = {
+        "k1": w.FloatLogSlider(value=40.0, base=10, min=0.5, max=2.5, step=0.05,
+                               description="k1 [1/s]", continuous_update=False, style=style),
+        "alpha": w.FloatLogSlider(value=0.02, base=10, min=-3, max=-0.5, step=0.05,
+                                  description="α [N·m·s/rad]", readout_format=".3g",
+                                  continuous_update=False, style=style),
+        "observer": w.Checkbox(value=True, description="LuGre observer"),
+        "rfnn": w.Checkbox(value=False, description="RFNN + bound"),
+        "law": w.ToggleButtons(options=["paper", "psv"], value="paper", description="law set",
+                               style=style),
+        "scenario": w.Dropdown(options=list("ABCDEFGH"), value=scenario,
+                               description="scenario", style=style),
+    }
+    import functools
+
+    out = w.interactive_output(_show(functools.partial(plot_smc, duration=duration)), controls)
+    shown = list(controls.values())
+    box = w.VBox([w.HBox([w.VBox(shown[:3]), w.VBox(shown[3:])]), out])
+    _display(box)
+    return box

@@ -4,6 +4,7 @@ import inspect
 import json
 import math
 import subprocess
+import tempfile
 import re
 import sys
 import types
@@ -13,6 +14,9 @@ import pytest
 
 import frictionlab as fl
 from frictionlab import cli
+
+# subprocesses run outside the source tree, so they import the installed frictionlab
+_OUTSIDE = tempfile.gettempdir()
 
 try:
     import tomllib
@@ -290,7 +294,7 @@ def test_bench_refuses_a_json_path_that_cannot_be_written(tmp_path, capsys):
 
 def test_python_m_frictionlab_help():
     proc = subprocess.run([sys.executable, "-m", "frictionlab", "--help"], capture_output=True,
-                          text=True)
+                          text=True, cwd=_OUTSIDE)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.startswith("usage: frictionlab")
     assert proc.stderr == ""
@@ -300,7 +304,7 @@ def test_bad_config_in_a_subprocess_is_one_stderr_line(tmp_path):
     path = _bad_config(tmp_path, '[controller]\ntype = "smc"\n[plant]\nFs = -0.01\n')
     proc = subprocess.run([sys.executable, "-m", "frictionlab", "simulate", "--config",
                            str(path), "--out", str(tmp_path / "out")], capture_output=True,
-                          text=True)
+                          text=True, cwd=_OUTSIDE)
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert proc.stderr.splitlines() == [

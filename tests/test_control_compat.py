@@ -2,6 +2,7 @@
 
 import math
 import subprocess
+import tempfile
 import sys
 
 import numpy as np
@@ -15,12 +16,15 @@ from frictionlab.control_compat import (PARAMETER_NAMES, linearize, operating_po
                                         to_nonlinear_iosystem)
 from frictionlab.plant import rhs  # noqa: E402
 
+# subprocesses run outside the source tree, so they import the installed frictionlab
+_OUTSIDE = tempfile.gettempdir()
+
 P = fl.TABLE1_CORRECTED
 
 
 def test_import_frictionlab_leaves_control_unimported():
     code = "import sys, frictionlab; sys.exit('control' in sys.modules)"
-    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
+    assert subprocess.run([sys.executable, "-c", code], cwd=_OUTSIDE).returncode == 0
 
 
 def test_exported_system_has_named_signals_and_the_plant_as_params():

@@ -3,6 +3,7 @@
 import math
 import os
 import subprocess
+import tempfile
 import sys
 
 import numpy as np
@@ -13,6 +14,9 @@ import frictionlab as fl
 from frictionlab import plant as PL
 from frictionlab.controllers import Measurement
 from frictionlab._backend import HAVE_EXTENSION, engine
+
+# subprocesses run outside the source tree, so they import the installed frictionlab
+_OUTSIDE = tempfile.gettempdir()
 
 needs_kernel = pytest.mark.skipif(not HAVE_EXTENSION, reason="compiled kernels not built")
 
@@ -208,20 +212,21 @@ def test_fallback_to_python_twins_warns():
     code = _BLOCK + ("import warnings; warnings.simplefilter('error')\n"
                      "try:\n    import frictionlab\nexcept RuntimeWarning as w: print('WARN', w)\n")
     env = {k: v for k, v in os.environ.items() if k != "FRICTIONLAB_REQUIRE_EXTENSION"}
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         cwd=_OUTSIDE)
     assert "WARN frictionlab: compiled kernels unavailable" in out.stdout
     code = _BLOCK + ("import frictionlab as fl\n"
                      "r = fl.simulate(fl.TABLE1_CORRECTED, fl.SMC(), duration=0.2)\n"
                      "print(fl.HAVE_EXTENSION, r.meta['backend'])\n")
     out = subprocess.run([sys.executable, "-W", "ignore", "-c", code], capture_output=True,
-                         text=True, env=env)
+                         text=True, env=env, cwd=_OUTSIDE)
     assert out.stdout.split() == ["False", "python"]
 
 
 def test_require_extension_turns_fallback_into_import_error():
     env = dict(os.environ, FRICTIONLAB_REQUIRE_EXTENSION="1")
     out = subprocess.run([sys.executable, "-c", _BLOCK + "import frictionlab"],
-                         capture_output=True, text=True, env=env)
+                         capture_output=True, text=True, env=env, cwd=_OUTSIDE)
     assert out.returncode != 0 and "FRICTIONLAB_REQUIRE_EXTENSION" in out.stderr
 
 
@@ -229,7 +234,8 @@ def test_import_does_not_load_numpy_or_matplotlib():
     code = ("import sys, frictionlab as fl\n"
             "fl.simulate(fl.TABLE1_CORRECTED, fl.SMC(observer=fl.LuGreObserver()), duration=0.5)\n"
             "print(sorted(m for m in ('numpy', 'matplotlib', 'scipy', 'control') if m in sys.modules))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=_OUTSIDE)
     expected = "[]" if HAVE_EXTENSION else out.stdout.strip()
     assert out.stdout.strip() == expected
 

@@ -25,6 +25,9 @@ import time
 
 from . import workload as wl
 
+# subprocesses run outside the source tree, so they import the installed frictionlab
+_OUTSIDE = tempfile.gettempdir()
+
 __all__ = ["kernel_breakdown", "import_profile", "fresh_interpreter_times"]
 
 
@@ -167,7 +170,8 @@ def _time_process(argv, env=None, repeats=7) -> dict:
     times, last = [], None
     for _ in range(repeats):
         t0 = time.perf_counter()
-        last = subprocess.run(argv, capture_output=True, text=True, env=env, timeout=600)
+        last = subprocess.run(argv, capture_output=True, text=True, env=env, timeout=600,
+                              cwd=_OUTSIDE)
         times.append(time.perf_counter() - t0)
         if last.returncode != 0:
             return {"error": last.stderr.strip()[-800:]}
@@ -194,7 +198,7 @@ def fresh_interpreter_times(repeats: int = 7, python: str | None = None, env=Non
 def _importtime(python, flags, env, stmt="import frictionlab", top=15) -> dict:
     """Parse ``-X importtime``: the biggest cumulative entries and frictionlab's own modules."""
     proc = subprocess.run([python, *flags, "-X", "importtime", "-c", stmt], capture_output=True,
-                          text=True, env=env, timeout=600)
+                          text=True, env=env, timeout=600, cwd=_OUTSIDE)
     rows = []
     for line in proc.stderr.splitlines():
         m = re.match(r"import time:\s+(\d+) \|\s+(\d+) \| (\s*)(\S+)", line)

@@ -92,11 +92,14 @@ cdef class ControllerKernel:
 
     cdef readonly tuple channel_names
     cdef Py_ssize_t n_channels
+    cdef double rec[64]             # the channels of the last step, in channel_names order
 
     def __init__(self):
         self._set_channels(())
 
     cdef _set_channels(self, tuple names):
+        if len(names) > 64:
+            raise ValueError("a controller may record at most 64 channels")
         self.channel_names = names
         self.n_channels = len(names)
 
@@ -105,7 +108,9 @@ cdef class ControllerKernel:
         return 0
 
     cdef void channels(self, double* out) noexcept nogil:
-        pass
+        cdef Py_ssize_t i
+        for i in range(self.n_channels):
+            out[i] = self.rec[i]
 
     def reset(self):
         """Return every state to its initial value."""
@@ -149,7 +154,6 @@ cdef class PIDKernel(ControllerKernel):
 
     cdef double kp, ki, kd, u_max, T
     cdef double integral
-    cdef double rec[4]
     cdef bint has_observer
     cdef Observer obs
     cdef dict _obs_cfg
@@ -185,11 +189,6 @@ cdef class PIDKernel(ControllerKernel):
             observer_commit(&self.obs)
         return 0
 
-    cdef void channels(self, double* out) noexcept nogil:
-        cdef Py_ssize_t i
-        for i in range(self.n_channels):
-            out[i] = self.rec[i]
-
 
 cdef class SMCKernel(ControllerKernel):
     """Sliding-mode control with optional observer, RFNN and adaptive bound (spec §c.1-c.4)."""
@@ -204,7 +203,6 @@ cdef class SMCKernel(ControllerKernel):
     cdef bint learn_structure
     cdef double s_prev
     cdef bint started
-    cdef double rec[16]
     cdef dict _obs_cfg, _rfnn_cfg
     cdef tuple _bound_cfg
 
@@ -229,7 +227,7 @@ cdef class SMCKernel(ControllerKernel):
 
     def reset(self):
         cdef int i
-        for i in range(16):
+        for i in range(64):
             self.rec[i] = 0.0
         self.started = False
         self.s_prev = 0.0
@@ -296,25 +294,17 @@ cdef class SMCKernel(ControllerKernel):
         u[0] = clip(v, -self.u_max, self.u_max)                                 # c.4 step 17
         return 0
 
-    cdef void channels(self, double* out) noexcept nogil:
-        cdef Py_ssize_t i
-        for i in range(self.n_channels):
-            out[i] = self.rec[i]
-
 
 cdef class PythonControllerKernel(ControllerKernel):
     """Calls a Python object's ``step(t, measurement)`` every sample (with the GIL)."""
 
     cdef object ctrl
     cdef object make_measurement
-    cdef double[64] last_channels
 
     def __init__(self, ctrl, make_measurement):
         self.ctrl = ctrl
         self.make_measurement = make_measurement
         self._set_channels(tuple(getattr(ctrl, "channel_names", ())))
-        if self.n_channels > 64:
-            raise ValueError("a Python controller may record at most 64 channels")
 
     def reset(self):
         reset = getattr(self.ctrl, "reset", None)
@@ -328,13 +318,8 @@ cdef class PythonControllerKernel(ControllerKernel):
             if self.n_channels:
                 values = self.ctrl.channels()
                 for i in range(self.n_channels):
-                    self.last_channels[i] = values[i]
+                    self.rec[i] = values[i]
         return 0
-
-    cdef void channels(self, double* out) noexcept nogil:
-        cdef Py_ssize_t i
-        for i in range(self.n_channels):
-            out[i] = self.last_channels[i]
 
 
 cdef void _fill_signal(Signal* s, tuple spec):

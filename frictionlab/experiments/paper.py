@@ -188,21 +188,25 @@ def printed_bound_check(duration: float = DURATION) -> dict:
 
 # -- figures ------------------------------------------------------------------------------
 
+def _saver(out: pathlib.Path, files: list):
+    """A function that writes a figure into ``out``, closes it and notes its file name."""
+    import matplotlib.pyplot as plt
+
+    def save(fig, name):
+        fig.savefig(out / name, dpi=110)
+        plt.close(fig)
+        files.append(name)
+    return save
+
+
 def _figures(out: pathlib.Path, runs: dict, law: str) -> list:
     from ..plotting import new_figure
 
     files = []
+    save = _saver(out, files)
     t_of = lambda r: r.t[:-1]          # noqa: E731 - sample instants
     smc, ob, rfns = runs["SMC"], runs[f"SMC_OB_{law}"], runs[f"SMC_RFNS_{law}"]
     sets = f"{law} laws"
-
-    def save(fig, name):
-        path = out / name
-        fig.savefig(path, dpi=110)
-        files.append(path.name)
-        import matplotlib.pyplot as plt
-
-        plt.close(fig)
 
     if law == "paper":
         fig, ax = new_figure(2, 1, sharex=True)
@@ -265,8 +269,9 @@ def _figures(out: pathlib.Path, runs: dict, law: str) -> list:
 
 def _check_figures(out: pathlib.Path, conv: dict, bound: dict) -> list:
     from ..plotting import new_figure
-    import matplotlib.pyplot as plt
 
+    files = []
+    save = _saver(out, files)
     fig, ax = new_figure(1, 1)
     for name, c in conv.items():
         r = c["result"]
@@ -275,8 +280,7 @@ def _check_figures(out: pathlib.Path, conv: dict, bound: dict) -> list:
     ax[0, 0].set_xlabel("time [s]")
     ax[0, 0].legend(fontsize=8)
     fig.suptitle("Scenario C, ideal sensor: the PSV converges, the paper's laws stall")
-    fig.savefig(out / "check_convergence_C.png", dpi=110)
-    plt.close(fig)
+    save(fig, "check_convergence_C.png")
     fig, ax = new_figure(2, 1, sharex=True)
     for law, c in bound.items():
         r = c["result"]
@@ -287,9 +291,8 @@ def _check_figures(out: pathlib.Path, conv: dict, bound: dict) -> list:
     ax[1, 0].set_xlabel("time [s]")
     ax[0, 0].legend(fontsize=8)
     fig.suptitle("Ê as printed (25) drifts to its cap; the dead-zone law does not")
-    fig.savefig(out / "check_printed_bound.png", dpi=110)
-    plt.close(fig)
-    return ["check_convergence_C.png", "check_printed_bound.png"]
+    save(fig, "check_printed_bound.png")
+    return files
 
 
 # -- report -------------------------------------------------------------------------------

@@ -28,7 +28,7 @@ from . import Feedback, GradingError, call_student, close, fmt, mismatch
 
 __all__ = ["check_observer_step", "check_friction_estimate", "check_controller",
            "check_improvement", "check_observer_step_psv", "check_integral_action",
-           "summary", "CONTROLLER_SETUP", "IMPROVEMENT_SETUP", "INTEGRAL_SETUP"]
+           "summary", "Summary", "reset", "CONTROLLER_SETUP", "IMPROVEMENT_SETUP", "INTEGRAL_SETUP"]
 
 _PASSED: dict = {}
 
@@ -38,6 +38,11 @@ CONTROLLER_SETUP = {"k1": 40.0, "alpha": 0.02, "T": 0.004, "duration": 3.0}
 IMPROVEMENT_SETUP = {"scenario": "A", "duration": 20.0, "window": (10.0, 20.0)}
 #: The integral-action exercise: exact model, ideal sensor, set-point, constant load.
 INTEGRAL_SETUP = {"setpoint": 0.05, "load": 0.002, "duration": 5.0, "kz": 3.0}
+
+
+def reset() -> None:
+    """Forget the checks passed so far in this session."""
+    _PASSED.clear()
 
 
 def _passed(exercise, lines):
@@ -258,6 +263,8 @@ def _improvement_reference():
 def _number(ex, ns, name, unit):
     if name not in ns:
         raise GradingError(f"{ex}: no variable {name!r} in the notebook — assign it (in {unit})")
+    if ns[name] is None:
+        raise GradingError(f"{ex}: not attempted yet — {name} is still None; assign it (in {unit})")
     try:
         value = float(ns[name])
     except (TypeError, ValueError):
@@ -368,12 +375,19 @@ def check_integral_action(namespace):
                         f"(prediction {fmt(pred, 'rad')}), the PSV at {fmt(got_psv, 'rad')}"])
 
 
-def summary():
-    """Which checks of this lab have passed in this session (a printable list)."""
-    names = ("observer_step", "friction_estimate", "SMCObserver", "improvement",
-             "observer_step_psv", "integral_action")
-    lines = [f"{'✓' if n in _PASSED else '·'} {n}" for n in names]
-    done = sum(n in _PASSED for n in names)
-    text = "\n".join(lines + [f"{done}/{len(names)} checks passed"])
-    print(text)
-    return done
+class Summary:
+    """Which checks of the lab have passed in this session (shown as a list in the notebook)."""
+
+    def __init__(self, names):
+        self.names = tuple(names)
+        self.passed = tuple(n for n in self.names if n in _PASSED)
+
+    def __repr__(self):
+        lines = [f"{'✓' if n in self.passed else '·'} {n}" for n in self.names]
+        return "\n".join(lines + [f"{len(self.passed)}/{len(self.names)} checks passed"])
+
+
+def summary() -> Summary:
+    """Which checks of this lab have passed in this session."""
+    return Summary(("observer_step", "friction_estimate", "SMCObserver", "improvement",
+                    "observer_step_psv", "integral_action"))

@@ -410,7 +410,7 @@ def e2_step_velocity(plant: PlantParams = CANUDAS1995, velocity: float = 2e-3, *
 def e3_frictional_lag(plant: PlantParams = CANUDAS1995, omegas=E3_OMEGAS, *,
                       amplitude: float = 1e-3, offset: float = 1.5e-3, v_gap: float = 1e-3,
                       periods_discarded: int = 5, dt: float = DT,
-                      substeps: int = 20) -> Experiment:
+                      substeps: int = 40) -> Experiment:
     """E3: frictional lag — the (v, F) hysteresis loop under v(t) = A cos ωt + offset.
 
     Parameters
@@ -427,8 +427,9 @@ def e3_frictional_lag(plant: PlantParams = CANUDAS1995, omegas=E3_OMEGAS, *,
         Periods integrated before the one that is reported (spec: ≥ 5).
     dt, substeps : float, int
         z step h = dt/substeps with v frozen at the step midpoint (second
-        order). The default 50 µs keeps the error of F below ~1e-8 N at ω = 25
-        (measured against a Radau reference in the tests).
+        order). The default h = 25 µs gives F to ~5e-8 N and the gap to
+        ~4e-7 of itself at every ω (the relative error of the gap scales
+        with h² but hardly with ω; measured against Radau in the tests).
 
     Returns
     -------

@@ -14,19 +14,20 @@ analytic Jacobian):
 Crossings and extrema are found by event root-finding on analytic event
 functions (dF/dt, v', v − level, x − level). Tolerances are set from the
 measured agreement (comments at each test) with a margin of ≥ 10.
-The full-length closed-loop references (100 s) are marked ``slow``; fast
-variants over the first seconds run always.
+The full-length closed-loop references (100 s of 1 ms restarts, ~4 min) are
+marked ``slow`` and run only with ``FRICTIONLAB_SLOW=1``; fast variants over
+the first seconds always run.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
-from scipy.optimize import minimize_scalar
 
 from frictionlab.experiments import canudas1995 as c95
 from frictionlab.params import CANUDAS1995
@@ -93,6 +94,16 @@ class Mass:
                         atol=list(atol), **kw)
         assert sol.success, sol.message
         return sol
+
+
+def slow(test):
+    """Mark a 100-s sampled-data reference ``slow`` and run it only with FRICTIONLAB_SLOW=1.
+
+    Opt-in, so that a plain ``pytest`` run of this file stays under a minute.
+    """
+    opt_in = pytest.mark.skipif(os.environ.get("FRICTIONLAB_SLOW", "0") in ("", "0"),
+                                reason="100-s sampled-data reference; set FRICTIONLAB_SLOW=1")
+    return pytest.mark.slow(opt_in(test))
 
 
 def event(f, direction):
@@ -333,7 +344,7 @@ def test_e7_overshoot_fast(experiments):
     assert m["overshoot"] == pytest.approx(overshoot, rel=1e-10)
 
 
-@pytest.mark.slow
+@slow
 def test_e7_limit_cycle(experiments):
     m = _get(experiments, "E7").metrics
     t, states, v_down, v_up, x_up = _closed_loop_reference(100.0, observer=False)
@@ -343,11 +354,13 @@ def test_e7_limit_cycle(experiments):
     x_max = max([s[0] for tv, s in v_down if 50.0 <= tv <= 100.0] + [states[window, 0].max()])
     x_min = min([s[0] for tv, s in v_up if 50.0 <= tv <= 100.0] + [states[window, 0].min()])
     ups = [tc for tc, _ in x_up if 30.0 <= tc <= 100.0]
-    assert m["t_overshoot"] == pytest.approx(t_os, abs=1e-6)
-    assert m["overshoot"] == pytest.approx(overshoot, rel=1e-7)
-    assert m["cycle_min"] == pytest.approx(x_min, rel=1e-7)
-    assert m["cycle_max"] == pytest.approx(x_max, rel=1e-7)
-    assert m["cycle_period"] == pytest.approx((ups[-1] - ups[0]) / (len(ups) - 1), abs=1e-5)
+    # measured over 100 s: trajectories within 5.1e-10 m; cycle min/max 7.2e-12 and
+    # 1.7e-12 relative; period 1.5e-9 s (three upward crossings in [30, 100] s)
+    assert m["t_overshoot"] == pytest.approx(t_os, abs=1e-9)
+    assert m["overshoot"] == pytest.approx(overshoot, rel=1e-10)
+    assert m["cycle_min"] == pytest.approx(x_min, rel=1e-10)
+    assert m["cycle_max"] == pytest.approx(x_max, rel=1e-10)
+    assert m["cycle_period"] == pytest.approx((ups[-1] - ups[0]) / (len(ups) - 1), abs=2e-8)
 
 
 def _e8_check(m, duration):
@@ -370,7 +383,7 @@ def test_e8_observer_fast(experiments):
     _e8_check(_get(experiments, "E8").metrics, 5.0)
 
 
-@pytest.mark.slow
+@slow
 def test_e8_no_limit_cycle(experiments):
     m = _get(experiments, "E8").metrics
     t, states = _e8_check(m, 100.0)

@@ -184,12 +184,11 @@ class _VelocityRun:
         """Friction force F(t), N."""
         return lugre_force(self.velocity(t), self.z_at(t), self.p)
 
-    def forces(self, j0: int = 0, j1: int | None = None) -> np.ndarray:
-        """F on the grid points j0..j1 (inclusive), N."""
-        j1 = self.n if j1 is None else j1
-        t = self.t[j0: j1 + 1]
+    def forces(self, j0: int = 0) -> np.ndarray:
+        """F on the grid points from j0 to the end, N."""
+        t = self.t[j0:]
         return np.fromiter((lugre_force(self.velocity(tj), zj, self.p)
-                            for tj, zj in zip(t, self.z[j0: j1 + 1])), float, len(t))
+                            for tj, zj in zip(t, self.z[j0:])), float, len(t))
 
 
 class _Trajectory:
@@ -299,14 +298,12 @@ def _window_extremum(f, t: np.ndarray, y: np.ndarray, window: tuple, sign: float
     return _refine_extremum(f, t, k, sign, bounds=window)
 
 
-def _first_local_max(y: np.ndarray, k0: int = 1, k1: int | None = None) -> int:
-    """Index of the first sample k in [k0, k1) with y[k−1] < y[k] ≥ y[k+1]."""
-    k1 = len(y) - 1 if k1 is None else k1
-    k0 = max(k0, 1)
-    ks = np.nonzero((y[k0 - 1:k1 - 1] < y[k0:k1]) & (y[k0:k1] >= y[k0 + 1:k1 + 1]))[0]
+def _first_local_max(y: np.ndarray) -> int:
+    """Index of the first sample k with y[k−1] < y[k] ≥ y[k+1]."""
+    ks = np.nonzero((y[:-2] < y[1:-1]) & (y[1:-1] >= y[2:]))[0]
     if not ks.size:
         raise RuntimeError("no local maximum found")
-    return k0 + int(ks[0])
+    return 1 + int(ks[0])
 
 
 def _last_local_max(y: np.ndarray, k_end: int) -> int:
@@ -362,7 +359,7 @@ def e1_stribeck(plant: PlantParams = CANUDAS1995, velocities=E1_VELOCITIES, *,
         F_dyn.append(lugre_force(v, float(run.z[-1]), p))
         zs.append(run.z)
     v_curve = np.logspace(math.log10(min(velocities)) - 1, math.log10(max(velocities)), 300)
-    # float(): friction._sign cannot take numpy scalars (see the report)
+    # float(): friction.steady_state_force does not accept numpy scalars
     F_curve = np.array([steady_state_force(float(v), p) for v in v_curve])
     return Experiment("E1", "E1 — Stribeck curve (steady-state friction)",
                       {"v": [float(v) for v in velocities], "F": [float(f) for f in F],
@@ -402,7 +399,8 @@ def e2_step_velocity(plant: PlantParams = CANUDAS1995, velocity: float = 2e-3, *
     F_final = float(F[-1])
     target = F0 + (1.0 - math.exp(-1.0)) * (F_final - F0)
     tau = _upward_crossings(run.force_at, run.t, F, target)[0]
-    return Experiment("E2", "E2 — friction after a step in velocity (0 → 2 mm/s)",
+    return Experiment("E2", f"E2 — friction after a step in velocity "
+                            f"(0 → {velocity * 1e3:g} mm/s)",
                       {"F0": float(F0), "tau_s": float(tau), "F_final": F_final},
                       {"t": run.t, "F": F, "z": run.z})
 
@@ -463,7 +461,8 @@ def e3_frictional_lag(plant: PlantParams = CANUDAS1995, omegas=E3_OMEGAS, *,
         loops.append({"omega": w, "v": np.array([v_of_t(tj) for tj in t]), "F": F})
         zs.append(run.z)
     return Experiment("E3", "E3 — frictional lag: friction vs oscillating velocity",
-                      {"omega": [float(w) for w in omegas], "gap_at_1mm_s": [float(g) for g in gaps],
+                      {"omega": [float(w) for w in omegas],
+                       "gap_at_1mm_s": [float(g) for g in gaps],
                        "F_min": [float(f) for f in F_min], "F_max": [float(f) for f in F_max]},
                       {"loops": loops, "z": zs})
 
@@ -601,7 +600,8 @@ def e6_stick_slip(plant: PlantParams = CANUDAS1995, *, spring: float = 2.0,
         k_on = int(t_on / dt)
         peak_F.append(_refine_extremum(traj.force_at, traj.t, _last_local_max(F, k_on))[1])
         peak_v.append(_window_extremum(traj.velocity, traj.t, traj.v, (t_on, t_end), 1.0)[1])
-    return Experiment("E6", "E6 — stick-slip (spring k = 2 N/m pulled at 0.1 m/s)",
+    return Experiment("E6", f"E6 — stick-slip (spring k = {spring:g} N/m pulled at "
+                            f"{pull_velocity:g} m/s)",
                       {"slip_onsets": [float(t) for t in onsets],
                        "peak_friction": [float(f) for f in peak_F],
                        "peak_velocity": [float(v) for v in peak_v],
@@ -651,6 +651,8 @@ def e7_pid_hunting(plant: PlantParams = CANUDAS1995, *, kp: float = PID_GAINS["k
     """
     traj = _Trajectory(_simulate(plant, PID(kp=kp, ki=ki, kd=kd), duration, dt, substeps,
                                  step(setpoint)), plant, _ZERO, substeps)
+    if not np.any(traj.x > setpoint):
+        raise RuntimeError("e7_pid_hunting: x never exceeds the set point — no overshoot")
     k_up = int(np.argmax(traj.x > setpoint))
     t_os = _downward_zero(traj.velocity, traj.t, traj.v, k_up)
     cycle_min = _window_extremum(traj.position, traj.t, traj.x, cycle_window, -1.0)[1]

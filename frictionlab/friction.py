@@ -46,7 +46,8 @@ __all__ = [
 
 
 def _sign(v: float) -> float:
-    return (v > 0) - (v < 0)
+    # float() first: numpy booleans cannot be subtracted
+    return float(v > 0) - float(v < 0)
 
 
 def coulomb(v: float, Fc: float) -> float:

@@ -100,3 +100,12 @@ def test_kernel_twin_agree(p, v, zfrac, h):
             F.lugre_force(v, z, p), F.z_exact_step(z, v, h, p))
     for g, w in zip(got, want):
         assert g == pytest.approx(w, rel=1e-12, abs=1e-300)
+
+
+def test_scalar_functions_accept_numpy_scalars():
+    import numpy as np
+
+    for v in np.array([-1e-3, 0.0, 2e-3]):
+        assert F.steady_state_force(v, CLASSIC) == F.steady_state_force(float(v), CLASSIC)
+        assert F.coulomb(v, 1.0) == F.coulomb(float(v), 1.0)
+        assert F.lugre_z_steady(v, CLASSIC) == F.lugre_z_steady(float(v), CLASSIC)

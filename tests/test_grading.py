@@ -1,0 +1,304 @@
+"""The graders of labs/L01: accept a correct answer, reject wrong ones in physical units.
+
+The correct answers here are written independently of the lab notebook (from spec §c.3), so a
+change to the package's observer that the graders compare with shows up as a failure here.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+import frictionlab as fl
+from frictionlab import grading
+from frictionlab.experiments import paper
+from frictionlab.grading import GradingError, l01
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+LAB = ROOT / "labs" / "L01-friction-observer.ipynb"
+
+
+# -- independent reference answers (spec §c.3 steps 7-9, §c.1) ----------------------------
+
+def _phi1(x):
+    return 1.0 if x == 0 else (1.0 - math.exp(-x)) / x if x > 1e-8 else 1.0 - x / 2 + x * x / 6
+
+
+def _lam(omega, p):
+    return p.sigma0 * abs(omega) / (p.Fc + (p.Fs - p.Fc) * math.exp(-(omega / p.vs) ** 2))
+
+
+def good_step(zhat, omega, T, p):
+    x = _lam(omega, p) * T
+    return math.exp(-x) * zhat + omega * T * _phi1(x)
+
+
+def good_estimate(zhat, zhat_next, omega, T, p):
+    return p.sigma0 * zhat + p.sigma1 * (zhat_next - zhat) / T + p.sigma2 * omega
+
+
+def good_psv_step(zhat, omega, s, T, p, kz):
+    x = _lam(omega, p) * T
+    return math.exp(-x) * zhat + (omega + kz * s) * T * _phi1(x)
+
+
+class GoodController:
+    def __init__(self, J, k1, alpha, friction, T):
+        self.J, self.k1, self.alpha, self.p, self.T = J, k1, alpha, friction, T
+        self.reset()
+
+    def reset(self):
+        self.zhat = 0.0
+
+    def step(self, t, m):
+        e, ed = m.theta_d - m.theta, m.omega_d - m.omega
+        s = ed + self.k1 * e
+        zn = good_step(self.zhat, m.omega, self.T, self.p)
+        tau = good_estimate(self.zhat, zn, m.omega, self.T, self.p)
+        self.zhat = zn
+        return self.J * (m.omega_d_dot + self.k1 * ed) + self.alpha * s + tau
+
+
+def _rejects(check, answer, *words):
+    with pytest.raises(GradingError) as info:
+        check(answer)
+    msg = str(info.value)
+    for w in words:
+        assert w in msg, f"{w!r} not in the grader's message: {msg}"
+    return msg
+
+
+# -- exercise 1 ----------------------------------------------------------------------------
+
+def test_observer_step_accepts_the_exact_step():
+    fb = l01.check_observer_step(good_step)
+    assert fb.passed and "rad" in repr(fb) and "m" in repr(fb)
+
+
+def test_observer_step_rejects_explicit_euler_with_units_and_a_hint():
+    def euler(zhat, omega, T, p):
+        return zhat + T * (omega - _lam(omega, p) * zhat)
+    msg = _rejects(l01.check_observer_step, euler, "ẑ after", "rad", "expected", "tolerance",
+                   "explicit Euler")
+    assert "Table 1" in msg
+
+
+def test_observer_step_rejects_moving_at_rest():
+    def leaky(zhat, omega, T, p):
+        return 0.9 * good_step(zhat, omega, T, p)
+    _rejects(l01.check_observer_step, leaky, "ω = 0 rad/s", "rad")
+
+
+def test_observer_step_rejects_a_blow_up_on_the_stiff_set():
+    def table1_only(zhat, omega, T, p):     # Euler where it is unstable (λT > 2), exact elsewhere
+        x = _lam(omega, p) * T
+        return zhat + T * (omega - _lam(omega, p) * zhat) if x > 2 else good_step(zhat, omega, T, p)
+    _rejects(l01.check_observer_step, table1_only, "CANUDAS1995", "m")
+
+
+def test_stubs_and_crashes_are_reported_not_raised_raw():
+    def stub(*args):
+        raise NotImplementedError("Exercise 1")
+
+    def crash(zhat, omega, T, p):
+        return zhat / omega
+    _rejects(l01.check_observer_step, stub, "not attempted")
+    _rejects(l01.check_observer_step, crash, "ZeroDivisionError")
+    _rejects(l01.check_observer_step, 3.0, "expected a function")
+
+
+# -- exercise 2 ----------------------------------------------------------------------------
+
+def test_friction_estimate_accepts_and_rejects():
+    assert l01.check_friction_estimate(good_estimate).passed
+
+    def instantaneous(zhat, zhat_next, omega, T, p):
+        return (p.sigma0 * zhat + p.sigma1 * (omega - _lam(omega, p) * zhat) + p.sigma2 * omega)
+
+    def no_viscous(zhat, zhat_next, omega, T, p):
+        return good_estimate(zhat, zhat_next, omega, T, p) - p.sigma2 * omega
+    _rejects(l01.check_friction_estimate, instantaneous, "τ̂_f", "N·m", "instantaneous")
+    _rejects(l01.check_friction_estimate, no_viscous, "τ̂_f at t =", "N·m", "tolerance")
+
+
+# -- exercise 3 ----------------------------------------------------------------------------
+
+def test_controller_accepts_the_reference():
+    fb = l01.check_controller(GoodController)
+    assert fb.passed and "rad" in repr(fb)
+
+
+def test_controller_rejects_plain_smc_naming_torque():
+    class NoObserver(GoodController):
+        def step(self, t, m):
+            e, ed = m.theta_d - m.theta, m.omega_d - m.omega
+            return self.J * (m.omega_d_dot + self.k1 * ed) + self.alpha * (ed + self.k1 * e)
+    _rejects(l01.check_controller, NoObserver, "torque u", "N·m", "without friction compensation")
+
+
+def test_controller_rejects_wrong_sign_and_missing_reset():
+    class WrongSign(GoodController):
+        def step(self, t, m):
+            e, ed = m.theta_d - m.theta, m.omega_d - m.omega
+            zn = good_step(self.zhat, m.omega, self.T, self.p)
+            tau = good_estimate(self.zhat, zn, m.omega, self.T, self.p)
+            self.zhat = zn
+            return self.J * (m.omega_d_dot + self.k1 * ed) + self.alpha * (ed + self.k1 * e) - tau
+
+    class NoReset(GoodController):
+        def __init__(self, **kw):
+            super().__init__(**kw)
+            self.zhat = 0.0
+
+        def reset(self):
+            pass
+    _rejects(l01.check_controller, WrongSign, "torque u", "N·m")
+    _rejects(l01.check_controller, NoReset, "reset()")
+    _rejects(l01.check_controller, GoodController(0.1, 1, 1, None, 0.004), "the class itself")
+
+
+# -- exercises 4 and 5 ---------------------------------------------------------------------
+
+def _improvement_namespace():
+    sc = paper.scenario("A")
+    cfg = l01.IMPROVEMENT_SETUP
+    kw = dict(duration=cfg["duration"], disturbance=sc.disturbance)
+    smc = fl.simulate(sc.plant, fl.SMC(), **kw).metrics(cfg["window"])["rms_error"]
+    ob = fl.simulate(sc.plant, GoodController(J=sc.nominal.J, k1=40.0, alpha=0.02,
+                                              friction=sc.nominal.friction, T=0.004),
+                     **kw).metrics(cfg["window"])["rms_error"]
+    return {"rms_smc": smc, "rms_ob": ob, "improvement": smc / ob}
+
+
+def test_improvement_accepts_and_rejects():
+    ns = _improvement_namespace()
+    assert l01.check_improvement(ns).passed
+    _rejects(l01.check_improvement, {**ns, "rms_ob": ns["rms_ob"] * 1.5}, "rms_ob", "rad", "5 %")
+    _rejects(l01.check_improvement, {**ns, "rms_smc": None}, "not attempted", "rms_smc", "rad")
+    _rejects(l01.check_improvement, {k: v for k, v in ns.items() if k != "improvement"},
+             "improvement")
+    _rejects(l01.check_improvement, {**ns, "improvement": 1.0}, "rms_smc/rms_ob")
+
+
+def test_psv_step_accepts_and_rejects():
+    assert l01.check_observer_step_psv(good_psv_step).passed
+
+    def wrong_sign(zhat, omega, s, T, p, kz):
+        return good_psv_step(zhat, omega, -s, T, p, kz)
+
+    def injection_forgotten(zhat, omega, s, T, p, kz):
+        return good_step(zhat, omega, T, p)
+    _rejects(l01.check_observer_step_psv, wrong_sign, "rad")
+    _rejects(l01.check_observer_step_psv, injection_forgotten, "kz·s", "rad")
+
+
+def test_integral_action_accepts_and_rejects():
+    cfg = l01.INTEGRAL_SETUP
+    kw = dict(duration=cfg["duration"], sensor=fl.SensorParams(ideal=True),
+              disturbance=fl.Signal.constant(cfg["load"]))
+    ref = fl.signals.step(cfg["setpoint"])
+    fixed = fl.simulate(fl.TABLE1_CORRECTED, fl.SMC_OB(eta=(0, 0, 0)), ref, **kw).error[-1]
+    psv = fl.simulate(fl.TABLE1_CORRECTED, fl.SMC_OB("psv", eta=(0, 0, 0)), ref, **kw).error[-1]
+    ns = {"e_pred_fixed": cfg["load"] / (0.02 * 40.0), "e_final_fixed": fixed, "e_final_psv": psv}
+    assert abs(psv) < 1e-9 < abs(fixed)            # the physics the exercise is about
+    assert l01.check_integral_action(ns).passed
+    _rejects(l01.check_integral_action, {**ns, "e_pred_fixed": cfg["load"] / 0.02},
+             "e_pred_fixed", "rad", "N·m")
+    _rejects(l01.check_integral_action, {**ns, "e_final_psv": fixed}, "e_final_psv", "rad")
+
+
+def test_summary_lists_the_checks():
+    l01.reset()
+    assert l01.summary().passed == ()
+    l01.check_friction_estimate(good_estimate)
+    s = l01.summary()
+    assert s.passed == ("friction_estimate",) and "1/6 checks passed" in repr(s)
+
+
+# -- formatting and the student version -------------------------------------------------------
+
+def test_messages_show_enough_digits_to_see_the_difference():
+    a, b = grading.fmt_pair(1.00049e-4, 1.00037e-4, "rad")
+    assert a != b and a.endswith(" rad")
+    msg = grading.mismatch("ẑ after 0.1 s", 3.2e-3, 3.9e-3, "rad", "1e-09 rad")
+    assert msg == "your ẑ after 0.1 s is 3.20e-03 rad, expected 3.90e-03 rad (tolerance 1e-09 rad)"
+    assert grading.fmt(float("nan"), "N·m") == "nan N·m"
+
+
+def _lab_cells():
+    return json.loads(LAB.read_text(encoding="utf-8"))["cells"]
+
+
+def test_committed_lab_pairs_every_stub_with_a_solution_and_a_grader():
+    cells = _lab_cells()
+    tags = [c.get("metadata", {}).get("tags", []) for c in cells]
+    stubs = [i for i, t in enumerate(tags) if "stub" in t]
+    assert len(stubs) == 6
+    for i in stubs:
+        assert "solution" in tags[i + 1], f"cell {i + 1} should be the solution of stub {i}"
+        assert "l01.check_" in "".join(cells[i + 2]["source"]), f"cell {i + 2} should grade"
+
+
+def test_make_student_version_strips_solutions_and_outputs(tmp_path):
+    out = tmp_path / "student" / "L01.ipynb"
+    removed = grading.make_student_version(LAB, out)
+    nb = json.loads(out.read_text(encoding="utf-8"))
+    original = _lab_cells()
+    assert removed == sum("solution" in c.get("metadata", {}).get("tags", []) for c in original)
+    assert removed == 6 and len(nb["cells"]) == len(original) - removed
+    assert not any("solution" in c.get("metadata", {}).get("tags", []) for c in nb["cells"])
+    assert all(c.get("outputs", []) == [] and c.get("execution_count") is None
+               for c in nb["cells"] if c["cell_type"] == "code")
+    # the stubs stay, and the graders report "not attempted" on them
+    ns = {"math": math}
+    for c in nb["cells"]:
+        if "stub" in c.get("metadata", {}).get("tags", []) and "def " in "".join(c["source"]):
+            exec("".join(c["source"]), ns)
+    with pytest.raises(GradingError, match="not attempted"):
+        l01.check_observer_step(ns["observer_step"])
+
+
+def test_make_student_version_on_a_small_notebook_and_the_cli(tmp_path):
+    src = tmp_path / "in.ipynb"
+    nb = {"nbformat": 4, "nbformat_minor": 5, "metadata": {}, "cells": [
+        {"cell_type": "markdown", "metadata": {}, "source": "# t"},
+        {"cell_type": "code", "metadata": {"tags": ["solution"]}, "source": "x = 1",
+         "outputs": [], "execution_count": 3},
+        {"cell_type": "code", "metadata": {}, "source": "print(2)", "execution_count": 4,
+         "outputs": [{"output_type": "stream", "name": "stdout", "text": "2\n"}]}]}
+    src.write_text(json.dumps(nb))
+    from frictionlab.grading.__main__ import main
+
+    assert main(["strip", str(src), str(tmp_path / "out.ipynb")]) == 0
+    got = json.loads((tmp_path / "out.ipynb").read_text())
+    assert [c["source"] for c in got["cells"]] == ["# t", "print(2)"]
+    assert got["cells"][1]["outputs"] == [] and got["cells"][1]["execution_count"] is None
+    (tmp_path / "bad.json").write_text("[]")
+    with pytest.raises(ValueError, match="not a Jupyter notebook"):
+        grading.make_student_version(tmp_path / "bad.json", tmp_path / "x.ipynb")
+
+
+# -- the notebook helpers ----------------------------------------------------------------------
+
+def test_quick_flag_and_lazy_ipywidgets(tmp_path):
+    code = ("import sys, frictionlab, frictionlab.widgets, frictionlab.grading.l01\n"
+            "from frictionlab.notebook import QUICK, quick\n"
+            "print(QUICK, quick(120, 30), 'ipywidgets' in sys.modules)")
+    env_on = {**_env(), "FRICTIONLAB_QUICK": "1"}
+    env_off = {k: v for k, v in _env().items() if k != "FRICTIONLAB_QUICK"}
+    on = subprocess.run([sys.executable, "-c", code], env=env_on, cwd=tmp_path,
+                        capture_output=True, text=True, check=True).stdout.split()
+    off = subprocess.run([sys.executable, "-c", code], env=env_off, cwd=tmp_path,
+                         capture_output=True, text=True, check=True).stdout.split()
+    assert on == ["True", "30", "False"] and off == ["False", "120", "False"]
+
+
+def _env():
+    import os
+
+    return dict(os.environ)

@@ -1,0 +1,106 @@
+"""The course notebooks and labs: committed clean, structured, and executing headless.
+
+CI runs the notebooks either with nbmake directly::
+
+    FRICTIONLAB_QUICK=1 MPLBACKEND=Agg python -m pytest --nbmake notebooks labs
+
+or through this file as part of ``pytest`` (the execution tests below run them with nbclient in
+quick mode; set ``FRICTIONLAB_NOTEBOOK_TESTS=0`` to keep only the fast static checks, e.g. when
+the nbmake job runs as well).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import re
+import time
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+COURSE = sorted((ROOT / "notebooks").glob("*.ipynb"))
+LABS = sorted((ROOT / "labs").glob("*.ipynb"))
+ALL = COURSE + LABS
+MAX_SECONDS = 60.0          # per notebook in quick mode ("well under a minute")
+
+
+def _load(path):
+    return json.loads(path.read_text(encoding="utf-8"))
+
+
+def _markdown(nb):
+    return "\n".join("".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "markdown")
+
+
+def test_there_is_a_course():
+    assert len(COURSE) >= 5 and len(LABS) >= 1
+
+
+@pytest.mark.parametrize("path", ALL, ids=lambda p: p.name)
+def test_committed_without_outputs(path):
+    nb = _load(path)
+    for i, cell in enumerate(nb["cells"]):
+        if cell["cell_type"] == "code":
+            assert cell.get("outputs") == [], f"{path.name}: cell {i} has outputs"
+            assert cell.get("execution_count") is None, f"{path.name}: cell {i} has a count"
+    assert nb["metadata"]["kernelspec"]["name"] == "python3"
+
+
+@pytest.mark.parametrize("path", COURSE, ids=lambda p: p.name)
+def test_course_notebook_structure(path):
+    assert re.fullmatch(r"\d\d\.\d\d-[A-Za-z0-9-]+\.ipynb", path.name), "NN.MM-Title.ipynb"
+    nb = _load(path)
+    first = "".join(nb["cells"][0]["source"])
+    assert first.startswith(f"# {path.name[:5]} — "), "title cell: '# NN.MM — Title'"
+    text = _markdown(nb)
+    headings = [h for h in ("## Learning goals", "## Nomenclature", "## Exercises",
+                            "## References") if h in text]
+    assert headings == ["## Learning goals", "## Nomenclature", "## Exercises", "## References"]
+    assert text.index("## Learning goals") < text.index("## Nomenclature") < \
+        text.index("## Exercises") < text.index("## References")
+
+
+@pytest.mark.parametrize("path", COURSE, ids=lambda p: p.name)
+def test_nomenclature_maps_paper_symbols_to_code(path):
+    text = _markdown(_load(path))
+    nomen = text[text.index("## Nomenclature"):]
+    for code in ("sigma0", "sigma1", "sigma2", "Fc", "Fs", "vs"):
+        assert f"`{code}`" in nomen, f"{path.name}: the nomenclature lacks `{code}`"
+    for sym in ("mu_0", "mu0", "μ0"):
+        if sym in nomen:
+            break
+    else:
+        pytest.fail(f"{path.name}: the nomenclature does not name the paper's μ0")
+
+
+@pytest.mark.parametrize("path", ALL, ids=lambda p: p.name)
+def test_widgets_only_through_frictionlab_widgets(path):
+    for cell in _load(path)["cells"]:
+        if cell["cell_type"] == "code":
+            assert "import ipywidgets" not in "".join(cell["source"])
+
+
+def _execution_enabled():
+    return os.environ.get("FRICTIONLAB_NOTEBOOK_TESTS", "1") != "0"
+
+
+@pytest.mark.skipif(not _execution_enabled(), reason="FRICTIONLAB_NOTEBOOK_TESTS=0")
+@pytest.mark.parametrize("path", ALL, ids=lambda p: p.name)
+def test_notebook_executes_in_quick_mode(path, monkeypatch):
+    nbformat = pytest.importorskip("nbformat")
+    nbclient = pytest.importorskip("nbclient")
+    pytest.importorskip("ipykernel")
+    monkeypatch.setenv("FRICTIONLAB_QUICK", "1")
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    nb = nbformat.read(str(path), as_version=4)
+    client = nbclient.NotebookClient(nb, timeout=300, kernel_name="python3",
+                                     resources={"metadata": {"path": str(path.parent)}})
+    start = time.perf_counter()
+    client.execute()
+    elapsed = time.perf_counter() - start
+    errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
+              if o.get("output_type") == "error"]
+    assert not errors
+    assert elapsed < MAX_SECONDS, f"{path.name} took {elapsed:.0f} s in quick mode"

@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import pathlib
 from concurrent.futures import ThreadPoolExecutor
 

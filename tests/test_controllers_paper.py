@@ -1,7 +1,6 @@
 """SMC_OB and SMC_RFNS (spec §c.3-c.4): kernels vs twins, invariants, the Lyapunov function."""
 
 import math
-import warnings
 
 import numpy as np
 import pytest

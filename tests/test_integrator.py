@@ -1,6 +1,5 @@
 """The hybrid exp-z/RK4 integrator (spec §e.1) against tight Radau references."""
 
-import math
 
 import numpy as np
 import pytest

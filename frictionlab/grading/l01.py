@@ -137,8 +137,9 @@ def check_observer_step(observer_step):
                 raise GradingError(msg)
         bound = p.F_max / p.sigma0
         peak = max(abs(v) for v in expected)
-        lines.append(f"{label}: ẑ(1 s) = {fmt(z, unit)} as expected, |ẑ| ≤ {fmt(peak, unit)} "
-                     f"≤ F_max/σ0 = {fmt(bound, unit)}")
+        lam_T = max(p.sigma0 * abs(w) / _stribeck(w, p) * T for w in omegas)
+        lines.append(f"{label}: ẑ(1 s) = {fmt(z, unit)} as expected (max λT = {lam_T:.3g}), "
+                     f"|ẑ| ≤ {fmt(peak, unit)} ≤ F_max/σ0 = {fmt(bound, unit)}")
     return _passed(ex, lines)
 
 

@@ -1,12 +1,14 @@
 """The course notebooks and labs: committed clean, structured, and executing headless.
 
-CI runs the notebooks either with nbmake directly::
+CI runs the notebooks with nbmake (``pyproject.toml`` puts ``notebooks`` and ``labs`` in the
+test paths with ``--nbmake``)::
 
     FRICTIONLAB_QUICK=1 MPLBACKEND=Agg python -m pytest --nbmake notebooks labs
 
-or through this file as part of ``pytest`` (the execution tests below run them with nbclient in
-quick mode; set ``FRICTIONLAB_NOTEBOOK_TESTS=0`` to keep only the fast static checks, e.g. when
-the nbmake job runs as well).
+This file adds the static checks (no outputs committed, the course structure, the paper ↔ code
+nomenclature) and, when nbmake is *not* active, executes every notebook itself with nbclient in
+quick mode and checks it stays under a minute. ``FRICTIONLAB_NOTEBOOK_TESTS=0`` keeps only the
+static checks.
 """
 
 from __future__ import annotations
@@ -88,7 +90,9 @@ def _execution_enabled():
 
 @pytest.mark.skipif(not _execution_enabled(), reason="FRICTIONLAB_NOTEBOOK_TESTS=0")
 @pytest.mark.parametrize("path", ALL, ids=lambda p: p.name)
-def test_notebook_executes_in_quick_mode(path, monkeypatch):
+def test_notebook_executes_in_quick_mode(path, monkeypatch, request):
+    if getattr(request.config.option, "nbmake", False):
+        pytest.skip("nbmake runs the notebooks themselves in this session")
     nbformat = pytest.importorskip("nbformat")
     nbclient = pytest.importorskip("nbclient")
     pytest.importorskip("ipykernel")

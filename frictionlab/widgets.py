@@ -139,7 +139,7 @@ def smc_run(k1=40.0, alpha=0.02, observer=True, law="paper", rfnn=False, scenari
     else:
         ctrl = SMC(k1=k1, alpha=alpha)
     ctrl = dataclasses.replace(ctrl, J=sc.nominal.J)
-    return paper.run_case(sc, "", duration=duration, ctrl=ctrl)
+    return paper.run_case(sc, duration=duration, ctrl=ctrl)
 
 
 def plot_smc(k1=40.0, alpha=0.02, observer=True, law="paper", rfnn=False, scenario="A",

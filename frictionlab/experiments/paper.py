@@ -42,7 +42,8 @@ from ..signals import PAPER_REFERENCE, Signal, paper_disturbance
 from ..simulate import simulate
 
 __all__ = ["Scenario", "SCENARIOS", "VARIANTS", "OFFSETS", "scenario", "run_case", "run",
-           "convergence_check", "printed_bound_check", "reproduce", "WINDOW", "DURATION"]
+           "convergence_check", "printed_bound_check", "reproduce", "WINDOW", "DURATION",
+           "window", "controller"]
 
 VARIANTS = ("SMC", "SMC_OB_paper", "SMC_RFNS_paper", "SMC_RFNS_paper_diag", "SMC_OB_psv",
             "SMC_RFNS_psv")
@@ -108,12 +109,22 @@ def controller(sc: Scenario, name: str) -> SMC:
     return dataclasses.replace(variant(name, sc.nominal.friction), J=sc.nominal.J)
 
 
-def run_case(sc: Scenario, name: str, offset: float = 0.0, duration: float = DURATION,
-             ctrl: SMC | None = None):
-    """One 60-s run of a variant on a scenario at an encoder phase offset; a Result."""
+def run_case(sc: Scenario, name: str | None = None, offset: float = 0.0,
+             duration: float = DURATION, ctrl: SMC | None = None):
+    """One run on a scenario at an encoder phase offset, of variant ``name`` or of ``ctrl``.
+
+    Returns the Result.
+    """
+    if (name is None) == (ctrl is None):
+        raise ValueError("run_case: give either a variant name or a controller ctrl")
     sensor = sc.sensor if sc.sensor.ideal else sc.sensor.replace(phase_offset=offset)
     return simulate(sc.plant, ctrl or controller(sc, name), PAPER_REFERENCE, duration=duration,
                     sensor=sensor, actuator=sc.actuator, disturbance=sc.disturbance)
+
+
+def window(duration: float) -> tuple:
+    """The metrics window: t ∈ [20, 60] s for the full runs, the last two thirds if shorter."""
+    return WINDOW if duration >= WINDOW[1] else (min(WINDOW[0], duration / 3), duration)
 
 
 def _metrics_task(args):
@@ -179,9 +190,9 @@ def printed_bound_check(duration: float = DURATION) -> dict:
     out = {}
     for law in ("deadzone", "printed"):
         ctrl = dataclasses.replace(controller(sc, "SMC_RFNS_paper"), bound=AdaptiveBound(law=law))
-        r = run_case(sc, "SMC_RFNS_paper", duration=duration, ctrl=ctrl)
+        r = run_case(sc, duration=duration, ctrl=ctrl)
         out[law] = {"E_hat_final": float(r["E_hat"][-1]), "E_max": ctrl.bound.E_max,
-                    "rms_du": r.metrics(WINDOW)["rms_du"], "result": r}
+                    "rms_du": r.metrics(window(duration))["rms_du"], "result": r}
     return out
 
 

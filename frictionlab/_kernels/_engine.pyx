@@ -1,4 +1,3 @@
-# cython: language_level=3, boundscheck=False, wraparound=False, cdivision=True, initializedcheck=False
 """Compiled engine: controller kernels and the sampled-data loop.
 
 A ``Loop`` owns the plant state, the sensor, the actuator, the exogenous signals
@@ -8,9 +7,10 @@ equation are in frictionlab/*.py; tests hold the two together.
 
 Per sample k (spec §c, §f.2a item 7): measure → reference → controller step
 (u_k from the current states, then state updates) → actuator → plant over T.
+The Cython directives (no bounds checks, C division, ...) are set once, in meson.build.
 """
 
-from libc.math cimport sin, cos, floor
+from libc.math cimport sin, cos, floor, sqrt
 from libc.stdlib cimport malloc, free
 
 from frictionlab._kernels.lugre cimport (LuGre, stribeck_level, bristle_rate, z_dot, lugre_force,
@@ -21,7 +21,6 @@ from frictionlab._kernels.observer cimport Observer, observe, adapt, observer_co
 from frictionlab._kernels.rfnn cimport (RFNN, MAX_MF, rfnn_forward, rfnn_adapt_weights,
                                        rfnn_backprop)
 from frictionlab._kernels.robust cimport Bound, bound_term, bound_adapt
-from libc.math cimport sqrt
 
 # indices into the per-sample input vector y handed to controllers
 cdef enum:

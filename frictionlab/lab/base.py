@@ -1,0 +1,300 @@
+"""The rig interface: one surface over the emulator and the real device.
+
+A :class:`Rig` is a sampled device: every period T it latches the encoder and
+waits for a torque command, which it holds until the next one (ZOH).
+
+======================  ======  =======  =========================================
+channel                 dir     unit     sign / meaning
+======================  ======  =======  =========================================
+``t``                   out     s        device time of the sample, 0 at ``reset``
+``theta_m``             out     rad      encoder angle, 0 at ``reset``, + forward
+``u``                   in      N·m      torque request; + accelerates forward
+``u_applied``           (out)   N·m      after the safety clip, saturation and DAC
+voltage                 wire    V        u_applied / gain (``ActuatorParams.gain``)
+======================  ======  =======  =========================================
+
+The sampled-data order of :func:`frictionlab.simulate` is kept exactly:
+``read`` (θ_m at t_k) → velocity estimate → reference → controller → ``write``
+(u_k held over [t_k, t_k+T]) → the next ``read`` returns at t_{k+1}. The
+loop is paced by ``read``, which returns when the device has the next sample
+(the real device's clock; the emulator's simulated clock).
+"""
+
+from __future__ import annotations
+
+import abc
+import array
+import contextlib
+import math
+import os
+import time
+
+from ..params import ActuatorParams, PlantParams, SensorParams
+from ..plant import Actuator, Sensor
+from ..results import Result
+from ..signals import PAPER_REFERENCE, Reference
+from .log import SampleLog
+from .safety import SafetyLimits, SafetyMonitor
+from .stepping import stepper_for
+
+__all__ = ["Rig"]
+
+_ZERO_D = array.array("d", [0.0])
+
+
+class Rig(abc.ABC):
+    """A servo rig: read the encoder, write a torque, run a controller on it.
+
+    Subclasses supply the device side (``_reset``, ``_read``, ``_apply``,
+    ``_zero``); this base owns the safety layer, the velocity estimate and the
+    control loop, so the emulator and the real device behave the same.
+
+    Parameters
+    ----------
+    T : float
+        Sample period, s (> 0).
+    sensor : SensorParams
+        Encoder resolution and the velocity filter (its cut-off is used by the
+        loop's estimate on every rig).
+    actuator : ActuatorParams
+        Torque per volt, saturation voltage, DAC.
+    plant : PlantParams
+        The plant a built-in controller is bound to (its nominal J and friction).
+    safety : SafetyLimits or None
+        Limits (default :class:`SafetyLimits()`).
+    """
+
+    #: what the state rows of a Result from this rig hold
+    state_rows = "true plant state (θ, ω, z)"
+
+    def __init__(self, T: float, sensor: SensorParams, actuator: ActuatorParams,
+                 plant: PlantParams, safety: SafetyLimits | None):
+        owner = type(self).__name__
+        if isinstance(T, bool) or not isinstance(T, (int, float)) or not (
+                math.isfinite(T) and T > 0):
+            raise ValueError(f"{owner}.T = {T!r}: sample period must be > 0 s")
+        for name, value, cls in (("sensor", sensor, SensorParams),
+                                 ("actuator", actuator, ActuatorParams),
+                                 ("plant", plant, PlantParams),
+                                 ("safety", safety, (SafetyLimits, type(None)))):
+            if not isinstance(value, cls):
+                raise ValueError(f"{owner}.{name} = {value!r}: wrong type")
+        if sensor.ideal:
+            raise ValueError(f"{owner}.sensor: a rig measures through its encoder; the ideal "
+                             "sensor (scenario F) exists only in frictionlab.simulate")
+        self.T = float(T)
+        self.sensor, self.actuator, self.plant = sensor, actuator, plant
+        self.limits = safety if safety is not None else SafetyLimits()
+        self._actuator = Actuator(actuator)
+        self._safety = SafetyMonitor(self.limits, actuator, self.T)
+        self._k, self._t = -1, 0.0
+        self.closed = False
+
+    # -- the device side ------------------------------------------------------------
+    @abc.abstractmethod
+    def _reset(self, seed) -> None:
+        """Zero the output, zero the encoder and the clock; the next read is sample 0."""
+
+    @abc.abstractmethod
+    def _read(self) -> tuple[float, float]:
+        """Wait for the next sample; return (t [s], θ_m [rad])."""
+
+    @abc.abstractmethod
+    def _apply(self, u_applied: float) -> None:
+        """Hold the torque u_applied (N·m, already clipped and quantised)."""
+
+    @abc.abstractmethod
+    def _zero(self) -> None:
+        """Set the output to zero now (must not raise)."""
+
+    def true_state(self):
+        """The true (θ, ω, z) at the last sample, or None when unknown (a real rig)."""
+        return None
+
+    def _meta(self) -> dict:
+        return {}
+
+    # -- the interface ----------------------------------------------------------------
+    def reset(self, seed: int | None = None) -> None:
+        """Zero the output, the encoder and the device clock; the next read is t = 0.
+
+        Parameters
+        ----------
+        seed : int or None
+            Re-seeds the emulator's encoder-noise RNG (the only place it is seeded);
+            ignored by a real rig.
+        """
+        self._check_open()
+        self._safety.overruns = 0
+        self._k, self._t = -1, 0.0
+        self._reset(seed)
+
+    def read(self) -> tuple[float, float]:
+        """Wait for the next sample and return ``(t, theta_m)`` in (s, rad).
+
+        Raises :class:`RigSafetyError` (output zeroed) beyond the position limit.
+        """
+        self._check_open()
+        t, theta = self._guarded(self._read)
+        self._k, self._t = self._k + 1, t
+        self._guarded(self._safety.position, theta, self._k, t)
+        return t, theta
+
+    def write(self, u) -> float:
+        """Request torque u (N·m); return the torque applied (N·m).
+
+        The request is refused when not finite (output zeroed, ``RigSafetyError``
+        naming the sample), clipped to the safety limit, then converted by the
+        actuator: voltage u/gain clipped to ±v_max (and DAC-quantised).
+        """
+        self._check_open()
+        u = self._guarded(self._safety.command, u, self._k, self._t)
+        ua = self._actuator.apply(u)
+        self._guarded(self._apply, ua)
+        return ua
+
+    def stop(self) -> None:
+        """Zero the output (always safe to call, also on a closed rig)."""
+        if not self.closed:
+            self._zero()
+
+    def close(self) -> None:
+        """Zero the output and release the device (idempotent)."""
+        if not self.closed:
+            try:
+                self._zero()
+            finally:
+                self.closed = True
+                self._release()
+
+    def _release(self) -> None:
+        """Release the device's resources (after the output is zero)."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def __del__(self):
+        with contextlib.suppress(Exception):
+            self.close()
+
+    def _check_open(self):
+        if self.closed:
+            raise ValueError(f"{type(self).__name__} is closed")
+
+    def _guarded(self, func, *args):
+        """Call func; on any exception (Ctrl-C included) zero the output first."""
+        try:
+            return func(*args)
+        except BaseException:
+            self._zero()
+            raise
+
+    # -- the control loop ---------------------------------------------------------------
+    def run(self, controller, reference: Reference = PAPER_REFERENCE, *,
+            duration: float = 20.0, progress: bool = False, log=None) -> Result:
+        """Run a controller on the rig, sample by sample, and return a Result.
+
+        The rig is ``reset`` first (t = 0, θ_m = 0) and its output is zero when
+        ``run`` returns or raises — a safety trip, a protocol error, an exception
+        in the controller or a ``KeyboardInterrupt``.
+
+        Parameters
+        ----------
+        controller
+            A built-in setting (``fl.SMC_OB()``, bound to ``self.plant`` and run
+            through its compiled kernel) or any object with ``step(t, meas) -> u``.
+        reference : Reference
+            θ_d(t), evaluated at the device time of each sample.
+        duration : float
+            Run time, s: N = round(duration/T) control samples (N+1 reads).
+        progress : bool
+            Show a tqdm progress bar.
+        log : str or os.PathLike, optional
+            Stream every sample to this CSV as it happens (flushed per row, see
+            :mod:`frictionlab.lab.log`); at a normal end the Result is also saved
+            next to it with ``Result.save`` (same name, ``.npz``).
+
+        Returns
+        -------
+        Result
+            The fields and channels of :func:`frictionlab.simulate`; ``meta``
+            says what the state rows hold (``meta["states"]``).
+        """
+        self._check_open()
+        if isinstance(duration, bool) or not isinstance(duration, (int, float)) or not (
+                math.isfinite(duration) and duration > 0):
+            raise ValueError(f"rig.run: duration = {duration!r}: must be > 0 s")
+        if not isinstance(reference, Reference):
+            raise ValueError(f"rig.run: reference = {reference!r} must be a Reference")
+        T = self.T
+        n = int(round(duration / T))
+        ctrl = stepper_for(controller, self.plant, reference, T)
+        nch = len(ctrl.channel_names)
+        states, samples, channels = _ZERO_D * (3 * (n + 1)), _ZERO_D * (6 * n), _ZERO_D * (nch * n)
+        # the package's velocity estimate on θ_m itself: backward difference + low-pass
+        velocity = Sensor(self.sensor.replace(counts_per_rev=0, noise_std=0.0, phase_offset=0.0),
+                          T)
+        logger = SampleLog(log, ctrl.channel_names) if log is not None else None
+        step, check_velocity, check_time = ctrl.step, self._safety.velocity, self._safety.step_time
+        clock = time.perf_counter
+        try:
+            self.reset()
+            for k0, k1 in _chunks(n, progress):
+                for k in range(k0, k1 + (k1 == n)):
+                    t, theta_m = self.read()
+                    omega_m = velocity.measure(theta_m, 0.0)[1]
+                    x = self.true_state() or (theta_m, omega_m, math.nan)
+                    states[3 * k: 3 * k + 3] = array.array("d", x)
+                    check_velocity(omega_m, k, t)
+                    if k == n:
+                        break
+                    thd, wd, wdd = reference(t)
+                    start = clock()
+                    u, ch = step(t, theta_m, omega_m, thd, wd, wdd)
+                    check_time(clock() - start, k, t)
+                    ua = self.write(u)
+                    row = (theta_m, omega_m, thd, wd, float(u), ua)
+                    samples[6 * k: 6 * k + 6] = array.array("d", row)
+                    if nch:
+                        channels[nch * k: nch * (k + 1)] = array.array("d", ch)
+                    if logger is not None:
+                        logger.write(k, t, x, row, ch)
+        finally:
+            self.stop()
+            if logger is not None:
+                logger.close()
+        result = Result(T, states, samples, channels, ctrl.channel_names,
+                        self._run_meta(ctrl, reference, n))
+        if self.true_state() is not None and hasattr(ctrl.controller, "diagnostics"):
+            for name, values in ctrl.controller.diagnostics(result, self.plant).items():
+                result.add_channel(name, values)
+        if log is not None:
+            result.save(os.path.splitext(os.fspath(log))[0] + ".npz")
+        return result
+
+    def _run_meta(self, ctrl, reference, n):
+        def meta():
+            return {"rig": type(self).__name__, "states": self.state_rows,
+                    "plant": self.plant.as_dict(), "sensor": self.sensor.as_dict(),
+                    "actuator": self.actuator.as_dict(), "safety": self.limits.as_dict(),
+                    "controller": repr(ctrl.controller), "reference": repr(reference),
+                    "T": self.T, "duration": n * self.T, "backend": ctrl.backend,
+                    **self._meta()}
+        return meta
+
+
+def _chunks(n: int, progress: bool):
+    if not progress:
+        yield 0, n
+        return
+    from tqdm.auto import tqdm
+
+    size = max(1, n // 100)
+    with tqdm(total=n, unit="sample", desc="rig") as bar:
+        for k0 in range(0, n, size):
+            k1 = min(n, k0 + size)
+            yield k0, k1
+            bar.update(k1 - k0)

@@ -67,6 +67,13 @@ def test_simrig_python_twins_and_protocol_controller(monkeypatch):
     assert_same_run(r, ref)
 
 
+def test_realtime_simrig_keeps_wall_time():
+    start = time.perf_counter()
+    r = SimRig(realtime=True).run(fl.SMC(), duration=0.2)
+    assert time.perf_counter() - start >= 0.2
+    assert_same_run(r, SimRig().run(fl.SMC(), duration=0.2), tol=0)
+
+
 def test_reset_seed_is_the_only_seeding():
     rig = SimRig(sensor=fl.SensorParams(noise_std=1e-3))
     rig.reset(seed=3)
@@ -223,6 +230,12 @@ def test_bad_handshake(banner, message):
     with EmulatedDevice(banner=banner) as dev:
         with pytest.raises(RigProtocolError, match=message):
             SerialRig(dev.port, timeout=2.0)
+
+
+def test_unsupported_period_is_the_devices_error():
+    with EmulatedDevice() as dev, SerialRig(dev.port, T=0.002) as rig:
+        with pytest.raises(RigProtocolError, match=r"device error: 'unsupported period 2000 us"):
+            rig.run(fl.SMC(), duration=0.1)
 
 
 def test_garbage_line_names_the_line():

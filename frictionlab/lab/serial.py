@@ -89,7 +89,7 @@ class SerialRig(Rig):
             self._send(protocol.command("Z"))
             self._serial.reset_input_buffer()
             self._send(protocol.command("?"))
-            self.device = protocol.parse_handshake(self._line())
+            self.device = self._handshake()
             if self.device.counts_per_rev != counts_per_rev:
                 raise RigProtocolError(
                     f"the device reports {self.device.counts_per_rev} counts/rev, the host "
@@ -111,6 +111,17 @@ class SerialRig(Rig):
             return raw.decode("ascii").strip()
         except UnicodeDecodeError:
             raise RigProtocolError(f"non-ASCII line from the device: {raw!r}") from None
+
+    def _handshake(self) -> protocol.Handshake:
+        # a device that was streaming may still send samples before the reply: skip them
+        for _ in range(_MAX_STALE_LINES):
+            line = self._line()
+            try:
+                protocol.parse_sample(line)
+            except RigProtocolError:
+                return protocol.parse_handshake(line)
+        raise RigProtocolError(f"no handshake reply from the device within {_MAX_STALE_LINES} "
+                               f"lines (last: {line!r})")
 
     # -- the device side of Rig ------------------------------------------------------------
     def _reset(self, seed):

@@ -41,7 +41,7 @@ from .rfnn import RFNN
 from .robust import AdaptiveBound
 from .signals import Reference, Signal
 
-__all__ = ["Measurement", "OpenLoop", "PID", "SMC", "SMC_OB", "SMC_RFNS", "variant"]
+__all__ = ["Measurement", "OpenLoop", "PID", "SMC", "SMC_OB", "SMC_RFNS", "variant", "prepare"]
 
 
 class Measurement(NamedTuple):
@@ -52,6 +52,19 @@ class Measurement(NamedTuple):
     theta_d: float      #: reference θ_d, rad
     omega_d: float      #: reference ω_d, rad/s
     omega_d_dot: float  #: reference ω̇_d, rad/s²
+
+
+def prepare(controller, plant: PlantParams, reference: Reference, caller: str = "simulate"):
+    """Bind a built-in setting to the plant and reference, or check a protocol object.
+
+    Returns ``(controller, builtin)``: the bound setting (``builtin`` True) or the
+    user's object unchanged. Used by :func:`frictionlab.simulate` and the rig loop.
+    """
+    if hasattr(controller, "bind") and hasattr(controller, "stepper"):
+        return controller.bind(plant, reference), True
+    if not callable(getattr(controller, "step", None)):
+        raise ValueError(f"{caller}: controller = {controller!r} has no step(t, meas) method")
+    return controller, False
 
 
 def _check(owner, name, value, rule, ok):

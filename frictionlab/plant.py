@@ -198,16 +198,21 @@ class Sensor:
         return self.q * (math.floor(theta / self.q + self.params.phase_offset + 0.5)
                          - self.zero_count)
 
+    def estimate(self, theta_m: float) -> float:
+        """Velocity estimate ω_m from the measured θ_m: backward difference through the low-pass."""
+        if self.theta_prev is None:
+            self.theta_prev = theta_m
+        self.omega_f = self.a * self.omega_f + (1.0 - self.a) * (
+            (theta_m - self.theta_prev) / self.T)
+        self.theta_prev = theta_m
+        return self.omega_f
+
     def measure(self, theta: float, omega: float, noise: float = 0.0) -> tuple[float, float]:
         """Return (θ_m, ω_m) for the true (θ, ω) and a position-noise sample."""
         if self.params.ideal:
             return theta, omega
         th = self.quantise(theta + noise)
-        if self.theta_prev is None:
-            self.theta_prev = th
-        self.omega_f = self.a * self.omega_f + (1.0 - self.a) * ((th - self.theta_prev) / self.T)
-        self.theta_prev = th
-        return th, self.omega_f
+        return th, self.estimate(th)
 
 
 class Actuator:

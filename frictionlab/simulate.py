@@ -27,7 +27,7 @@ import array
 import math
 
 from . import _backend
-from .controllers import Measurement, OpenLoop
+from .controllers import Measurement, OpenLoop, prepare
 from .params import ActuatorParams, PlantParams, SensorParams
 from .plant import Actuator, Sensor, advance
 from .results import Result
@@ -133,11 +133,7 @@ def simulate(plant: PlantParams, controller, reference: Reference = PAPER_REFERE
     use_kernel = backend == "kernel" or (backend == "auto" and _backend.HAVE_EXTENSION)
 
     n = int(round(duration / T))
-    builtin = hasattr(controller, "bind") and hasattr(controller, "stepper")
-    if builtin:
-        controller = controller.bind(plant, reference)
-    elif not callable(getattr(controller, "step", None)):
-        raise ValueError(f"simulate: controller = {controller!r} has no step(t, meas) method")
+    controller, builtin = prepare(controller, plant, reference)
     drive = (controller.signal if isinstance(controller, OpenLoop) and not controller.sampled
              else _ZERO)
     noise = _noise(sensor, n)

@@ -234,9 +234,7 @@ class Rig(abc.ABC):
         ctrl = stepper_for(controller, self.plant, reference, T)
         nch = len(ctrl.channel_names)
         states, samples, channels = _ZERO_D * (3 * (n + 1)), _ZERO_D * (6 * n), _ZERO_D * (nch * n)
-        # the package's velocity estimate on θ_m itself: backward difference + low-pass
-        velocity = Sensor(self.sensor.replace(counts_per_rev=0, noise_std=0.0, phase_offset=0.0),
-                          T)
+        velocity = Sensor(self.sensor, T)      # the package's estimate: difference + low-pass
         logger = SampleLog(log, ctrl.channel_names) if log is not None else None
         step, check_velocity, check_time = ctrl.step, self._safety.velocity, self._safety.step_time
         clock = time.perf_counter
@@ -245,7 +243,7 @@ class Rig(abc.ABC):
             for k0, k1 in _chunks(n, progress):
                 for k in range(k0, k1 + (k1 == n)):
                     t, theta_m = self.read()
-                    omega_m = velocity.measure(theta_m, 0.0)[1]
+                    omega_m = velocity.estimate(theta_m)
                     x = self.true_state() or (theta_m, omega_m, math.nan)
                     states[3 * k: 3 * k + 3] = array.array("d", x)
                     check_velocity(omega_m, k, t)

@@ -13,7 +13,7 @@ from __future__ import annotations
 from typing import Callable, NamedTuple
 
 from .. import _backend
-from ..controllers import Measurement, OpenLoop
+from ..controllers import Measurement, OpenLoop, prepare
 
 __all__ = ["Stepper", "stepper_for"]
 
@@ -41,19 +41,17 @@ def stepper_for(controller, plant, reference, T: float) -> Stepper:
     T : float
         Sample period, s.
     """
-    if hasattr(controller, "bind") and hasattr(controller, "stepper"):
-        if isinstance(controller, OpenLoop) and not controller.sampled:
-            raise ValueError("rig.run: OpenLoop(sampled=False) is a continuous drive a rig "
-                             "cannot apply; use OpenLoop(signal, sampled=True)")
-        bound = controller.bind(plant, reference)
-        kernel = _backend.kernel_for(bound, T) if _backend.HAVE_EXTENSION else None
-        if kernel is not None:
-            kernel.reset()
-            return Stepper(kernel.py_step, tuple(kernel.channel_names), "kernel", bound)
-        return _protocol(bound.stepper(T), bound)
-    if not callable(getattr(controller, "step", None)):
-        raise ValueError(f"rig.run: controller = {controller!r} has no step(t, meas) method")
-    return _protocol(controller, controller)
+    if isinstance(controller, OpenLoop) and not controller.sampled:
+        raise ValueError("rig.run: OpenLoop(sampled=False) is a continuous drive a rig "
+                         "cannot apply; use OpenLoop(signal, sampled=True)")
+    controller, builtin = prepare(controller, plant, reference, caller="rig.run")
+    if not builtin:
+        return _protocol(controller, controller)
+    kernel = _backend.kernel_for(controller, T) if _backend.HAVE_EXTENSION else None
+    if kernel is not None:
+        kernel.reset()
+        return Stepper(kernel.py_step, tuple(kernel.channel_names), "kernel", controller)
+    return _protocol(controller.stepper(T), controller)
 
 
 def _protocol(obj, shown) -> Stepper:

@@ -18,8 +18,8 @@ Examples
 --------
 >>> from frictionlab.params import CANUDAS1995
 >>> p = CANUDAS1995.friction
->>> round(steady_state_force(1e-3, p), 6)   # Fc + (Fs-Fc)/e + σ2 v
-1.184339
+>>> round(steady_state_force(1e-3, p), 7)   # Fc + (Fs-Fc)/e + σ2 v
+1.1843397
 """
 
 from __future__ import annotations

@@ -42,8 +42,8 @@ class Signal:
     Examples
     --------
     >>> tau_d = Signal(offset=0.002, amplitude=0.0015, frequency=0.5)  # scenario M1
-    >>> round(tau_d(0.5), 6)
-    0.002
+    >>> round(tau_d(0.5), 6)            # 0.002 + 0.0015 sin(π·0.5)
+    0.0035
     """
 
     offset: float = 0.0

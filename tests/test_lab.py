@@ -3,6 +3,7 @@ safety trips, protocol errors, zero output on every exit, the CSV log."""
 
 import math
 import subprocess
+import tempfile
 import sys
 import time
 
@@ -290,7 +291,8 @@ def test_bad_settings_raise_value_errors():
 def test_pyserial_is_optional(monkeypatch):
     code = ("import sys, frictionlab, frictionlab.lab; "
             "assert 'serial' not in sys.modules, 'pyserial imported'")
-    subprocess.run([sys.executable, "-c", code], check=True)
+    # outside the source tree, so the installed package is imported
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=tempfile.gettempdir())
     monkeypatch.setitem(sys.modules, "serial", None)
     with pytest.raises(ImportError, match=r"frictionlab\[hardware\]"):
         SerialRig("/dev/null")

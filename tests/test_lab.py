@@ -3,8 +3,8 @@ safety trips, protocol errors, zero output on every exit, the CSV log."""
 
 import math
 import subprocess
-import tempfile
 import sys
+import tempfile
 import time
 
 import numpy as np

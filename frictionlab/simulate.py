@@ -27,6 +27,7 @@ import array
 import math
 
 from . import _backend
+from ._progress import chunks
 from .controllers import Measurement, OpenLoop, prepare
 from .params import ActuatorParams, PlantParams, SensorParams
 from .plant import Actuator, Sensor, advance
@@ -163,7 +164,7 @@ def simulate(plant: PlantParams, controller, reference: Reference = PAPER_REFERE
             _reference_tuple(reference, n, T), _backend.signal_tuple(drive),
             _backend.signal_tuple(disturbance), kernel, T, substeps,
             tuple(map(float, x0)), array.array("d", noise) if noise is not None else None)
-        for k0, k1 in _chunks(n, progress):
+        for k0, k1 in chunks(n, progress, "simulate"):
             loop.run(k0, k1, states, samples, channels)
         names = kernel.channel_names
     else:
@@ -202,20 +203,6 @@ def _reference_tuple(reference: Reference, n: int, T: float) -> tuple:
     return (reference.kind, reference.amplitude, reference.frequency, reference.t0, None)
 
 
-def _chunks(n: int, progress: bool):
-    if not progress:
-        yield 0, n
-        return
-    from tqdm.auto import tqdm
-
-    size = max(1, n // 100)
-    with tqdm(total=n, unit="sample", desc="simulate") as bar:
-        for k0 in range(0, n, size):
-            k1 = min(n, k0 + size)
-            yield k0, k1
-            bar.update(k1 - k0)
-
-
 def _run_python(plant, stepper, sensor, actuator, reference, drive, load, T, substeps, n, x0,
                 noise, states, samples, channels, progress):
     """The readable loop: the same order of operations as ``_engine.Loop.run``."""
@@ -225,7 +212,7 @@ def _run_python(plant, stepper, sensor, actuator, reference, drive, load, T, sub
     names = tuple(getattr(stepper, "channel_names", ()))
     nch = len(names)
     x = tuple(map(float, x0))
-    for k0, k1 in _chunks(n, progress):
+    for k0, k1 in chunks(n, progress, "simulate"):
         for k in range(k0, k1):
             t = k * T
             states[3 * k: 3 * k + 3] = array.array("d", x)

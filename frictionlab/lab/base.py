@@ -29,6 +29,7 @@ import math
 import os
 import time
 
+from .._progress import chunks
 from ..params import ActuatorParams, PlantParams, SensorParams
 from ..plant import Actuator, Sensor
 from ..results import Result
@@ -240,7 +241,7 @@ class Rig(abc.ABC):
         clock = time.perf_counter
         try:
             self.reset()
-            for k0, k1 in _chunks(n, progress):
+            for k0, k1 in chunks(n, progress, "rig"):
                 for k in range(k0, k1 + (k1 == n)):
                     t, theta_m = self.read()
                     omega_m = velocity.estimate(theta_m)
@@ -282,17 +283,3 @@ class Rig(abc.ABC):
                     "T": self.T, "duration": n * self.T, "backend": ctrl.backend,
                     **self._meta()}
         return meta
-
-
-def _chunks(n: int, progress: bool):
-    if not progress:
-        yield 0, n
-        return
-    from tqdm.auto import tqdm
-
-    size = max(1, n // 100)
-    with tqdm(total=n, unit="sample", desc="rig") as bar:
-        for k0 in range(0, n, size):
-            k1 = min(n, k0 + size)
-            yield k0, k1
-            bar.update(k1 - k0)

@@ -1,0 +1,466 @@
+"""Graders for ``labs/L02-adaptive-laws.ipynb`` (adaptation laws, the PSV, the adaptive bound).
+
+Every expected value is computed here, at grading time, by the package's own
+implementation (:class:`frictionlab.observers.ObserverState`,
+:class:`frictionlab.robust.BoundState`, :func:`frictionlab.experiments.paper.printed_bound_check`,
+the ``V`` channel of :func:`frictionlab.simulate`), never read from a stored table.
+
+=============================  ===============================================
+check                          what the student hands in
+=============================  ===============================================
+:func:`check_adapt_step`       ``adapt_step(mu, zhat, zhat_dot, omega, s, T, p, eta,
+                               sigma_mu, boxes) -> (μ̂0, μ̂1, μ̂2)``
+:func:`check_psv_observe`      ``psv_observe(zhat, omega, s, theta0, mu1, mu2, T, p, kz)
+                               -> (ẑ_{k+1}, ẑ'_m, τ̂_f)``
+:func:`check_bound_step`       ``bound_step(E, s, T, b) -> Ê_{k+1}`` (both ``b.law``)
+:func:`check_printed_drift`    the namespace: ``bound_duration``, ``E_final_deadzone``,
+                               ``E_final_printed``, ``t_cap_printed``, ``du_ratio``
+:func:`check_lyapunov`         the namespace: ``lyap_duration``, ``frac_up_4ms``,
+                               ``frac_up_1ms``, ``frac_up_leak``
+=============================  ===============================================
+"""
+
+from __future__ import annotations
+
+import math
+import random
+
+from . import Feedback, GradingError, call_student, close, fmt, mismatch
+
+__all__ = ["check_adapt_step", "check_psv_observe", "check_bound_step", "check_printed_drift",
+           "check_lyapunov", "summary", "Summary", "reset", "ADAPT_SETUP", "DRIFT_SETUP",
+           "LYAPUNOV_SETUP", "lyapunov_setup", "increase_fraction"]
+
+_PASSED: dict = {}
+
+#: The adaptation exercise: Table 1 corrected nominal, T = 4 ms, spec §f.1 gains and boxes.
+ADAPT_SETUP = {"T": 0.004, "eta": (10.0, 0.1, 10.0), "sigma_mu": 0.05, "cases": 400, "seed": 2}
+#: The drift exercise: scenario A, SMC_RFNS (paper laws); the run must reach the cap.
+DRIFT_SETUP = {"scenario": "A", "min_duration": 25.0}
+#: The Lyapunov exercise: a plant inside the PSV's model class (A1) — σ0, Fc, Fs all ×1.3,
+#: ωs, σ1, σ2 nominal — no load, ideal sensor, SMC_OB("psv") on the Table 1 nominal.
+LYAPUNOV_SETUP = {"scale": 1.3, "periods": (0.004, 0.001), "min_duration": 5.0}
+
+
+def reset() -> None:
+    """Forget the checks passed so far in this session."""
+    _PASSED.clear()
+
+
+def _passed(exercise, lines):
+    fb = Feedback(exercise, lines)
+    _PASSED[exercise] = fb
+    return fb
+
+
+def _require_callable(exercise, obj, what):
+    if not callable(obj):
+        raise GradingError(f"{exercise}: expected {what}, got {obj!r}")
+
+
+def _number(ex, ns, name, unit):
+    if name not in ns:
+        raise GradingError(f"{ex}: no variable {name!r} in the notebook — assign it (in {unit})")
+    if ns[name] is None:
+        raise GradingError(f"{ex}: not attempted yet — {name} is still None; assign it (in {unit})")
+    try:
+        value = float(ns[name])
+    except (TypeError, ValueError):
+        raise GradingError(f"{ex}: {name} = {ns[name]!r} is not a number ({unit})") from None
+    if math.isnan(value):
+        raise GradingError(f"{ex}: {name} is nan ({unit})")
+    return value
+
+
+def _triple(ex, got, what):
+    try:
+        values = tuple(float(v) for v in got)
+    except (TypeError, ValueError):
+        raise GradingError(f"{ex}: expected {what}, got {got!r}") from None
+    if len(values) != 3:
+        raise GradingError(f"{ex}: expected {what}, got {len(values)} values")
+    return values
+
+
+def _nominal():
+    from ..params import TABLE1_CORRECTED
+
+    return TABLE1_CORRECTED.friction
+
+
+# -- exercise 1: the corrected (16)-(18), step 11 -------------------------------------------
+
+_MU_UNITS = ("N·m/rad", "N·m·s/rad", "N·m·s/rad")
+_MU_NAMES = ("μ̂0", "μ̂1", "μ̂2")
+
+
+def _observer(p, T, eta, sigma_mu, law="paper", k=0.0):
+    from ..observers import LuGreObserver
+
+    return LuGreObserver(nominal=p, law=law, eta=eta, sigma_mu=sigma_mu, k=k).bind(p).stepper(T)
+
+
+def _adapt_reference(mu, zhat, zhat_dot, omega, s, T, p, eta, sigma_mu):
+    obs = _observer(p, T, eta, sigma_mu)
+    obs.mu0, obs.mu1, obs.mu2 = mu
+    obs.zhat, obs.zhat_dot = zhat, zhat_dot
+    obs.adapt(omega, s)
+    return (obs.mu0, obs.mu1, obs.mu2), obs.boxes
+
+
+def _adapt_cases(p, boxes):
+    """Random states and signals: inside the boxes, on their edges, and pushed past them."""
+    cfg = ADAPT_SETUP
+    rng = random.Random(cfg["seed"])
+    zmax = 2.0 * p.F_max / p.sigma0
+    cases = []
+    for i in range(cfg["cases"]):
+        mu = tuple(rng.uniform(lo, hi) for lo, hi in boxes)
+        if i % 5 == 3:                       # start on a box edge
+            j = rng.randrange(3)
+            mu = tuple((boxes[j][rng.randrange(2)] if n == j else m) for n, m in enumerate(mu))
+        eta = cfg["eta"] if i % 4 else tuple(e * 10.0 ** rng.uniform(2, 5) for e in cfg["eta"])
+        cases.append(dict(mu=mu, zhat=rng.uniform(-0.6, 0.6) * zmax,
+                          zhat_dot=rng.uniform(-0.3, 0.3), omega=rng.uniform(-0.3, 0.3),
+                          s=0.0 if i % 7 == 0 else rng.uniform(-0.2, 0.2), eta=eta))
+    return cases
+
+
+def _adapt_variants(c, T, p, sigma_mu, boxes):
+    """Common slips: (name, hint, μ̂ triple)."""
+    n = (p.sigma0, p.sigma1, p.sigma2)
+    reg = (c["zhat"], c["zhat_dot"], c["omega"])
+
+    def law(leak_sign=1.0, leak=True, project=True):
+        out = []
+        for m, r, e, nm, (lo, hi) in zip(c["mu"], reg, c["eta"], n, boxes):
+            v = m + T * (e * r * c["s"] - (leak_sign * sigma_mu * (m - nm) if leak else 0.0))
+            out.append(min(max(v, lo), hi) if project else v)
+        return tuple(out)
+    return (("no-leak", "the σ-modification −σ_μ(μ̂ − μ_n) is missing", law(leak=False)),
+            ("leak-sign", "the leakage must pull μ̂ *toward* the nominal: −σ_μ(μ̂ − μ_n)",
+             law(leak_sign=-1.0)),
+            ("no-projection", "the projection Π onto the boxes (spec §c.3 step 11) is missing",
+             law(project=False)))
+
+
+def check_adapt_step(adapt_step):
+    """Exercise 1: one Euler step of the corrected (16)–(18) with σ-modification and projection.
+
+    Compares ``adapt_step`` with :meth:`frictionlab.observers.ObserverState.adapt` on
+    400 random states (Table 1 nominal, T = 4 ms, σ_μ = 0.05 1/s): the spec's gains
+    and, in every fourth case, gains 10²–10⁵ times larger so that the projection acts.
+    Tolerance 1e-12 of each box's width.
+    """
+    ex = "adapt_step"
+    _require_callable(ex, adapt_step, "a function adapt_step(mu, zhat, zhat_dot, omega, s, T, p, "
+                                      "eta, sigma_mu, boxes)")
+    cfg = ADAPT_SETUP
+    p, T, sm = _nominal(), cfg["T"], cfg["sigma_mu"]
+    boxes = _observer(p, T, cfg["eta"], sm).boxes
+    n_clipped = 0
+    for i, c in enumerate(_adapt_cases(p, boxes)):
+        expected, _ = _adapt_reference(c["mu"], c["zhat"], c["zhat_dot"], c["omega"], c["s"], T,
+                                       p, c["eta"], sm)
+        got = _triple(ex, call_student(ex, adapt_step, c["mu"], c["zhat"], c["zhat_dot"],
+                                       c["omega"], c["s"], T, p, c["eta"], sm, boxes),
+                      "a triple (μ̂0, μ̂1, μ̂2)")
+        n_clipped += any(v in b for v, b in zip(expected, boxes))
+        for j in range(3):
+            tol = 1e-12 * (boxes[j][1] - boxes[j][0])
+            if not close(got[j], expected[j], tol):
+                where = (f"case {i}: μ̂ = ({', '.join(fmt(m, u) for m, u in zip(c['mu'], _MU_UNITS))}),"
+                         f" ẑ = {fmt(c['zhat'], 'rad')}, ẑ' = {fmt(c['zhat_dot'], 'rad/s')}, "
+                         f"ω = {fmt(c['omega'], 'rad/s')}, s = {fmt(c['s'], 'rad/s')}, "
+                         f"η = ({', '.join(f'{e:.3g}' for e in c['eta'])})")
+                msg = (f"{ex}: " + mismatch(f"{_MU_NAMES[j]} after one step", got[j], expected[j],
+                                            _MU_UNITS[j], fmt(tol, _MU_UNITS[j], 1)) + f" — {where}")
+                for _, hint, alt in _adapt_variants(c, T, p, sm, boxes):
+                    if close(got[j], alt[j], tol) and not close(alt[j], expected[j], tol):
+                        msg += f". Hint: {hint}"
+                        break
+                raise GradingError(msg)
+    return _passed(ex, [f"{cfg['cases']} random steps agree with ObserverState.adapt "
+                        f"(projection active in {n_clipped})",
+                        "boxes μ̂0 ∈ [" + ", ".join(fmt(b, 'N·m/rad') for b in boxes[0]) + "]"])
+
+
+# -- exercise 2: the PSV observer and the output-stiffness estimate -------------------------
+
+def _psv_cases(p):
+    rng = random.Random(5)
+    zmax = 2.0 * p.F_max / p.sigma0
+    cases = [dict(zhat=0.0, omega=0.0, s=0.1, theta0=p.sigma0, mu1=p.sigma1, mu2=p.sigma2)]
+    for i in range(300):
+        cases.append(dict(zhat=rng.uniform(-0.6, 0.6) * zmax, omega=rng.uniform(-0.25, 0.25),
+                          s=rng.uniform(-0.15, 0.15), theta0=p.sigma0 * rng.uniform(0.3, 3.0),
+                          mu1=p.sigma1 * rng.uniform(0.0, 3.0), mu2=p.sigma2 * rng.uniform(0.0, 5.0)))
+    for sign in (1.0, -1.0):                 # the clip must act
+        cases.append(dict(zhat=sign * 0.998 * zmax, omega=0.0, s=sign * 0.15, theta0=p.sigma0,
+                          mu1=p.sigma1, mu2=p.sigma2))
+    return cases
+
+
+def _psv_reference(c, T, p, kz):
+    obs = _observer(p, T, (10.0, 0.1, 10.0), 0.05, law="psv", k=kz)
+    obs.zhat, obs.mu0, obs.mu1, obs.mu2 = c["zhat"], c["theta0"], c["mu1"], c["mu2"]
+    tau = obs.observe(c["omega"], c["s"])
+    zdot = obs.zhat_dot
+    obs.commit()
+    return obs.zhat, zdot, tau
+
+
+def _psv_variants(c, T, p, kz):
+    from ..friction import phi1, stribeck_level
+
+    def law(rate0=p.sigma0, gain0=None, inject_rate=False, clip=True):
+        lam = rate0 * abs(c["omega"]) / stribeck_level(c["omega"], p)
+        x = lam * T
+        zm = math.exp(-x) * c["zhat"] + c["omega"] * T * phi1(x)
+        inj = kz * c["s"] * T * phi1(x)
+        zn = zm + inj
+        zmax = 2.0 * p.F_max / p.sigma0
+        if clip:
+            zn = min(max(zn, -zmax), zmax)
+        zd = (zm + (inj if inject_rate else 0.0) - c["zhat"]) / T
+        g0 = c["theta0"] if gain0 is None else gain0
+        return zn, zd, g0 * c["zhat"] + c["mu1"] * zd + c["mu2"] * c["omega"]
+    return (("the observer rate of the PSV is the *nominal* λ = σ0n f(ω), not θ̂0 f(ω) "
+             "(spec §c.3 step 6)", law(rate0=c["theta0"])),
+            ("the injection k_z s is kept out of ẑ'_m (spec §c.3 step 8, §d.7)",
+             law(inject_rate=True)),
+            ("τ̂_f uses the adapted output stiffness θ̂0, not σ0n (spec §c.3 step 9)",
+             law(gain0=p.sigma0)),
+            ("clip ẑ_{k+1} to ±z_max = ±2 max(Fc, Fs)/σ0n", law(clip=False)))
+
+
+def check_psv_observe(psv_observe, kz: float = 3.0):
+    """Exercise 2: the PSV's s-injected observer step and ``τ̂_f = θ̂0 ẑ + μ̂1 ẑ'_m + μ̂2 ω``.
+
+    Compares ẑ_{k+1} (clipped), ẑ'_m and τ̂_f with the package's PSV observer
+    (``LuGreObserver(law="psv")``: ``observe`` then ``commit``) on 303 random
+    states (Table 1 nominal, T = 4 ms, kz = 3), two of them on the clip.
+    """
+    ex = "psv_observe"
+    _require_callable(ex, psv_observe,
+                      "a function psv_observe(zhat, omega, s, theta0, mu1, mu2, T, p, kz)")
+    p, T = _nominal(), 0.004
+    zmax = 2.0 * p.F_max / p.sigma0
+    names = (("ẑ_{k+1}", "rad", 1e-12 * zmax), ("ẑ'_m", "rad/s", 1e-12 * zmax / T),
+             ("τ̂_f", "N·m", 1e-12 * p.F_max))
+    for i, c in enumerate(_psv_cases(p)):
+        expected = _psv_reference(c, T, p, kz)
+        got = _triple(ex, call_student(ex, psv_observe, c["zhat"], c["omega"], c["s"], c["theta0"],
+                                       c["mu1"], c["mu2"], T, p, kz),
+                      "a triple (zhat_next, zhat_dot_m, tau_f)")
+        for j, (name, unit, tol) in enumerate(names):
+            if not close(got[j], expected[j], tol):
+                where = (f"ẑ = {fmt(c['zhat'], 'rad')}, ω = {fmt(c['omega'], 'rad/s')}, "
+                         f"s = {fmt(c['s'], 'rad/s')}, θ̂0 = {fmt(c['theta0'], 'N·m/rad')}, "
+                         f"kz = {kz:g}, T = 4 ms")
+                msg = f"{ex}: " + mismatch(name, got[j], expected[j], unit, fmt(tol, unit, 1)) + \
+                    f" — case {i}: {where}"
+                for hint, alt in _psv_variants(c, T, p, kz):
+                    if close(got[j], alt[j], tol) and not close(alt[j], expected[j], tol):
+                        msg += f". Hint: {hint}"
+                        break
+                raise GradingError(msg)
+    return _passed(ex, [f"{len(_psv_cases(p))} steps agree with the package's PSV observer "
+                        f"(z_max = {fmt(zmax, 'rad')} reached in 2)"])
+
+
+# -- exercise 3a: the adaptive bound ---------------------------------------------------------
+
+def _bound_settings():
+    from ..robust import AdaptiveBound
+
+    return (AdaptiveBound(),
+            AdaptiveBound(E0=0.004, eta=0.05, dead_zone=0.1, sigma=0.5, E_max=0.02),
+            AdaptiveBound(law="printed"),
+            AdaptiveBound(E0=0.004, eta=0.05, sigma=0.5, law="printed"))
+
+
+def check_bound_step(bound_step):
+    """Exercise 3a: step 19 (dead-zone, leakage, projection) and (25) as printed.
+
+    Drives ``bound_step(E, s, T, b)`` and :class:`frictionlab.robust.BoundState`
+    side by side for 2000 samples of a random s (|s| up to 0.5 rad/s) under four
+    settings ``b`` — the default dead-zone law, one with leakage σ_E = 0.5 1/s and
+    Ê0 = 4 mN·m, and the printed law with each — at T = 4 ms. Tolerance 1e-12 N·m.
+    """
+    ex = "bound_step"
+    _require_callable(ex, bound_step, "a function bound_step(E, s, T, b)")
+    from ..robust import BoundState
+
+    T, tol = 0.004, 1e-12
+    lines = []
+    for b in _bound_settings():
+        rng = random.Random(11)
+        ref = BoundState(b, T, 0.1)
+        E = ref.E
+        for k in range(2000):
+            s = rng.uniform(-0.5, 0.5) * (1.0 if k < 1400 else 0.1)   # then quiet: leakage shows
+            ref.adapt(s)
+            E_prev, E = E, call_student(ex, bound_step, E, s, T, b)
+            if not close(E, ref.E, tol):
+                label = (f"law={b.law!r}, η_E = {b.eta:g} N·m/rad, d_E = {b.dead_zone:g} rad/s, "
+                         f"σ_E = {b.sigma:g} 1/s, Ê0 = {fmt(b.E0, 'N·m')}, E_max = "
+                         f"{fmt(b.E_max, 'N·m')}")
+                msg = f"{ex}: " + mismatch(f"Ê after {(k + 1) * T:.3g} s", E, ref.E, "N·m",
+                                           fmt(tol, "N·m", 1)) + \
+                    f" (previous Ê {fmt(E_prev, 'N·m')}, s = {fmt(s, 'rad/s')}) — {label}"
+                printed = min(max(E_prev + T * b.eta * abs(s), 0.0), b.E_max)
+                if b.law == "deadzone" and close(E, printed, tol):
+                    msg += (". That is (25) as printed: add the dead-zone max(|s| − d_E, 0) and "
+                            "the leakage −σ_E(Ê − Ê0)")
+                elif b.law == "printed" and b.sigma > 0:
+                    msg += ". As printed, (25) has no dead-zone and no leakage (σ_E is ignored)"
+                elif not 0.0 <= E <= b.E_max:
+                    msg += ". Hint: project onto [0, E_max]"
+                raise GradingError(msg)
+        lines.append(f"{b.law} (σ_E = {b.sigma:g} 1/s): Ê(8 s) = {fmt(E, 'N·m')}")
+    return _passed(ex, lines)
+
+
+# -- exercise 3b: the printed law drifts to its cap -------------------------------------------
+
+def check_printed_drift(namespace):
+    """Exercise 3b: scenario A, SMC_RFNS (paper laws), Ê of step 19 vs (25) as printed.
+
+    Reads ``bound_duration`` (s, at least 25 s: the printed Ê reaches its cap after
+    ≈ 23 s), ``E_final_deadzone``, ``E_final_printed`` (N·m), ``t_cap_printed`` (the
+    first sample time at which the printed Ê equals E_max, s) and ``du_ratio`` (RMS
+    control increment printed/dead-zone, dimensionless) and compares them with
+    :func:`frictionlab.experiments.paper.printed_bound_check` over the same duration.
+    """
+    ex = "printed_drift"
+    import numpy as np
+
+    from ..experiments import paper
+
+    D = _number(ex, namespace, "bound_duration", "s")
+    if not D >= DRIFT_SETUP["min_duration"]:
+        raise GradingError(f"{ex}: bound_duration = {D:g} s is too short to see the drift; run at "
+                           f"least {DRIFT_SETUP['min_duration']:g} s")
+    ref = paper.printed_bound_check(duration=D)
+    dz, pr = ref["deadzone"], ref["printed"]
+    E_max = pr["E_max"]
+    E = np.asarray(pr["result"]["E_hat"])
+    hit = np.flatnonzero(E >= E_max)
+    if not hit.size:
+        raise GradingError(f"{ex}: in {D:g} s the printed Ê reaches only "
+                           f"{fmt(float(E[-1]), 'N·m')} of its cap {fmt(E_max, 'N·m')}: run longer")
+    t_cap = float(pr["result"].t[hit[0]])
+    T = pr["result"].T
+    where = f"scenario A, SMC_RFNS (paper laws), {D:g} s"
+    for name, expected in (("E_final_deadzone", dz["E_hat_final"]),
+                           ("E_final_printed", pr["E_hat_final"])):
+        got = _number(ex, namespace, name, "N·m")
+        if not close(got, expected, 1e-12, 1e-9):
+            raise GradingError(f"{ex}: " + mismatch(name, got, expected, "N·m", "1e-9 relative")
+                               + f" — {where}")
+    got_t = _number(ex, namespace, "t_cap_printed", "s")
+    if not close(got_t, t_cap, 0.5 * T + 1e-12):
+        raise GradingError(f"{ex}: " + mismatch("t_cap_printed", got_t, t_cap, "s",
+                                                f"half a sample, {fmt(0.5 * T, 's', 1)}")
+                           + f" — the first sample with Ê = E_max = {fmt(E_max, 'N·m')}, {where}")
+    ratio = pr["rms_du"] / dz["rms_du"]
+    got_r = _number(ex, namespace, "du_ratio", "dimensionless")
+    if not close(got_r, ratio, 0.0, 1e-6):
+        raise GradingError(f"{ex}: du_ratio is {got_r:.4g}, expected RMS Δu printed/dead-zone = "
+                           f"{fmt(pr['rms_du'], 'N·m')}/{fmt(dz['rms_du'], 'N·m')} = {ratio:.4g} "
+                           f"(dimensionless, tolerance 1e-6 relative) — {where}")
+    return _passed(ex, [f"printed Ê hits E_max = {fmt(E_max, 'N·m')} at t = {t_cap:.4g} s; "
+                        f"dead-zone Ê ends at {fmt(dz['E_hat_final'], 'N·m')}",
+                        f"RMS Δu ×{ratio:.3g} with the printed law ({where})"])
+
+
+# -- exercise 4: the PSV Lyapunov candidate along a run ---------------------------------------
+
+def lyapunov_setup():
+    """(plant, controller builder, simulate keywords) of the Lyapunov exercise."""
+    from .. import SMC_OB
+    from ..params import SensorParams, TABLE1_CORRECTED
+    from ..signals import PAPER_REFERENCE
+
+    c = LYAPUNOV_SETUP["scale"]
+    plant = TABLE1_CORRECTED.with_friction(sigma0=c, Fc=c, Fs=c)
+
+    def build(sigma_mu):
+        return SMC_OB("psv", nominal=TABLE1_CORRECTED.friction, sigma_mu=sigma_mu)
+    return plant, build, {"sensor": SensorParams(ideal=True), "reference": PAPER_REFERENCE}
+
+
+def increase_fraction(V) -> float:
+    """The fraction of sample steps with V_{k+1} > V_k."""
+    import numpy as np
+
+    V = np.asarray(V, dtype=float)
+    return float(np.mean(np.diff(V) > 0.0))
+
+
+def _lyapunov_reference(duration, T, sigma_mu):
+    from .. import simulate
+
+    plant, build, kw = lyapunov_setup()
+    r = simulate(plant, build(sigma_mu), kw["reference"], duration=duration, T=T,
+                 sensor=kw["sensor"])
+    return increase_fraction(r["V"]), r.n_samples
+
+
+def check_lyapunov(namespace):
+    """Exercise 4: how often does the PSV's V increase along a sampled run?
+
+    Reads ``lyap_duration`` (s, ≥ 5 s), ``frac_up_4ms`` and ``frac_up_1ms`` (the
+    fraction of samples with V_{k+1} > V_k at T = 4 ms and 1 ms, σ_μ = 0, the laws
+    of the proof) and ``frac_up_leak`` (T = 4 ms, the default σ_μ = 0.05 1/s), all
+    dimensionless, on the model-class (A1) plant of :func:`lyapunov_setup`. The
+    tolerance is three samples' worth (a tie counted either way).
+    """
+    ex = "lyapunov"
+    D = _number(ex, namespace, "lyap_duration", "s")
+    if not D >= LYAPUNOV_SETUP["min_duration"]:
+        raise GradingError(f"{ex}: lyap_duration = {D:g} s is too short; run at least "
+                           f"{LYAPUNOV_SETUP['min_duration']:g} s")
+    where = f"A1 plant (σ0, Fc, Fs ×{LYAPUNOV_SETUP['scale']:g}), ideal sensor, no load, {D:g} s"
+    lines = []
+    for name, T, sm in (("frac_up_4ms", 0.004, 0.0), ("frac_up_1ms", 0.001, 0.0),
+                        ("frac_up_leak", 0.004, 0.05)):
+        expected, n = _lyapunov_reference(D, T, sm)
+        got = _number(ex, namespace, name, "dimensionless")
+        tol = 3.0 / max(n - 1, 1)
+        if not close(got, expected, tol):
+            msg = (f"{ex}: {name} is {got:.4g}, expected {expected:.4g} (dimensionless, tolerance "
+                   f"{tol:.1e}: three of the {n - 1} sample steps) — T = {T * 1e3:g} ms, "
+                   f"σ_μ = {sm:g} 1/s, {where}")
+            if close(got, 1.0 - expected, tol):
+                msg += ". That is the fraction of *decreasing* steps"
+            elif got > 1.0 and close(got / 100.0, expected, tol):
+                msg += ". Give a fraction, not a percentage"
+            else:
+                other_T, _ = _lyapunov_reference(D, 0.004 if T == 0.001 else 0.001, sm)
+                other_sm, _ = _lyapunov_reference(D, T, 0.05 if sm == 0.0 else 0.0)
+                if close(got, other_T, tol):
+                    msg += ". That is the value at the other sample period"
+                elif close(got, other_sm, tol):
+                    msg += f". That is the value with σ_μ = {0.05 if sm == 0.0 else 0.0:g} 1/s"
+            raise GradingError(msg)
+        lines.append(f"{name} = {got:.3g}")
+    return _passed(ex, ["; ".join(lines) + f" ({where})"])
+
+
+class Summary:
+    """Which checks of the lab have passed in this session (shown as a list in the notebook)."""
+
+    def __init__(self, names):
+        self.names = tuple(names)
+        self.passed = tuple(n for n in self.names if n in _PASSED)
+
+    def __repr__(self):
+        lines = [f"{'✓' if n in self.passed else '·'} {n}" for n in self.names]
+        return "\n".join(lines + [f"{len(self.passed)}/{len(self.names)} checks passed"])
+
+
+def summary() -> Summary:
+    """Which checks of this lab have passed in this session."""
+    return Summary(("adapt_step", "psv_observe", "bound_step", "printed_drift", "lyapunov"))

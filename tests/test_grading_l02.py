@@ -1,0 +1,293 @@
+"""The graders of labs/L02: accept a correct answer, reject wrong ones in physical units.
+
+The correct answers here are written independently of the lab notebook (from spec §c.3 step 11,
+§c.4 step 19, §d.5), so a change to the package code that the graders compare with shows up as
+a failure here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import pathlib
+
+import numpy as np
+import pytest
+
+import frictionlab as fl
+from frictionlab import grading
+from frictionlab.experiments import paper
+from frictionlab.grading import GradingError, l02
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+LAB = ROOT / "labs" / "L02-adaptive-laws.ipynb"
+
+
+# -- independent reference answers ----------------------------------------------------------
+
+def _clip(x, lo, hi):
+    return min(max(x, lo), hi)
+
+
+def good_adapt(mu, zhat, zhat_dot, omega, s, T, p, eta, sigma_mu, boxes):
+    nominal = (p.sigma0, p.sigma1, p.sigma2)
+    return tuple(_clip(m + T * (e * r * s - sigma_mu * (m - n)), lo, hi)
+                 for m, r, e, n, (lo, hi) in zip(mu, (zhat, zhat_dot, omega), eta, nominal, boxes))
+
+
+def _phi1(x):
+    return 1.0 if x == 0 else (1.0 - math.exp(-x)) / x if x > 1e-8 else 1.0 - x / 2 + x * x / 6
+
+
+def _parts(zhat, omega, s, T, p, kz):
+    S = p.Fc + (p.Fs - p.Fc) * math.exp(-(omega / p.vs) ** 2)
+    x = p.sigma0 * abs(omega) / S * T
+    zm = math.exp(-x) * zhat + omega * T * _phi1(x)
+    return zm, kz * s * T * _phi1(x), 2.0 * max(p.Fc, p.Fs) / p.sigma0
+
+
+def good_psv(zhat, omega, s, theta0, mu1, mu2, T, p, kz):
+    zm, inj, zmax = _parts(zhat, omega, s, T, p, kz)
+    zd = (zm - zhat) / T
+    return _clip(zm + inj, -zmax, zmax), zd, theta0 * zhat + mu1 * zd + mu2 * omega
+
+
+def good_bound(E, s, T, b):
+    if b.law == "printed":
+        return _clip(E + T * b.eta * abs(s), 0.0, b.E_max)
+    return _clip(E + T * (b.eta * max(abs(s) - b.dead_zone, 0.0) - b.sigma * (E - b.E0)),
+                 0.0, b.E_max)
+
+
+def _rejects(check, answer, *words):
+    with pytest.raises(GradingError) as info:
+        check(answer)
+    msg = str(info.value)
+    for w in words:
+        assert w in msg, f"{w!r} not in the grader's message: {msg}"
+    return msg
+
+
+def _stub(*args):
+    raise NotImplementedError("an exercise")
+
+
+# -- exercise 1 ----------------------------------------------------------------------------
+
+def test_adapt_step_accepts_the_corrected_laws():
+    fb = l02.check_adapt_step(good_adapt)
+    assert fb.passed and "N·m/rad" in repr(fb)
+
+
+def test_adapt_step_rejects_missing_leakage_projection_and_printed_regressors():
+    def no_leak(mu, zhat, zhat_dot, omega, s, T, p, eta, sigma_mu, boxes):
+        return good_adapt(mu, zhat, zhat_dot, omega, s, T, p, eta, 0.0, boxes)
+
+    def no_projection(mu, zhat, zhat_dot, omega, s, T, p, eta, sigma_mu, boxes):
+        inf = ((-math.inf, math.inf),) * 3
+        return good_adapt(mu, zhat, zhat_dot, omega, s, T, p, eta, sigma_mu, inf)
+
+    def wrong_leak_sign(mu, zhat, zhat_dot, omega, s, T, p, eta, sigma_mu, boxes):
+        return good_adapt(mu, zhat, zhat_dot, omega, s, T, p, eta, -sigma_mu, boxes)
+
+    def next_state(mu, zhat, zhat_dot, omega, s, T, p, eta, sigma_mu, boxes):   # μ̂2 with ẑ
+        m0, m1, _ = good_adapt(mu, zhat, zhat_dot, omega, s, T, p, eta, sigma_mu, boxes)
+        return m0, m1, good_adapt(mu, zhat, zhat_dot, zhat, s, T, p, eta, sigma_mu, boxes)[2]
+    _rejects(l02.check_adapt_step, no_leak, "after one step", "N·m", "tolerance", "σ-modification")
+    _rejects(l02.check_adapt_step, no_projection, "after one step", "projection")
+    _rejects(l02.check_adapt_step, wrong_leak_sign, "toward")
+    _rejects(l02.check_adapt_step, next_state, "μ̂2", "N·m·s/rad")
+
+
+def test_adapt_step_reports_stubs_crashes_and_bad_returns():
+    _rejects(l02.check_adapt_step, _stub, "not attempted")
+    _rejects(l02.check_adapt_step, lambda *a: 1.0, "a triple")
+    _rejects(l02.check_adapt_step, lambda *a: (1.0, 2.0), "2 values")
+    _rejects(l02.check_adapt_step, lambda *a: 1 / 0, "ZeroDivisionError")
+    _rejects(l02.check_adapt_step, 3.0, "expected a function")
+
+
+# -- exercise 2 ----------------------------------------------------------------------------
+
+def test_psv_observe_accepts_the_psv():
+    fb = l02.check_psv_observe(good_psv)
+    assert fb.passed and "rad" in repr(fb)
+
+
+def test_psv_observe_rejects_the_common_slips_with_hints():
+    def pc_rate(zhat, omega, s, theta0, mu1, mu2, T, p, kz):      # θ̂0 inside the observer
+        q = dataclasses.replace(p, sigma0=theta0)
+        zm, inj, _ = _parts(zhat, omega, s, T, q, kz)
+        zmax = 2.0 * max(p.Fc, p.Fs) / p.sigma0
+        zd = (zm - zhat) / T
+        return _clip(zm + inj, -zmax, zmax), zd, theta0 * zhat + mu1 * zd + mu2 * omega
+
+    def injected_rate(zhat, omega, s, theta0, mu1, mu2, T, p, kz):
+        zn, zd, _ = good_psv(zhat, omega, s, theta0, mu1, mu2, T, p, kz)
+        zd = zd + _parts(zhat, omega, s, T, p, kz)[1] / T
+        return zn, zd, theta0 * zhat + mu1 * zd + mu2 * omega
+
+    def nominal_gain(zhat, omega, s, theta0, mu1, mu2, T, p, kz):
+        return good_psv(zhat, omega, s, p.sigma0, mu1, mu2, T, p, kz)
+
+    def no_clip(zhat, omega, s, theta0, mu1, mu2, T, p, kz):
+        zm, inj, _ = _parts(zhat, omega, s, T, p, kz)
+        return (zm + inj,) + good_psv(zhat, omega, s, theta0, mu1, mu2, T, p, kz)[1:]
+
+    def no_injection(zhat, omega, s, theta0, mu1, mu2, T, p, kz):
+        return good_psv(zhat, omega, 0.0, theta0, mu1, mu2, T, p, kz)
+    _rejects(l02.check_psv_observe, pc_rate, "rad", "nominal")
+    _rejects(l02.check_psv_observe, injected_rate, "ẑ'_m", "rad/s", "kept out")
+    _rejects(l02.check_psv_observe, nominal_gain, "τ̂_f", "N·m", "θ̂0")
+    _rejects(l02.check_psv_observe, no_clip, "ẑ_{k+1}", "rad", "z_max")
+    _rejects(l02.check_psv_observe, no_injection, "ẑ_{k+1}", "rad", "kz = 3")
+    _rejects(l02.check_psv_observe, _stub, "not attempted")
+
+
+# -- exercise 3 ----------------------------------------------------------------------------
+
+def test_bound_step_accepts_both_laws():
+    fb = l02.check_bound_step(good_bound)
+    assert fb.passed and "N·m" in repr(fb) and "printed" in repr(fb)
+
+
+def test_bound_step_rejects_printed_for_deadzone_and_missing_projection():
+    def always_printed(E, s, T, b):
+        return _clip(E + T * b.eta * abs(s), 0.0, b.E_max)
+
+    def no_cap(E, s, T, b):
+        return good_bound(E, s, T, fl.AdaptiveBound(E0=b.E0, eta=b.eta, dead_zone=b.dead_zone,
+                                                    sigma=b.sigma, E_max=1e9, law=b.law))
+
+    def leaky_printed(E, s, T, b):
+        if b.law == "printed":
+            return _clip(E + T * (b.eta * abs(s) - b.sigma * (E - b.E0)), 0.0, b.E_max)
+        return good_bound(E, s, T, b)
+    _rejects(l02.check_bound_step, always_printed, "Ê after", "N·m", "(25) as printed")
+    _rejects(l02.check_bound_step, no_cap, "Ê after", "E_max")
+    _rejects(l02.check_bound_step, leaky_printed, "no leakage")
+    _rejects(l02.check_bound_step, _stub, "not attempted")
+
+
+@pytest.fixture(scope="module")
+def drift_namespace():
+    D = 30.0
+    runs = paper.printed_bound_check(duration=D)
+    dz, pr = runs["deadzone"], runs["printed"]
+    r = pr["result"]
+    b = fl.AdaptiveBound(law="printed")
+    E, replay = b.E0, []                     # the package's Ê is our law on the recorded s
+    for s in r["s"]:
+        replay.append(E)
+        E = good_bound(E, s, r.T, b)
+    assert np.max(np.abs(np.array(replay) - r["E_hat"])) < 1e-12
+    hit = np.flatnonzero(np.array(replay) >= b.E_max)
+    assert hit.size and pr["E_hat_final"] == b.E_max > 100 * dz["E_hat_final"]
+    return {"bound_duration": D, "E_final_deadzone": dz["E_hat_final"],
+            "E_final_printed": pr["E_hat_final"], "t_cap_printed": float(r.t[hit[0]]),
+            "du_ratio": pr["rms_du"] / dz["rms_du"]}
+
+
+def test_printed_drift_accepts_and_rejects(drift_namespace):
+    ns = drift_namespace
+    assert ns["du_ratio"] > 5.0                  # the physics the exercise is about
+    assert l02.check_printed_drift(ns).passed
+    _rejects(l02.check_printed_drift, {**ns, "bound_duration": 10.0}, "too short", "s")
+    _rejects(l02.check_printed_drift, {**ns, "E_final_printed": 0.0137}, "E_final_printed",
+             "N·m")
+    _rejects(l02.check_printed_drift, {**ns, "t_cap_printed": ns["t_cap_printed"] + 0.1},
+             "t_cap_printed", " s", "half a sample")
+    _rejects(l02.check_printed_drift, {**ns, "du_ratio": 1.0 / ns["du_ratio"]}, "du_ratio",
+             "dimensionless")
+    _rejects(l02.check_printed_drift, {**ns, "E_final_deadzone": None}, "not attempted",
+             "E_final_deadzone", "N·m")
+    _rejects(l02.check_printed_drift, {k: v for k, v in ns.items() if k != "du_ratio"},
+             "no variable 'du_ratio'")
+
+
+# -- exercise 4 ----------------------------------------------------------------------------
+
+def _fraction(T, sigma_mu, D):
+    plant = fl.TABLE1_CORRECTED.with_friction(sigma0=1.3, Fc=1.3, Fs=1.3)
+    ctrl = fl.SMC_OB("psv", nominal=fl.TABLE1_CORRECTED.friction, sigma_mu=sigma_mu)
+    r = fl.simulate(plant, ctrl, fl.PAPER_REFERENCE, duration=D, T=T,
+                    sensor=fl.SensorParams(ideal=True))
+    V = fl.observers.lyapunov_function(r, plant, ctrl.bind(plant, fl.PAPER_REFERENCE).observer,
+                                       plant.J)
+    assert np.array_equal(V, r["V"])
+    return float(np.mean(np.diff(V) > 0))
+
+
+@pytest.fixture(scope="module")
+def lyapunov_namespace():
+    D = 6.0
+    return {"lyap_duration": D, "frac_up_4ms": _fraction(0.004, 0.0, D),
+            "frac_up_1ms": _fraction(0.001, 0.0, D), "frac_up_leak": _fraction(0.004, 0.05, D)}
+
+
+def test_lyapunov_accepts_and_rejects(lyapunov_namespace):
+    ns = lyapunov_namespace
+    assert ns["frac_up_1ms"] < ns["frac_up_4ms"] < ns["frac_up_leak"]   # the physics
+    assert l02.check_lyapunov(ns).passed
+    _rejects(l02.check_lyapunov, {**ns, "frac_up_4ms": 1.0 - ns["frac_up_4ms"]}, "frac_up_4ms",
+             "dimensionless", "decreasing")
+    _rejects(l02.check_lyapunov, {**ns, "frac_up_1ms": ns["frac_up_4ms"]}, "frac_up_1ms",
+             "T = 1 ms", "other sample period")
+    _rejects(l02.check_lyapunov, {**ns, "frac_up_leak": ns["frac_up_4ms"]}, "frac_up_leak",
+             "σ_μ = 0 1/s")
+    _rejects(l02.check_lyapunov, {**ns, "frac_up_leak": 100 * ns["frac_up_leak"]}, "percentage")
+    _rejects(l02.check_lyapunov, {**ns, "lyap_duration": 1.0}, "too short")
+    _rejects(l02.check_lyapunov, {**ns, "frac_up_1ms": None}, "not attempted")
+
+
+def test_summary_lists_the_checks():
+    l02.reset()
+    assert l02.summary().passed == ()
+    l02.check_bound_step(good_bound)
+    s = l02.summary()
+    assert s.passed == ("bound_step",) and "1/5 checks passed" in repr(s)
+
+
+# -- the committed lab and its student version --------------------------------------------------
+
+def _lab():
+    return json.loads(LAB.read_text(encoding="utf-8"))
+
+
+def test_committed_lab_is_clean_and_pairs_every_stub_with_a_solution_and_a_grader():
+    nb = _lab()
+    cells = nb["cells"]
+    assert "".join(cells[0]["source"]).startswith("# L02 — ")
+    text = "\n".join("".join(c["source"]) for c in cells if c["cell_type"] == "markdown")
+    heads = ("## Learning goals", "## Nomenclature", "## Theory", "## Exercise 1",
+             "## Closing questions", "## References")
+    assert [text.index(h) for h in heads] == sorted(text.index(h) for h in heads)
+    for c in cells:
+        if c["cell_type"] == "code":
+            assert c["outputs"] == [] and c["execution_count"] is None
+    tags = [c.get("metadata", {}).get("tags", []) for c in cells]
+    stubs = [i for i, t in enumerate(tags) if "stub" in t]
+    assert len(stubs) == 5
+    for i in stubs:
+        assert "solution" in tags[i + 1], f"cell {i + 1} should be the solution of stub {i}"
+        assert "l02.check_" in "".join(cells[i + 2]["source"]), f"cell {i + 2} should grade"
+    assert nb["metadata"]["kernelspec"]["name"] == "python3"
+
+
+def test_student_version_reports_not_attempted(tmp_path):
+    out = tmp_path / "L02-student.ipynb"
+    removed = grading.make_student_version(LAB, out)
+    nb = json.loads(out.read_text(encoding="utf-8"))
+    assert removed == 5 and not any("solution" in c.get("metadata", {}).get("tags", [])
+                                    for c in nb["cells"])
+    ns = {"math": math, "np": np, "fl": fl, "quick": lambda full, short: short}
+    for c in nb["cells"]:
+        if "stub" in c.get("metadata", {}).get("tags", []):
+            exec("".join(c["source"]), ns)
+    for check, arg in ((l02.check_adapt_step, ns["adapt_step"]),
+                       (l02.check_psv_observe, ns["psv_observe"]),
+                       (l02.check_bound_step, ns["bound_step"])):
+        _rejects(check, arg, "not attempted")
+    _rejects(l02.check_printed_drift, ns, "not attempted", "N·m")
+    _rejects(l02.check_lyapunov, ns, "not attempted", "dimensionless")

@@ -119,7 +119,7 @@ def _adapt_cases(p, boxes):
         if i % 5 == 3:                       # start on a box edge
             j = rng.randrange(3)
             mu = tuple((boxes[j][rng.randrange(2)] if n == j else m) for n, m in enumerate(mu))
-        eta = cfg["eta"] if i % 4 else tuple(e * 10.0 ** rng.uniform(2, 5) for e in cfg["eta"])
+        eta = cfg["eta"] if i % 4 != 3 else tuple(e * 10.0 ** rng.uniform(2, 5) for e in cfg["eta"])
         cases.append(dict(mu=mu, zhat=rng.uniform(-0.6, 0.6) * zmax,
                           zhat_dot=rng.uniform(-0.3, 0.3), omega=rng.uniform(-0.3, 0.3),
                           s=0.0 if i % 7 == 0 else rng.uniform(-0.2, 0.2), eta=eta))
@@ -169,12 +169,14 @@ def check_adapt_step(adapt_step):
         for j in range(3):
             tol = 1e-12 * (boxes[j][1] - boxes[j][0])
             if not close(got[j], expected[j], tol):
-                where = (f"case {i}: μ̂ = ({', '.join(fmt(m, u) for m, u in zip(c['mu'], _MU_UNITS))}),"
-                         f" ẑ = {fmt(c['zhat'], 'rad')}, ẑ' = {fmt(c['zhat_dot'], 'rad/s')}, "
+                mus = ", ".join(fmt(m, u) for m, u in zip(c["mu"], _MU_UNITS))
+                where = (f"case {i}: μ̂ = ({mus}), ẑ = {fmt(c['zhat'], 'rad')}, "
+                         f"ẑ' = {fmt(c['zhat_dot'], 'rad/s')}, "
                          f"ω = {fmt(c['omega'], 'rad/s')}, s = {fmt(c['s'], 'rad/s')}, "
                          f"η = ({', '.join(f'{e:.3g}' for e in c['eta'])})")
-                msg = (f"{ex}: " + mismatch(f"{_MU_NAMES[j]} after one step", got[j], expected[j],
-                                            _MU_UNITS[j], fmt(tol, _MU_UNITS[j], 1)) + f" — {where}")
+                msg = (f"{ex}: " + mismatch(f"{_MU_NAMES[j]} after one step", got[j],
+                                            expected[j], _MU_UNITS[j], fmt(tol, _MU_UNITS[j], 1))
+                       + f" — {where}")
                 for _, hint, alt in _adapt_variants(c, T, p, sm, boxes):
                     if close(got[j], alt[j], tol) and not close(alt[j], expected[j], tol):
                         msg += f". Hint: {hint}"
@@ -194,7 +196,8 @@ def _psv_cases(p):
     for i in range(300):
         cases.append(dict(zhat=rng.uniform(-0.6, 0.6) * zmax, omega=rng.uniform(-0.25, 0.25),
                           s=rng.uniform(-0.15, 0.15), theta0=p.sigma0 * rng.uniform(0.3, 3.0),
-                          mu1=p.sigma1 * rng.uniform(0.0, 3.0), mu2=p.sigma2 * rng.uniform(0.0, 5.0)))
+                          mu1=p.sigma1 * rng.uniform(0.0, 3.0),
+                          mu2=p.sigma2 * rng.uniform(0.0, 5.0)))
     for sign in (1.0, -1.0):                 # the clip must act
         cases.append(dict(zhat=sign * 0.998 * zmax, omega=0.0, s=sign * 0.15, theta0=p.sigma0,
                           mu1=p.sigma1, mu2=p.sigma2))
@@ -313,7 +316,8 @@ def check_bound_step(bound_step):
                 if b.law == "deadzone" and close(E, printed, tol):
                     msg += (". That is (25) as printed: add the dead-zone max(|s| − d_E, 0) and "
                             "the leakage −σ_E(Ê − Ê0)")
-                elif b.law == "printed" and b.sigma > 0:
+                elif b.law == "printed" and close(E, min(max(E_prev + T * (
+                        b.eta * abs(s) - b.sigma * (E_prev - b.E0)), 0.0), b.E_max), tol):
                     msg += ". As printed, (25) has no dead-zone and no leakage (σ_E is ignored)"
                 elif not 0.0 <= E <= b.E_max:
                     msg += ". Hint: project onto [0, E_max]"

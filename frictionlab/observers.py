@@ -72,7 +72,12 @@ class LuGreObserver:
         Adaptation gains, N·m/rad³, N·m·s²/rad³, N·m·s²/rad³; (0, 0, 0) = fixed.
         Spec §f.1 default for the adaptive controllers: (10, 0.1, 10).
     sigma_mu : float
-        Leakage rate toward nominal, 1/s (spec default 0.05).
+        Leakage rate toward nominal, 1/s (spec default 0.05). It bounds the estimates
+        under noise (spec §d.7) at the price of a bias: when the true parameters differ
+        from the nominal ones (even inside the PSV's model class (A1)) the leak pulls
+        the estimates toward the wrong values, and the Lyapunov candidate of
+        :func:`lyapunov_function` is no longer non-increasing. Set it to 0 to see the
+        proof's case.
     leakage : {"sigma", "e"}
         σ-modification ``−σ(μ̂ − μn)`` (default) or e-modification
         ``−σ|s|(μ̂ − μn)`` (Narendra–Annaswamy; the leak vanishes as s → 0, spec §d.6).
@@ -206,9 +211,9 @@ class ObserverState:
     def adapt(self, omega: float, s: float) -> None:
         """Step 11: Euler with leakage toward nominal, then projection (old ẑ_k, ẑ'_k)."""
         st = self.settings
-        sm = st.sigma_mu * abs(s) if st.leakage == "e" else st.sigma_mu
         if not st.adaptive:
             return
+        sm = st.sigma_mu * abs(s) if st.leakage == "e" else st.sigma_mu
         n, T = st.nominal, self.T
         (lo0, hi0), (lo1, hi1), (lo2, hi2) = self.boxes
         eta0, eta1, eta2 = st.eta

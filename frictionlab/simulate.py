@@ -116,6 +116,9 @@ def simulate(plant: PlantParams, controller, reference: Reference = PAPER_REFERE
     Returns
     -------
     Result
+        With the controller's channels; an adaptive SMC_OB (no RFNN, no bound) also gets
+        ``V``, its Lyapunov candidate computed after the run from the true plant
+        (:func:`frictionlab.observers.lyapunov_function`).
 
     Examples
     --------

@@ -54,9 +54,10 @@ cdef inline double observe(Observer* O, double omega, double err) noexcept nogil
 cdef inline void adapt(Observer* O, double omega, double s) noexcept nogil:
     # step 11: Euler, leakage toward nominal (σ- or e-modification, spec §d.6), projection;
     # with the old ẑ_k and ẑ'_k
-    cdef double leak = O.sigma_mu * fabs(s) if O.e_modification else O.sigma_mu
+    cdef double leak
     if not O.adaptive:
         return
+    leak = O.sigma_mu * fabs(s) if O.e_modification else O.sigma_mu
     O.mu0 = clip(O.mu0 + O.T * (O.eta0 * O.zhat * s - leak * (O.mu0 - O.nom.sigma0)),
                  O.lo0, O.hi0)
     O.mu1 = clip(O.mu1 + O.T * (O.eta1 * O.zhat_dot * s - leak * (O.mu1 - O.nom.sigma1)),

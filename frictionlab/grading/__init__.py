@@ -1,7 +1,7 @@
 """Graders for the labs in ``labs/`` — shipped, so students can check themselves.
 
-Each lab has a module (``frictionlab.grading.l01`` for ``labs/L01-...``) with
-one ``check_...`` function per exercise. A check takes the student's function,
+Each lab has a module (``frictionlab.grading.l01`` for ``labs/L01-friction-observer``,
+``l02`` for ``labs/L02-adaptive-laws``) with one ``check_...`` function per exercise. A check takes the student's function,
 class or notebook namespace (``globals()``), computes the expected answer with
 the package's own implementation *at grading time*, and either prints a short
 confirmation or raises :class:`GradingError` with a message in physical units::

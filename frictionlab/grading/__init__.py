@@ -28,8 +28,9 @@ import json
 import math
 import os
 
-__all__ = ["GradingError", "Feedback", "make_student_version", "fmt", "fmt_pair", "mismatch", "close",
-           "call_student", "SOLUTION_TAG", "STUB_TAG"]
+__all__ = ["GradingError", "Feedback", "Ledger", "Summary", "number", "require_callable",
+           "make_student_version", "fmt", "fmt_pair", "mismatch", "close", "call_student",
+           "SOLUTION_TAG", "STUB_TAG"]
 
 #: Cells with this tag hold the reference solution (removed for students).
 SOLUTION_TAG = "solution"
@@ -54,6 +55,63 @@ class Feedback:
 
     def _repr_markdown_(self):
         return f"**✓ {self.exercise}** — " + "; ".join(self.lines)
+
+
+class Ledger:
+    """The checks of one lab passed in this session, and their summary."""
+
+    def __init__(self, names):
+        self.names = tuple(names)
+        self._passed: dict = {}
+
+    def reset(self) -> None:
+        """Forget the checks passed so far in this session."""
+        self._passed.clear()
+
+    def passed(self, exercise: str, lines) -> Feedback:
+        """Record a passed check and return its feedback."""
+        fb = Feedback(exercise, lines)
+        self._passed[exercise] = fb
+        return fb
+
+    def summary(self) -> "Summary":
+        """Which checks of the lab have passed in this session."""
+        return Summary(self.names, tuple(n for n in self.names if n in self._passed))
+
+
+class Summary:
+    """Which checks of a lab have passed (shown as a list in the notebook)."""
+
+    def __init__(self, names, passed):
+        self.names, self.passed = tuple(names), tuple(passed)
+
+    def __repr__(self):
+        lines = [f"{'✓' if n in self.passed else '·'} {n}" for n in self.names]
+        return "\n".join(lines + [f"{len(self.passed)}/{len(self.names)} checks passed"])
+
+
+def require_callable(exercise: str, obj, what: str) -> None:
+    """Raise GradingError unless the student's answer is callable."""
+    if not callable(obj):
+        raise GradingError(f"{exercise}: expected {what}, got {obj!r}")
+
+
+def number(exercise: str, namespace: dict, name: str, unit: str) -> float:
+    """The student's finite number ``namespace[name]`` (in ``unit``), or a GradingError."""
+    if name not in namespace:
+        raise GradingError(f"{exercise}: no variable {name!r} in the notebook — assign it "
+                           f"(in {unit})")
+    if namespace[name] is None:
+        raise GradingError(f"{exercise}: not attempted yet — {name} is still None; assign it "
+                           f"(in {unit})")
+    try:
+        value = float(namespace[name])
+    except (TypeError, ValueError):
+        raise GradingError(f"{exercise}: {name} = {namespace[name]!r} is not a number "
+                           f"({unit})") from None
+    if not math.isfinite(value):
+        raise GradingError(f"{exercise}: {name} = {value!r} is not finite ({unit})")
+    return value
 
 
 def fmt(value: float, unit: str = "", digits: int = 3) -> str:

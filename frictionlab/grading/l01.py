@@ -24,13 +24,18 @@ from __future__ import annotations
 
 import math
 
-from . import Feedback, GradingError, call_student, close, fmt, mismatch
+from . import GradingError, Ledger, call_student, close, fmt, mismatch, number, require_callable
 
 __all__ = ["check_observer_step", "check_friction_estimate", "check_controller",
            "check_improvement", "check_observer_step_psv", "check_integral_action",
-           "summary", "Summary", "reset", "CONTROLLER_SETUP", "IMPROVEMENT_SETUP", "INTEGRAL_SETUP"]
+           "summary", "reset", "CONTROLLER_SETUP", "IMPROVEMENT_SETUP", "INTEGRAL_SETUP"]
 
-_PASSED: dict = {}
+_LEDGER = Ledger(("observer_step", "friction_estimate", "SMCObserver", "improvement",
+                    "observer_step_psv", "integral_action"))
+#: Forget the checks passed so far in this session.
+reset = _LEDGER.reset
+#: Which checks of this lab have passed in this session.
+summary = _LEDGER.summary
 
 #: Gains and timing the controller exercise is graded with (spec §f.1 defaults).
 CONTROLLER_SETUP = {"k1": 40.0, "alpha": 0.02, "T": 0.004, "duration": 3.0}
@@ -40,20 +45,7 @@ IMPROVEMENT_SETUP = {"scenario": "A", "duration": 20.0, "window": (10.0, 20.0)}
 INTEGRAL_SETUP = {"setpoint": 0.05, "load": 0.002, "duration": 5.0, "kz": 3.0}
 
 
-def reset() -> None:
-    """Forget the checks passed so far in this session."""
-    _PASSED.clear()
 
-
-def _passed(exercise, lines):
-    fb = Feedback(exercise, lines)
-    _PASSED[exercise] = fb
-    return fb
-
-
-def _require_callable(exercise, obj, what):
-    if not callable(obj):
-        raise GradingError(f"{exercise}: expected {what}, got {obj!r}")
 
 
 # -- reference implementations (the package's own code) -----------------------------------
@@ -107,7 +99,7 @@ def check_observer_step(observer_step):
     package's observer, to 1e-9 of the presliding range max(Fc, Fs)/σ0.
     """
     ex = "observer_step"
-    _require_callable(ex, observer_step, "a function observer_step(zhat, omega, T, p)")
+    require_callable(ex, observer_step, "a function observer_step(zhat, omega, T, p)")
     from .. import params
 
     p = params.TABLE1_CORRECTED.friction
@@ -140,7 +132,7 @@ def check_observer_step(observer_step):
         lam_T = max(p.sigma0 * abs(w) / _stribeck(w, p) * T for w in omegas)
         lines.append(f"{label}: ẑ(1 s) = {fmt(z, unit)} as expected (max λT = {lam_T:.3g}), "
                      f"|ẑ| ≤ {fmt(peak, unit)} ≤ F_max/σ0 = {fmt(bound, unit)}")
-    return _passed(ex, lines)
+    return _LEDGER.passed(ex, lines)
 
 
 def _stribeck(v, p):
@@ -154,7 +146,7 @@ def _stribeck(v, p):
 def check_friction_estimate(friction_estimate):
     """Exercise 2: ``τ̂_f = σ0 ẑ_k + σ1 (ẑ_{k+1} − ẑ_k)/T + σ2 ω_k`` (corrected (10), spec §c.3)."""
     ex = "friction_estimate"
-    _require_callable(ex, friction_estimate,
+    require_callable(ex, friction_estimate,
                       "a function friction_estimate(zhat, zhat_next, omega, T, p)")
     label, p, T, omegas, _ = _drive("table1")
     zs, taus = _reference_trajectory(p, T, omegas)
@@ -171,7 +163,7 @@ def check_friction_estimate(friction_estimate):
                         "interval mean (ẑ_{k+1} − ẑ_k)/T of the exact step")
             raise GradingError(msg)
     peak = max(abs(t) for t in taus)
-    return _passed(ex, [f"{len(omegas)} samples agree ({label}); peak |τ̂_f| = {fmt(peak, 'N·m')}"
+    return _LEDGER.passed(ex, [f"{len(omegas)} samples agree ({label}); peak |τ̂_f| = {fmt(peak, 'N·m')}"
                         f" against F_s = {fmt(p.Fs, 'N·m')}"])
 
 
@@ -240,7 +232,7 @@ def check_controller(controller_class):
                            f"(max difference {fmt(float(np.max(np.abs(again.u - mine.u))), 'N·m')})"
                            ": reset() must put ẑ back to 0")
     e = mine.metrics((1.0, cfg["duration"]))
-    return _passed(ex, [f"u_k and θ match SMC_OB(eta=0) for {mine.n_samples} samples "
+    return _LEDGER.passed(ex, [f"u_k and θ match SMC_OB(eta=0) for {mine.n_samples} samples "
                         f"(max |Δθ| = {fmt(dth, 'rad')})",
                         f"your RMS error over 1–{cfg['duration']:g} s is "
                         f"{fmt(e['rms_error'], 'rad')}"])
@@ -261,19 +253,6 @@ def _improvement_reference():
     return smc, ob
 
 
-def _number(ex, ns, name, unit):
-    if name not in ns:
-        raise GradingError(f"{ex}: no variable {name!r} in the notebook — assign it (in {unit})")
-    if ns[name] is None:
-        raise GradingError(f"{ex}: not attempted yet — {name} is still None; assign it (in {unit})")
-    try:
-        value = float(ns[name])
-    except (TypeError, ValueError):
-        raise GradingError(f"{ex}: {name} = {ns[name]!r} is not a number ({unit})") from None
-    if not math.isfinite(value):
-        raise GradingError(f"{ex}: {name} = {value!r} is not finite")
-    return value
-
 
 def check_improvement(namespace):
     """Exercise 4: RMS errors of SMC and of your SMC + observer on scenario A (encoder).
@@ -288,19 +267,19 @@ def check_improvement(namespace):
     cfg = IMPROVEMENT_SETUP
     where = (f"scenario A, 8000-count encoder, {cfg['duration']:g} s, window "
              f"{cfg['window'][0]:g}–{cfg['window'][1]:g} s")
-    got_smc = _number(ex, namespace, "rms_smc", "rad")
+    got_smc = number(ex, namespace, "rms_smc", "rad")
     if not close(got_smc, smc, 0.0, 1e-6):
         raise GradingError(f"{ex}: rms_smc is {fmt(got_smc, 'rad')}, expected {fmt(smc, 'rad')} "
                            f"(tolerance 1e-6 relative) — {where}")
-    got_ob = _number(ex, namespace, "rms_ob", "rad")
+    got_ob = number(ex, namespace, "rms_ob", "rad")
     if not close(got_ob, ob, 0.0, 0.05):
         raise GradingError(f"{ex}: rms_ob is {fmt(got_ob, 'rad')}, expected {fmt(ob, 'rad')} "
                            f"(tolerance 5 %) — {where}")
-    got_ratio = _number(ex, namespace, "improvement", "dimensionless")
+    got_ratio = number(ex, namespace, "improvement", "dimensionless")
     if not close(got_ratio, got_smc / got_ob, 0.0, 1e-9):
         raise GradingError(f"{ex}: improvement is {got_ratio:.3g}, but rms_smc/rms_ob is "
                            f"{got_smc / got_ob:.3g} (dimensionless)")
-    return _passed(ex, [f"rms_smc = {fmt(got_smc, 'rad')}, rms_ob = {fmt(got_ob, 'rad')} "
+    return _LEDGER.passed(ex, [f"rms_smc = {fmt(got_smc, 'rad')}, rms_ob = {fmt(got_ob, 'rad')} "
                         f"(package: {fmt(ob, 'rad')}), improvement ×{got_ratio:.3g}"])
 
 
@@ -309,7 +288,7 @@ def check_improvement(namespace):
 def check_observer_step_psv(observer_step_psv, kz: float = 3.0):
     """Exercise 5a: the PSV observer step with s-injection ``+ kz s T φ1(λT)`` (spec §c.3 step 7)."""
     ex = "observer_step_psv"
-    _require_callable(ex, observer_step_psv,
+    require_callable(ex, observer_step_psv,
                       "a function observer_step_psv(zhat, omega, s, T, p, kz)")
     label, p, T, omegas, unit = _drive("table1")
     s_values = [0.05 * math.cos(2 * math.pi * 3.0 * k * T) for k in range(len(omegas))]
@@ -329,7 +308,7 @@ def check_observer_step_psv(observer_step_psv, kz: float = 3.0):
                 f"{ex}: " + mismatch(f"ẑ after {(k + 1) * T:.3g} s", z, expected[k + 1], unit,
                                      fmt(tol, unit, 1))
                 + f" — {label}, s = 0.05 cos(6πt) rad/s, kz = {kz:g}")
-    return _passed(ex, [f"ẑ(1 s) = {fmt(z, unit)} as the package's PSV observer"])
+    return _LEDGER.passed(ex, [f"ẑ(1 s) = {fmt(z, unit)} as the package's PSV observer"])
 
 
 def _integral_reference():
@@ -358,37 +337,20 @@ def check_integral_action(namespace):
     gains = SMC()
     cfg = INTEGRAL_SETUP
     pred = cfg["load"] / (gains.alpha * gains.k1)
-    got = _number(ex, namespace, "e_pred_fixed", "rad")
+    got = number(ex, namespace, "e_pred_fixed", "rad")
     if not close(got, pred, 0.0, 1e-6):
         raise GradingError(f"{ex}: e_pred_fixed is {fmt(got, 'rad')}, expected τ_d/(α k1) = "
                            f"{fmt(cfg['load'], 'N·m')}/({gains.alpha:g} N·m·s/rad × "
                            f"{gains.k1:g} 1/s) = {fmt(pred, 'rad')}")
     fixed, psv = _integral_reference()
-    got_fixed = _number(ex, namespace, "e_final_fixed", "rad")
+    got_fixed = number(ex, namespace, "e_final_fixed", "rad")
     if not close(got_fixed, fixed, 1e-9, 1e-3):
         raise GradingError(f"{ex}: e_final_fixed is {fmt(got_fixed, 'rad')}, expected "
                            f"{fmt(fixed, 'rad')} (tolerance 0.1 %)")
-    got_psv = _number(ex, namespace, "e_final_psv", "rad")
+    got_psv = number(ex, namespace, "e_final_psv", "rad")
     if not close(got_psv, psv, 1e-9, 1e-3):
         raise GradingError(f"{ex}: e_final_psv is {fmt(got_psv, 'rad')}, expected "
                            f"{fmt(psv, 'rad')} (tolerance 1e-9 rad)")
-    return _passed(ex, [f"fixed observer settles at {fmt(got_fixed, 'rad')} "
+    return _LEDGER.passed(ex, [f"fixed observer settles at {fmt(got_fixed, 'rad')} "
                         f"(prediction {fmt(pred, 'rad')}), the PSV at {fmt(got_psv, 'rad')}"])
 
-
-class Summary:
-    """Which checks of the lab have passed in this session (shown as a list in the notebook)."""
-
-    def __init__(self, names):
-        self.names = tuple(names)
-        self.passed = tuple(n for n in self.names if n in _PASSED)
-
-    def __repr__(self):
-        lines = [f"{'✓' if n in self.passed else '·'} {n}" for n in self.names]
-        return "\n".join(lines + [f"{len(self.passed)}/{len(self.names)} checks passed"])
-
-
-def summary() -> Summary:
-    """Which checks of this lab have passed in this session."""
-    return Summary(("observer_step", "friction_estimate", "SMCObserver", "improvement",
-                    "observer_step_psv", "integral_action"))

@@ -25,13 +25,17 @@ from __future__ import annotations
 import math
 import random
 
-from . import Feedback, GradingError, call_student, close, fmt, mismatch
+from . import GradingError, Ledger, call_student, close, fmt, mismatch, number, require_callable
 
 __all__ = ["check_adapt_step", "check_psv_observe", "check_bound_step", "check_printed_drift",
-           "check_lyapunov", "summary", "Summary", "reset", "ADAPT_SETUP", "DRIFT_SETUP",
+           "check_lyapunov", "summary", "reset", "ADAPT_SETUP", "DRIFT_SETUP",
            "LYAPUNOV_SETUP", "lyapunov_setup", "increase_fraction"]
 
-_PASSED: dict = {}
+_LEDGER = Ledger(("adapt_step", "psv_observe", "bound_step", "printed_drift", "lyapunov"))
+#: Forget the checks passed so far in this session.
+reset = _LEDGER.reset
+#: Which checks of this lab have passed in this session.
+summary = _LEDGER.summary
 
 #: The adaptation exercise: Table 1 corrected nominal, T = 4 ms, spec §f.1 gains and boxes.
 ADAPT_SETUP = {"T": 0.004, "eta": (10.0, 0.1, 10.0), "sigma_mu": 0.05, "cases": 400, "seed": 2}
@@ -42,34 +46,8 @@ DRIFT_SETUP = {"scenario": "A", "min_duration": 25.0}
 LYAPUNOV_SETUP = {"scale": 1.3, "periods": (0.004, 0.001), "min_duration": 5.0}
 
 
-def reset() -> None:
-    """Forget the checks passed so far in this session."""
-    _PASSED.clear()
 
 
-def _passed(exercise, lines):
-    fb = Feedback(exercise, lines)
-    _PASSED[exercise] = fb
-    return fb
-
-
-def _require_callable(exercise, obj, what):
-    if not callable(obj):
-        raise GradingError(f"{exercise}: expected {what}, got {obj!r}")
-
-
-def _number(ex, ns, name, unit):
-    if name not in ns:
-        raise GradingError(f"{ex}: no variable {name!r} in the notebook — assign it (in {unit})")
-    if ns[name] is None:
-        raise GradingError(f"{ex}: not attempted yet — {name} is still None; assign it (in {unit})")
-    try:
-        value = float(ns[name])
-    except (TypeError, ValueError):
-        raise GradingError(f"{ex}: {name} = {ns[name]!r} is not a number ({unit})") from None
-    if math.isnan(value):
-        raise GradingError(f"{ex}: {name} is nan ({unit})")
-    return value
 
 
 def _triple(ex, got, what):
@@ -153,7 +131,7 @@ def check_adapt_step(adapt_step):
     Tolerance 1e-12 of each box's width.
     """
     ex = "adapt_step"
-    _require_callable(ex, adapt_step, "a function adapt_step(mu, zhat, zhat_dot, omega, s, T, p, "
+    require_callable(ex, adapt_step, "a function adapt_step(mu, zhat, zhat_dot, omega, s, T, p, "
                                       "eta, sigma_mu, boxes)")
     cfg = ADAPT_SETUP
     p, T, sm = _nominal(), cfg["T"], cfg["sigma_mu"]
@@ -182,7 +160,7 @@ def check_adapt_step(adapt_step):
                         msg += f". Hint: {hint}"
                         break
                 raise GradingError(msg)
-    return _passed(ex, [f"{cfg['cases']} random steps agree with ObserverState.adapt "
+    return _LEDGER.passed(ex, [f"{cfg['cases']} random steps agree with ObserverState.adapt "
                         f"(projection active in {n_clipped})",
                         "boxes μ̂0 ∈ [" + ", ".join(fmt(b, 'N·m/rad') for b in boxes[0]) + "]"])
 
@@ -245,7 +223,7 @@ def check_psv_observe(psv_observe, kz: float = 3.0):
     states (Table 1 nominal, T = 4 ms, kz = 3), two of them on the clip.
     """
     ex = "psv_observe"
-    _require_callable(ex, psv_observe,
+    require_callable(ex, psv_observe,
                       "a function psv_observe(zhat, omega, s, theta0, mu1, mu2, T, p, kz)")
     p, T = _nominal(), 0.004
     zmax = 2.0 * p.F_max / p.sigma0
@@ -268,7 +246,7 @@ def check_psv_observe(psv_observe, kz: float = 3.0):
                         msg += f". Hint: {hint}"
                         break
                 raise GradingError(msg)
-    return _passed(ex, [f"{len(_psv_cases(p))} steps agree with the package's PSV observer "
+    return _LEDGER.passed(ex, [f"{len(_psv_cases(p))} steps agree with the package's PSV observer "
                         f"(z_max = {fmt(zmax, 'rad')} reached in 2)"])
 
 
@@ -292,7 +270,7 @@ def check_bound_step(bound_step):
     Ê0 = 4 mN·m, and the printed law with each — at T = 4 ms. Tolerance 1e-12 N·m.
     """
     ex = "bound_step"
-    _require_callable(ex, bound_step, "a function bound_step(E, s, T, b)")
+    require_callable(ex, bound_step, "a function bound_step(E, s, T, b)")
     from ..robust import BoundState
 
     T, tol = 0.004, 1e-12
@@ -323,7 +301,7 @@ def check_bound_step(bound_step):
                     msg += ". Hint: project onto [0, E_max]"
                 raise GradingError(msg)
         lines.append(f"{b.law} (σ_E = {b.sigma:g} 1/s): Ê(8 s) = {fmt(E, 'N·m')}")
-    return _passed(ex, lines)
+    return _LEDGER.passed(ex, lines)
 
 
 # -- exercise 3b: the printed law drifts to its cap -------------------------------------------
@@ -342,7 +320,7 @@ def check_printed_drift(namespace):
 
     from ..experiments import paper
 
-    D = _number(ex, namespace, "bound_duration", "s")
+    D = number(ex, namespace, "bound_duration", "s")
     if not D >= DRIFT_SETUP["min_duration"]:
         raise GradingError(f"{ex}: bound_duration = {D:g} s is too short to see the drift; run at "
                            f"least {DRIFT_SETUP['min_duration']:g} s")
@@ -359,22 +337,22 @@ def check_printed_drift(namespace):
     where = f"scenario A, SMC_RFNS (paper laws), {D:g} s"
     for name, expected in (("E_final_deadzone", dz["E_hat_final"]),
                            ("E_final_printed", pr["E_hat_final"])):
-        got = _number(ex, namespace, name, "N·m")
+        got = number(ex, namespace, name, "N·m")
         if not close(got, expected, 1e-12, 1e-9):
             raise GradingError(f"{ex}: " + mismatch(name, got, expected, "N·m", "1e-9 relative")
                                + f" — {where}")
-    got_t = _number(ex, namespace, "t_cap_printed", "s")
+    got_t = number(ex, namespace, "t_cap_printed", "s")
     if not close(got_t, t_cap, 0.5 * T + 1e-12):
         raise GradingError(f"{ex}: " + mismatch("t_cap_printed", got_t, t_cap, "s",
                                                 f"half a sample, {fmt(0.5 * T, 's', 1)}")
                            + f" — the first sample with Ê = E_max = {fmt(E_max, 'N·m')}, {where}")
     ratio = pr["rms_du"] / dz["rms_du"]
-    got_r = _number(ex, namespace, "du_ratio", "dimensionless")
+    got_r = number(ex, namespace, "du_ratio", "dimensionless")
     if not close(got_r, ratio, 0.0, 1e-6):
         raise GradingError(f"{ex}: du_ratio is {got_r:.4g}, expected RMS Δu printed/dead-zone = "
                            f"{fmt(pr['rms_du'], 'N·m')}/{fmt(dz['rms_du'], 'N·m')} = {ratio:.4g} "
                            f"(dimensionless, tolerance 1e-6 relative) — {where}")
-    return _passed(ex, [f"printed Ê hits E_max = {fmt(E_max, 'N·m')} at t = {t_cap:.4g} s; "
+    return _LEDGER.passed(ex, [f"printed Ê hits E_max = {fmt(E_max, 'N·m')} at t = {t_cap:.4g} s; "
                         f"dead-zone Ê ends at {fmt(dz['E_hat_final'], 'N·m')}",
                         f"RMS Δu ×{ratio:.3g} with the printed law ({where})"])
 
@@ -422,7 +400,7 @@ def check_lyapunov(namespace):
     tolerance is three samples' worth (a tie counted either way).
     """
     ex = "lyapunov"
-    D = _number(ex, namespace, "lyap_duration", "s")
+    D = number(ex, namespace, "lyap_duration", "s")
     if not D >= LYAPUNOV_SETUP["min_duration"]:
         raise GradingError(f"{ex}: lyap_duration = {D:g} s is too short; run at least "
                            f"{LYAPUNOV_SETUP['min_duration']:g} s")
@@ -431,7 +409,7 @@ def check_lyapunov(namespace):
     for name, T, sm in (("frac_up_4ms", 0.004, 0.0), ("frac_up_1ms", 0.001, 0.0),
                         ("frac_up_leak", 0.004, 0.05)):
         expected, n = _lyapunov_reference(D, T, sm)
-        got = _number(ex, namespace, name, "dimensionless")
+        got = number(ex, namespace, name, "dimensionless")
         tol = 3.0 / max(n - 1, 1)
         if not close(got, expected, tol):
             msg = (f"{ex}: {name} is {got:.4g}, expected {expected:.4g} (dimensionless, tolerance "
@@ -450,21 +428,5 @@ def check_lyapunov(namespace):
                     msg += f". That is the value with σ_μ = {0.05 if sm == 0.0 else 0.0:g} 1/s"
             raise GradingError(msg)
         lines.append(f"{name} = {got:.3g}")
-    return _passed(ex, ["; ".join(lines) + f" ({where})"])
+    return _LEDGER.passed(ex, ["; ".join(lines) + f" ({where})"])
 
-
-class Summary:
-    """Which checks of the lab have passed in this session (shown as a list in the notebook)."""
-
-    def __init__(self, names):
-        self.names = tuple(names)
-        self.passed = tuple(n for n in self.names if n in _PASSED)
-
-    def __repr__(self):
-        lines = [f"{'✓' if n in self.passed else '·'} {n}" for n in self.names]
-        return "\n".join(lines + [f"{len(self.passed)}/{len(self.names)} checks passed"])
-
-
-def summary() -> Summary:
-    """Which checks of this lab have passed in this session."""
-    return Summary(("adapt_step", "psv_observe", "bound_step", "printed_drift", "lyapunov"))

@@ -52,7 +52,9 @@ def test_steady_state_is_a_fixed_point(p, v):
     for vel in (v, -v):
         zss = F.lugre_z_steady(vel, p)
         assert abs(F.lugre_z_dot(vel, zss, p)) <= 1e-12 * abs(vel)
-        assert F.lugre_force(vel, zss, p) == pytest.approx(F.steady_state_force(vel, p), rel=1e-9)
+        # F = σ0 z + σ1 z' + σ2 v: the residual z' above enters F multiplied by σ1
+        assert F.lugre_force(vel, zss, p) == pytest.approx(
+            F.steady_state_force(vel, p), rel=1e-9, abs=2e-12 * p.sigma1 * abs(vel))
 
 
 def test_stribeck_curve_limits():

@@ -138,11 +138,13 @@ if __name__ == "__main__":
     row("Table 1 corrected, random steps |u| ≤ 0.05, 4 s", TABLE1_CORRECTED, steps, T)
     row("Table 1 printed, u = 0.02 sin(2π·0.5 t), 4 s", TABLE1_PRINTED,
         0.02 * np.sin(2 * np.pi * 0.5 * t1), T)
+    row("Table 1 printed, random steps |u| ≤ 0.05, 4 s", TABLE1_PRINTED, steps, T)
     t2 = np.arange(500) * T
     row("classic, u = 1.6 sin 2πt, 2 s", CANUDAS1995, 1.6 * np.sin(2 * np.pi * t2), T)
     row("classic, ramp u = t, 2 s", CANUDAS1995, t2.copy(), T)
     row("classic, ±2.5 N steps, 2 s", CANUDAS1995,
         np.where((t2 // 0.5) % 2 == 0, 2.5, -2.5), T)
+    row("classic, random ZOH steps |u| ≤ 3 N, 2 s", CANUDAS1995, rng.uniform(-3, 3, 500), T)
     print("| case | max λT | Euler max error | exact-exp max error |")
     observer_row("classic, v = 0.1 sin 2πt", CANUDAS1995, 0.1)
     observer_row("Table 1, ω = 0.126 sin 2πt", TABLE1_CORRECTED, 0.126)

@@ -293,3 +293,19 @@ def test_numbers_the_docs_state_are_the_package_values():
     ]
     missing = [value for text, value in checks if value not in text]
     assert not missing
+
+
+def test_canudas_page_states_the_closed_forms():
+    # docs/canudas1995.md: E1 Stribeck values, E2 and E4 closed forms, from the formulas alone
+    import math
+
+    s0, s1, s2, Fc, Fs, vs = 1e5, math.sqrt(1e5), 0.4, 1.0, 1.5, 1e-3
+    S = lambda v: Fc + (Fs - Fc) * math.exp(-(v / vs) ** 2)      # noqa: E731
+    text = _doc_text("canudas1995.md")
+    v = 2e-3
+    values = [f"{S(u) + s2 * u:.4f}" for u in (1e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2, 0.1)]
+    values += [f"{(s1 + s2) * v:.4f}", f"{S(v) / (s0 * v) * 1e3:.3f}", f"{S(v) + s2 * v:.5f}",
+               f"{-Fs / s0 * math.log(1 - 1.425 / Fs) * 1e6:.1f}",
+               f"{Fs / s0 * math.log((1 + 0.95) / (1 - 0.95)) * 1e6:.1f}",
+               f"{s2 - s1 * (Fs - Fc) / Fc:.1f}"]
+    assert [x for x in values if x not in text] == []

@@ -23,3 +23,13 @@ cython_args = [
 c_args = cc.get_supported_arguments('-O3', '-Wno-unused-function', '-Wno-unreachable-code')
 
 subdir('frictionlab')
+
+# The course, as package data for `frictionlab course DIR` (frictionlab/course.py): the
+# notebooks and labs folders whole, so a notebook or lab added there needs no edit here.
+foreach folder : ['notebooks', 'labs']
+  install_subdir(
+    folder,
+    install_dir: py.get_install_dir() / 'frictionlab' / 'course_files',
+    exclude_directories: ['.ipynb_checkpoints'],
+  )
+endforeach

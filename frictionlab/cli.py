@@ -7,6 +7,7 @@
     frictionlab reproduce canudas1995 --out DIR         # the classic LuGre experiments
     frictionlab bench [--json FILE] [--quick]           # the benchmark suite
     frictionlab info                                    # backend and versions
+    frictionlab course DIR [--force]                    # the notebooks and student labs
 
 A bad argument or config exits with status 2 and one line on stderr,
 ``frictionlab: error: ...``, naming the option or config key and what is wrong.
@@ -113,6 +114,14 @@ def _parser() -> _Parser:
                    help="timing rounds per benchmark (default: the suite's)")
     p.add_argument("--quick", action="store_true", help="a short smoke run")
     p.set_defaults(run=_bench)
+
+    p = commands.add_parser("course", help="write the course notebooks and labs to a folder",
+                            description="Write the course notebooks and the student copies of "
+                            "the labs (solutions removed) into DIR, from the installed package.")
+    p.add_argument("dir", type=pathlib.Path, metavar="DIR", help="where to write (must be empty)")
+    p.add_argument("--force", action="store_true", help="write into a non-empty DIR, "
+                   "overwriting course files of the same name")
+    p.set_defaults(run=_course)
 
     p = commands.add_parser("info", help="show the backend and versions",
                             description="Show which backend runs and the dependency versions.")
@@ -267,6 +276,13 @@ def _bench(args) -> int:
                    progress=args.progress)  # prints its own table
     if args.json is not None:
         print(f"bench: wrote {args.json}")
+    return 0
+
+
+def _course(args) -> int:
+    from .course import describe, write_course
+
+    print(describe(write_course(args.dir, force=args.force), args.dir))
     return 0
 
 

@@ -2,7 +2,18 @@
 
 from __future__ import annotations
 
-__all__ = ["plot_result", "new_figure"]
+__all__ = ["plot_result", "new_figure", "CHANNEL_UNITS", "channel_unit"]
+
+#: Units of the channels the built-in controllers record (``frictionlab.controllers``), for a
+#: rotary plant; on a translational one, N·m reads N and rad reads m (``docs/models.md``).
+CHANNEL_UNITS = {
+    "e": "rad", "s": "rad/s", "integral": "rad·s",                   # tracking, sliding, PID
+    "zhat": "rad", "zhat_dot": "rad/s", "tau_f_hat": "N·m",          # the LuGre observer
+    "mu0_hat": "N·m/rad", "mu1_hat": "N·m·s/rad", "mu2_hat": "N·m·s/rad",
+    "tau_d_hat": "N·m", "W_norm": "N·m",                             # the RFNN
+    "tau_us_hat": "N·m", "E_hat": "N·m",                             # the adaptive bound
+    "V": "J",                                                        # the PSV's Lyapunov function
+}
 
 
 def new_figure(nrows: int = 1, ncols: int = 1, **kwargs):
@@ -26,9 +37,24 @@ def _has_display() -> bool:
         "ipykernel" in sys.modules)
 
 
+def channel_unit(name: str, kind: str = "rotary", law: str = "psv") -> str | None:
+    """The unit of a recorded channel, or None for a channel the package does not know.
+
+    ``V`` with ``law="paper"`` is the paper's V1, which adds terms of different units
+    (``docs/errata.md``, erratum 8): its unit reads "mixed units".
+    """
+    if name == "V" and law == "paper":
+        return "mixed units"
+    unit = CHANNEL_UNITS.get(name)
+    if unit is not None and kind == "translational":
+        unit = unit.replace("N·m", "N").replace("rad", "m")
+    return unit
+
+
 def plot_result(result, channels=(), axes=None):
     """Tracking (θ_d and θ), error θ_d − θ and torque u; one more axis per channel.
 
+    Each channel's axis is labelled with its unit (:func:`channel_unit`).
     Returns the Figure.
     """
     n = result.n_samples
@@ -40,7 +66,9 @@ def plot_result(result, channels=(), axes=None):
     else:
         ax = list(axes)
         fig = ax[0].figure
-    unit = "m" if result.meta.get("plant", {}).get("kind") == "translational" else "rad"
+    kind = result.meta.get("plant", {}).get("kind", "rotary")
+    unit = "m" if kind == "translational" else "rad"
+    law = "paper" if "law='paper'" in str(result.meta.get("controller", "")) else "psv"
     ax[0].plot(t, result.theta_d, "k--", lw=1, label="reference")
     ax[0].plot(t, result.theta[:n], lw=1.2, label="position")
     ax[0].set_ylabel(f"position [{unit}]")
@@ -53,6 +81,7 @@ def plot_result(result, channels=(), axes=None):
     ax[2].legend(loc="upper right", fontsize=8)
     for a, name in zip(ax[3:], channels):
         a.plot(t, result[name], lw=1)
-        a.set_ylabel(name)
+        channel = channel_unit(name, kind, law)
+        a.set_ylabel(name if channel is None else f"{name} [{channel}]")
     ax[-1].set_xlabel("time [s]")
     return fig

@@ -73,7 +73,11 @@ def lugre_loop(p, omega: float, v_mean: float | None = None, v_amp: float | None
     return vs_out, F_out
 
 
-def plot_lugre(sigma0=1e5, sigma1=math.sqrt(1e5), sigma2=0.4, Fc=1.0, Fs=1.5, vs=1e-3,
+#: σ1 = √σ0 of the CANUDAS1995 set, N·s/m (the default of :func:`plot_lugre`).
+_CANUDAS1995_SIGMA1 = math.sqrt(1e5)
+
+
+def plot_lugre(sigma0=1e5, sigma1=_CANUDAS1995_SIGMA1, sigma2=0.4, Fc=1.0, Fs=1.5, vs=1e-3,
                omegas=(1.0, 10.0, 25.0), kind="translational", axes=None):
     """Steady-state Stribeck curve and frictional-lag loops for one LuGre parameter set.
 
@@ -188,6 +192,15 @@ def _show(fig_func):
     return run
 
 
+def _fit_labels(w) -> dict:
+    """Keyword arguments giving a control its whole label (no ellipsis) and room for its track.
+
+    ``description_width="initial"`` sizes the label to its text; the wider row keeps a
+    usable slider track beside a long label with units.
+    """
+    return {"style": {"description_width": "initial"}, "layout": w.Layout(width="370px")}
+
+
 def _display(widget):
     try:
         from IPython.display import display
@@ -224,13 +237,13 @@ def explore_lugre(preset: str = "canudas1995"):
         return w.FloatLogSlider(value=value, base=10, min=math.log10(value * lo),
                                 max=math.log10(value * hi), step=0.05,
                                 description=f"{name} [{unit}]", readout_format=".3g",
-                                continuous_update=False, style={"description_width": "90px"})
+                                continuous_update=False, **_fit_labels(w))
 
     def lin_slider(value, name, unit, lo=0.0):
         return w.FloatSlider(value=value, min=lo, max=3 * value if value else 1.0,
                              step=(3 * value if value else 1.0) / 100,
                              description=f"{name} [{unit}]", readout_format=".3g",
-                             continuous_update=False, style={"description_width": "90px"})
+                             continuous_update=False, **_fit_labels(w))
 
     rot = get_preset(preset).kind == "rotary"
     force, length = ("N·m", "rad") if rot else ("N", "m")
@@ -263,19 +276,19 @@ def explore_smc(scenario: str = "A", duration: float = 20.0):
         print("ipywidgets is not installed: showing the default run "
               "(pip install 'frictionlab[notebook]' for the sliders)")
         return _show(plot_smc)(scenario=scenario, duration=duration)
-    style = {"description_width": "110px"}
     controls = {
         "k1": w.FloatLogSlider(value=40.0, base=10, min=0.5, max=2.5, step=0.05,
-                               description="k1 [1/s]", continuous_update=False, style=style),
+                               description="k1 [1/s]", continuous_update=False,
+                               **_fit_labels(w)),
         "alpha": w.FloatLogSlider(value=0.02, base=10, min=-3, max=-0.5, step=0.05,
                                   description="α [N·m·s/rad]", readout_format=".3g",
-                                  continuous_update=False, style=style),
-        "observer": w.Checkbox(value=True, description="LuGre observer"),
-        "rfnn": w.Checkbox(value=False, description="RFNN + bound"),
+                                  continuous_update=False, **_fit_labels(w)),
+        "observer": w.Checkbox(value=True, description="LuGre observer", indent=False),
+        "rfnn": w.Checkbox(value=False, description="RFNN + bound", indent=False),
         "law": w.ToggleButtons(options=["paper", "psv"], value="paper", description="law set",
-                               style=style),
+                               style={"description_width": "initial", "button_width": "80px"}),
         "scenario": w.Dropdown(options=list("ABCDEFGH"), value=scenario,
-                               description="scenario", style=style),
+                               description="scenario", **_fit_labels(w)),
     }
     import functools
 

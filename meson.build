@@ -25,8 +25,8 @@ c_args = cc.get_supported_arguments('-O3', '-Wno-unused-function', '-Wno-unreach
 subdir('frictionlab')
 
 # The course, as package data for `frictionlab course DIR` (frictionlab/course.py): the
-# notebooks and labs folders whole, so a notebook or lab added there needs no edit here.
-foreach folder : ['notebooks', 'labs']
+# notebooks, labs and the docs they cite, whole folders, so a file added there needs no edit here.
+foreach folder : ['notebooks', 'labs', 'docs']
   install_subdir(
     folder,
     install_dir: py.get_install_dir() / 'frictionlab' / 'course_files',

@@ -1,16 +1,16 @@
 """The course shipped inside the package: ``frictionlab course DIR`` writes it for a class.
 
-The wheel carries the repository's ``notebooks/`` and ``labs/`` folders as package data
-(``frictionlab/course_files``, installed by ``meson.build``), so an installed package — no
-clone — can hand out the course::
+The wheel carries the repository's ``notebooks/`` and ``labs/`` folders, and the ``docs/``
+they cite, as package data (``frictionlab/course_files``, installed by ``meson.build``), so an
+installed package — no clone — can hand out the course::
 
-    frictionlab course my-course          # my-course/notebooks/*.ipynb, my-course/labs/*.ipynb
+    frictionlab course my-course    # my-course/notebooks/, my-course/labs/, my-course/docs/
     jupyter lab my-course
 
 Every notebook is written as a student copy by
 :func:`frictionlab.grading.make_student_version`: the cells tagged ``solution`` (the
 labs' reference answers and the notebooks' exercise solutions) are removed and all
-outputs cleared. Other files in those folders (data, images) are copied as they are.
+outputs cleared. Other files (the docs, data, images) are copied as they are.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import pathlib
 __all__ = ["write_course", "course_files", "describe"]
 
 #: The shipped folders, in the order they are written.
-FOLDERS = ("notebooks", "labs")
+FOLDERS = ("notebooks", "labs", "docs")
 
 
 def course_files():
@@ -50,7 +50,7 @@ def _walk(folder, relative: pathlib.PurePosixPath):
 
 
 def write_course(directory, force: bool = False) -> dict:
-    """Write the student copy of the course (notebooks and labs) into ``directory``.
+    """Write the student copy of the course (notebooks, labs, docs) into ``directory``.
 
     Parameters
     ----------
@@ -103,11 +103,13 @@ def write_course(directory, force: bool = False) -> dict:
 
 def describe(written: dict, directory) -> str:
     """One line for the command line: what :func:`write_course` wrote, and how to open it."""
-    notebooks = [p for p in written if p.endswith(".ipynb")]
-    labs = [p for p in notebooks if p.startswith("labs/")]
+    def count(folder):
+        return sum(p.startswith(folder + "/") and p.endswith(".ipynb") for p in written)
+
+    notebooks, labs = count("notebooks"), count("labs")
     removed = sum(written.values())
-    others = len(written) - len(notebooks)
-    return (f"course: wrote {len(notebooks) - len(labs)} notebooks and {len(labs)} labs"
-            + (f" (and {others} other files)" if others else "")
+    others = len(written) - notebooks - labs
+    return (f"course: wrote {notebooks} notebooks and {labs} labs"
+            + (f" (and {others} other files: docs, data)" if others else "")
             + f" to {os.fspath(directory)}, {removed} solution cells removed; "
             f"open it with: jupyter lab {os.fspath(directory)}")

@@ -13,7 +13,7 @@ import frictionlab.course
 from frictionlab.cli import main
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
-FOLDERS = ("notebooks", "labs")
+FOLDERS = ("notebooks", "labs", "docs")     # the course and the documents it cites
 
 
 def _student_cells(path):
@@ -54,6 +54,8 @@ def test_installed_package_writes_every_notebook_and_lab_as_student_copy(tmp_pat
             - len(copy["cells"])
     assert removed > 0          # the labs hold reference solutions today
     assert f"{removed} solution cells removed" in run.stdout
+    shipped = [len(list((REPO / folder).glob("*.ipynb"))) for folder in ("notebooks", "labs")]
+    assert f"wrote {shipped[0]} notebooks and {shipped[1]} labs" in run.stdout
     assert f"jupyter lab {out}" in run.stdout
 
 

@@ -40,9 +40,15 @@ def course_files():
     return root
 
 
+#: Folders that are not course material (pip compiles the docs' scripts into __pycache__).
+_SKIPPED = ("__pycache__", ".ipynb_checkpoints")
+
+
 def _walk(folder, relative: pathlib.PurePosixPath):
     """(relative path, Traversable) of every file below ``folder``, sorted by name."""
     for entry in sorted(folder.iterdir(), key=lambda e: e.name):
+        if entry.name in _SKIPPED:
+            continue
         if entry.is_dir():
             yield from _walk(entry, relative / entry.name)
         elif entry.is_file():

@@ -31,7 +31,7 @@ def _student_cells(path):
 def _source_files():
     return sorted(p.relative_to(REPO).as_posix() for folder in FOLDERS
                   for p in (REPO / folder).rglob("*")
-                  if p.is_file() and ".ipynb_checkpoints" not in p.parts)
+                  if p.is_file() and not {".ipynb_checkpoints", "__pycache__"} & set(p.parts))
 
 
 def test_installed_package_writes_every_notebook_and_lab_as_student_copy(tmp_path):
@@ -72,6 +72,8 @@ def test_notebook_solutions_are_stripped_and_other_files_copied(tmp_path, monkey
     nb = {"cells": cells, "metadata": {}, "nbformat": 4, "nbformat_minor": 5}
     (shipped / "notebooks" / "01.01-Example.ipynb").write_text(json.dumps(nb))
     (shipped / "notebooks" / "data" / "trace.csv").write_bytes(b"t,x\n0,1\n")
+    (shipped / "labs" / "__pycache__").mkdir()      # pip's bytecode: not course material
+    (shipped / "labs" / "__pycache__" / "helper.cpython-311.pyc").write_bytes(b"\0")
     monkeypatch.setattr(frictionlab.course, "course_files", lambda: shipped)
 
     written = frictionlab.course.write_course(tmp_path / "out")

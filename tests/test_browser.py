@@ -2,10 +2,10 @@
 
 For each notebook in ``notebooks/`` with a cell calling an ``explore_*`` function, the test opens
 it in JupyterLab, runs all cells, waits for the widget and its plot, checks that no widget label
-is cut off, moves the first slider with the keyboard and asserts that the plot image changes,
-printing the time from the key press to the new image (also written, with the Run All time, to
-``<notebook>-timing.json``). Screenshots go to ``$FRICTIONLAB_SCREENSHOTS`` (default: a
-temporary folder, printed).
+is cut off, moves the first slider one step with the keyboard and asserts that the plot image
+changes, printing the time from the key press to the new image (also written, with the Run All
+time, to ``<notebook>-timing.json``). Screenshots go to ``$FRICTIONLAB_SCREENSHOTS`` (default:
+a temporary folder, printed).
 
 The browser is Debian's ``chromium`` (never ``playwright install``). Without it or without
 Playwright for Python the test is skipped locally and fails under CI (``CI=true``).
@@ -219,14 +219,14 @@ def test_explorer_runs_and_its_slider_redraws_the_plot(notebook, jupyterlab, bro
         knob = slider.locator(".noUi-handle")
         knob.focus()
         page.evaluate("() => { window.__sliderMoved = performance.now(); }")
-        for _ in range(3):
-            knob.press("ArrowRight")
+        knob.press("ArrowRight")    # one step: one update of the interactive output
         page.wait_for_function(
             """([cell, old]) => { const i = cell.querySelector('.widget-output img');
                 if (!i || i.src === old || !i.complete) return false;
                 window.__imageShown = performance.now(); return true; }""",
             arg=[handle, before_image], polling="raf", timeout=UPDATE_TIMEOUT)
         update_ms = page.evaluate("() => window.__imageShown - window.__sliderMoved")
+        page.wait_for_function(_KERNEL_IDLE, timeout=UPDATE_TIMEOUT)
         assert readout.inner_text() != before_value, "the slider did not move"
         assert page.evaluate(_IMAGE, handle) != before_image
         cell.screenshot(path=str(screenshots / f"{stem}-after.png"))

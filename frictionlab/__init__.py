@@ -18,12 +18,12 @@ from .params import (CANUDAS1995, TABLE1_CORRECTED, TABLE1_PRINTED, ActuatorPara
 from .results import Result, load
 from .signals import PAPER_REFERENCE, Reference, Signal, paper_disturbance
 from .signals import ramp, sine, step
-from .simulate import simulate
+from .simulate import SimulationDiverged, simulate
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "simulate", "Result", "load", "show_config", "HAVE_EXTENSION",
+    "simulate", "SimulationDiverged", "Result", "load", "show_config", "HAVE_EXTENSION",
     "PlantParams", "LuGreParams", "SensorParams", "ActuatorParams", "preset",
     "TABLE1_PRINTED", "TABLE1_CORRECTED", "CANUDAS1995",
     "Signal", "Reference", "sine", "step", "ramp", "PAPER_REFERENCE", "paper_disturbance",

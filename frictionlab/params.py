@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from ._validate import integer, real as _finite, require as _require
+from ._validate import flag, integer, is_real, real as _finite, require as _require
 
 __all__ = [
     "LuGreParams",
@@ -58,15 +58,23 @@ class _Validated:
 
     def replace(self, **changes):
         """Return a copy with some fields changed (validated again)."""
+        fields = {f.name for f in dataclasses.fields(self)}
+        for name in changes:
+            if name not in fields:
+                raise ValueError(f"{type(self).__name__} has no field {name!r}; fields: "
+                                 f"{', '.join(sorted(fields))}")
         return dataclasses.replace(self, **changes)
 
     def scaled(self, **factors):
         """Return a copy with fields multiplied by factors, e.g. ``scaled(Fc=1.3)``."""
+        owner = type(self).__name__
         changes = {}
         for name, factor in factors.items():
             if name not in {f.name for f in dataclasses.fields(self)}:
-                raise ValueError(f"{type(self).__name__} has no field {name!r} to scale")
-            changes[name] = getattr(self, name) * factor
+                raise ValueError(f"{owner} has no field {name!r} to scale")
+            value = getattr(self, name)
+            _require(is_real(value), owner, name, "is not a number and cannot be scaled", value)
+            changes[name] = value * _finite(f"{owner}.scaled", name, factor)
         return self.replace(**changes)
 
     def as_dict(self) -> dict:
@@ -108,6 +116,8 @@ class LuGreParams(_Validated):
 
     def __post_init__(self):
         owner = "LuGreParams"
+        object.__setattr__(self, "allow_inverse_stribeck",
+                           flag(owner, "allow_inverse_stribeck", self.allow_inverse_stribeck))
         for name in ("sigma0", "sigma1", "sigma2", "Fc", "Fs", "vs"):
             object.__setattr__(self, name, _finite(owner, name, getattr(self, name)))
         _require(self.sigma0 > 0, owner, "sigma0", "bristle stiffness must be > 0", self.sigma0)
@@ -124,6 +134,11 @@ class LuGreParams(_Validated):
             "(pass allow_inverse_stribeck=True to accept an inverse Stribeck curve)",
             self.Fs,
         )
+        # S(v) >= Fc + (Fs - Fc) in floating point: zero when Fs << Fc, then λ = σ0|v|/S is
+        # inf in C and a ZeroDivisionError in Python (docs/errors.md)
+        _require(self.Fc + (self.Fs - self.Fc) > 0, owner, "Fs",
+                 f"so far below Fc = {self.Fc!r} that the Stribeck level S(v) rounds to 0",
+                 self.Fs)
 
     @property
     def F_max(self) -> float:
@@ -204,11 +219,11 @@ class ActuatorParams(_Validated):
         _require(self.gain > 0, owner, "gain", "must be > 0", self.gain)
         object.__setattr__(self, "v_max", _finite(owner, "v_max", self.v_max, allow_inf=True))
         _require(self.v_max > 0, owner, "v_max", "must be > 0", self.v_max)
-        integer(owner, "dac_bits", self.dac_bits)
+        object.__setattr__(self, "dac_bits", integer(owner, "dac_bits", self.dac_bits))
         _require(0 <= self.dac_bits <= 32, owner, "dac_bits",
                  "must be an integer in 0..32 (0 = no DAC)", self.dac_bits)
-        _require(self.dac_bits == 0 or math.isfinite(self.v_max), owner, "v_max",
-                 "a DAC needs a finite range", self.v_max)
+        _require(self.dac_bits == 0 or math.isfinite(2.0 * self.v_max), owner, "v_max",
+                 "a DAC needs a finite range (2 v_max finite)", self.v_max)
 
     @property
     def u_max(self) -> float:
@@ -259,9 +274,10 @@ class SensorParams(_Validated):
 
     def __post_init__(self):
         owner = "SensorParams"
-        integer(owner, "counts_per_rev", self.counts_per_rev)
-        _require(self.counts_per_rev >= 0, owner, "counts_per_rev",
-                 "must be an integer >= 0 (0 = no quantisation)", self.counts_per_rev)
+        object.__setattr__(self, "counts_per_rev",
+                           integer(owner, "counts_per_rev", self.counts_per_rev))
+        _require(0 <= self.counts_per_rev <= 2**53, owner, "counts_per_rev",
+                 "must be an integer in 0..2**53 (0 = no quantisation)", self.counts_per_rev)
         object.__setattr__(self, "phase_offset", _finite(owner, "phase_offset", self.phase_offset))
         cutoff = _finite(owner, "velocity_cutoff_hz", self.velocity_cutoff_hz, allow_inf=True)
         _require(cutoff > 0, owner, "velocity_cutoff_hz", "must be > 0 (inf = no filter)",
@@ -270,8 +286,9 @@ class SensorParams(_Validated):
         object.__setattr__(self, "noise_std", _finite(owner, "noise_std", self.noise_std))
         _require(self.noise_std >= 0, owner, "noise_std", "must be >= 0", self.noise_std)
         if self.seed is not None:
-            integer(owner, "seed", self.seed)
+            object.__setattr__(self, "seed", integer(owner, "seed", self.seed))
             _require(self.seed >= 0, owner, "seed", "must be an integer >= 0 or None", self.seed)
+        object.__setattr__(self, "ideal", flag(owner, "ideal", self.ideal))
 
     @property
     def resolution(self) -> float:
@@ -315,5 +332,5 @@ def preset(name: str) -> PlantParams:
     """Return a plant preset by name (``table1_printed``, ``table1_corrected``, ``canudas1995``)."""
     try:
         return PRESETS[name.lower()]
-    except KeyError:
+    except (KeyError, AttributeError):
         raise ValueError(f"unknown plant preset {name!r}; choose one of {sorted(PRESETS)}") from None

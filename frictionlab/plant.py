@@ -195,8 +195,10 @@ class Sensor:
         """``θ_m = q (round(θ/q + δ) − round(δ))``, rounding half up."""
         if self.q == 0.0:
             return theta
-        return self.q * (math.floor(theta / self.q + self.params.phase_offset + 0.5)
-                         - self.zero_count)
+        x = theta / self.q + self.params.phase_offset + 0.5
+        if not math.isfinite(x):        # as C's floor: inf and NaN pass through
+            return self.q * x
+        return self.q * (math.floor(x) - self.zero_count)
 
     def estimate(self, theta_m: float) -> float:
         """Velocity estimate ω_m from the measured θ_m: backward difference through the low-pass."""

@@ -19,7 +19,7 @@ import bisect
 import dataclasses
 import math
 from typing import Callable, Sequence
-from ._validate import real as _num
+from ._validate import integer, is_real, real as _num
 
 __all__ = ["Signal", "Reference", "sine", "step", "ramp", "from_callable", "PAPER_REFERENCE",
            "paper_disturbance"]
@@ -57,8 +57,7 @@ class Signal:
     def __post_init__(self):
         for name in ("offset", "slope", "amplitude", "frequency", "phase"):
             object.__setattr__(self, name, _num("Signal", name, getattr(self, name)))
-        times = tuple(_num("Signal", "times", t) for t in self.times)
-        values = tuple(_num("Signal", "values", v) for v in self.values)
+        times, values = (_breakpoints(name, getattr(self, name)) for name in ("times", "values"))
         if len(times) != len(values):
             raise ValueError(f"Signal.values: {len(values)} values for {len(times)} times")
         if any(b <= a for a, b in zip(times, times[1:])):
@@ -84,6 +83,12 @@ class Signal:
         RK4 evaluates an exogenous signal only at sub-step starts, midpoints and
         ends, so the table reproduces ``func`` exactly where it is used.
         """
+        duration, T = (_num("Signal.from_callable", n, v) for n, v in (("duration", duration),
+                                                                      ("T", T)))
+        substeps = integer("Signal.from_callable", "substeps", substeps)
+        if not (duration > 0 and T > 0 and substeps >= 1):
+            raise ValueError(f"Signal.from_callable: duration = {duration!r} and T = {T!r} must "
+                             f"be > 0 s and substeps = {substeps!r} >= 1")
         n = int(round(duration / T)) * 2 * substeps
         dt = T / (2 * substeps)
         times = [j * dt for j in range(n + 1)]
@@ -105,6 +110,22 @@ class Signal:
         return y
 
 
+def _breakpoints(name: str, seq) -> tuple:
+    """A breakpoint sequence as a tuple of finite floats."""
+    if isinstance(seq, (str, bytes)) or not hasattr(seq, "__iter__"):
+        raise ValueError(f"Signal.{name} = {seq!r}: must be a sequence of numbers")
+    return tuple(_num("Signal", name, v) for v in seq)
+
+
+def _sample(func: Callable, name: str, t: float) -> float:
+    """``func(t)`` of a callable reference as a float; non-finite values pass (the loop
+    reports them as divergence), non-numbers are refused."""
+    value = func(t)
+    if not is_real(value):
+        raise ValueError(f"Reference.{name}({t!r}) returned {value!r}: must be a real number")
+    return float(value)
+
+
 def _interp(times: tuple, values: tuple, t: float) -> float:
     if t <= times[0]:
         return values[0]
@@ -113,6 +134,9 @@ def _interp(times: tuple, values: tuple, t: float) -> float:
     i = bisect.bisect_right(times, t) - 1
     w = (t - times[i]) / (times[i + 1] - times[i])
     return values[i] + w * (values[i + 1] - values[i])
+
+
+_REFERENCE_KINDS = ("sine", "step", "ramp", "callable")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -131,6 +155,18 @@ class Reference:
     dfunc: Callable | None = None
     ddfunc: Callable | None = None
 
+    def __post_init__(self):
+        if self.kind not in _REFERENCE_KINDS:
+            raise ValueError(f"Reference.kind = {self.kind!r}: must be one of "
+                             f"{', '.join(_REFERENCE_KINDS)}")
+        for name in ("amplitude", "frequency", "t0"):
+            object.__setattr__(self, name, _num("Reference", name, getattr(self, name)))
+        if self.kind == "callable":
+            for name in ("func", "dfunc", "ddfunc"):
+                if not callable(getattr(self, name)):
+                    raise ValueError(f"Reference.{name} = {getattr(self, name)!r}: must be "
+                                     "callable")
+
     def __call__(self, t: float) -> tuple[float, float, float]:
         """Return ``(θ_d, ω_d, ω̇_d)`` at time t."""
         if self.kind == "sine":
@@ -143,7 +179,9 @@ class Reference:
         if self.kind == "ramp":
             return ((self.amplitude * (t - self.t0), self.amplitude, 0.0) if t >= self.t0
                     else (0.0, 0.0, 0.0))
-        return (float(self.func(t)), float(self.dfunc(t)), float(self.ddfunc(t)))
+        return tuple(_sample(f, name, t) for f, name in ((self.func, "func"),
+                                                         (self.dfunc, "dfunc"),
+                                                         (self.ddfunc, "ddfunc")))
 
     @property
     def peak_velocity(self) -> float:

@@ -25,36 +25,106 @@ from __future__ import annotations
 
 import array
 import math
+import os
 
 from . import _backend
 from ._progress import chunks
+from ._validate import (controller_channels, controller_names, controller_output, flag, integer,
+                        real)
 from .controllers import Measurement, OpenLoop, prepare
 from .params import ActuatorParams, PlantParams, SensorParams
 from .plant import Actuator, Sensor, advance
 from .results import Result
 from .signals import PAPER_REFERENCE, Reference, Signal
 
-__all__ = ["simulate"]
+__all__ = ["simulate", "SimulationDiverged"]
 
 _ZERO = Signal()
 
+#: The quantities the loop checks every sample, in the order it checks them (the kernel's
+#: fault numbers, frictionlab/_kernels/_engine.pyx); a channel i follows as number 10 + i.
+_QUANTITIES = ("state theta", "state omega", "state z", "measured theta_m", "measured omega_m",
+               "reference theta_d", "reference omega_d", "reference omega_d_dot",
+               "controller output u", "applied torque u_applied")
+_FAULT_CHANNEL = 10
+_MAX_SUBSTEPS = 2**31 - 1           # the kernel's int
 
-def _is_number(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+class SimulationDiverged(ValueError):
+    """A state, input or controller output became non-finite (NaN or ±inf) during a run.
+
+    Raised at the first sample where it happens, by both backends alike.
+
+    Attributes
+    ----------
+    result : Result
+        The run up to there: samples 0..k−1 and the states at t_0..t_k (the last one
+        is the non-finite state when the state diverged).
+    k : int
+        The sample index; ``t = k·T`` its time, s.
+    quantity : str
+        What was not finite, e.g. ``"state omega"``, ``"controller output u"``,
+        ``"channel 'zhat'"``.
+    value : float
+        Its value (nan, inf or -inf).
+    """
+
+    def __init__(self, result, k: int, t: float, quantity: str, value: float):
+        self.result, self.k, self.t, self.quantity, self.value = result, k, t, quantity, value
+        super().__init__(f"simulate: the run diverged at t = {t:g} s (sample k = {k}): "
+                         f"{quantity} = {value!r} is not finite (the run up to there is on "
+                         "this exception's .result)")
+
+
+def _quantity(code: int, names: tuple) -> str:
+    return (_QUANTITIES[code] if code < _FAULT_CHANNEL
+            else f"channel {names[code - _FAULT_CHANNEL]!r}")
+
+
+def _first_nonfinite(values) -> int:
+    """Index of the first non-finite value, or -1 (the twin of the kernel's check)."""
+    for i, v in enumerate(values):
+        if not math.isfinite(v):
+            return i
+    return -1
+
+
+def _physical_memory() -> int | None:
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def _check_memory(n: int, n_channels: int, duration: float, T: float, extra: int) -> None:
+    """Refuse a run whose records would not fit in half the machine's memory."""
+    need = 8.0 * (3 * (n + 1) + (6 + n_channels) * n + extra)
+    memory = _physical_memory() or 16 * 2**30
+    if need > memory // 2:
+        raise ValueError(f"simulate: duration = {duration:g} s at T = {T:g} s is {float(n):.4g} "
+                         f"samples; their records need about {need / 2**30:.3g} GiB of memory, "
+                         f"more than half of this machine's {memory / 2**30:.3g} GiB: shorten "
+                         "the run or raise T")
 
 
 def _check_settings(plant, duration, T, substeps, x0, reference, disturbance, sensor, actuator):
+    """The settings, checked and normalised: ``(duration, T, substeps, x0)``."""
     if not isinstance(plant, PlantParams):
         raise ValueError(f"simulate: plant = {plant!r} must be a PlantParams (e.g. "
                          "frictionlab.TABLE1_CORRECTED)")
-    if not (_is_number(T) and math.isfinite(T) and T > 0):
+    T = real("simulate", "T", T)
+    if not T > 0:
         raise ValueError(f"simulate: T = {T!r}: sample period must be > 0 s")
-    if not (_is_number(duration) and math.isfinite(duration) and duration > 0):
+    duration = real("simulate", "duration", duration)
+    if not duration > 0:
         raise ValueError(f"simulate: duration = {duration!r}: must be > 0 s")
-    if not (isinstance(substeps, int) and not isinstance(substeps, bool) and substeps >= 1):
-        raise ValueError(f"simulate: substeps = {substeps!r}: must be an integer >= 1")
-    if len(x0) != 3 or not all(math.isfinite(float(v)) for v in x0):
+    substeps = integer("simulate", "substeps", substeps)
+    if not 1 <= substeps <= _MAX_SUBSTEPS:
+        raise ValueError(f"simulate: substeps = {substeps!r}: must be an integer >= 1 and "
+                         f"<= {_MAX_SUBSTEPS}")
+    if isinstance(x0, (str, bytes)) or not hasattr(x0, "__len__") or len(x0) != 3:
         raise ValueError(f"simulate: x0 = {x0!r}: must be three finite numbers (θ, ω, z)")
+    x0 = tuple(real("simulate", "x0", v) for v in x0)
     if not isinstance(reference, Reference):
         raise ValueError(f"simulate: reference = {reference!r} must be a Reference "
                          "(frictionlab.signals.sine/step/ramp/from_callable)")
@@ -64,6 +134,16 @@ def _check_settings(plant, duration, T, substeps, x0, reference, disturbance, se
         raise ValueError(f"simulate: sensor = {sensor!r} must be a SensorParams")
     if not isinstance(actuator, ActuatorParams):
         raise ValueError(f"simulate: actuator = {actuator!r} must be an ActuatorParams")
+    if not T / substeps > 0:
+        raise ValueError(f"simulate: T / substeps = {T!r} / {substeps} underflows to 0")
+    if not math.isfinite(duration / T):
+        raise ValueError(f"simulate: duration = {duration!r} s at T = {T!r} s is more than "
+                         "1e308 samples: shorten the run or raise T")
+    n = round(duration / T)
+    if n == 0:
+        raise ValueError(f"simulate: duration = {duration!r} s is shorter than half a sample "
+                         f"period (T = {T!r} s): the run would have 0 samples")
+    return duration, T, substeps, x0, n
 
 
 def _noise(sensor: SensorParams, n: int):
@@ -120,6 +200,16 @@ def simulate(plant: PlantParams, controller, reference: Reference = PAPER_REFERE
         ``V``, its Lyapunov candidate computed after the run from the true plant
         (:func:`frictionlab.observers.lyapunov_function`).
 
+    Raises
+    ------
+    ValueError
+        A bad setting, naming it (also a run of 0 samples, or one whose records would
+        not fit in memory), or a Python controller returning something that is not a
+        number (naming the controller, the method and the sample).
+    SimulationDiverged
+        A state, input or controller output became non-finite; the run up to there is
+        on the exception (see docs/errors.md).
+
     Examples
     --------
     >>> import frictionlab as fl
@@ -129,25 +219,29 @@ def simulate(plant: PlantParams, controller, reference: Reference = PAPER_REFERE
     """
     sensor = SensorParams() if sensor is None else sensor
     actuator = ActuatorParams() if actuator is None else actuator
-    _check_settings(plant, duration, T, substeps, x0, reference, disturbance, sensor, actuator)
+    duration, T, substeps, x0, n = _check_settings(plant, duration, T, substeps, x0, reference,
+                                                   disturbance, sensor, actuator)
+    progress = flag("simulate", "progress", progress)
     if backend not in ("auto", "kernel", "python"):
         raise ValueError(f"simulate: backend = {backend!r}: choose 'auto', 'kernel' or 'python'")
     if backend == "kernel" and not _backend.HAVE_EXTENSION:
         raise ValueError("simulate: backend = 'kernel' but the compiled kernels are not available")
     use_kernel = backend == "kernel" or (backend == "auto" and _backend.HAVE_EXTENSION)
 
-    n = int(round(duration / T))
     controller, builtin = prepare(controller, plant, reference)
+    names = controller.channel_names if builtin else controller_names(controller)
+    _check_memory(n, len(names), duration, T,
+                  n * (3 * (reference.kind == "callable") + (sensor.noise_std > 0)))
     drive = (controller.signal if isinstance(controller, OpenLoop) and not controller.sampled
              else _ZERO)
     noise = _noise(sensor, n)
     backend_used = "kernel" if use_kernel else "python"
 
-    def meta():                     # built when first read (Result.meta)
+    def meta(n=n):                  # built when first read (Result.meta)
         return {"plant": plant.as_dict(), "sensor": sensor.as_dict(),
                 "actuator": actuator.as_dict(), "controller": repr(controller),
                 "reference": repr(reference), "disturbance": repr(disturbance), "T": T,
-                "substeps": substeps, "duration": n * T, "x0": list(map(float, x0)),
+                "substeps": substeps, "duration": n * T, "x0": list(x0),
                 "backend": backend_used}
 
     states = _zeros(3 * (n + 1))
@@ -166,17 +260,23 @@ def simulate(plant: PlantParams, controller, reference: Reference = PAPER_REFERE
             (actuator.gain, actuator.v_max, actuator.dac_step, actuator.dac_bits),
             _reference_tuple(reference, n, T), _backend.signal_tuple(drive),
             _backend.signal_tuple(disturbance), kernel, T, substeps,
-            tuple(map(float, x0)), array.array("d", noise) if noise is not None else None)
+            x0, array.array("d", noise) if noise is not None else None)
         for k0, k1 in chunks(n, progress, "simulate"):
-            loop.run(k0, k1, states, samples, channels)
+            if not loop.run(k0, k1, states, samples, channels):
+                break
+        fault = None if loop.fault < 0 else (loop.fault, loop.fault_k, loop.fault_value)
         names = kernel.channel_names
     else:
         stepper = controller.stepper(T) if builtin else controller
-        names = tuple(getattr(stepper, "channel_names", ()))
         channels = _zeros(len(names) * n)
-        _run_python(plant, stepper, Sensor(sensor, T), Actuator(actuator), reference, drive,
-                    disturbance, T, substeps, n, x0, noise, states, samples, channels,
-                    progress)
+        fault = _run_python(plant, stepper, names, Sensor(sensor, T), Actuator(actuator),
+                            reference, drive, disturbance, T, substeps, n, x0, noise, states,
+                            samples, channels, progress)
+    if fault is not None:
+        code, k, value = fault
+        partial = Result(T, states[:3 * (k + 1)], samples[:6 * k],
+                         channels[:len(names) * k], names, lambda: meta(k))
+        raise SimulationDiverged(partial, k, k * T, _quantity(code, names), value)
     result = Result(T, states, samples, channels, names, meta)
     if builtin and hasattr(controller, "diagnostics"):
         for name, values in controller.diagnostics(result, plant).items():
@@ -206,25 +306,39 @@ def _reference_tuple(reference: Reference, n: int, T: float) -> tuple:
     return (reference.kind, reference.amplitude, reference.frequency, reference.t0, None)
 
 
-def _run_python(plant, stepper, sensor, actuator, reference, drive, load, T, substeps, n, x0,
-                noise, states, samples, channels, progress):
-    """The readable loop: the same order of operations as ``_engine.Loop.run``."""
+def _run_python(plant, stepper, names, sensor, actuator, reference, drive, load, T, substeps,
+                n, x0, noise, states, samples, channels, progress):
+    """The readable loop: the same order of operations and checks as ``_engine.Loop.run``.
+
+    Returns None, or ``(fault number, k, value)`` at the first non-finite value.
+    """
     reset = getattr(stepper, "reset", None)
     if reset is not None:
         reset()
-    names = tuple(getattr(stepper, "channel_names", ()))
     nch = len(names)
-    x = tuple(map(float, x0))
+    x = x0
     for k0, k1 in chunks(n, progress, "simulate"):
         for k in range(k0, k1):
             t = k * T
             states[3 * k: 3 * k + 3] = array.array("d", x)
+            if (i := _first_nonfinite(x)) >= 0:
+                return i, k, x[i]
             theta_m, omega_m = sensor.measure(x[0], x[1], noise[k] if noise is not None else 0.0)
-            thd, wd, wdd = reference(t)
-            u = float(stepper.step(t, Measurement(theta_m, omega_m, thd, wd, wdd)))
+            y = (theta_m, omega_m, *reference(t))
+            if (i := _first_nonfinite(y)) >= 0:
+                return 3 + i, k, y[i]
+            u = controller_output(stepper, k, t, stepper.step(t, Measurement(*y)))
             ua = actuator.apply(u)
-            samples[6 * k: 6 * k + 6] = array.array("d", (theta_m, omega_m, thd, wd, u, ua))
+            samples[6 * k: 6 * k + 6] = array.array("d", (*y[:4], u, ua))
+            if (i := _first_nonfinite((u, ua))) >= 0:
+                return 8 + i, k, (u, ua)[i]
             if nch:
-                channels[nch * k: nch * (k + 1)] = array.array("d", stepper.channels())
+                values = controller_channels(stepper, k, t, names, stepper.channels())
+                channels[nch * k: nch * (k + 1)] = array.array("d", values)
+                if (i := _first_nonfinite(values)) >= 0:
+                    return _FAULT_CHANNEL + i, k, values[i]
             x = advance(plant, x, ua, t, T, substeps, drive, load)
     states[3 * n: 3 * n + 3] = array.array("d", x)
+    if (i := _first_nonfinite(x)) >= 0:
+        return i, n, x[i]
+    return None

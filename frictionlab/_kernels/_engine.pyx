@@ -8,10 +8,26 @@ equation are in frictionlab/*.py; tests hold the two together.
 Per sample k (spec §c, §f.2a item 7): measure → reference → controller step
 (u_k from the current states, then state updates) → actuator → plant over T.
 The Cython directives (no bounds checks, C division, ...) are set once, in meson.build.
+
+Because nothing is bounds-checked in C, every value that comes from Python is
+checked here, where it enters (lengths, types, finiteness, ranges), with a
+``ValueError`` naming it; a Python controller's return values are checked every
+sample by the same functions the Python twin uses (``frictionlab._validate``).
+``Loop.run`` stops at the first sample where the state, the measurement, the
+reference, the controller's output or a recorded channel is not finite and
+reports it in ``fault`` / ``fault_k`` / ``fault_value`` (docs/errors.md); every
+few thousand sub-steps it takes the GIL to let Ctrl-C through.
 """
 
-from libc.math cimport sin, cos, floor, sqrt
+import array
+import numbers
+
+from cpython.exc cimport PyErr_CheckSignals
+from libc.math cimport sin, cos, floor, sqrt, isfinite
 from libc.stdlib cimport malloc, free
+
+from frictionlab._validate import (MAX_CHANNELS, controller_channels, controller_names,
+                                   controller_output)
 
 from frictionlab._kernels.lugre cimport (LuGre, stribeck_level, bristle_rate, z_dot, lugre_force,
                                          z_exact_step)
@@ -31,57 +47,137 @@ cdef enum:
     Y_WDD = 4        # reference ω̇_d                      rad/s²
 
 
-cdef LuGre _lugre(tuple p):
+# -- checks on what enters from Python (construction time, never per sample) --------------
+
+def _real(str what, value, str rule="finite", bint allow_inf=False):
+    """``value`` as a double, or ValueError naming it: ``rule`` is "finite", ">0" or ">=0"."""
+    cdef double x
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{what} = {value!r}: must be a real number")
+    try:
+        x = float(value)
+    except OverflowError:
+        raise ValueError(f"{what} = {value!r}: out of the float range") from None
+    if not (isfinite(x) or (allow_inf and x == x)):
+        raise ValueError(f"{what} = {value!r}: must be finite")
+    if (rule == ">0" and not x > 0) or (rule == ">=0" and not x >= 0):
+        raise ValueError(f"{what} = {value!r}: must be {'> 0' if rule == '>0' else '>= 0'}")
+    return x
+
+
+def _flag(str what, value):
+    if not isinstance(value, (bool, int)):
+        raise ValueError(f"{what} = {value!r}: must be a boolean")
+    return bool(value)
+
+
+def _tuple(str what, value, Py_ssize_t n):
+    """``value`` as a tuple of exactly n items."""
+    try:
+        items = tuple(value)
+    except TypeError:
+        raise ValueError(f"{what} = {value!r}: must be a sequence of {n} values") from None
+    if len(items) != n:
+        raise ValueError(f"{what} = {value!r}: must hold {n} values, not {len(items)}")
+    return items
+
+
+def _entry(str what, dict d, str key):
+    try:
+        return d[key]
+    except KeyError:
+        raise ValueError(f"{what}: missing entry {key!r}") from None
+
+
+cdef LuGre _lugre(p, str what="friction") except *:
     cdef LuGre f
-    f.sigma0, f.sigma1, f.sigma2, f.Fc, f.Fs, f.vs = p
+    s0, s1, s2, fc, fs, vs = _tuple(what + " (σ0, σ1, σ2, Fc, Fs, vs)", p, 6)
+    f.sigma0 = _real(what + " σ0", s0, ">0")
+    f.sigma1 = _real(what + " σ1", s1, ">=0")
+    f.sigma2 = _real(what + " σ2", s2, ">=0")
+    f.Fc = _real(what + " Fc", fc, ">0")
+    f.Fs = _real(what + " Fs", fs, ">0")
+    f.vs = _real(what + " vs", vs, ">0")
+    if not f.Fc + (f.Fs - f.Fc) > 0:
+        raise ValueError(f"{what} Fs = {f.Fs!r}: so far below Fc = {f.Fc!r} that S(v) "
+                         "rounds to 0")
     f.inv_vs = 1.0 / f.vs
     return f
 
 
-cdef Observer _observer(dict o, double T):
+cdef Observer _observer(dict o, double T) except *:
     cdef Observer obs
-    obs.nom = _lugre(o["nominal"])
+    w = "observer"
+    obs.nom = _lugre(_entry(w, o, "nominal"), "observer nominal")
     obs.T = T
-    obs.k = o["k"]
-    obs.z_max = o["z_max"]
-    obs.instantaneous = o["instantaneous"]
-    obs.rate_injected = o["rate_injected"]
-    obs.psv = o["psv"]
-    obs.eta0, obs.eta1, obs.eta2 = o["eta"]
+    obs.k = _real("observer k", _entry(w, o, "k"))
+    obs.z_max = _real("observer z_max", _entry(w, o, "z_max"), ">0")
+    obs.instantaneous = _flag("observer instantaneous", _entry(w, o, "instantaneous"))
+    obs.rate_injected = _flag("observer rate_injected", _entry(w, o, "rate_injected"))
+    obs.psv = _flag("observer psv", _entry(w, o, "psv"))
+    obs.eta0, obs.eta1, obs.eta2 = [_real("observer eta", e, ">=0")
+                                    for e in _tuple("observer eta", _entry(w, o, "eta"), 3)]
     obs.adaptive = obs.eta0 > 0 or obs.eta1 > 0 or obs.eta2 > 0
-    obs.sigma_mu = o["sigma_mu"]
-    obs.e_modification = o["leakage"] == "e"
-    (obs.lo0, obs.hi0), (obs.lo1, obs.hi1), (obs.lo2, obs.hi2) = o["boxes"]
+    obs.sigma_mu = _real("observer sigma_mu", _entry(w, o, "sigma_mu"), ">=0")
+    leakage = _entry(w, o, "leakage")
+    if leakage not in ("sigma", "e"):
+        raise ValueError(f"observer leakage = {leakage!r}: must be 'sigma' or 'e'")
+    obs.e_modification = leakage == "e"
+    boxes = [[_real("observer box", b, ">=0", allow_inf=True)
+              for b in _tuple("observer box", box, 2)]
+             for box in _tuple("observer boxes", _entry(w, o, "boxes"), 3)]
+    (obs.lo0, obs.hi0), (obs.lo1, obs.hi1), (obs.lo2, obs.hi2) = boxes
     obs.mu0, obs.mu1, obs.mu2 = obs.nom.sigma0, obs.nom.sigma1, obs.nom.sigma2
     obs.zhat = obs.zhat_next = obs.zhat_dot = obs.tau_f = 0.0
     return obs
 
 
-cdef RFNN _rfnn(dict c):
+cdef RFNN _rfnn(dict c) except *:
     cdef RFNN R
-    cdef int i, j, n = len(c["means"])
+    cdef int i, j, n
+    w = "rfnn"
+    means = [_real("rfnn means", m) for m in _entry(w, c, "means")]
+    n = len(means)
+    if not 1 <= n <= MAX_MF:            # R.m holds MAX_MF per input
+        raise ValueError(f"rfnn means: {n} membership functions; must be 1 to {MAX_MF}")
+    width = _real("rfnn width", _entry(w, c, "width"), ">0")
+    recurrent = _real("rfnn recurrent", _entry(w, c, "recurrent"))
     R.n_mf = n
-    R.full = c["full"]
+    R.full = _flag("rfnn full", _entry(w, c, "full"))
     R.n_rules = n * n if R.full else n
-    R.product_form = c["product"]
+    R.product_form = _flag("rfnn product", _entry(w, c, "product"))
     for i in range(2):
         for j in range(n):
-            R.m[i * MAX_MF + j] = c["means"][j]
-            R.sig[i * MAX_MF + j] = c["width"]
+            R.m[i * MAX_MF + j] = means[j]
+            R.sig[i * MAX_MF + j] = width
             R.mu[i * MAX_MF + j] = 0.0
-        R.r[i] = c["recurrent"]
+        R.r[i] = recurrent
         R.O[i] = R.O_prev[i] = 0.0
     for j in range(R.n_rules):
         R.U[j] = R.W[j] = 0.0
-    R.T, R.eta_w, R.sigma_w, R.W_max = c["T"], c["eta_w"], c["sigma_w"], c["W_max"]
-    R.eta_m, R.eta_sig, R.eta_r = c["learn"]
+    R.T = _real("rfnn T", _entry(w, c, "T"), ">0")
+    R.eta_w = _real("rfnn eta_w", _entry(w, c, "eta_w"), ">=0")
+    R.sigma_w = _real("rfnn sigma_w", _entry(w, c, "sigma_w"), ">=0")
+    R.W_max = _real("rfnn W_max", _entry(w, c, "W_max"), ">0")
+    R.eta_m, R.eta_sig, R.eta_r = [_real("rfnn learn", v, ">=0")
+                                   for v in _tuple("rfnn learn", _entry(w, c, "learn"), 3)]
     R.sig_min = 1e-3
     return R
 
 
-cdef Bound _bound(tuple b):
+cdef Bound _bound(b) except *:
     cdef Bound B
-    B.E0, B.eta, B.dead_zone, B.sigma, B.E_max, B.phi, B.T, B.printed, B.smooth = b
+    E0, eta, dead_zone, sigma, E_max, phi, T, printed, smooth = _tuple(
+        "bound (E0, eta, dead_zone, sigma, E_max, phi, T, printed, smooth)", b, 9)
+    B.E0 = _real("bound E0", E0, ">=0")
+    B.eta = _real("bound eta", eta, ">=0")
+    B.dead_zone = _real("bound dead_zone", dead_zone, ">=0")
+    B.sigma = _real("bound sigma", sigma, ">=0")
+    B.E_max = _real("bound E_max", E_max, ">=0", allow_inf=True)
+    B.phi = _real("bound phi", phi, ">0")
+    B.T = _real("bound T", T, ">0")
+    B.printed = _flag("bound printed", printed)
+    B.smooth = _flag("bound smooth", smooth)
     B.E = B.E0
     return B
 
@@ -91,13 +187,14 @@ cdef class ControllerKernel:
 
     cdef readonly tuple channel_names
     cdef Py_ssize_t n_channels
+    cdef Py_ssize_t k               # the sample being computed (set by Loop.run; for messages)
     cdef double rec[64]             # the channels of the last step, in channel_names order
 
     def __init__(self):
         self._set_channels(())
 
     cdef _set_channels(self, tuple names):
-        if len(names) > 64:
+        if len(names) > 64 or MAX_CHANNELS != 64:
             raise ValueError("a controller may record at most 64 channels")
         self.channel_names = names
         self.n_channels = len(names)
@@ -135,10 +232,9 @@ cdef class OpenLoopKernel(ControllerKernel):
     cdef Signal sig
     cdef object _keep        # owns the breakpoint arrays
 
-    def __init__(self, tuple signal):
+    def __init__(self, signal):
         self._set_channels(())
-        self._keep = signal
-        _fill_signal(&self.sig, signal)
+        self._keep = _fill_signal(&self.sig, signal, "open-loop signal")
 
     cdef int step(self, double t, const double* y, double* u) except -1 nogil:
         u[0] = signal_eval(&self.sig, t)
@@ -157,8 +253,13 @@ cdef class PIDKernel(ControllerKernel):
     cdef Observer obs
     cdef dict _obs_cfg
 
-    def __init__(self, double kp, double ki, double kd, double u_max, double T, observer=None):
-        self.kp, self.ki, self.kd, self.u_max, self.T = kp, ki, kd, u_max, T
+    def __init__(self, kp, ki, kd, u_max, T, observer=None):
+        self.kp, self.ki, self.kd = [_real("PID " + n, v, ">=0")
+                                     for n, v in (("kp", kp), ("ki", ki), ("kd", kd))]
+        self.u_max = _real("PID u_max", u_max, ">0", allow_inf=True)
+        self.T = _real("PID T", T, ">0")
+        if observer is not None and not isinstance(observer, dict):
+            raise ValueError(f"PID observer = {observer!r}: must be a kernel_config() dict")
         self.has_observer = observer is not None
         self._obs_cfg = observer
         self._set_channels(("e", "integral") + (
@@ -205,18 +306,31 @@ cdef class SMCKernel(ControllerKernel):
     cdef dict _obs_cfg, _rfnn_cfg
     cdef tuple _bound_cfg
 
-    def __init__(self, double J, double k1, double alpha, double K_sw, double phi,
-                 double u_max, double T, observer=None, rfnn=None, bound=None):
-        self.J, self.k1, self.alpha, self.K_sw, self.phi = J, k1, alpha, K_sw, phi
-        self.u_max, self.T = u_max, T
+    def __init__(self, J, k1, alpha, K_sw, phi, u_max, T, observer=None, rfnn=None,
+                 bound=None):
+        self.J = _real("SMC J", J, ">0")
+        self.k1 = _real("SMC k1", k1, ">0")
+        self.alpha = _real("SMC alpha", alpha, ">=0")
+        self.K_sw = _real("SMC K_sw", K_sw, ">=0")
+        self.phi = _real("SMC phi", phi, ">0")
+        self.u_max = _real("SMC u_max", u_max, ">0", allow_inf=True)
+        self.T = _real("SMC T", T, ">0")
+        for name, cfg in (("observer", observer), ("rfnn", rfnn)):
+            if cfg is not None and not isinstance(cfg, dict):
+                raise ValueError(f"SMC {name} = {cfg!r}: must be a kernel_config() dict")
         self.has_observer = observer is not None
         self.has_rfnn = rfnn is not None
         self.has_bound = bound is not None
-        self._obs_cfg, self._rfnn_cfg, self._bound_cfg = observer, rfnn, bound
+        self._obs_cfg, self._rfnn_cfg = observer, rfnn
+        self._bound_cfg = tuple(bound) if bound is not None else None
         if self.has_rfnn:
-            self.rfnn_inputs = rfnn["inputs"]
-            self.scale1, self.scale2 = rfnn["scale"]
-            self.learn_structure = any(rate > 0 for rate in rfnn["learn"])
+            self.rfnn_inputs = _entry("rfnn", rfnn, "inputs")
+            if self.rfnn_inputs not in (0, 1, 2):
+                raise ValueError(f"rfnn inputs = {self.rfnn_inputs!r}: must be 0, 1 or 2")
+            self.scale1, self.scale2 = [_real("rfnn scale", v, ">0")
+                                        for v in _tuple("rfnn scale", _entry("rfnn", rfnn,
+                                                                             "scale"), 2)]
+            self.learn_structure = any(rate > 0 for rate in _entry("rfnn", rfnn, "learn"))
         self._set_channels(("e", "s")
             + (("zhat", "zhat_dot", "tau_f_hat", "mu0_hat", "mu1_hat", "mu2_hat")
                if self.has_observer else ())
@@ -303,7 +417,7 @@ cdef class PythonControllerKernel(ControllerKernel):
     def __init__(self, ctrl, make_measurement):
         self.ctrl = ctrl
         self.make_measurement = make_measurement
-        self._set_channels(tuple(getattr(ctrl, "channel_names", ())))
+        self._set_channels(controller_names(ctrl))
 
     def reset(self):
         reset = getattr(self.ctrl, "reset", None)
@@ -311,31 +425,90 @@ cdef class PythonControllerKernel(ControllerKernel):
             reset()
 
     cdef int step(self, double t, const double* y, double* u) except -1 nogil:
+        cdef Py_ssize_t i
         with gil:
             meas = self.make_measurement(y[0], y[1], y[2], y[3], y[4])
-            u[0] = float(self.ctrl.step(t, meas))
+            u[0] = controller_output(self.ctrl, self.k, t, self.ctrl.step(t, meas))
             if self.n_channels:
-                values = self.ctrl.channels()
+                # checked: exactly n_channels real numbers (the C record reads them unchecked)
+                values = controller_channels(self.ctrl, self.k, t, self.channel_names,
+                                             self.ctrl.channels())
                 for i in range(self.n_channels):
                     self.rec[i] = values[i]
         return 0
 
 
-cdef void _fill_signal(Signal* s, tuple spec):
-    # spec = (offset, slope, amplitude, omega, phase, times, values); times/values: double[::1]
+def _double_array(str what, seq):
+    """A private copy of a sequence of reals as array('d') (a fast copy for array('d'))."""
+    if seq is None:
+        return array.array("d")
+    if isinstance(seq, array.array) and seq.typecode == "d":
+        return array.array("d", seq)
+    try:
+        return array.array("d", [_real(what, v, allow_inf=True) for v in seq])
+    except TypeError:
+        raise ValueError(f"{what} = {seq!r}: must be a sequence of numbers") from None
+
+
+cdef object _fill_signal(Signal* s, spec, str what):
+    # spec = (offset, slope, amplitude, omega, phase, times, values); times/values: sequences
+    # of float. The breakpoints are copied into arrays owned by the returned tuple, which the
+    # caller keeps alive: s points into them.
     cdef double[::1] times, values
-    s.offset, s.slope, s.amplitude, s.omega, s.phase = spec[:5]
+    cdef Py_ssize_t i
+    offset, slope, amplitude, omega, phase, t_seq, v_seq = _tuple(
+        what + " (offset, slope, amplitude, omega, phase, times, values)", spec, 7)
+    s.offset = _real(what + " offset", offset)
+    s.slope = _real(what + " slope", slope)
+    s.amplitude = _real(what + " amplitude", amplitude)
+    s.omega = _real(what + " omega", omega)
+    s.phase = _real(what + " phase", phase)
     s.n = 0
     s.times = s.values = NULL
     s.cursor = 0
-    if spec[5] is not None and len(spec[5]) > 0:
-        times = spec[5]
-        values = spec[6]
+    owned = None
+    t_arr = _double_array(what + " times", t_seq)
+    v_arr = _double_array(what + " values", v_seq)
+    if len(t_arr) != len(v_arr):
+        raise ValueError(f"{what}: {len(v_arr)} values for {len(t_arr)} breakpoint times")
+    if len(t_arr):
+        times, values = t_arr, v_arr
+        for i in range(times.shape[0]):
+            if not (isfinite(times[i]) and isfinite(values[i])):
+                raise ValueError(f"{what}: breakpoint {i} ({times[i]!r}, {values[i]!r}) is "
+                                 "not finite")
+            if i and not times[i] > times[i - 1]:
+                raise ValueError(f"{what}: breakpoint times must be strictly increasing "
+                                 f"(times[{i}] = {times[i]!r})")
         s.times = &times[0]
         s.values = &values[0]
         s.n = times.shape[0]
-    s.zero = (s.offset == 0.0 and s.slope == 0.0 and s.amplitude == 0.0 and (
-        s.n == 0 or all(v == 0.0 for v in spec[6])))
+        owned = (t_arr, v_arr)
+    s.zero = (s.offset == 0.0 and s.slope == 0.0 and s.amplitude == 0.0 and
+              all(v == 0.0 for v in v_arr))
+    return owned
+
+
+# What ``Loop.fault`` numbers, in the order the loop checks them within a sample (a recorded
+# channel i is FAULT_CHANNEL + i); frictionlab/simulate.py names them and its Python twin
+# checks in the same order.
+cdef enum:
+    FAULT_STATE = 0          # θ, ω, z at t_k
+    FAULT_MEASURED = 3       # θ_m, ω_m
+    FAULT_REFERENCE = 5      # θ_d, ω_d, ω̇_d
+    FAULT_U = 8              # u_k requested, then u_k applied
+    FAULT_CHANNEL = 10
+    SIGNAL_CHECK_WORK = 16384  # sub-steps between two Ctrl-C checks (about 2 ms of work)
+
+
+cdef inline Py_ssize_t _first_nonfinite(const double* v, Py_ssize_t n) noexcept nogil:
+    # index of the first non-finite value, or -1 (only called when their sum is not finite:
+    # one isfinite per group and sample on the fast path)
+    cdef Py_ssize_t i
+    for i in range(n):
+        if not isfinite(v[i]):
+            return i
+    return -1
 
 
 cdef class Loop:
@@ -344,7 +517,12 @@ cdef class Loop:
     Parameters are plain tuples built by ``frictionlab.simulate`` from the
     validated dataclasses: ``plant = (J, spring, (σ0, σ1, σ2, Fc, Fs, vs))``,
     ``sensor = (ideal, q, δ, a)``, ``actuator = (gain, v_max, dac_step, bits)``,
-    ``reference = (kind, A, f, t0, table)`` and signals as in ``_fill_signal``.
+    ``reference = (kind, A, f, t0, table)`` and signals as in ``_fill_signal``;
+    each is checked here (ValueError naming the part).
+
+    After ``run``, ``fault`` is −1, or the quantity (numbered as in the enum above) that was
+    not finite at sample ``fault_k``, with its value ``fault_value``; the records then
+    hold samples 0..fault_k−1 and states 0..fault_k.
     """
 
     cdef Plant plant
@@ -360,36 +538,70 @@ cdef class Loop:
     cdef double[::1] noise          # position noise per sample (empty: none)
     cdef double x[3]
     cdef object _keep
+    cdef readonly int fault
+    cdef readonly Py_ssize_t fault_k
+    cdef readonly double fault_value
 
-    def __init__(self, tuple plant, tuple sensor, tuple actuator, tuple reference,
-                 tuple drive, tuple load, ControllerKernel ctrl, double T, int nsub,
-                 tuple x0, noise):
-        self.plant.J, self.plant.spring = plant[0], plant[1]
+    def __init__(self, plant, sensor, actuator, reference, drive, load, ControllerKernel ctrl,
+                 T, nsub, x0, noise):
+        if ctrl is None:
+            raise ValueError("Loop: ctrl must be a ControllerKernel")
+        J, spring, friction = _tuple("plant (J, spring, friction)", plant, 3)
+        self.plant.J = _real("plant J", J, ">0")
+        self.plant.spring = _real("plant spring", spring, ">=0")
         self.plant.inv_J = 1.0 / self.plant.J
-        self.plant.fr = _lugre(plant[2])
+        self.plant.fr = _lugre(friction)
         self.plant.rate_bound = self.plant.fr.sigma0 / min(self.plant.fr.Fc, self.plant.fr.Fs)
-        self.sensor.ideal, self.sensor.q, self.sensor.delta, self.sensor.a = sensor
+        self.T = _real("Loop T", T, ">0")
+        if isinstance(nsub, bool) or not isinstance(nsub, numbers.Integral) or not (
+                1 <= nsub <= 2147483647):
+            raise ValueError(f"Loop nsub = {nsub!r}: must be an integer in 1..2**31-1")
+        self.nsub = nsub
+        ideal, q, delta, a = _tuple("sensor (ideal, q, delta, a)", sensor, 4)
+        self.sensor.ideal = _flag("sensor ideal", ideal)
+        self.sensor.q = _real("sensor q", q, ">=0")
+        self.sensor.delta = _real("sensor delta", delta)
+        self.sensor.a = _real("sensor a", a, ">=0")
+        if self.sensor.a > 1.0:
+            raise ValueError(f"sensor a = {a!r}: the filter pole must be in [0, 1]")
         self.sensor.zero_count = floor(self.sensor.delta + 0.5)
-        self.sensor.T = T
+        self.sensor.T = self.T
         self.sensor.theta_prev = 0.0
         self.sensor.omega_f = 0.0
         self.sensor.started = False
-        gain, v_max, dac_step, bits = actuator
-        self.act.gain, self.act.v_max, self.act.dac_step = gain, v_max, dac_step
-        self.act.u_max = gain * v_max
+        gain, v_max, dac_step, bits = _tuple("actuator (gain, v_max, dac_step, bits)",
+                                             actuator, 4)
+        self.act.gain = _real("actuator gain", gain, ">0")
+        self.act.v_max = _real("actuator v_max", v_max, ">0", allow_inf=True)
+        self.act.dac_step = _real("actuator dac_step", dac_step, ">=0")
+        if isinstance(bits, bool) or not isinstance(bits, numbers.Integral) or not (
+                0 <= bits <= 32):
+            raise ValueError(f"actuator bits = {bits!r}: must be an integer in 0..32")
+        if (bits == 0) != (self.act.dac_step == 0.0):
+            raise ValueError(f"actuator: dac_step = {dac_step!r} and bits = {bits!r} must be "
+                             "both zero or both positive")
+        self.act.u_max = self.act.gain * self.act.v_max
         self.act.code_min = -(2.0 ** (bits - 1)) if bits else 0.0
         self.act.code_max = 2.0 ** (bits - 1) - 1.0 if bits else 0.0
-        kind, self.ref_a, f, self.ref_t0, table = reference
-        self.ref_kind = {"sine": 0, "step": 1, "ramp": 2, "table": 3}[kind]
-        self.ref_w = 2.0 * 3.141592653589793 * f
-        self.ref_table = table if table is not None else _EMPTY
-        self.noise = noise if noise is not None else _EMPTY
-        self._keep = (drive, load)
-        _fill_signal(&self.drive, drive)
-        _fill_signal(&self.load, load)
+        kind, ref_a, f, ref_t0, table = _tuple("reference (kind, A, f, t0, table)", reference, 5)
+        kinds = {"sine": 0, "step": 1, "ramp": 2, "table": 3}
+        if kind not in kinds:
+            raise ValueError(f"reference kind = {kind!r}: must be one of {sorted(kinds)}")
+        self.ref_kind = kinds[kind]
+        self.ref_a = _real("reference A", ref_a)
+        self.ref_w = 2.0 * 3.141592653589793 * _real("reference f", f)
+        self.ref_t0 = _real("reference t0", ref_t0)
+        if self.ref_kind == 3 and table is None:
+            raise ValueError("reference kind 'table' needs a table")
+        self.ref_table = table if table is not None else _EMPTY      # length checked in run
+        self.noise = noise if noise is not None else _EMPTY          # length checked in run
+        self._keep = (_fill_signal(&self.drive, drive, "drive"),
+                      _fill_signal(&self.load, load, "load"))
         self.ctrl = ctrl
-        self.T, self.nsub = T, nsub
-        self.x[0], self.x[1], self.x[2] = x0
+        self.x[0], self.x[1], self.x[2] = [_real("x0", v) for v in _tuple("x0", x0, 3)]
+        self.fault = -1
+        self.fault_k = -1
+        self.fault_value = 0.0
 
     @property
     def state(self):
@@ -418,18 +630,37 @@ cdef class Loop:
             y[Y_WD] = self.ref_table[3 * k + 1]
             y[Y_WDD] = self.ref_table[3 * k + 2]
 
+    cdef inline bint _faulty(self, Py_ssize_t k, int base, const double* v,
+                             Py_ssize_t n) noexcept nogil:
+        # record the first non-finite value of v[0..n) as fault base + i at sample k
+        cdef Py_ssize_t i = _first_nonfinite(v, n)
+        if i < 0:
+            return False
+        self.fault, self.fault_k, self.fault_value = base + i, k, v[i]
+        return True
+
     def run(self, Py_ssize_t k0, Py_ssize_t k1, double[::1] states, double[::1] samples,
             double[::1] channels):
-        """Advance samples k0..k1−1 and write the records.
+        """Advance samples k0..k1−1 and write the records; stop at a non-finite value.
 
         ``states[3k:3k+3] = (θ, ω, z)`` at t_k for k0..k1 (so size ≥ 3(k1+1));
         ``samples[6k:6k+6] = (θ_m, ω_m, θ_d, ω_d, u_req, u_applied)``;
         ``channels[nch·k : nch·(k+1)]`` the controller's named channels.
+        Returns True when the samples were all run, False when a fault stopped them
+        (see the class docstring).
         """
-        cdef Py_ssize_t k, nch = self.ctrl.n_channels
-        cdef double t, u, ua, n
+        cdef Py_ssize_t i, k, nch = self.ctrl.n_channels
+        cdef Py_ssize_t check_every = max(1, SIGNAL_CHECK_WORK // self.nsub), next_check
+        cdef double t, u, ua, n, sum_ch
         cdef double y[5]
+        cdef double out[2]
+        cdef double* ch
         cdef bint has_noise = self.noise.shape[0] > 0
+        cdef bint stopped = False
+        if self.fault >= 0:
+            raise ValueError(f"Loop.run: the run stopped at sample {self.fault_k}")
+        if not 0 <= k0 <= k1:
+            raise ValueError(f"Loop.run: need 0 <= k0 <= k1, got k0 = {k0}, k1 = {k1}")
         if states.shape[0] < 3 * (k1 + 1) or samples.shape[0] < 6 * k1 or (
                 channels.shape[0] < nch * k1):
             raise ValueError("Loop.run: record buffers too small")
@@ -437,15 +668,29 @@ cdef class Loop:
             raise ValueError("Loop.run: reference table shorter than the run")
         if has_noise and self.noise.shape[0] < k1:
             raise ValueError("Loop.run: noise sequence shorter than the run")
+        next_check = k0 + check_every
         with nogil:
             for k in range(k0, k1):
+                if k >= next_check:                                  # let Ctrl-C through
+                    next_check = k + check_every
+                    with gil:
+                        PyErr_CheckSignals()
                 t = k * self.T
                 states[3 * k] = self.x[0]
                 states[3 * k + 1] = self.x[1]
                 states[3 * k + 2] = self.x[2]
+                if not isfinite(self.x[0] + self.x[1] + self.x[2]) and self._faulty(
+                        k, FAULT_STATE, self.x, 3):
+                    stopped = True
+                    break
                 n = self.noise[k] if has_noise else 0.0
                 measure(&self.sensor, self.x[0], self.x[1], n, &y[Y_THETA], &y[Y_OMEGA])
                 self._reference(k, t, y)
+                if not isfinite(y[0] + y[1] + y[2] + y[3] + y[4]) and self._faulty(
+                        k, FAULT_MEASURED, y, 5):
+                    stopped = True
+                    break
+                self.ctrl.k = k
                 self.ctrl.step(t, y, &u)
                 ua = actuate(&self.act, u)
                 samples[6 * k] = y[Y_THETA]
@@ -454,39 +699,66 @@ cdef class Loop:
                 samples[6 * k + 3] = y[Y_WD]
                 samples[6 * k + 4] = u
                 samples[6 * k + 5] = ua
+                out[0], out[1] = u, ua
+                if not isfinite(u + ua) and self._faulty(k, FAULT_U, out, 2):
+                    stopped = True
+                    break
                 if nch:
-                    self.ctrl.channels(&channels[nch * k])
+                    ch = &channels[nch * k]
+                    self.ctrl.channels(ch)
+                    sum_ch = 0.0
+                    for i in range(nch):
+                        sum_ch += ch[i]
+                    if not isfinite(sum_ch) and self._faulty(k, FAULT_CHANNEL, ch, nch):
+                        stopped = True
+                        break
                 advance(&self.plant, self.x, ua, &self.drive, &self.load, t, self.T, self.nsub)
-            states[3 * k1] = self.x[0]
-            states[3 * k1 + 1] = self.x[1]
-            states[3 * k1 + 2] = self.x[2]
+            if not stopped:
+                states[3 * k1] = self.x[0]
+                states[3 * k1 + 1] = self.x[1]
+                states[3 * k1 + 2] = self.x[2]
+                if not isfinite(self.x[0] + self.x[1] + self.x[2]) and self._faulty(
+                        k1, FAULT_STATE, self.x, 3):
+                    stopped = True
+        return not stopped
 
 
 cdef double[::1] _EMPTY = __import__("array").array("d")
 
 
-def advance_plant(tuple plant, tuple x, double u, double t0, double T, int nsub,
-                  tuple drive, tuple load):
-    """Advance the plant alone over one sample with u held (tests, identification)."""
+def advance_plant(plant, x, u, t0, T, nsub, drive, load):
+    """Advance the plant alone over one sample with u held (tests, identification).
+
+    The arguments are checked as ``Loop``'s; ``u`` and ``x`` must be finite.
+    """
     cdef Plant P
     cdef Signal d, l
     cdef double xs[3]
-    P.J, P.spring = plant[0], plant[1]
+    J, spring, friction = _tuple("plant (J, spring, friction)", plant, 3)
+    P.J = _real("plant J", J, ">0")
+    P.spring = _real("plant spring", spring, ">=0")
     P.inv_J = 1.0 / P.J
-    P.fr = _lugre(plant[2])
+    P.fr = _lugre(friction)
     P.rate_bound = P.fr.sigma0 / min(P.fr.Fc, P.fr.Fs)
-    _fill_signal(&d, drive)
-    _fill_signal(&l, load)
-    xs[0], xs[1], xs[2] = x
-    advance(&P, xs, u, &d, &l, t0, T, nsub)
+    if isinstance(nsub, bool) or not isinstance(nsub, numbers.Integral) or not (
+            1 <= nsub <= 2147483647):
+        raise ValueError(f"advance_plant nsub = {nsub!r}: must be an integer in 1..2**31-1")
+    keep = (_fill_signal(&d, drive, "drive"), _fill_signal(&l, load, "load"))
+    xs[0], xs[1], xs[2] = [_real("x", v) for v in _tuple("x", x, 3)]
+    advance(&P, xs, _real("u", u), &d, &l, _real("t0", t0), _real("T", T, ">0"), nsub)
+    del keep
     return (xs[0], xs[1], xs[2])
 
 
-def lugre_eval(tuple p, double v, double z, double h):
+def lugre_eval(p, v, z, h):
     """The kernel's friction functions at one point, for the twin tests.
 
-    Returns ``(S(v), λ(v), z', F, z after an exact step h)``.
+    Returns ``(S(v), λ(v), z', F, z after an exact step h)``; ``p`` is checked as the
+    plant's friction, v, z and h must be real numbers (non-finite ones pass).
     """
     cdef LuGre f = _lugre(p)
-    return (stribeck_level(&f, v), bristle_rate(&f, v), z_dot(&f, v, z), lugre_force(&f, v, z),
-            z_exact_step(&f, z, v, h))
+    cdef double cv = _real("v", v, allow_inf=True) if v == v else float("nan")
+    cdef double cz = _real("z", z, allow_inf=True) if z == z else float("nan")
+    cdef double ch = _real("h", h, allow_inf=True) if h == h else float("nan")
+    return (stribeck_level(&f, cv), bristle_rate(&f, cv), z_dot(&f, cv, cz),
+            lugre_force(&f, cv, cz), z_exact_step(&f, cz, cv, ch))

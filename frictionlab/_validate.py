@@ -37,11 +37,16 @@ def _is_bool(value) -> bool:
 
 def is_real(value) -> bool:
     """True for a real number (``numbers.Real``: int, float, numpy scalars), not a boolean."""
-    return isinstance(value, numbers.Real) and not _is_bool(value)
+    kind = type(value)
+    return kind is float or kind is int or (isinstance(value, numbers.Real)
+                                            and not _is_bool(value))
 
 
 def real(owner: str, name: str, value, *, allow_inf: bool = False) -> float:
     """``value`` as a float; booleans, non-numbers, NaN (and inf unless allowed) are refused."""
+    if type(value) is float:                # the common case, without the ABC checks
+        if value - value == 0.0 or (allow_inf and value == value):
+            return value
     if _is_bool(value):
         raise ValueError(f"{owner}.{name} = {value!r}: must be a real number, not a boolean")
     require(isinstance(value, numbers.Real), owner, name,

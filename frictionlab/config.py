@@ -70,7 +70,8 @@ from .rfnn import INPUTS, RFNN
 from .robust import AdaptiveBound
 from .params import PRESETS, ActuatorParams, LuGreParams, PlantParams, SensorParams
 from .signals import PAPER_REFERENCE, Reference, Signal, ramp, sine, step
-from .simulate import simulate
+from ._validate import flag, integer, is_real
+from .simulate import run_length, simulate
 
 __all__ = ["SimulationConfig", "load", "from_dict", "SECTIONS", "CONTROLLER_TYPES",
            "REFERENCE_TYPES"]
@@ -90,17 +91,22 @@ REFERENCE_TYPES = {"sine": sine, "step": step, "ramp": ramp}
 _DEFAULTS = {name: p.default for name, p in inspect.signature(simulate).parameters.items()}
 
 
-def _is_number(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
+def _passes(check, value) -> bool:
+    """True when a frictionlab._validate checker accepts ``value``."""
+    try:
+        check("", "", value)
+    except ValueError:
+        return False
+    return True
 
 
 #: Field type → (what the TOML value must be, its test).
 _TYPES = {
-    bool: ("a boolean (true or false)", lambda v: isinstance(v, bool)),
-    int: ("an integer", lambda v: isinstance(v, int) and not isinstance(v, bool)),
-    float: ("a number", _is_number),
+    bool: ("a boolean (true or false)", lambda v: _passes(flag, v)),
+    int: ("an integer", lambda v: _passes(integer, v)),
+    float: ("a number", is_real),
     str: ("a string", lambda v: isinstance(v, str)),
-    tuple: ("an array of numbers", lambda v: isinstance(v, list) and all(map(_is_number, v))),
+    tuple: ("an array of numbers", lambda v: isinstance(v, list) and all(map(is_real, v))),
 }
 
 
@@ -409,6 +415,10 @@ def _simulation(table: dict) -> dict:
             raise ValueError(f"[simulation] {name} = {sim[name]!r}: must be > 0 s")
     if sim["substeps"] < 1:
         raise ValueError(f"[simulation] substeps = {sim['substeps']!r}: must be >= 1")
+    try:
+        run_length(sim["duration"], sim["T"], sim["substeps"])
+    except ValueError as exc:
+        raise ValueError(f"[simulation] {exc}") from None
     sim["x0"] = values.get("x0", tuple(_DEFAULTS["x0"]))
     if len(sim["x0"]) != 3 or not all(map(math.isfinite, sim["x0"])):
         raise ValueError(f"[simulation] x0 = {list(sim['x0'])!r}: must be three finite "

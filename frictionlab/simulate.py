@@ -96,15 +96,38 @@ def _physical_memory() -> int | None:
         return None
 
 
-def _check_memory(n: int, n_channels: int, duration: float, T: float, extra: int) -> None:
-    """Refuse a run whose records would not fit in half the machine's memory."""
-    need = 8.0 * (3 * (n + 1) + (6 + n_channels) * n + extra)
+def _check_memory(n: int, per_sample: int, duration: float, T: float) -> None:
+    """Refuse a run whose records (``per_sample`` doubles a sample) would not fit in half the
+    machine's memory."""
+    need = 8.0 * (float(n) * per_sample + 3.0)
     memory = _physical_memory() or 16 * 2**30
     if need > memory // 2:
         raise ValueError(f"simulate: duration = {duration:g} s at T = {T:g} s is {float(n):.4g} "
                          f"samples; their records need about {need / 2**30:.3g} GiB of memory, "
                          f"more than half of this machine's {memory / 2**30:.3g} GiB: shorten "
                          "the run or raise T")
+
+
+def run_length(duration: float, T: float, substeps: int) -> int:
+    """The number of samples N = round(duration/T) of a run with valid positive settings.
+
+    Raises ``ValueError`` (a message without prefix, for ``simulate`` and configs) for
+    0 samples, more than 1e308, more sub-steps than the kernel's int, or a sub-step
+    T/substeps that underflows to 0.
+    """
+    if substeps > _MAX_SUBSTEPS:
+        raise ValueError(f"substeps = {substeps!r}: must be an integer >= 1 and "
+                         f"<= {_MAX_SUBSTEPS}")
+    if not T / substeps > 0:
+        raise ValueError(f"T / substeps = {T!r} / {substeps} underflows to 0")
+    if not math.isfinite(duration / T):
+        raise ValueError(f"duration = {duration!r} s at T = {T!r} s is more than 1e308 "
+                         "samples: shorten the run or raise T")
+    n = round(duration / T)
+    if n == 0:
+        raise ValueError(f"duration = {duration!r} s is shorter than half a sample period "
+                         f"(T = {T!r} s): the run would have 0 samples")
+    return n
 
 
 def _check_settings(plant, duration, T, substeps, x0, reference, disturbance, sensor, actuator):
@@ -119,12 +142,11 @@ def _check_settings(plant, duration, T, substeps, x0, reference, disturbance, se
     if not duration > 0:
         raise ValueError(f"simulate: duration = {duration!r}: must be > 0 s")
     substeps = integer("simulate", "substeps", substeps)
-    if not 1 <= substeps <= _MAX_SUBSTEPS:
-        raise ValueError(f"simulate: substeps = {substeps!r}: must be an integer >= 1 and "
-                         f"<= {_MAX_SUBSTEPS}")
     if isinstance(x0, (str, bytes)) or not hasattr(x0, "__len__") or len(x0) != 3:
         raise ValueError(f"simulate: x0 = {x0!r}: must be three finite numbers (θ, ω, z)")
     x0 = tuple(real("simulate", "x0", v) for v in x0)
+    if substeps < 1:
+        raise ValueError(f"simulate: substeps = {substeps!r}: must be an integer >= 1")
     if not isinstance(reference, Reference):
         raise ValueError(f"simulate: reference = {reference!r} must be a Reference "
                          "(frictionlab.signals.sine/step/ramp/from_callable)")
@@ -134,15 +156,10 @@ def _check_settings(plant, duration, T, substeps, x0, reference, disturbance, se
         raise ValueError(f"simulate: sensor = {sensor!r} must be a SensorParams")
     if not isinstance(actuator, ActuatorParams):
         raise ValueError(f"simulate: actuator = {actuator!r} must be an ActuatorParams")
-    if not T / substeps > 0:
-        raise ValueError(f"simulate: T / substeps = {T!r} / {substeps} underflows to 0")
-    if not math.isfinite(duration / T):
-        raise ValueError(f"simulate: duration = {duration!r} s at T = {T!r} s is more than "
-                         "1e308 samples: shorten the run or raise T")
-    n = round(duration / T)
-    if n == 0:
-        raise ValueError(f"simulate: duration = {duration!r} s is shorter than half a sample "
-                         f"period (T = {T!r} s): the run would have 0 samples")
+    try:
+        n = run_length(duration, T, substeps)
+    except ValueError as exc:
+        raise ValueError(f"simulate: {exc}") from None
     return duration, T, substeps, x0, n
 
 
@@ -230,8 +247,9 @@ def simulate(plant: PlantParams, controller, reference: Reference = PAPER_REFERE
 
     controller, builtin = prepare(controller, plant, reference)
     names = controller.channel_names if builtin else controller_names(controller)
-    _check_memory(n, len(names), duration, T,
-                  n * (3 * (reference.kind == "callable") + (sensor.noise_std > 0)))
+    # states 3, samples 6, channels, a tabulated reference 3, noise 1
+    _check_memory(n, 9 + len(names) + 3 * (reference.kind == "callable")
+                  + (sensor.noise_std > 0), duration, T)
     drive = (controller.signal if isinstance(controller, OpenLoop) and not controller.sampled
              else _ZERO)
     noise = _noise(sensor, n)

@@ -52,12 +52,15 @@ cdef enum:
 def _real(str what, value, str rule="finite", bint allow_inf=False):
     """``value`` as a double, or ValueError naming it: ``rule`` is "finite", ">0" or ">=0"."""
     cdef double x
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+    if type(value) is float:                # the common case, without the ABC check
+        x = value
+    elif isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ValueError(f"{what} = {value!r}: must be a real number")
-    try:
-        x = float(value)
-    except OverflowError:
-        raise ValueError(f"{what} = {value!r}: out of the float range") from None
+    else:
+        try:
+            x = float(value)
+        except OverflowError:
+            raise ValueError(f"{what} = {value!r}: out of the float range") from None
     if not (isfinite(x) or (allow_inf and x == x)):
         raise ValueError(f"{what} = {value!r}: must be finite")
     if (rule == ">0" and not x > 0) or (rule == ">=0" and not x >= 0):

@@ -8,12 +8,14 @@
     frictionlab bench [--json FILE] [--quick]           # the benchmark suite
     frictionlab info                                    # backend and versions
 
-A bad argument or config exits with status 2 and one line on stderr,
-``frictionlab: error: ...``, naming the option or config key and what is wrong.
-``simulate`` checks its config and output directory before it runs and writes
-its files only after the run has succeeded. Long runs show a tqdm progress bar
-on stderr; ``--no-progress`` turns it off. The config format is described in
-:mod:`frictionlab.config`.
+A bad argument or config, or a run that diverges, exits with status 2 and one
+line on stderr, ``frictionlab: error: ...``, naming the option or config key and
+what is wrong; Ctrl-C exits with status 130 (docs/errors.md). ``simulate`` checks
+its config and output directory before it runs and writes its files only after
+the run has succeeded; ``reproduce`` writes into a temporary sibling folder moved
+into place at the end. Every ``metrics.json`` carries a ``manifest``. Long runs
+show a tqdm progress bar on stderr; ``--no-progress`` turns it off. The config
+format is described in :mod:`frictionlab.config`.
 """
 
 from __future__ import annotations
@@ -26,10 +28,11 @@ import json
 import math
 import os
 import pathlib
+import shlex
 import sys
 import time
 
-from . import __version__
+from . import __version__, _output
 
 __all__ = ["main", "REPRODUCE_TARGETS"]
 
@@ -131,16 +134,20 @@ def main(argv: list[str] | None = None) -> int:
     Returns
     -------
     int
-        Exit status: 0 on success, 2 for a bad argument, config or output path.
+        Exit status: 0 on success, 2 for a bad argument, config or output path or a
+        diverged run, 130 when interrupted (Ctrl-C).
     """
+    argv = sys.argv[1:] if argv is None else list(argv)
     try:
         args = _parser().parse_args(argv)
     except SystemExit as exc:  # --help, --version, or a usage error already reported
         return int(exc.code or 0)
     try:
-        return args.run(args)
+        with _output.invocation(shlex.join(["frictionlab", *argv])):
+            return args.run(args)
     except KeyboardInterrupt:
-        message = "interrupted"
+        print("frictionlab: error: interrupted; nothing was written", file=sys.stderr)
+        return 130
     except OSError as exc:
         message = f"{exc.filename}: {exc.strerror}" if exc.filename else str(exc)
     except (ValueError, ImportError) as exc:
@@ -160,18 +167,6 @@ def _check_writable_dir(path: pathlib.Path, option: str) -> None:
         raise ValueError(f"{option} {path}: {existing} is not a directory")
     if not os.access(existing, os.W_OK | os.X_OK):
         raise ValueError(f"{option} {path}: {existing} is not writable")
-
-
-def _publish(out: pathlib.Path, files: dict) -> None:
-    """Write ``{name: bytes}`` into ``out``, each file atomically."""
-    out.mkdir(parents=True, exist_ok=True)
-    for name, data in files.items():
-        partial = out / f".{name}.partial"
-        try:
-            partial.write_bytes(data)
-            os.replace(partial, out / name)
-        finally:
-            partial.unlink(missing_ok=True)
 
 
 def _jsonable(value):
@@ -214,11 +209,14 @@ def _simulate(args) -> int:
     result.save(npz)
     report = {"title": cfg.title, "config_file": str(args.config),
               "window": list(cfg.window) if cfg.window else None, "metrics": metrics,
-              "config": cfg.source, "settings": result.meta, "frictionlab": __version__}
+              "config": cfg.source, "settings": result.meta, "frictionlab": __version__,
+              "manifest": _output.manifest(
+                  f"frictionlab simulate --config {args.config} --out {args.out}",
+                  {"config": cfg.source}, {"sensor": cfg.sensor.seed})}
     files = {"result.npz": npz.getvalue(), "metrics.json": json.dumps(
         _jsonable(report), indent=2, default=str, allow_nan=False).encode() + b"\n",
         "result.png": _png(result)}
-    _publish(args.out, files)
+    _output.publish(args.out, files)
 
     unit, force = ("m", "N") if cfg.plant.kind == "translational" else ("rad", "N·m")
     span = f"[{cfg.window[0]:g}, {cfg.window[1]:g}] s" if cfg.window else "the whole run"
@@ -243,7 +241,6 @@ def _reproduce(args) -> int:
         if "quick" not in inspect.signature(module.reproduce).parameters:
             raise ValueError(f"reproduce {args.target} has no --quick mode")
         options["quick"] = True
-    args.out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     module.reproduce(args.out, **options)
     elapsed = time.perf_counter() - start

@@ -174,8 +174,14 @@ class Result:
 
     # -- persistence ------------------------------------------------------------
     def save(self, path) -> None:
-        """Write a ``.npz`` with the arrays and the parameters as JSON metadata."""
+        """Write a ``.npz`` with the arrays and the parameters as JSON metadata.
+
+        ``path`` is a file name (``.npz`` is appended when missing, as numpy does; the
+        file is written beside and renamed into place, so it is whole or absent) or a
+        binary file object.
+        """
         import json
+        import os
 
         import numpy as np
 
@@ -183,18 +189,86 @@ class Result:
         ch = self._materialise()["channels"]
         channels = (np.column_stack([ch[name] for name in self.channel_names]).ravel()
                     if self.channel_names else np.zeros(0))
-        np.savez_compressed(path, states=states, samples=samples, channels=channels,
-                            T=self.T, channel_names=np.array(self.channel_names, dtype=str),
-                            meta=json.dumps(self.meta, default=str))
+        arrays = dict(states=states, samples=samples, channels=channels, T=self.T,
+                      channel_names=np.array(self.channel_names, dtype=str),
+                      meta=json.dumps(self.meta, default=str))
+        if not isinstance(path, (str, os.PathLike)):
+            np.savez_compressed(path, **arrays)
+            return
+        path = os.fspath(path)
+        path = path if path.endswith(".npz") else path + ".npz"
+        partial = f"{path}.partial"
+        try:
+            with open(partial, "wb") as f:
+                np.savez_compressed(f, **arrays)
+            os.replace(partial, path)
+        finally:
+            if os.path.exists(partial):
+                os.unlink(partial)
 
 
 def load(path) -> Result:
-    """Read a Result written by :meth:`Result.save`."""
+    """Read a Result written by :meth:`Result.save`.
+
+    Raises
+    ------
+    OSError
+        The file cannot be opened (missing, a directory, no permission).
+    ValueError
+        The file is not a whole frictionlab result (truncated, not an ``.npz``, a
+        member missing or of the wrong type or shape, T not finite and > 0); the
+        message names the file and the fault.
+    """
     import json
+    import zipfile
 
     import numpy as np
 
-    with np.load(path, allow_pickle=False) as f:
-        return Result(float(f["T"]), f["states"].copy(), f["samples"].copy(),
-                      f["channels"].copy(), [str(c) for c in f["channel_names"]],
-                      json.loads(str(f["meta"])))
+    def fault(text):
+        return ValueError(f"{path}: not a frictionlab result file: {text}")
+
+    try:
+        f = np.load(path, allow_pickle=False)
+    except (FileNotFoundError, IsADirectoryError, PermissionError):
+        raise
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+        raise fault(f"{type(exc).__name__}: {exc}") from None
+    if not isinstance(f, np.lib.npyio.NpzFile):
+        raise fault("a single array, not an .npz archive")
+    with f:
+        try:
+            data = {name: f[name] for name in ("states", "samples", "channels", "T",
+                                               "channel_names", "meta")}
+        except KeyError as exc:
+            raise fault(f"member {exc.args[0]!r} is missing") from None
+        except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+            raise fault(f"a member is damaged ({type(exc).__name__}: {exc})") from None
+    for name in ("states", "samples", "channels", "T"):
+        a = data[name]
+        if a.dtype != np.float64 or a.ndim != (0 if name == "T" else 1):
+            raise fault(f"{name} must be a {'scalar' if name == 'T' else '1-D array'} of "
+                        f"float64, not {a.ndim}-D {a.dtype}")
+    T = float(data["T"])
+    if not (math.isfinite(T) and T > 0):
+        raise fault(f"T = {T!r} must be finite and > 0")
+    names = data["channel_names"]
+    if names.ndim != 1 or names.dtype.kind != "U":
+        raise fault(f"channel_names must be a 1-D array of str, not {names.dtype}")
+    names = [str(c) for c in names]
+    if len(set(names)) != len(names):
+        raise fault(f"channel_names {names} has duplicates")
+    states, samples, channels = data["states"], data["samples"], data["channels"]
+    n = states.size // 3 - 1
+    if states.size % 3 or n < 0:
+        raise fault(f"states has {states.size} values, not 3(N+1)")
+    if samples.size != 6 * n or channels.size != len(names) * n:
+        raise fault(f"{n} samples need {6 * n} sample values and {len(names) * n} channel "
+                    f"values, not {samples.size} and {channels.size}")
+    meta = data["meta"]
+    try:
+        meta = json.loads(str(meta)) if meta.ndim == 0 and meta.dtype.kind == "U" else None
+    except json.JSONDecodeError:
+        meta = None
+    if not isinstance(meta, dict):
+        raise fault("meta must be a JSON object")
+    return Result(T, states.copy(), samples.copy(), channels.copy(), names, meta)

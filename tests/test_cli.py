@@ -208,8 +208,8 @@ def test_interrupted_run_writes_nothing(cfg_file, tmp_path, capsys, monkeypatch)
 
     monkeypatch.setattr(sys.modules["frictionlab.simulate"], "simulate", interrupted)
     out = tmp_path / "out"
-    assert cli.main(["simulate", "--config", str(cfg_file), "--out", str(out)]) == 2
-    one_error_line(capsys, "interrupted")
+    assert cli.main(["simulate", "--config", str(cfg_file), "--out", str(out)]) == 130
+    one_error_line(capsys, "interrupted; nothing was written")
     assert not out.exists()
 
 
@@ -232,6 +232,7 @@ def test_reproduce_runs_a_registered_target(tmp_path, capsys, monkeypatch):
 
     def reproduce(out_dir, progress=True):
         calls.append((out_dir, progress))
+        out_dir.mkdir(parents=True)                  # a target creates its folder
         (out_dir / "metrics.json").write_text("{}")
         return {"ok": True}
 

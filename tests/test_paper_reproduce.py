@@ -9,6 +9,7 @@ from frictionlab.experiments import paper
 def test_reproduce_paper_quick_writes_metrics_report_and_figures(tmp_path, capsys):
     assert main(["reproduce", "paper", "--quick", "--no-progress", "--out", str(tmp_path)]) == 0
     metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics.pop("manifest")["parameters"]["quick"] is True
     assert sorted(metrics) == ["A", "B"]
     for by_variant in metrics.values():
         assert sorted(by_variant) == sorted(paper.VARIANTS)

@@ -80,6 +80,7 @@ import time
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
+from .._output import output_set
 from ..controllers import PID, OpenLoop
 from ..friction import bristle_rate, lugre_force, steady_state_force, z_exact_step
 from ..observers import LuGreObserver
@@ -908,6 +909,7 @@ def run_all(progress: bool = False) -> dict:
     return _run(progress)
 
 
+@output_set()  # staged folder, manifest in metrics.json (docs/errors.md)
 def reproduce(out_dir, progress: bool = True) -> dict:
     """Run E1–E8, write ``metrics.json`` and ``E1.png`` … ``E8.png`` to out_dir.
 

@@ -35,6 +35,7 @@ import json
 import pathlib
 from concurrent.futures import ThreadPoolExecutor
 
+from .._output import output_set
 from ..controllers import SMC, variant
 from ..params import TABLE1_CORRECTED, TABLE1_PRINTED, ActuatorParams, PlantParams, SensorParams
 from ..robust import AdaptiveBound
@@ -395,6 +396,7 @@ def conv_duration(entry: dict) -> float:
     return round(r.n_samples * r.T)
 
 
+@output_set()  # staged folder, manifest in metrics.json (docs/errors.md)
 def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int = 2) -> dict:
     """Run the reproduction and write ``metrics.json``, ``report.md`` and the figures.
 

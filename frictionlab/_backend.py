@@ -1,27 +1,66 @@
 """Which engine runs: the compiled kernels, or the Python twins as a fallback.
 
 When ``frictionlab._kernels._engine`` cannot be imported the package still works
-on the Python twins and says so once with a ``RuntimeWarning``; setting
-``FRICTIONLAB_REQUIRE_EXTENSION=1`` turns that into an ``ImportError`` (CI does).
+on the Python twins and says so once with a :class:`KernelsUnavailableWarning`
+naming the cause and the fix; setting ``FRICTIONLAB_REQUIRE_EXTENSION=1`` turns
+that into an ``ImportError`` (CI does). The common cause is running Python from
+the repository root of a non-editable install: the current directory comes first
+on ``sys.path``, so ``import frictionlab`` finds the source tree, which has no
+compiled kernels (docs/errors.md).
 """
 
 from __future__ import annotations
 
 import os
+import pathlib
 import warnings
 
-__all__ = ["engine", "HAVE_EXTENSION", "kernel_for"]
+__all__ = ["engine", "HAVE_EXTENSION", "FALLBACK_REASON", "KernelsUnavailableWarning",
+           "kernel_for"]
+
+
+class KernelsUnavailableWarning(RuntimeWarning):
+    """frictionlab runs on its (slower) Python twins: the compiled kernels did not import."""
+
+
+def source_tree() -> pathlib.Path | None:
+    """The repository root when this package was imported from an uncompiled checkout.
+
+    An installed package has its compiled ``_engine`` and no ``_engine.pyx`` (meson
+    leaves it out); a source checkout has the ``.pyx`` and, unless built in place, no
+    compiled module next to it.
+    """
+    if "editable" in type(__spec__.loader).__module__:   # meson-python's editable install
+        return None
+    here = pathlib.Path(__file__).resolve().parent
+    kernels = here / "_kernels"
+    compiled = [*kernels.glob("_engine.*.so"), *kernels.glob("_engine*.pyd")]
+    if (kernels / "_engine.pyx").is_file() and not compiled and (
+            here.parent / "meson.build").is_file():
+        return here.parent
+    return None
+
+
+def _fallback_reason(exc: ImportError) -> str:
+    root = source_tree()
+    if root is not None:
+        return (f"imported from the source tree {root / 'frictionlab'}, which has no compiled "
+                "kernels (the current directory or PYTHONPATH comes before the installed "
+                "package); run from outside the repository (cd elsewhere) or use an editable "
+                f"install: pip install --no-build-isolation -e {root}")
+    return f"the compiled kernels do not import ({exc}); reinstall frictionlab to rebuild them"
+
 
 try:
     from ._kernels import _engine as engine
-except ImportError as exc:  # pragma: no cover - exercised only on broken installs
+    FALLBACK_REASON = None
+except ImportError as exc:
+    FALLBACK_REASON = _fallback_reason(exc)
     if os.environ.get("FRICTIONLAB_REQUIRE_EXTENSION", "") not in ("", "0"):
-        raise ImportError(
-            "frictionlab's compiled kernels are not importable and "
-            f"FRICTIONLAB_REQUIRE_EXTENSION is set: {exc}") from exc
-    warnings.warn(
-        f"frictionlab: compiled kernels unavailable ({exc}); using the (slower) Python twins",
-        RuntimeWarning, stacklevel=2)
+        raise ImportError(f"frictionlab: FRICTIONLAB_REQUIRE_EXTENSION is set and {FALLBACK_REASON}"
+                          ) from exc
+    warnings.warn(f"frictionlab: running on the slower Python twins: {FALLBACK_REASON}",
+                  KernelsUnavailableWarning, stacklevel=2)
     engine = None
 
 HAVE_EXTENSION = engine is not None

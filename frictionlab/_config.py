@@ -16,7 +16,7 @@ def config() -> dict:
 
     info = {"frictionlab": __version__,
             "backend": "compiled Cython kernels" if _backend.HAVE_EXTENSION
-            else "Python twins (compiled kernels not importable)",
+            else f"Python twins: {_backend.FALLBACK_REASON}",
             "engine": getattr(_backend.engine, "__file__", None),
             "python": sys.version.split()[0], "platform": platform.platform()}
     for dist in ("numpy", "scipy", "matplotlib", "cython", "control", "tqdm"):

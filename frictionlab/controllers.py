@@ -34,7 +34,7 @@ import dataclasses
 import math
 from typing import NamedTuple
 
-from ._validate import real, require
+from ._validate import flag, real, require
 from .observers import LuGreObserver, lyapunov_function
 from .params import LuGreParams, PlantParams
 from .rfnn import RFNN
@@ -107,6 +107,7 @@ class OpenLoop:
     def __post_init__(self):
         _check("OpenLoop", "signal", self.signal, "must be a frictionlab.Signal",
                isinstance(self.signal, Signal))
+        object.__setattr__(self, "sampled", flag("OpenLoop", "sampled", self.sampled))
 
     def bind(self, plant: PlantParams, reference: Reference) -> "OpenLoop":
         """Nothing to fill in."""

@@ -36,7 +36,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from ._validate import real
+from ._validate import flag, real
 from .friction import phi1, stribeck_level
 from .params import LuGreParams
 
@@ -134,6 +134,8 @@ class LuGreObserver:
         if self.mu0_box[0] <= 0 and self.adaptive:
             raise ValueError(f"{owner}.mu0_box = {self.mu0_box!r}: the lower bound must be > 0 "
                              "(projection away from 0 keeps ẑ bounded, spec §d.6)")
+        object.__setattr__(self, "rate_includes_injection", flag(
+            owner, "rate_includes_injection", self.rate_includes_injection))
         if self.rate not in ("interval", "instantaneous"):
             raise ValueError(f"{owner}.rate = {self.rate!r}: must be 'interval' or 'instantaneous'")
         if self.z_max is not None:

@@ -220,7 +220,6 @@ def load(path) -> Result:
         message names the file and the fault.
     """
     import json
-    import zipfile
 
     import numpy as np
 
@@ -231,7 +230,7 @@ def load(path) -> Result:
         f = np.load(path, allow_pickle=False)
     except (FileNotFoundError, IsADirectoryError, PermissionError):
         raise
-    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+    except Exception as exc:  # noqa: BLE001 - any parse failure is a malformed file
         raise fault(f"{type(exc).__name__}: {exc}") from None
     if not isinstance(f, np.lib.npyio.NpzFile):
         raise fault("a single array, not an .npz archive")
@@ -241,7 +240,7 @@ def load(path) -> Result:
                                                "channel_names", "meta")}
         except KeyError as exc:
             raise fault(f"member {exc.args[0]!r} is missing") from None
-        except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+        except Exception as exc:  # noqa: BLE001 - zlib.error, BadZipFile, EOFError, ...
             raise fault(f"a member is damaged ({type(exc).__name__}: {exc})") from None
     for name in ("states", "samples", "channels", "T"):
         a = data[name]

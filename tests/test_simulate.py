@@ -214,7 +214,8 @@ def test_fallback_to_python_twins_warns():
     env = {k: v for k, v in os.environ.items() if k != "FRICTIONLAB_REQUIRE_EXTENSION"}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
                          cwd=_OUTSIDE)
-    assert "WARN frictionlab: compiled kernels unavailable" in out.stdout
+    assert "WARN frictionlab: running on the slower Python twins: the compiled kernels do " \
+        "not import" in out.stdout
     code = _BLOCK + ("import frictionlab as fl\n"
                      "r = fl.simulate(fl.TABLE1_CORRECTED, fl.SMC(), duration=0.2)\n"
                      "print(fl.HAVE_EXTENSION, r.meta['backend'])\n")

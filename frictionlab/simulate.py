@@ -24,6 +24,7 @@ rounding. ``frictionlab.control_compat`` shows python-control's
 from __future__ import annotations
 
 import array
+import contextlib
 import math
 import os
 
@@ -279,9 +280,10 @@ def simulate(plant: PlantParams, controller, reference: Reference = PAPER_REFERE
             _reference_tuple(reference, n, T), _backend.signal_tuple(drive),
             _backend.signal_tuple(disturbance), kernel, T, substeps,
             x0, array.array("d", noise) if noise is not None else None)
-        for k0, k1 in chunks(n, progress, "simulate"):
-            if not loop.run(k0, k1, states, samples, channels):
-                break
+        with contextlib.closing(chunks(n, progress, "simulate")) as ranges:
+            for k0, k1 in ranges:
+                if not loop.run(k0, k1, states, samples, channels):
+                    break
         fault = None if loop.fault < 0 else (loop.fault, loop.fault_k, loop.fault_value)
         names = kernel.channel_names
     else:
@@ -335,27 +337,28 @@ def _run_python(plant, stepper, names, sensor, actuator, reference, drive, load,
         reset()
     nch = len(names)
     x = x0
-    for k0, k1 in chunks(n, progress, "simulate"):
-        for k in range(k0, k1):
-            t = k * T
-            states[3 * k: 3 * k + 3] = array.array("d", x)
-            if (i := _first_nonfinite(x)) >= 0:
-                return i, k, x[i]
-            theta_m, omega_m = sensor.measure(x[0], x[1], noise[k] if noise is not None else 0.0)
-            y = (theta_m, omega_m, *reference(t))
-            if (i := _first_nonfinite(y)) >= 0:
-                return 3 + i, k, y[i]
-            u = controller_output(stepper, k, t, stepper.step(t, Measurement(*y)))
-            ua = actuator.apply(u)
-            samples[6 * k: 6 * k + 6] = array.array("d", (*y[:4], u, ua))
-            if (i := _first_nonfinite((u, ua))) >= 0:
-                return 8 + i, k, (u, ua)[i]
-            if nch:
-                values = controller_channels(stepper, k, t, names, stepper.channels())
-                channels[nch * k: nch * (k + 1)] = array.array("d", values)
-                if (i := _first_nonfinite(values)) >= 0:
-                    return _FAULT_CHANNEL + i, k, values[i]
-            x = advance(plant, x, ua, t, T, substeps, drive, load)
+    with contextlib.closing(chunks(n, progress, "simulate")) as ranges:
+        for k0, k1 in ranges:
+            for k in range(k0, k1):
+                t = k * T
+                states[3 * k: 3 * k + 3] = array.array("d", x)
+                if (i := _first_nonfinite(x)) >= 0:
+                    return i, k, x[i]
+                n_k = noise[k] if noise is not None else 0.0
+                y = (*sensor.measure(x[0], x[1], n_k), *reference(t))
+                if (i := _first_nonfinite(y)) >= 0:
+                    return 3 + i, k, y[i]
+                u = controller_output(stepper, k, t, stepper.step(t, Measurement(*y)))
+                ua = actuator.apply(u)
+                samples[6 * k: 6 * k + 6] = array.array("d", (*y[:4], u, ua))
+                if (i := _first_nonfinite((u, ua))) >= 0:
+                    return 8 + i, k, (u, ua)[i]
+                if nch:
+                    values = controller_channels(stepper, k, t, names, stepper.channels())
+                    channels[nch * k: nch * (k + 1)] = array.array("d", values)
+                    if (i := _first_nonfinite(values)) >= 0:
+                        return _FAULT_CHANNEL + i, k, values[i]
+                x = advance(plant, x, ua, t, T, substeps, drive, load)
     states[3 * n: 3 * n + 3] = array.array("d", x)
     if (i := _first_nonfinite(x)) >= 0:
         return i, n, x[i]

@@ -235,11 +235,12 @@ def load(path) -> Result:
     if not isinstance(f, np.lib.npyio.NpzFile):
         raise fault("a single array, not an .npz archive")
     with f:
+        names = ("states", "samples", "channels", "T", "channel_names", "meta")
+        missing = [name for name in names if name not in f.files]
+        if missing:
+            raise fault(f"member {missing[0]!r} is missing")
         try:
-            data = {name: f[name] for name in ("states", "samples", "channels", "T",
-                                               "channel_names", "meta")}
-        except KeyError as exc:
-            raise fault(f"member {exc.args[0]!r} is missing") from None
+            data = {name: f[name] for name in names}
         except Exception as exc:  # noqa: BLE001 - zlib.error, BadZipFile, EOFError, ...
             raise fault(f"a member is damaged ({type(exc).__name__}: {exc})") from None
     for name in ("states", "samples", "channels", "T"):

@@ -22,6 +22,15 @@ from frictionlab.grading import GradingError, l01
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 LAB = ROOT / "labs" / "L01-friction-observer.ipynb"
 
+@pytest.fixture(autouse=True)
+def strict_grading():
+    """These tests read the graders' messages from the GradingError of strict mode."""
+    saved = grading.settings()
+    grading.configure(strict=True, reveal=True)
+    yield
+    grading.configure(strict=saved["strict"], reveal=saved["reveal"])
+
+
 
 # -- independent reference answers (spec §c.3 steps 7-9, §c.1) ----------------------------
 

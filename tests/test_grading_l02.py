@@ -23,6 +23,15 @@ from frictionlab.grading import GradingError, l02
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 LAB = ROOT / "labs" / "L02-adaptive-laws.ipynb"
 
+@pytest.fixture(autouse=True)
+def strict_grading():
+    """These tests read the graders' messages from the GradingError of strict mode."""
+    saved = grading.settings()
+    grading.configure(strict=True, reveal=True)
+    yield
+    grading.configure(strict=saved["strict"], reveal=saved["reveal"])
+
+
 
 # -- independent reference answers ----------------------------------------------------------
 

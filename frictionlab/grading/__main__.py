@@ -1,24 +1,60 @@
-"""``python -m frictionlab.grading strip IN.ipynb OUT.ipynb``: a student copy without solutions."""
+"""``python -m frictionlab.grading``: student copies and the grading of submissions.
+
+``strip LAB OUT`` writes a student copy; ``grade SUBMISSIONS... --lab L01 --out DIR``
+executes and scores submitted notebooks (``docs/grading.md``). Bad input is one line on
+stderr and exit status 2.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
 
-from . import make_student_version
+from . import LABS
+from .notebooks import NotebookError, make_student_version
 
 
-def main(argv=None) -> int:
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m frictionlab.grading",
                                      description="Tools for the frictionlab labs.")
     sub = parser.add_subparsers(dest="command", required=True)
-    strip = sub.add_parser("strip", help="remove the cells tagged 'solution' and all outputs")
+    strip = sub.add_parser("strip", help="write a student copy: no solutions, no outputs")
     strip.add_argument("notebook", help="the instructor's lab notebook")
     strip.add_argument("output", help="where to write the student copy")
     strip.add_argument("--tag", default="solution", help="the solution tag (default: solution)")
-    args = parser.parse_args(argv)
-    removed = make_student_version(args.notebook, args.output, tag=args.tag)
-    print(f"wrote {args.output}: {removed} solution cell(s) removed, outputs cleared")
+    grade = sub.add_parser("grade", help="execute submitted notebooks and score them")
+    grade.add_argument("submissions", nargs="+", help="the submitted .ipynb files")
+    grade.add_argument("--lab", required=True, choices=sorted(LABS), help="which lab")
+    grade.add_argument("--out", required=True, help="folder for scores.csv and scores.json")
+    grade.add_argument("--seed", type=int, default=None,
+                       help="seed of the random test inputs (default: a new one per run)")
+    grade.add_argument("--timeout", type=float, default=300.0,
+                       help="seconds allowed per cell of a submission (default 300)")
+    grade.add_argument("--reveal", action="store_true",
+                       help="show reference values in the feedback messages")
+    return parser
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "strip":
+            removed = make_student_version(args.notebook, args.output, tag=args.tag)
+            print(f"wrote {args.output}: {removed} solution cell(s) removed, outputs cleared")
+            return 0
+        from .grade import grade_submissions, prepare_out, write_scores
+
+        prepare_out(args.out)
+        report = grade_submissions(args.submissions, args.lab, seed=args.seed,
+                                   timeout=args.timeout, reveal=args.reveal)
+        paths = write_scores(report, args.out)
+    except NotebookError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    for student in report["students"]:
+        reason = f" — {student['reason']}" if student["reason"] else ""
+        print(f"{student['student']}: {student['score']:g}/{student['max_score']:g}{reason}")
+    print("wrote " + ", ".join(str(p) for p in paths))
     return 0
 
 

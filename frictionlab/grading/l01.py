@@ -1,51 +1,70 @@
 """Graders for ``labs/L01-friction-observer.ipynb`` (the LuGre friction observer).
 
-Every expected value is computed here, at grading time, by the package's own
-implementation (:class:`frictionlab.observers.LuGreObserver`'s stepper, the
-built-in :func:`frictionlab.SMC_OB`, :func:`frictionlab.simulate`), never read
-from a stored table.
+Every reference is computed here, at grading time, by the package's own implementation
+(:class:`frictionlab.observers.LuGreObserver`'s stepper, the built-in
+:func:`frictionlab.SMC_OB`, :func:`frictionlab.simulate`) on test inputs drawn at
+random for the session (:func:`frictionlab.grading.configure`, ``seed``), never read
+from a stored table. The student's code is reached only through
+:mod:`frictionlab.grading._student`, so the same checks run in the notebook and in
+the grading command.
 
 =============================  ===============================================
-check                          what the student hands in
+check (points)                 what the student hands in
 =============================  ===============================================
-:func:`check_observer_step`    ``observer_step(zhat, omega, T, p) -> ẑ_{k+1}``
-:func:`check_friction_estimate` ``friction_estimate(zhat, zhat_next, omega, T, p) -> τ̂_f``
+:func:`check_observer_step`    ``observer_step(zhat, omega, T, p) -> ẑ_{k+1}`` (2)
+:func:`check_friction_estimate` ``friction_estimate(zhat, zhat_next, omega, T, p) -> τ̂_f`` (1)
 :func:`check_controller`       a class ``SMCObserver(J, k1, alpha, friction, T)``
-                               with ``step(t, meas) -> u`` (and ``reset()``)
+                               with ``step(t, meas) -> u`` and ``reset()`` (3)
 :func:`check_improvement`      the notebook namespace: ``rms_smc``, ``rms_ob``,
-                               ``improvement``
-:func:`check_observer_step_psv` ``observer_step_psv(zhat, omega, s, T, p, kz)``
+                               ``improvement`` (computed with *your* SMCObserver) (2)
+:func:`check_observer_step_psv` ``observer_step_psv(zhat, omega, s, T, p, kz)`` (1)
 :func:`check_integral_action`  the namespace: ``e_pred_fixed``,
-                               ``e_final_fixed``, ``e_final_psv``
+                               ``e_final_fixed``, ``e_final_psv`` (1)
 =============================  ===============================================
 """
 
 from __future__ import annotations
 
+import ast
 import math
 
-from . import GradingError, Ledger, call_student, close, fmt, mismatch, number, require_callable
+from . import (GradingError, Ledger, close, expected_text, fmt, mismatch, number, own_code,
+               require_callable, student_chain, student_controller, student_map)
+from ._feedback import rng_for
 
 __all__ = ["check_observer_step", "check_friction_estimate", "check_controller",
            "check_improvement", "check_observer_step_psv", "check_integral_action",
-           "summary", "reset", "CONTROLLER_SETUP", "IMPROVEMENT_SETUP", "INTEGRAL_SETUP"]
+           "summary", "reset", "require", "LEDGER", "GRADED", "CONTROLLER_SETUP",
+           "IMPROVEMENT_SETUP", "INTEGRAL_SETUP"]
 
-_LEDGER = Ledger(("observer_step", "friction_estimate", "SMCObserver", "improvement",
-                    "observer_step_psv", "integral_action"))
-#: Forget the checks passed so far in this session.
-reset = _LEDGER.reset
-#: Which checks of this lab have passed in this session.
-summary = _LEDGER.summary
+#: The checks of this lab and their points.
+LEDGER = Ledger({"observer_step": 2, "friction_estimate": 1, "SMCObserver": 3,
+                 "improvement": 2, "observer_step_psv": 1, "integral_action": 1})
+#: Forget the checks run so far in this session.
+reset = LEDGER.reset
+#: Which checks of this lab have passed in this session, and the score.
+summary = LEDGER.summary
+#: Raise GradingError unless a check has passed (nbgrader's hidden tests).
+require = LEDGER.require
 
-#: Gains and timing the controller exercise is graded with (spec §f.1 defaults).
-CONTROLLER_SETUP = {"k1": 40.0, "alpha": 0.02, "T": 0.004, "duration": 3.0}
+#: Gains and timing the controller exercise is graded with (k1, α drawn around the
+#: defaults of ``docs/scenarios.md §f.1``).
+CONTROLLER_SETUP = {"k1": (30.0, 50.0), "alpha": (0.015, 0.03), "T": 0.004, "duration": 3.0}
 #: The comparison run of the improvement exercise: scenario A, 8000-count encoder.
 IMPROVEMENT_SETUP = {"scenario": "A", "duration": 20.0, "window": (10.0, 20.0)}
 #: The integral-action exercise: exact model, ideal sensor, set-point, constant load.
 INTEGRAL_SETUP = {"setpoint": 0.05, "load": 0.002, "duration": 5.0, "kz": 3.0}
 
-
-
+#: Package pieces that would do an exercise for the student (name → what to write instead).
+_OBSERVER_PIECES = {"LuGreObserver": "the exact step of (12) by hand",
+                    "ObserverState": "the exact step of (12) by hand",
+                    "stepper": "the exact step of (12) by hand",
+                    "SMC_OB": "the exact step of (12) by hand"}
+_CONTROLLER_PIECES = {"SMC_OB": "SMC (9) plus your observer",
+                      "LuGreObserver": "SMC (9) plus your observer",
+                      "ObserverState": "SMC (9) plus your observer",
+                      "stepper_for": "SMC (9) plus your observer",
+                      "stepper": "SMC (9) plus your observer"}
 
 
 # -- reference implementations (the package's own code) -----------------------------------
@@ -68,18 +87,18 @@ def _reference_trajectory(p, T, omegas, z0=0.0, s_values=None, law="paper", k=0.
     return zs, taus
 
 
-def _drive(kind):
-    """Test drives: (friction preset name, params, T, list of ω_k, unit of z)."""
+def _drive(kind, rng):
+    """A random test drive: (label, params, T, list of ω_k, unit of z)."""
     from .. import params
 
     if kind == "table1":
-        T = 0.004
-        om = [0.5 * math.sin(2 * math.pi * 2.0 * k * T) for k in range(250)]
-        return "Table 1 corrected, T = 4 ms, ω = 0.5 sin(4πt) rad/s", \
+        T, a, f = 0.004, rng.uniform(0.3, 0.7), rng.uniform(1.0, 3.0)
+        om = [a * math.sin(2 * math.pi * f * k * T) for k in range(250)]
+        return f"Table 1 corrected, T = 4 ms, ω = {a:.3g} sin(2π·{f:.3g} t) rad/s", \
             params.TABLE1_CORRECTED.friction, T, om, "rad"
-    T = 0.001
-    om = [0.1 * math.sin(2 * math.pi * k * T) for k in range(1000)]
-    return "CANUDAS1995 (stiff), T = 1 ms, v = 0.1 sin(2πt) m/s", \
+    T, a, f = 0.001, rng.uniform(0.05, 0.15), rng.uniform(0.7, 1.5)
+    om = [a * math.sin(2 * math.pi * f * k * T) for k in range(1000)]
+    return f"CANUDAS1995 (stiff), T = 1 ms, v = {a:.3g} sin(2π·{f:.3g} t) m/s", \
         params.CANUDAS1995.friction, T, om, "m"
 
 
@@ -89,82 +108,91 @@ def _euler(z, omega, T, p):
     return z + T * lugre_z_dot(omega, z, p)
 
 
-# -- exercise 1 ---------------------------------------------------------------------------
-
-def check_observer_step(observer_step):
-    """Exercise 1: the exact-exponential step of the observer (12) with ω held over T.
-
-    Checks ω = 0 (ẑ must not move), then 1 s on Table 1 and 1 s on the stiff
-    CANUDAS1995 set (λT up to 40, where explicit Euler diverges), against the
-    package's observer, to 1e-9 of the presliding range max(Fc, Fs)/σ0.
-    """
-    ex = "observer_step"
-    require_callable(ex, observer_step, "a function observer_step(zhat, omega, T, p)")
-    from .. import params
-
-    p = params.TABLE1_CORRECTED.friction
-    got = call_student(ex, observer_step, 0.01, 0.0, 0.004, p)
-    if not close(got, 0.01, 1e-15):
-        raise GradingError(f"{ex}: at ω = 0 rad/s the bristle must not move: ẑ = 1.00e-02 rad "
-                           f"should stay 1.00e-02 rad, yours became {fmt(got, 'rad')} "
-                           "(hint: φ1(0) = 1, so ẑ_{k+1} = ẑ_k when λ = 0)")
-    lines = ["ω = 0 keeps ẑ"]
-    for kind in ("table1", "canudas"):
-        label, p, T, omegas, unit = _drive(kind)
-        expected, _ = _reference_trajectory(p, T, omegas)
-        tol = 1e-9 * p.F_max / p.sigma0
-        z = 0.0
-        for k, w in enumerate(omegas):
-            z_prev = z
-            z = call_student(ex, observer_step, z, w, T, p)
-            if not close(z, expected[k + 1], tol):
-                t = (k + 1) * T
-                msg = (f"{ex}: " + mismatch(f"ẑ after {t:.3g} s", z, expected[k + 1], unit,
-                                            fmt(tol, unit, 1)) + f" — {label}")
-                euler = _euler(z_prev, w, T, p)
-                if close(z, euler, tol, 1e-9) or not math.isfinite(z):
-                    msg += (". That is what explicit Euler ẑ + T(ω − λẑ) gives (λT = "
-                            f"{p.sigma0 * abs(w) / _stribeck(w, p) * T:.3g} here): use the exact "
-                            "ẑ_{k+1} = e^{−λT} ẑ_k + ωT φ1(λT)")
-                raise GradingError(msg)
-        bound = p.F_max / p.sigma0
-        peak = max(abs(v) for v in expected)
-        lam_T = max(p.sigma0 * abs(w) / _stribeck(w, p) * T for w in omegas)
-        lines.append(f"{label}: ẑ(1 s) = {fmt(z, unit)} as expected (max λT = {lam_T:.3g}), "
-                     f"|ẑ| ≤ {fmt(peak, unit)} ≤ F_max/σ0 = {fmt(bound, unit)}")
-    return _LEDGER.passed(ex, lines)
-
-
 def _stribeck(v, p):
     from ..friction import stribeck_level
 
     return stribeck_level(v, p)
 
 
+# -- exercise 1 ---------------------------------------------------------------------------
+
+@LEDGER.check("observer_step")
+def check_observer_step(observer_step):
+    """Exercise 1: the exact-exponential step of the observer (12) with ω held over T.
+
+    Checks ω = 0 (ẑ must not move), then 1 s of a random sine on Table 1 and on the
+    stiff CANUDAS1995 set (λT up to ≈ 15, where explicit Euler diverges), against the
+    package's observer, to 1e-9 of the presliding range max(Fc, Fs)/σ0. The answer
+    must be the student's own code (no package observer).
+    """
+    ex = "observer_step"
+    require_callable(ex, observer_step, "a function observer_step(zhat, omega, T, p)")
+    from .. import params
+
+    rng = rng_for(ex)
+    p = params.TABLE1_CORRECTED.friction
+    z0 = rng.uniform(0.2, 0.8) * p.Fc / p.sigma0
+    (got,) = student_map(ex, observer_step, [(z0, 0.0, 0.004, p)])
+    own_code(ex, observer_step, _OBSERVER_PIECES)
+    if not close(got, z0, 1e-15):
+        raise GradingError(f"{ex}: at ω = 0 rad/s the bristle must not move: ẑ = {fmt(z0, 'rad')}"
+                           f" should stay where it is, yours became {fmt(got, 'rad')} "
+                           "(hint: φ1(0) = 1, so ẑ_{k+1} = ẑ_k when λ = 0)")
+    lines = ["ω = 0 keeps ẑ"]
+    for kind in ("table1", "canudas"):
+        label, p, T, omegas, unit = _drive(kind, rng)
+        expected, _ = _reference_trajectory(p, T, omegas)
+        tol = 1e-9 * p.F_max / p.sigma0
+        zs = [0.0] + student_chain(ex, observer_step, 0.0, [(w, T, p) for w in omegas])
+        for k, w in enumerate(omegas):
+            z = zs[k + 1]
+            if not close(z, expected[k + 1], tol):
+                t = (k + 1) * T
+                msg = (f"{ex}: " + mismatch(f"ẑ after {t:.3g} s", z, expected[k + 1], unit,
+                                            fmt(tol, unit, 1)) + f" — {label}")
+                euler = _euler(zs[k], w, T, p)
+                if close(z, euler, tol, 1e-9) or not math.isfinite(z):
+                    msg += (". That is what explicit Euler ẑ + T(ω − λẑ) gives (λT = "
+                            f"{p.sigma0 * abs(w) / _stribeck(w, p) * T:.3g} here): use the exact "
+                            "ẑ_{k+1} = e^{−λT} ẑ_k + ωT φ1(λT)")
+                raise GradingError(msg)
+        bound = p.F_max / p.sigma0
+        peak = max(abs(v) for v in zs)
+        lam_T = max(p.sigma0 * abs(w) / _stribeck(w, p) * T for w in omegas)
+        lines.append(f"{label}: {len(omegas)} steps agree (max λT = {lam_T:.3g}), "
+                     f"|ẑ| ≤ {fmt(peak, unit)} ≤ F_max/σ0 = {fmt(bound, unit)}")
+    return LEDGER.passed(ex, lines)
+
+
 # -- exercise 2 ---------------------------------------------------------------------------
 
+@LEDGER.check("friction_estimate")
 def check_friction_estimate(friction_estimate):
-    """Exercise 2: ``τ̂_f = σ0 ẑ_k + σ1 (ẑ_{k+1} − ẑ_k)/T + σ2 ω_k`` (corrected (10), spec §c.3)."""
+    """Exercise 2: ``τ̂_f = σ0 ẑ_k + σ1 (ẑ_{k+1} − ẑ_k)/T + σ2 ω_k`` (corrected (10),
+    ``docs/errata.md`` erratum 4, ``docs/algorithms.md §c.3``)."""
     ex = "friction_estimate"
     require_callable(ex, friction_estimate,
-                      "a function friction_estimate(zhat, zhat_next, omega, T, p)")
-    label, p, T, omegas, _ = _drive("table1")
+                     "a function friction_estimate(zhat, zhat_next, omega, T, p)")
+    label, p, T, omegas, _ = _drive("table1", rng_for(ex))
     zs, taus = _reference_trajectory(p, T, omegas)
+    got_all = student_map(ex, friction_estimate,
+                          [(zs[k], zs[k + 1], w, T, p) for k, w in enumerate(omegas)])
+    own_code(ex, friction_estimate, _OBSERVER_PIECES)
     tol = 1e-9 * p.F_max
     for k, w in enumerate(omegas):
-        got = call_student(ex, friction_estimate, zs[k], zs[k + 1], w, T, p)
+        got = got_all[k]
         if not close(got, taus[k], tol):
             msg = (f"{ex}: " + mismatch(f"τ̂_f at t = {k * T:.3g} s", got, taus[k], "N·m",
                                         fmt(tol, "N·m", 1)) + f" — {label}")
             from ..friction import lugre_force
 
             if close(got, lugre_force(w, zs[k], p), tol):
-                msg += (". You used the instantaneous ẑ' = ω − λẑ_k; the spec's default is the "
-                        "interval mean (ẑ_{k+1} − ẑ_k)/T of the exact step")
+                msg += (". You used the instantaneous ẑ' = ω − λẑ_k; use the interval mean "
+                        "(ẑ_{k+1} − ẑ_k)/T of the exact step")
             raise GradingError(msg)
     peak = max(abs(t) for t in taus)
-    return _LEDGER.passed(ex, [f"{len(omegas)} samples agree ({label}); peak |τ̂_f| = {fmt(peak, 'N·m')}"
-                        f" against F_s = {fmt(p.Fs, 'N·m')}"])
+    return LEDGER.passed(ex, [f"{len(omegas)} samples agree ({label}); peak |τ̂_f| = "
+                              f"{fmt(peak, 'N·m')} against F_s = {fmt(p.Fs, 'N·m')}"])
 
 
 # -- exercise 3 ---------------------------------------------------------------------------
@@ -181,61 +209,67 @@ def _ideal():
     return SensorParams(ideal=True)
 
 
+def _open_loop_torques(ctrl, plant, rows, T):
+    """The package controller ``ctrl``'s u_k on recorded measurements (its compiled step)."""
+    from ..lab.stepping import stepper_for
+    from ..signals import PAPER_REFERENCE
+
+    step = stepper_for(ctrl, plant, PAPER_REFERENCE, T).step
+    return [float(step(*row)[0]) for row in rows]
+
+
+@LEDGER.check("SMCObserver")
 def check_controller(controller_class):
     """Exercise 3: SMC (9) with the fixed LuGre observer as a Python-protocol controller.
 
-    Builds ``controller_class(J=..., k1=40, alpha=0.02, friction=<Table 1 corrected>,
-    T=0.004)``, runs it through :func:`frictionlab.simulate` on scenario A's true
-    plant and load with an ideal sensor for 3 s, and compares u_k and θ(t_k) with
-    the built-in ``SMC_OB(eta=(0, 0, 0))`` run the same way.
+    Draws k1 and α around the defaults, runs the package's ``SMC_OB(eta=(0, 0, 0))`` on
+    scenario A (encoder, load) for 3 s, then feeds the recorded measurements to
+    ``controller_class(J=..., k1=..., alpha=..., friction=<Table 1 corrected>, T=0.004)``
+    twice (``reset()`` in between) and compares every u_k with the package's.
     """
     ex = "SMCObserver"
-    if not isinstance(controller_class, type):
+    if getattr(controller_class, "remote_kind", "class" if isinstance(controller_class, type)
+               else "value") != "class":
         raise GradingError(f"{ex}: expected the class itself (SMCObserver), got "
                            f"{controller_class!r}")
-    import numpy as np
-
     from .. import SMC, SMC_OB, simulate
+    from ..signals import PAPER_REFERENCE
 
+    rng = rng_for(ex)
     sc = _scenario_a()
     cfg = CONTROLLER_SETUP
+    k1, alpha, T = rng.uniform(*cfg["k1"]), rng.uniform(*cfg["alpha"]), cfg["T"]
     J, p = sc.nominal.J, sc.nominal.friction
-    kw = dict(duration=cfg["duration"], T=cfg["T"], sensor=_ideal(), disturbance=sc.disturbance)
-    ctrl = call_student(ex, controller_class, J=J, k1=cfg["k1"], alpha=cfg["alpha"],
-                        friction=p, T=cfg["T"])
-    if not callable(getattr(ctrl, "step", None)):
-        raise GradingError(f"{ex}: an instance has no method step(t, meas)")
-    mine = call_student(ex, simulate, sc.plant, ctrl, **kw)
-    ref = simulate(sc.plant, SMC_OB("paper", nominal=p, eta=(0.0, 0.0, 0.0), J=J, k1=cfg["k1"],
-                                    alpha=cfg["alpha"]), **kw)
+    ref_ctrl = SMC_OB("paper", nominal=p, eta=(0.0, 0.0, 0.0), J=J, k1=k1, alpha=alpha)
+    run = simulate(sc.plant, ref_ctrl, duration=cfg["duration"], T=T,
+                   disturbance=sc.disturbance)
+    rows = [(k * T, run.theta_m[k], run.omega_m[k], *PAPER_REFERENCE(k * T))
+            for k in range(run.n_samples)]
+    ref = [float(u) for u in run.u]
+    first, second = student_controller(ex, controller_class,
+                                       dict(J=J, k1=k1, alpha=alpha, friction=p, T=T), rows)
+    own_code(ex, controller_class, _CONTROLLER_PIECES)
     tol_u = 1e-9 * p.F_max
-    du = np.abs(mine.u - ref.u)
-    bad = np.flatnonzero(~(du <= tol_u))
-    if bad.size:
-        k = int(bad[0])
-        msg = (f"{ex}: " + mismatch(f"torque u at t = {k * cfg['T']:.3g} s", mine.u[k], ref.u[k],
-                                    "N·m", fmt(tol_u, "N·m", 1))
-               + " — scenario A plant and load, ideal sensor")
-        plain = simulate(sc.plant, SMC(J=J, k1=cfg["k1"], alpha=cfg["alpha"]), **kw)
-        if np.max(np.abs(mine.u - plain.u)) <= tol_u:
-            msg += ". Your controller behaves like the SMC without friction compensation: add τ̂_f"
-        elif k == 0 and close(mine.u[0], ref.u[0], 1e-6, 1e-3):
-            msg += ". Close but not exact: check J(ω̇_d + k1 ė) + α s and the sign of τ̂_f"
-        raise GradingError(msg)
-    dth = float(np.max(np.abs(mine.theta - ref.theta)))
-    if not dth <= 1e-9:
-        raise GradingError(f"{ex}: your closed-loop position differs from the reference by "
-                           f"{fmt(dth, 'rad')} (tolerance 1.0e-09 rad)")
-    again = simulate(sc.plant, ctrl, **kw)
-    if not np.array_equal(again.u, mine.u):
-        raise GradingError(f"{ex}: a second run with the same instance gives different torques "
-                           f"(max difference {fmt(float(np.max(np.abs(again.u - mine.u))), 'N·m')})"
-                           ": reset() must put ẑ back to 0")
-    e = mine.metrics((1.0, cfg["duration"]))
-    return _LEDGER.passed(ex, [f"u_k and θ match SMC_OB(eta=0) for {mine.n_samples} samples "
-                        f"(max |Δθ| = {fmt(dth, 'rad')})",
-                        f"your RMS error over 1–{cfg['duration']:g} s is "
-                        f"{fmt(e['rms_error'], 'rad')}"])
+    where = (f"scenario A's measured θ, ω (8000-count encoder), k1 = {k1:.4g} 1/s, "
+             f"α = {alpha:.4g} N·m·s/rad")
+    for k, (u, u_ref) in enumerate(zip(first, ref)):
+        if not close(u, u_ref, tol_u):
+            msg = (f"{ex}: " + mismatch(f"torque u at t = {k * T:.3g} s", u, u_ref, "N·m",
+                                        fmt(tol_u, "N·m", 1)) + f" — {where}")
+            plain = _open_loop_torques(SMC(J=J, k1=k1, alpha=alpha), sc.nominal, rows, T)
+            if all(close(a, b, tol_u) for a, b in zip(first, plain)):
+                msg += ". Your controller behaves like the SMC without friction compensation: " \
+                       "add τ̂_f"
+            elif k == 0 and close(u, u_ref, 1e-6, 1e-3):
+                msg += ". Close but not exact: check J(ω̇_d + k1 ė) + α s and the sign of τ̂_f"
+            raise GradingError(msg)
+    if second != first:
+        k = next(i for i, (a, b) in enumerate(zip(first, second)) if a != b)
+        raise GradingError(f"{ex}: after reset() the same measurements give a different torque "
+                           f"at t = {k * T:.3g} s ({fmt(second[k], 'N·m')} instead of "
+                           f"{fmt(first[k], 'N·m')}): reset() must put ẑ back to 0")
+    return LEDGER.passed(ex, [f"u_k matches SMC_OB(eta=0) on {len(rows)} samples ({where})",
+                              "reset() restarts the observer"])
 
 
 # -- exercise 4 ---------------------------------------------------------------------------
@@ -253,66 +287,130 @@ def _improvement_reference():
     return smc, ob
 
 
+def _cell_sources(namespace):
+    """The notebook's code as run: the grading command's cells, or IPython's ``In``."""
+    sources = getattr(namespace, "cell_sources", None)
+    if sources is None:
+        sources = namespace.get("In") if hasattr(namespace, "get") else None
+    return [s for s in (sources or []) if isinstance(s, str)]
 
+
+def _tree(src):
+    try:
+        return ast.parse(src)
+    except SyntaxError:
+        return None
+
+
+def _names_in(tree) -> set:
+    return {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)} | \
+        {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)}
+
+
+def _calls(tree, name) -> bool:
+    return any(isinstance(n, ast.Call) and (getattr(n.func, "id", None) == name
+                                            or getattr(n.func, "attr", None) == name)
+               for n in ast.walk(tree))
+
+
+def _assigns(tree, name) -> bool:
+    return any(isinstance(n, ast.Name) and n.id == name and isinstance(n.ctx, ast.Store)
+               for n in ast.walk(tree))
+
+
+def _exercise_cells(sources, variable):
+    """The cells from the last grader call before the last assignment of ``variable`` to it."""
+    trees = [_tree(s) for s in sources]
+    last = max((i for i, t in enumerate(trees) if t is not None and _assigns(t, variable)),
+               default=None)
+    if last is None:
+        return []
+    first = max((i + 1 for i in range(last) if "l01.check_" in sources[i]), default=0)
+    return [t for t in trees[first:last + 1] if t is not None]
+
+
+def _check_uses_own_controller(ex, namespace):
+    sources = _cell_sources(namespace)
+    if not sources:
+        return                              # a plain dict: nothing to inspect
+    cells = _exercise_cells(sources, "rms_ob")
+    if any("SMC_OB" in _names_in(t) for t in cells):
+        raise GradingError(f"{ex}: rms_ob must come from your SMCObserver, but the cells that "
+                           "compute it use the package's SMC_OB")
+    if not any(_calls(t, "SMCObserver") for t in cells):
+        raise GradingError(f"{ex}: rms_ob must come from a run of your SMCObserver(...); the "
+                           "cells that compute it do not build one")
+
+
+@LEDGER.check("improvement")
 def check_improvement(namespace):
     """Exercise 4: RMS errors of SMC and of your SMC + observer on scenario A (encoder).
 
     Reads ``rms_smc`` and ``rms_ob`` (rad) and ``improvement`` = rms_smc/rms_ob
     from ``namespace`` (pass ``globals()``). ``rms_smc`` must match the package
     to 1e-6 (relative); ``rms_ob`` within 5 % (a quantised loop is sensitive to
-    rounding: one encoder count flipping changes the trajectory, spec §e.2).
+    rounding: one encoder count flipping changes the trajectory, ``docs/integrator.md
+    §e.2``). ``rms_ob`` must come from the student's SMCObserver, not SMC_OB.
     """
     ex = "improvement"
-    smc, ob = _improvement_reference()
     cfg = IMPROVEMENT_SETUP
     where = (f"scenario A, 8000-count encoder, {cfg['duration']:g} s, window "
              f"{cfg['window'][0]:g}–{cfg['window'][1]:g} s")
     got_smc = number(ex, namespace, "rms_smc", "rad")
-    if not close(got_smc, smc, 0.0, 1e-6):
-        raise GradingError(f"{ex}: rms_smc is {fmt(got_smc, 'rad')}, expected {fmt(smc, 'rad')} "
-                           f"(tolerance 1e-6 relative) — {where}")
     got_ob = number(ex, namespace, "rms_ob", "rad")
-    if not close(got_ob, ob, 0.0, 0.05):
-        raise GradingError(f"{ex}: rms_ob is {fmt(got_ob, 'rad')}, expected {fmt(ob, 'rad')} "
-                           f"(tolerance 5 %) — {where}")
     got_ratio = number(ex, namespace, "improvement", "dimensionless")
+    _check_uses_own_controller(ex, namespace)
+    smc, ob = _improvement_reference()
+    if not close(got_smc, smc, 0.0, 1e-6):
+        raise GradingError(f"{ex}: rms_smc is {fmt(got_smc, 'rad')}{expected_text(got_smc, smc)}"
+                           f", off by more than 1e-6 relative — {where}; use "
+                           "result.metrics((10.0, 20.0))['rms_error'] of fl.SMC()")
+    if not close(got_ob, ob, 0.0, 0.05):
+        raise GradingError(f"{ex}: rms_ob is {fmt(got_ob, 'rad')}{expected_text(got_ob, ob)}"
+                           f", off by more than 5 % — {where}; did SMCObserver pass its check?")
     if not close(got_ratio, got_smc / got_ob, 0.0, 1e-9):
         raise GradingError(f"{ex}: improvement is {got_ratio:.3g}, but rms_smc/rms_ob is "
                            f"{got_smc / got_ob:.3g} (dimensionless)")
-    return _LEDGER.passed(ex, [f"rms_smc = {fmt(got_smc, 'rad')}, rms_ob = {fmt(got_ob, 'rad')} "
-                        f"(package: {fmt(ob, 'rad')}), improvement ×{got_ratio:.3g}"])
+    return LEDGER.passed(ex, [f"rms_smc = {fmt(got_smc, 'rad')}, rms_ob = {fmt(got_ob, 'rad')}, "
+                              f"improvement ×{got_ratio:.3g} ({where})"])
 
 
 # -- exercise 5 ---------------------------------------------------------------------------
 
+@LEDGER.check("observer_step_psv")
 def check_observer_step_psv(observer_step_psv, kz: float = 3.0):
-    """Exercise 5a: the PSV observer step with s-injection ``+ kz s T φ1(λT)`` (spec §c.3 step 7)."""
+    """Exercise 5a: the PSV observer step with s-injection ``+ kz s T φ1(λT)``
+    (``docs/algorithms.md §c.3`` step 7)."""
     ex = "observer_step_psv"
     require_callable(ex, observer_step_psv,
-                      "a function observer_step_psv(zhat, omega, s, T, p, kz)")
-    label, p, T, omegas, unit = _drive("table1")
-    s_values = [0.05 * math.cos(2 * math.pi * 3.0 * k * T) for k in range(len(omegas))]
-    got0 = call_student(ex, observer_step_psv, 0.0, 0.0, 0.1, T, p, kz)
-    expected0 = kz * 0.1 * T
+                     "a function observer_step_psv(zhat, omega, s, T, p, kz)")
+    rng = rng_for(ex)
+    label, p, T, omegas, unit = _drive("table1", rng)
+    a, f = rng.uniform(0.02, 0.08), rng.uniform(2.0, 4.0)
+    s_values = [a * math.cos(2 * math.pi * f * k * T) for k in range(len(omegas))]
+    s0 = rng.uniform(0.05, 0.15)
+    (got0,) = student_map(ex, observer_step_psv, [(0.0, 0.0, s0, T, p, kz)])
+    own_code(ex, observer_step_psv, _OBSERVER_PIECES)
+    expected0 = kz * s0 * T
     if not close(got0, expected0, 1e-15, 1e-12):
-        raise GradingError(f"{ex}: at ω = 0 rad/s with s = 0.1 rad/s, ẑ should integrate kz·s: "
-                           f"from 0 rad to {fmt(expected0, 'rad')} in one 4-ms step, yours "
-                           f"became {fmt(got0, 'rad')}")
+        raise GradingError(f"{ex}: at ω = 0 rad/s with s = {fmt(s0, 'rad/s')}, ẑ should "
+                           f"integrate kz·s over the 4-ms step from 0 rad; yours became "
+                           f"{fmt(got0, 'rad')}{expected_text(got0, expected0, 'rad')}")
     expected, _ = _reference_trajectory(p, T, omegas, s_values=s_values, law="psv", k=kz)
     tol = 1e-9 * p.F_max / p.sigma0
-    z = 0.0
-    for k, w in enumerate(omegas):
-        z = call_student(ex, observer_step_psv, z, w, s_values[k], T, p, kz)
+    zs = student_chain(ex, observer_step_psv, 0.0,
+                       [(w, s_values[k], T, p, kz) for k, w in enumerate(omegas)])
+    for k, z in enumerate(zs):
         if not close(z, expected[k + 1], tol):
             raise GradingError(
                 f"{ex}: " + mismatch(f"ẑ after {(k + 1) * T:.3g} s", z, expected[k + 1], unit,
                                      fmt(tol, unit, 1))
-                + f" — {label}, s = 0.05 cos(6πt) rad/s, kz = {kz:g}")
-    return _LEDGER.passed(ex, [f"ẑ(1 s) = {fmt(z, unit)} as the package's PSV observer"])
+                + f" — {label}, s = {a:.3g} cos(2π·{f:.3g} t) rad/s, kz = {kz:g}")
+    return LEDGER.passed(ex, [f"{len(zs)} steps agree with the package's PSV observer ({label})"])
 
 
 def _integral_reference():
-    from .. import SMC_OB, simulate, signals
+    from .. import SMC_OB, signals, simulate
     from ..params import TABLE1_CORRECTED
 
     cfg = INTEGRAL_SETUP
@@ -324,8 +422,9 @@ def _integral_reference():
     return float(fixed.error[-1]), float(psv.error[-1])
 
 
+@LEDGER.check("integral_action")
 def check_integral_action(namespace):
-    """Exercise 5b: the s-injection is an integral action (spec §d.5, interpretation).
+    """Exercise 5b: the s-injection is an integral action (``docs/lyapunov.md §d.5``).
 
     Reads ``e_pred_fixed`` (the predicted steady error τ_d/(α k1) of the fixed
     observer, rad), and ``e_final_fixed``, ``e_final_psv`` (the final errors of
@@ -339,18 +438,28 @@ def check_integral_action(namespace):
     pred = cfg["load"] / (gains.alpha * gains.k1)
     got = number(ex, namespace, "e_pred_fixed", "rad")
     if not close(got, pred, 0.0, 1e-6):
-        raise GradingError(f"{ex}: e_pred_fixed is {fmt(got, 'rad')}, expected τ_d/(α k1) = "
-                           f"{fmt(cfg['load'], 'N·m')}/({gains.alpha:g} N·m·s/rad × "
-                           f"{gains.k1:g} 1/s) = {fmt(pred, 'rad')}")
+        raise GradingError(f"{ex}: e_pred_fixed is {fmt(got, 'rad')}{expected_text(got, pred)}; "
+                           f"at rest s = k1 e and α s balances the load τ_d = "
+                           f"{fmt(cfg['load'], 'N·m')} (α = {gains.alpha:g} N·m·s/rad, "
+                           f"k1 = {gains.k1:g} 1/s)")
     fixed, psv = _integral_reference()
     got_fixed = number(ex, namespace, "e_final_fixed", "rad")
     if not close(got_fixed, fixed, 1e-9, 1e-3):
-        raise GradingError(f"{ex}: e_final_fixed is {fmt(got_fixed, 'rad')}, expected "
-                           f"{fmt(fixed, 'rad')} (tolerance 0.1 %)")
+        raise GradingError(f"{ex}: e_final_fixed is {fmt(got_fixed, 'rad')}"
+                           f"{expected_text(got_fixed, fixed)}, off by more than 0.1 % — "
+                           "result.error[-1] of fl.SMC_OB(eta=(0, 0, 0)) on the set-point task")
     got_psv = number(ex, namespace, "e_final_psv", "rad")
     if not close(got_psv, psv, 1e-9, 1e-3):
-        raise GradingError(f"{ex}: e_final_psv is {fmt(got_psv, 'rad')}, expected "
-                           f"{fmt(psv, 'rad')} (tolerance 1e-9 rad)")
-    return _LEDGER.passed(ex, [f"fixed observer settles at {fmt(got_fixed, 'rad')} "
-                        f"(prediction {fmt(pred, 'rad')}), the PSV at {fmt(got_psv, 'rad')}"])
+        raise GradingError(f"{ex}: e_final_psv is {fmt(got_psv, 'rad')}"
+                           f"{expected_text(got_psv, psv)}, off by more than 1e-9 rad — "
+                           "the PSV's injection should remove the steady error")
+    return LEDGER.passed(ex, [f"fixed observer settles at {fmt(got_fixed, 'rad')} "
+                              f"(your prediction {fmt(got, 'rad')}), the PSV at "
+                              f"{fmt(got_psv, 'rad')}"])
 
+
+#: What the grading command hands each check: the student's object by name, or the
+#: namespace (None).
+GRADED = ((check_observer_step, "observer_step"), (check_friction_estimate, "friction_estimate"),
+          (check_controller, "SMCObserver"), (check_improvement, None),
+          (check_observer_step_psv, "observer_step_psv"), (check_integral_action, None))

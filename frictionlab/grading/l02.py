@@ -23,19 +23,31 @@ check                          what the student hands in
 from __future__ import annotations
 
 import math
-import random
 
-from . import GradingError, Ledger, call_student, close, fmt, mismatch, number, require_callable
+from . import (GradingError, Ledger, close, expected_text, fmt, mismatch, number, own_code,
+               require_callable, student_chain, student_map)
+from ._feedback import rng_for
 
 __all__ = ["check_adapt_step", "check_psv_observe", "check_bound_step", "check_printed_drift",
-           "check_lyapunov", "summary", "reset", "ADAPT_SETUP", "DRIFT_SETUP",
+           "check_lyapunov", "summary", "reset", "require", "LEDGER", "GRADED", "ADAPT_SETUP", "DRIFT_SETUP",
            "LYAPUNOV_SETUP", "lyapunov_setup", "increase_fraction"]
 
-_LEDGER = Ledger(("adapt_step", "psv_observe", "bound_step", "printed_drift", "lyapunov"))
-#: Forget the checks passed so far in this session.
-reset = _LEDGER.reset
-#: Which checks of this lab have passed in this session.
-summary = _LEDGER.summary
+#: The checks of this lab and their points.
+LEDGER = Ledger({"adapt_step": 2, "psv_observe": 2, "bound_step": 2, "printed_drift": 2,
+                 "lyapunov": 2})
+_LEDGER = LEDGER
+#: Forget the checks run so far in this session.
+reset = LEDGER.reset
+#: Which checks of this lab have passed in this session, and the score.
+summary = LEDGER.summary
+#: Raise GradingError unless a check has passed (nbgrader's hidden tests).
+require = LEDGER.require
+#: Package pieces that would do an exercise for the student.
+_ADAPT_PIECES = {n: "the corrected (16)–(18) by hand" for n in
+                 ("ObserverState", "LuGreObserver", "stepper", "adapt")}
+_PSV_PIECES = {n: "the PSV observer step by hand" for n in
+               ("ObserverState", "LuGreObserver", "stepper", "observe", "commit")}
+_BOUND_PIECES = {n: "step 19 and (25) by hand" for n in ("BoundState", "stepper")}
 
 #: The adaptation exercise: Table 1 corrected nominal, T = 4 ms, spec §f.1 gains and boxes.
 ADAPT_SETUP = {"T": 0.004, "eta": (10.0, 0.1, 10.0), "sigma_mu": 0.05, "cases": 400, "seed": 2}
@@ -89,7 +101,7 @@ def _adapt_reference(mu, zhat, zhat_dot, omega, s, T, p, eta, sigma_mu):
 def _adapt_cases(p, boxes):
     """Random states and signals: inside the boxes, on their edges, and pushed past them."""
     cfg = ADAPT_SETUP
-    rng = random.Random(cfg["seed"])
+    rng = rng_for("adapt_step")
     zmax = 2.0 * p.F_max / p.sigma0
     cases = []
     for i in range(cfg["cases"]):
@@ -122,6 +134,7 @@ def _adapt_variants(c, T, p, sigma_mu, boxes):
              law(project=False)))
 
 
+@LEDGER.check("adapt_step")
 def check_adapt_step(adapt_step):
     """Exercise 1: one Euler step of the corrected (16)–(18) with σ-modification and projection.
 
@@ -137,12 +150,14 @@ def check_adapt_step(adapt_step):
     p, T, sm = _nominal(), cfg["T"], cfg["sigma_mu"]
     boxes = _observer(p, T, cfg["eta"], sm).boxes
     n_clipped = 0
-    for i, c in enumerate(_adapt_cases(p, boxes)):
+    cases = _adapt_cases(p, boxes)
+    answers = student_map(ex, adapt_step, [(c["mu"], c["zhat"], c["zhat_dot"], c["omega"],
+                                            c["s"], T, p, c["eta"], sm, boxes) for c in cases])
+    own_code(ex, adapt_step, _ADAPT_PIECES)
+    for i, c in enumerate(cases):
         expected, _ = _adapt_reference(c["mu"], c["zhat"], c["zhat_dot"], c["omega"], c["s"], T,
                                        p, c["eta"], sm)
-        got = _triple(ex, call_student(ex, adapt_step, c["mu"], c["zhat"], c["zhat_dot"],
-                                       c["omega"], c["s"], T, p, c["eta"], sm, boxes),
-                      "a triple (μ̂0, μ̂1, μ̂2)")
+        got = _triple(ex, answers[i], "a triple (μ̂0, μ̂1, μ̂2)")
         n_clipped += any(v in b for v, b in zip(expected, boxes))
         for j in range(3):
             tol = 1e-12 * (boxes[j][1] - boxes[j][0])
@@ -168,7 +183,7 @@ def check_adapt_step(adapt_step):
 # -- exercise 2: the PSV observer and the output-stiffness estimate -------------------------
 
 def _psv_cases(p):
-    rng = random.Random(5)
+    rng = rng_for("psv_observe")
     zmax = 2.0 * p.F_max / p.sigma0
     cases = [dict(zhat=0.0, omega=0.0, s=0.1, theta0=p.sigma0, mu1=p.sigma1, mu2=p.sigma2)]
     for i in range(300):
@@ -215,6 +230,7 @@ def _psv_variants(c, T, p, kz):
             ("clip ẑ_{k+1} to ±z_max = ±2 max(Fc, Fs)/σ0n", law(clip=False)))
 
 
+@LEDGER.check("psv_observe")
 def check_psv_observe(psv_observe, kz: float = 3.0):
     """Exercise 2: the PSV's s-injected observer step and ``τ̂_f = θ̂0 ẑ + μ̂1 ẑ'_m + μ̂2 ω``.
 
@@ -229,11 +245,13 @@ def check_psv_observe(psv_observe, kz: float = 3.0):
     zmax = 2.0 * p.F_max / p.sigma0
     names = (("ẑ_{k+1}", "rad", 1e-12 * zmax), ("ẑ'_m", "rad/s", 1e-12 * zmax / T),
              ("τ̂_f", "N·m", 1e-12 * p.F_max))
-    for i, c in enumerate(_psv_cases(p)):
+    cases = _psv_cases(p)
+    answers = student_map(ex, psv_observe, [(c["zhat"], c["omega"], c["s"], c["theta0"],
+                                             c["mu1"], c["mu2"], T, p, kz) for c in cases])
+    own_code(ex, psv_observe, _PSV_PIECES)
+    for i, c in enumerate(cases):
         expected = _psv_reference(c, T, p, kz)
-        got = _triple(ex, call_student(ex, psv_observe, c["zhat"], c["omega"], c["s"], c["theta0"],
-                                       c["mu1"], c["mu2"], T, p, kz),
-                      "a triple (zhat_next, zhat_dot_m, tau_f)")
+        got = _triple(ex, answers[i], "a triple (zhat_next, zhat_dot_m, tau_f)")
         for j, (name, unit, tol) in enumerate(names):
             if not close(got[j], expected[j], tol):
                 where = (f"ẑ = {fmt(c['zhat'], 'rad')}, ω = {fmt(c['omega'], 'rad/s')}, "
@@ -246,7 +264,7 @@ def check_psv_observe(psv_observe, kz: float = 3.0):
                         msg += f". Hint: {hint}"
                         break
                 raise GradingError(msg)
-    return _LEDGER.passed(ex, [f"{len(_psv_cases(p))} steps agree with the package's PSV observer "
+    return _LEDGER.passed(ex, [f"{len(cases)} steps agree with the package's PSV observer "
                         f"(z_max = {fmt(zmax, 'rad')} reached in 2)"])
 
 
@@ -261,6 +279,7 @@ def _bound_settings():
             AdaptiveBound(E0=0.004, eta=0.05, sigma=0.5, law="printed"))
 
 
+@LEDGER.check("bound_step")
 def check_bound_step(bound_step):
     """Exercise 3a: step 19 (dead-zone, leakage, projection) and (25) as printed.
 
@@ -275,14 +294,18 @@ def check_bound_step(bound_step):
 
     T, tol = 0.004, 1e-12
     lines = []
-    for b in _bound_settings():
-        rng = random.Random(11)
+    rng = rng_for(ex)
+    for n_setting, b in enumerate(_bound_settings()):
         ref = BoundState(b, T, 0.1)
         E = ref.E
-        for k in range(2000):
-            s = rng.uniform(-0.5, 0.5) * (1.0 if k < 1400 else 0.1)   # then quiet: leakage shows
+        s_values = [rng.uniform(-0.5, 0.5) * (1.0 if k < 1400 else 0.1)  # then quiet: leakage
+                    for k in range(2000)]
+        answers = student_chain(ex, bound_step, E, [(s, T, b) for s in s_values])
+        if n_setting == 0:
+            own_code(ex, bound_step, _BOUND_PIECES)
+        for k, s in enumerate(s_values):
             ref.adapt(s)
-            E_prev, E = E, call_student(ex, bound_step, E, s, T, b)
+            E_prev, E = E, answers[k]
             if not close(E, ref.E, tol):
                 label = (f"law={b.law!r}, η_E = {b.eta:g} N·m/rad, d_E = {b.dead_zone:g} rad/s, "
                          f"σ_E = {b.sigma:g} 1/s, Ê0 = {fmt(b.E0, 'N·m')}, E_max = "
@@ -306,6 +329,7 @@ def check_bound_step(bound_step):
 
 # -- exercise 3b: the printed law drifts to its cap -------------------------------------------
 
+@LEDGER.check("printed_drift")
 def check_printed_drift(namespace):
     """Exercise 3b: scenario A, SMC_RFNS (paper laws), Ê of step 19 vs (25) as printed.
 
@@ -349,9 +373,9 @@ def check_printed_drift(namespace):
     ratio = pr["rms_du"] / dz["rms_du"]
     got_r = number(ex, namespace, "du_ratio", "dimensionless")
     if not close(got_r, ratio, 0.0, 1e-6):
-        raise GradingError(f"{ex}: du_ratio is {got_r:.4g}, expected RMS Δu printed/dead-zone = "
-                           f"{fmt(pr['rms_du'], 'N·m')}/{fmt(dz['rms_du'], 'N·m')} = {ratio:.4g} "
-                           f"(dimensionless, tolerance 1e-6 relative) — {where}")
+        raise GradingError(f"{ex}: du_ratio is {got_r:.4g}{expected_text(got_r, ratio)}, not "
+                           f"RMS Δu printed/dead-zone of the two runs (dimensionless, tolerance "
+                           f"1e-6 relative) — {where}")
     return _LEDGER.passed(ex, [f"printed Ê hits E_max = {fmt(E_max, 'N·m')} at t = {t_cap:.4g} s; "
                         f"dead-zone Ê ends at {fmt(dz['E_hat_final'], 'N·m')}",
                         f"RMS Δu ×{ratio:.3g} with the printed law ({where})"])
@@ -390,6 +414,7 @@ def _lyapunov_reference(duration, T, sigma_mu):
     return increase_fraction(r["V"]), r.n_samples
 
 
+@LEDGER.check("lyapunov")
 def check_lyapunov(namespace):
     """Exercise 4: how often does the PSV's V increase along a sampled run?
 
@@ -412,8 +437,9 @@ def check_lyapunov(namespace):
         got = number(ex, namespace, name, "dimensionless")
         tol = 3.0 / max(n - 1, 1)
         if not close(got, expected, tol):
-            msg = (f"{ex}: {name} is {got:.4g}, expected {expected:.4g} (dimensionless, tolerance "
-                   f"{tol:.1e}: three of the {n - 1} sample steps) — T = {T * 1e3:g} ms, "
+            msg = (f"{ex}: {name} is {got:.4g}{expected_text(got, expected)} — outside the "
+                   f"tolerance {tol:.1e} (three of the {n - 1} sample steps; dimensionless) — "
+                   f"T = {T * 1e3:g} ms, "
                    f"σ_μ = {sm:g} 1/s, {where}")
             if close(got, 1.0 - expected, tol):
                 msg += ". That is the fraction of *decreasing* steps"
@@ -430,3 +456,9 @@ def check_lyapunov(namespace):
         lines.append(f"{name} = {got:.3g}")
     return _LEDGER.passed(ex, ["; ".join(lines) + f" ({where})"])
 
+
+
+#: What the grading command hands each check: the student's object by name, or the
+#: namespace (None).
+GRADED = ((check_adapt_step, "adapt_step"), (check_psv_observe, "psv_observe"),
+          (check_bound_step, "bound_step"), (check_printed_drift, None), (check_lyapunov, None))

@@ -1,0 +1,108 @@
+"""Calls of the student's code with the grader's inputs — run where the student's code lives.
+
+In a notebook these run in the student's own kernel (feedback mode). The grading command
+sends this module's source into the submission's kernel and calls the same functions
+there; only plain numbers come back (JSON), and the grading process judges them.
+This module imports nothing from frictionlab at import time, so its source runs alone.
+"""
+
+import inspect
+import numbers
+
+
+def plain(value):
+    """A float, or a tuple of plain values (the student's answer as numbers only)."""
+    if isinstance(value, (bool, str, bytes)):
+        raise TypeError(f"returned {type(value).__name__} {value!r}, not a number")
+    if isinstance(value, numbers.Real) or hasattr(value, "__float__"):
+        return float(value)
+    try:
+        items = list(value)
+    except TypeError:
+        raise TypeError(f"returned {type(value).__name__}, not a number") from None
+    if len(items) > 64:
+        raise TypeError(f"returned a sequence of {len(items)} values")
+    return tuple(plain(v) for v in items)
+
+
+def _failure(exc, index, out):
+    return {"ok": False, "error": type(exc).__name__, "message": str(exc)[:300], "index": index,
+            "out": out}
+
+
+def run_map(func, calls):
+    """[func(*args) for args in calls]."""
+    out = []
+    for i, args in enumerate(calls):
+        try:
+            out.append(plain(func(*args)))
+        except Exception as exc:
+            return _failure(exc, i, out)
+    return {"ok": True, "out": out}
+
+
+def run_chain(func, payload):
+    """state_{k+1} = func(state_k, *calls[k]) from payload["state"]; all states after the first."""
+    state, out = payload["state"], []
+    for i, args in enumerate(payload["calls"]):
+        try:
+            state = plain(func(state, *args))
+        except Exception as exc:
+            return _failure(exc, i, out)
+        out.append(state)
+    return {"ok": True, "out": out}
+
+
+def run_controller(cls, payload):
+    """Build cls(**kwargs), then per pass: reset(), u_k = step(t_k, Measurement(row_k))."""
+    from frictionlab.controllers import Measurement
+
+    try:
+        obj = cls(**payload["kwargs"])
+    except Exception as exc:
+        return _failure(exc, -1, [])
+    if not callable(getattr(obj, "step", None)):
+        return {"ok": False, "error": "AttributeError", "message": "an instance has no method "
+                "step(t, meas)", "index": -1, "out": []}
+    passes = []
+    for _ in range(payload["passes"]):
+        us = []
+        try:
+            if callable(getattr(obj, "reset", None)):
+                obj.reset()
+            for row in payload["rows"]:
+                us.append(plain(obj.step(row[0], Measurement(*row[1:]))))
+        except Exception as exc:
+            return _failure(exc, len(us), passes + [us])
+        passes.append(us)
+    return {"ok": True, "out": passes}
+
+
+def describe(obj):
+    """What the student's object is: kind, where it was defined, its source if readable."""
+    kind = "class" if isinstance(obj, type) else "callable" if callable(obj) else "value"
+    modules = [getattr(c, "__module__", "") or "" for c in inspect.getmro(obj)] \
+        if isinstance(obj, type) else [getattr(obj, "__module__", "") or ""]
+    try:
+        source = inspect.getsource(obj)
+    except (OSError, TypeError):
+        source = None
+    return {"kind": kind, "repr": repr(obj)[:200], "modules": modules, "source": source}
+
+
+def values(namespace, names):
+    """The notebook variables ``names`` as numbers where they are numbers."""
+    out = {}
+    for name in names:
+        if name not in namespace:
+            out[name] = {"kind": "missing"}
+        elif namespace[name] is None:
+            out[name] = {"kind": "none"}
+        else:
+            try:
+                out[name] = {"kind": "number", "value": plain(namespace[name])}
+                if not isinstance(out[name]["value"], float):
+                    raise TypeError
+            except Exception:
+                out[name] = {"kind": "other", "repr": repr(namespace[name])[:80]}
+    return out

@@ -1,0 +1,334 @@
+"""The grading command: execute each submitted notebook in a fresh kernel and score it.
+
+``python -m frictionlab.grading grade SUBMISSIONS... --lab L01 --out DIR``
+
+For each submission: its code cells run in a new Jupyter kernel (nbclient), without the
+lab's own check cells; then every check of the lab runs **in this process** and reaches
+the student's code only through :class:`Remote` handles — the checks pick their test
+inputs here (random, seeded per run), send them into the kernel, and get plain numbers
+back (JSON). References are computed here, so nothing the student's kernel does to the
+graders (patching ``l01.close``, the ledger, ``sys._getframe``) can change a score; the
+checks also refuse the package's own implementation where the exercise is to write it.
+A submission that cannot be read or executed scores 0 on the checks it cannot reach,
+with the reason.
+"""
+
+from __future__ import annotations
+
+import ast
+import base64
+import csv
+import datetime
+import importlib
+import inspect
+import json
+import os
+import pickle
+import secrets
+import time
+
+from . import LABS, _drivers
+from ._feedback import _SETTINGS, Feedback
+from .notebooks import NotebookError, read_notebook
+
+__all__ = ["grade_submissions", "grade_notebook", "write_scores", "prepare_out", "Remote", "RemoteNamespace",
+           "KernelSession"]
+
+_HELPER = "__frictionlab_grader__"
+_BOOT = """
+import types as _t
+{name} = _t.ModuleType({name!r})
+exec({drivers!r}, {name}.__dict__)
+exec({call!r}, {name}.__dict__)
+del _t
+"""
+_CALL = '''
+def call(driver, name, payload, nonce):
+    import base64, contextlib, io, json, pickle
+    ns = get_ipython().user_ns
+    data = pickle.loads(base64.b64decode(payload))
+    sink = io.StringIO()
+    with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
+        try:
+            if driver == "values":
+                answer = values(ns, data)
+            elif name not in ns:
+                answer = {"ok": False, "error": "NameError", "index": -1, "out": [],
+                          "message": "no " + repr(name) + " in the notebook"}
+            elif driver == "describe":
+                answer = describe(ns[name])
+            else:
+                answer = globals()[driver](ns[name], data)
+        except BaseException as exc:
+            answer = {"ok": False, "error": type(exc).__name__, "message": str(exc)[:300],
+                      "index": -1, "out": []}
+    print(nonce + json.dumps(answer))
+'''
+
+
+class KernelError(RuntimeError):
+    """The submission's kernel died, timed out or could not answer."""
+
+
+class KernelSession:
+    """A fresh kernel that has executed a submission's code cells; answers driver calls."""
+
+    def __init__(self, client, sources):
+        self.client, self.cell_sources = client, list(sources)
+        self._index = 0
+
+    def _execute(self, code: str):
+        import nbformat
+
+        cell = nbformat.v4.new_code_cell(code)
+        self._index += 1
+        try:
+            self.client.execute_cell(cell, 10_000 + self._index, store_history=False)
+        except Exception as exc:
+            raise KernelError(f"the kernel did not answer ({type(exc).__name__}: {exc})") from None
+        return cell
+
+    def boot(self) -> None:
+        self._execute(_BOOT.format(name=_HELPER, drivers=inspect.getsource(_drivers),
+                                   call=_CALL))
+
+    def call(self, driver: str, name, payload):
+        nonce = f"@@frictionlab-{secrets.token_hex(8)}@@"
+        data = base64.b64encode(pickle.dumps(payload)).decode()
+        cell = self._execute(f"{_HELPER}.call({driver!r}, {name!r}, {data!r}, {nonce!r})")
+        for out in reversed(cell.get("outputs", [])):
+            if out.get("output_type") == "stream":
+                for line in reversed(out.get("text", "").splitlines()):
+                    if line.startswith(nonce):
+                        return json.loads(line[len(nonce):])
+        raise KernelError("the kernel returned no answer to the grader's call")
+
+
+class Remote:
+    """A handle on the student's object ``name`` inside a :class:`KernelSession`."""
+
+    def __init__(self, session: KernelSession, name: str):
+        self.session, self.name = session, name
+        info = session.call("describe", name, None)
+        if "kind" not in info:
+            self.remote_kind, self.remote_repr, self._info = "missing", \
+                f"nothing: there is no {name!r} in the notebook", None
+        else:
+            self.remote_kind, self.remote_repr, self._info = info["kind"], info["repr"], info
+            self._info["source"] = _definition(session.cell_sources, name) or info["source"]
+
+    def describe(self) -> dict:
+        return dict(self._info)
+
+    def __repr__(self):
+        return self.remote_repr
+
+
+class _Opaque:
+    def __init__(self, text):
+        self.text = text
+
+    def __repr__(self):
+        return self.text
+
+
+class RemoteNamespace:
+    """The submission's notebook variables, read as numbers from its kernel."""
+
+    def __init__(self, session: KernelSession):
+        self.session, self.cell_sources, self._cache = session, session.cell_sources, {}
+
+    def _get(self, name):
+        if name not in self._cache:
+            self._cache[name] = self.session.call("values", None, [name])[name]
+        return self._cache[name]
+
+    def __contains__(self, name):
+        return self._get(name)["kind"] != "missing"
+
+    def __getitem__(self, name):
+        v = self._get(name)
+        if v["kind"] == "missing":
+            raise KeyError(name)
+        return None if v["kind"] == "none" else v["value"] if v["kind"] == "number" else \
+            _Opaque(v["repr"])
+
+    def get(self, name, default=None):
+        return self[name] if name in self else default
+
+
+def _definition(sources, name):
+    """The source of the last top-level ``def``/``class`` ``name`` in the code cells."""
+    found = None
+    for src in sources:
+        try:
+            tree = ast.parse(src)
+        except SyntaxError:
+            continue
+        for node in tree.body:
+            if isinstance(node, (ast.FunctionDef, ast.ClassDef)) and node.name == name:
+                found = ast.get_source_segment(src, node)
+    return found
+
+
+def _is_check_cell(src: str, module: str) -> bool:
+    """A cell that only calls the lab's graders (``l01.check_…(…)``, ``l01.summary()``)."""
+    try:
+        body = ast.parse(src).body
+    except SyntaxError:
+        return False
+    return bool(body) and all(
+        isinstance(s, ast.Expr) and isinstance(s.value, ast.Call)
+        and isinstance(s.value.func, ast.Attribute)
+        and isinstance(s.value.func.value, ast.Name) and s.value.func.value.id == module
+        for s in body)
+
+
+def _student_name(path, taken) -> str:
+    stem = os.path.splitext(os.path.basename(os.fspath(path)))[0]
+    name = stem if stem not in taken else \
+        f"{os.path.basename(os.path.dirname(os.path.abspath(path)))}/{stem}"
+    while name in taken:
+        name += "'"
+    return name
+
+
+def grade_notebook(path, lab: str, timeout: float = 300.0) -> dict:
+    """Execute one submission and run every check of ``lab`` on it (settings as configured).
+
+    Returns
+    -------
+    dict
+        ``score``, ``max_score``, ``reason`` (why checks could not be reached, or ""),
+        ``seconds``, and ``checks``: one dict per check (``check``, ``points``,
+        ``max_points``, ``passed``, ``message``).
+    """
+    module = importlib.import_module(f"frictionlab.grading.{LABS[lab]}")
+    ledger = module.LEDGER
+    start = time.perf_counter()
+    results, reason = {}, ""
+    try:
+        nb = read_notebook(path)
+    except NotebookError as exc:
+        nb, reason = None, str(exc)
+    if nb is not None:
+        results, reason = _run_checks(nb, path, module, timeout)
+    checks = []
+    for name in ledger.names:
+        fb = results.get(name) or Feedback(name, [reason or "not reached"], False, 0.0,
+                                           ledger.points[name])
+        checks.append({"check": name, "points": fb.points, "max_points": ledger.points[name],
+                       "passed": fb.passed, "message": "; ".join(fb.lines)})
+    return {"file": os.fspath(path), "score": sum(c["points"] for c in checks),
+            "max_score": sum(ledger.points.values()), "reason": reason,
+            "seconds": round(time.perf_counter() - start, 2), "checks": checks}
+
+
+def _run_checks(nb, path, module, timeout):
+    import nbformat
+    from nbclient import NotebookClient
+
+    name = module.__name__.rsplit(".", 1)[-1]
+    cells = [c for c in nb["cells"] if c["cell_type"] == "code"
+             and not _is_check_cell("".join(c.get("source", "")), name)]
+    sources = ["".join(c.get("source", "")) for c in cells]
+    run_nb = nbformat.v4.new_notebook()
+    run_nb.metadata = {"kernelspec": {"name": "python3", "display_name": "Python 3",
+                                      "language": "python"}}
+    run_nb.cells = [nbformat.v4.new_code_cell(src) for src in sources]
+    directory = os.path.dirname(os.path.abspath(os.fspath(path)))
+    client = NotebookClient(run_nb, timeout=timeout, allow_errors=True, kernel_name="python3",
+                            resources={"metadata": {"path": directory}})
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    env.pop("FRICTIONLAB_GRADING", None)
+    results, reason = {}, ""
+    try:
+        with client.setup_kernel(env=env):
+            errors = 0
+            for i, cell in enumerate(run_nb.cells):
+                client.execute_cell(cell, i)
+                errors += any(o.get("output_type") == "error" for o in cell.outputs)
+            session = KernelSession(client, sources)
+            session.boot()
+            if errors:
+                reason = f"{errors} cell(s) raised an error when executed"
+            module.reset()
+            for check, arg in module.GRADED:
+                target = RemoteNamespace(session) if arg is None else Remote(session, arg)
+                fb = check(target)
+                results[check.exercise] = fb
+    except Exception as exc:        # a dead kernel, a timeout: the checks not reached score 0
+        text = str(exc).strip().splitlines()
+        reason = f"execution stopped: {type(exc).__name__}" + (f": {text[-1][:200]}" if text
+                                                                 else "")
+    return results, reason
+
+
+def grade_submissions(paths, lab: str, seed: int | None = None, timeout: float = 300.0,
+                      reveal: bool = False) -> dict:
+    """Grade every submission of ``lab``; the report written by :func:`write_scores`.
+
+    Raises
+    ------
+    NotebookError
+        A submission file does not exist (nothing is graded then).
+    """
+    if lab not in LABS:
+        raise NotebookError(f"unknown lab {lab!r}; choose one of {sorted(LABS)}")
+    for p in paths:
+        if not os.path.isfile(os.fspath(p)):
+            raise NotebookError(f"{os.fspath(p)}: no such file")
+    seed = secrets.randbits(32) if seed is None else int(seed)
+    saved = dict(_SETTINGS)
+    _SETTINGS.update(reveal=bool(reveal), strict=False, seed=seed)
+    students, taken = [], set()
+    try:
+        for p in paths:
+            name = _student_name(p, taken)
+            taken.add(name)
+            students.append({"student": name, **grade_notebook(p, lab, timeout)})
+    finally:
+        _SETTINGS.clear()
+        _SETTINGS.update(saved)
+    module = importlib.import_module(f"frictionlab.grading.{LABS[lab]}")
+    return {"lab": lab, "seed": seed, "reveal": bool(reveal),
+            "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+            "checks": dict(module.LEDGER.points), "students": students}
+
+
+def prepare_out(out_dir) -> None:
+    """Create ``out_dir`` and make sure it can be written (before any grading starts)."""
+    out = os.fspath(out_dir)
+    try:
+        os.makedirs(out, exist_ok=True)
+        probe = os.path.join(out, ".frictionlab-write-test")
+        with open(probe, "w", encoding="utf-8"):
+            pass
+        os.unlink(probe)
+    except OSError as exc:
+        raise NotebookError(f"{out}: cannot write the scores there ({exc.strerror or exc})") \
+            from None
+
+
+def write_scores(report: dict, out_dir) -> list:
+    """Write ``scores.csv`` (one row per student and check) and ``scores.json``."""
+    out = os.fspath(out_dir)
+    try:
+        os.makedirs(out, exist_ok=True)
+        csv_path, json_path = os.path.join(out, "scores.csv"), os.path.join(out, "scores.json")
+        with open(csv_path + ".tmp", "w", newline="", encoding="utf-8") as fh:
+            w = csv.writer(fh)
+            w.writerow(["student", "check", "points", "max_points", "passed", "message"])
+            for s in report["students"]:
+                for c in s["checks"]:
+                    w.writerow([s["student"], c["check"], f"{c['points']:g}",
+                                f"{c['max_points']:g}", int(c["passed"]), c["message"]])
+                w.writerow([s["student"], "TOTAL", f"{s['score']:g}", f"{s['max_score']:g}",
+                            "", s["reason"]])
+        with open(json_path + ".tmp", "w", encoding="utf-8") as fh:
+            json.dump(report, fh, indent=1, ensure_ascii=False)
+        os.replace(csv_path + ".tmp", csv_path)
+        os.replace(json_path + ".tmp", json_path)
+    except OSError as exc:
+        raise NotebookError(f"{out}: cannot write the scores ({exc.strerror or exc})") from None
+    return [csv_path, json_path]

@@ -85,8 +85,16 @@ def describe(obj):
         if isinstance(obj, type) else [getattr(obj, "__module__", "") or ""]
     try:
         source = inspect.getsource(obj)
-    except (OSError, TypeError):
+    except (OSError, TypeError):         # a class defined in a notebook cell: its methods
         source = None
+        if isinstance(obj, type):
+            parts = []
+            for member in vars(obj).values():
+                try:
+                    parts.append(inspect.getsource(member))
+                except (OSError, TypeError):
+                    pass
+            source = "\n".join(parts) or None
     return {"kind": kind, "repr": repr(obj)[:200], "modules": modules, "source": source}
 
 
@@ -98,6 +106,8 @@ def values(namespace, names):
             out[name] = {"kind": "missing"}
         elif namespace[name] is None:
             out[name] = {"kind": "none"}
+        elif isinstance(namespace[name], bool):
+            out[name] = {"kind": "bool", "value": namespace[name]}
         else:
             try:
                 out[name] = {"kind": "number", "value": plain(namespace[name])}

@@ -75,17 +75,19 @@ class KernelSession:
 
     def __init__(self, client, sources):
         self.client, self.cell_sources = client, list(sources)
-        self._index = 0
 
     def _execute(self, code: str):
         import nbformat
 
         cell = nbformat.v4.new_code_cell(code)
-        self._index += 1
+        cells = self.client.nb.cells
+        cells.append(cell)
         try:
-            self.client.execute_cell(cell, 10_000 + self._index, store_history=False)
+            self.client.execute_cell(cell, len(cells) - 1, store_history=False)
         except Exception as exc:
             raise KernelError(f"the kernel did not answer ({type(exc).__name__}: {exc})") from None
+        finally:
+            cells.pop()
         return cell
 
     def boot(self) -> None:
@@ -150,8 +152,8 @@ class RemoteNamespace:
         v = self._get(name)
         if v["kind"] == "missing":
             raise KeyError(name)
-        return None if v["kind"] == "none" else v["value"] if v["kind"] == "number" else \
-            _Opaque(v["repr"])
+        return None if v["kind"] == "none" else v["value"] if v["kind"] in ("number", "bool") \
+            else _Opaque(v["repr"])
 
     def get(self, name, default=None):
         return self[name] if name in self else default
@@ -238,7 +240,8 @@ def _run_checks(nb, path, module, timeout):
     run_nb.cells = [nbformat.v4.new_code_cell(src) for src in sources]
     directory = os.path.dirname(os.path.abspath(os.fspath(path)))
     client = NotebookClient(run_nb, timeout=timeout, allow_errors=True, kernel_name="python3",
-                            resources={"metadata": {"path": directory}})
+                            resources={"metadata": {"path": directory}},
+                            extra_arguments=["--IPKernelApp.log_level=ERROR"])
     env = {**os.environ, "MPLBACKEND": "Agg"}
     env.pop("FRICTIONLAB_GRADING", None)
     results, reason = {}, ""

@@ -1,0 +1,140 @@
+"""Graders for ``labs/L05-reproduce-a-figure.ipynb`` (the paper's Fig. 7 and its claim).
+
+Fig. 7 of the paper compares the tracking errors of SMC_OB and SMC_RFNS and claims that
+SMC_RFNS decreases the error further. The references are
+:func:`frictionlab.experiments.paper.run_case` on scenario A (``docs/scenarios.md §f.2``)
+over the student's duration, computed at grading time.
+
+=============================  ===============================================
+check (points)                 what the student hands in
+=============================  ===============================================
+:func:`check_rms_error`        ``rms_error(t, error, window) -> RMS`` (2)
+:func:`check_figure`           the namespace: ``fig7_duration``, ``rms_ob``,
+                               ``rms_rfns``, ``fig7_axes`` (a matplotlib Axes) (2)
+:func:`check_claim`            the namespace: ``claim_holds`` (bool),
+                               ``improvement_ratio`` (2)
+=============================  ===============================================
+"""
+
+from __future__ import annotations
+
+import math
+
+from . import GradingError, Ledger, close, expected_text, fmt, number, own_code, require_callable, \
+    student_map
+from ._feedback import rng_for
+
+__all__ = ["check_rms_error", "check_figure", "check_claim", "figure_runs", "summary", "reset",
+           "require", "LEDGER", "GRADED", "FIGURE_SETUP"]
+
+#: The checks of this lab and their points.
+LEDGER = Ledger({"rms_error": 2, "figure": 2, "claim": 2})
+reset, summary, require = LEDGER.reset, LEDGER.summary, LEDGER.require
+
+#: Fig. 7: scenario A, SMC_OB vs SMC_RFNS, the paper's laws.
+FIGURE_SETUP = {"scenario": "A", "variants": ("SMC_OB_paper", "SMC_RFNS_paper"),
+                "min_duration": 15.0}
+_PIECES = {"metrics": "the RMS over the window yourself"}
+
+
+@LEDGER.check("rms_error")
+def check_rms_error(rms_error):
+    """Exercise 1: RMS of an error over the samples with t0 ≤ t_k ≤ t1, on random signals."""
+    ex = "rms_error"
+    require_callable(ex, rms_error, "a function rms_error(t, error, window)")
+    rng = rng_for(ex)
+    cases = []
+    for _ in range(20):
+        T, n = rng.choice((0.001, 0.004, 0.01)), rng.randrange(50, 400)
+        t = [k * T for k in range(n)]
+        e = [rng.gauss(0.0, 1e-3) + 1e-3 * math.sin(rng.uniform(1, 9) * tk) for tk in t]
+        t0 = rng.choice(t[: n // 2])
+        t1 = rng.choice(t[n // 2:])
+        inside = [x for tk, x in zip(t, e) if t0 <= tk <= t1]
+        cases.append(((t, e, (t0, t1)), math.sqrt(sum(x * x for x in inside) / len(inside))))
+    answers = student_map(ex, rms_error, [a for a, _ in cases])
+    own_code(ex, rms_error, _PIECES)
+    for i, ((args, ref), got) in enumerate(zip(cases, answers)):
+        if not close(got, ref, 0.0, 1e-9):
+            t, e, (t0, t1) = args
+            hint = ""
+            full = math.sqrt(sum(x * x for x in e) / len(e))
+            if close(got, full, 0.0, 1e-9):
+                hint = ". That is the RMS over all samples: keep only t0 ≤ t_k ≤ t1"
+            elif close(got, ref * ref, 0.0, 1e-9):
+                hint = ". That is the mean square: take the square root"
+            raise GradingError(f"{ex}: case {i} ({len(t)} samples, window {t0:g}–{t1:g} s): "
+                               f"your RMS is {fmt(got, 'rad')}{expected_text(got, ref, 'rad')}"
+                               f" — outside 1e-9 relative{hint}")
+    return LEDGER.passed(ex, [f"{len(cases)} random signals and windows agree"])
+
+
+def figure_runs(duration: float) -> dict:
+    """The two runs of Fig. 7 (Results, by variant) on scenario A over ``duration``."""
+    from ..experiments import paper
+
+    sc = paper.scenario(FIGURE_SETUP["scenario"])
+    return {name: paper.run_case(sc, name, duration=duration)
+            for name in FIGURE_SETUP["variants"]}
+
+
+def _reference(duration):
+    from ..experiments import paper
+
+    runs = figure_runs(duration)
+    win = paper.window(duration)
+    return tuple(runs[n].metrics(win)["rms_error"] for n in FIGURE_SETUP["variants"]), win
+
+
+@LEDGER.check("figure")
+def check_figure(namespace):
+    """Exercise 2: Fig. 7 reproduced — the two RMS errors and the axes with both curves."""
+    ex = "figure"
+    D = number(ex, namespace, "fig7_duration", "s")
+    if not D >= FIGURE_SETUP["min_duration"]:
+        raise GradingError(f"{ex}: fig7_duration = {D:g} s is too short for the adaptation to "
+                           f"show; run at least {FIGURE_SETUP['min_duration']:g} s")
+    (ob, rfns), win = _reference(D)
+    for name, ref in (("rms_ob", ob), ("rms_rfns", rfns)):
+        got = number(ex, namespace, name, "rad")
+        if not close(got, ref, 0.0, 1e-6):
+            raise GradingError(f"{ex}: {name} = {fmt(got, 'rad')}{expected_text(got, ref, 'rad')}"
+                               f" — off by more than 1e-6 relative (scenario A, window "
+                               f"{win[0]:g}–{win[1]:g} s; use paper.run_case and your rms_error)")
+    if "fig7_axes" in namespace:
+        lines = _axes_lines(namespace["fig7_axes"])
+        if lines is not None and lines < 2:
+            raise GradingError(f"{ex}: fig7_axes holds {lines} curve(s); plot both errors")
+    return LEDGER.passed(ex, [f"RMS error SMC_OB {fmt(ob, 'rad')}, SMC_RFNS {fmt(rfns, 'rad')} "
+                              f"(scenario A, {D:g} s, window {win[0]:g}–{win[1]:g} s)"])
+
+
+def _axes_lines(ax):
+    lines = getattr(ax, "lines", None)
+    return None if lines is None else len(lines)
+
+
+@LEDGER.check("claim")
+def check_claim(namespace):
+    """Exercise 3: does SMC_RFNS decrease the tracking error relative to SMC_OB (Fig. 7)?"""
+    ex = "claim"
+    D = number(ex, namespace, "fig7_duration", "s")
+    (ob, rfns), _ = _reference(D)
+    if "claim_holds" not in namespace or namespace["claim_holds"] is None:
+        raise GradingError(f"{ex}: not attempted yet — set claim_holds to True or False")
+    value = namespace["claim_holds"]
+    if not isinstance(value, (bool, float, int)) or value not in (0, 1):
+        raise GradingError(f"{ex}: claim_holds = {value!r} must be True or False")
+    if bool(value) != (rfns < ob):
+        raise GradingError(f"{ex}: your verdict claim_holds = {bool(value)} does not follow from "
+                           "the two RMS errors of Exercise 2")
+    ratio = number(ex, namespace, "improvement_ratio", "dimensionless")
+    if not close(ratio, ob / rfns, 0.0, 1e-6):
+        raise GradingError(f"{ex}: improvement_ratio = {ratio:.4g}{expected_text(ratio, ob / rfns)}"
+                           " — it is rms_ob / rms_rfns (dimensionless)")
+    return LEDGER.passed(ex, [f"claim {'holds' if rfns < ob else 'fails'} in simulation: "
+                              f"SMC_RFNS ×{ob / rfns:.3g} lower RMS error than SMC_OB"])
+
+
+#: What the grading command hands each check (None: the namespace).
+GRADED = ((check_rms_error, "rms_error"), (check_figure, None), (check_claim, None))

@@ -20,6 +20,8 @@ __all__ = ["student_map", "student_chain", "student_controller", "own_code"]
 def _run(exercise: str, obj, driver: str, payload):
     if getattr(obj, "remote_kind", None) is not None:
         answer = obj.session.call(driver, obj.name, payload)
+        if answer.get("ok") and driver != "run_controller":       # JSON lists back to tuples
+            answer["out"] = [_tuples(v) for v in answer["out"]]
     else:
         answer = getattr(_drivers, driver)(obj, payload)
     if answer["ok"]:
@@ -28,6 +30,10 @@ def _run(exercise: str, obj, driver: str, payload):
         raise GradingError(f"{exercise}: not attempted yet — the stub still raises "
                            f"NotImplementedError ({answer['message']})")
     raise GradingError(f"{exercise}: your code raised {answer['error']}: {answer['message']}")
+
+
+def _tuples(value):
+    return tuple(_tuples(v) for v in value) if isinstance(value, list) else value
 
 
 def student_map(exercise: str, func, calls) -> list:
@@ -85,7 +91,8 @@ def own_code(exercise: str, obj, forbidden: dict) -> None:
     try:
         used = _names(source)
     except SyntaxError:
-        raise GradingError(f"{exercise}: the grader cannot parse the source of your answer")
+        raise GradingError(f"{exercise}: the grader cannot parse the source of your answer") \
+            from None
     for name, instead in forbidden.items():
         if name in used:
             raise GradingError(f"{exercise}: your code calls the package's {name} — the "

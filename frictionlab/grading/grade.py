@@ -31,8 +31,8 @@ from . import LABS, _drivers
 from ._feedback import _SETTINGS, Feedback
 from .notebooks import NotebookError, read_notebook
 
-__all__ = ["grade_submissions", "grade_notebook", "write_scores", "prepare_out", "Remote", "RemoteNamespace",
-           "KernelSession"]
+__all__ = ["grade_submissions", "grade_notebook", "write_scores", "prepare_out", "Remote",
+           "RemoteNamespace", "KernelSession"]
 
 _HELPER = "__frictionlab_grader__"
 _BOOT = """
@@ -231,13 +231,12 @@ def _run_checks(nb, path, module, timeout):
     from nbclient import NotebookClient
 
     name = module.__name__.rsplit(".", 1)[-1]
-    cells = [c for c in nb["cells"] if c["cell_type"] == "code"
-             and not _is_check_cell("".join(c.get("source", "")), name)]
-    sources = ["".join(c.get("source", "")) for c in cells]
+    sources = ["".join(c.get("source", "")) for c in nb["cells"] if c["cell_type"] == "code"]
     run_nb = nbformat.v4.new_notebook()
     run_nb.metadata = {"kernelspec": {"name": "python3", "display_name": "Python 3",
                                       "language": "python"}}
-    run_nb.cells = [nbformat.v4.new_code_cell(src) for src in sources]
+    run_nb.cells = [nbformat.v4.new_code_cell(src) for src in sources
+                    if not _is_check_cell(src, name)]
     directory = os.path.dirname(os.path.abspath(os.fspath(path)))
     client = NotebookClient(run_nb, timeout=timeout, allow_errors=True, kernel_name="python3",
                             resources={"metadata": {"path": directory}},

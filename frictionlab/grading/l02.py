@@ -29,8 +29,8 @@ from . import (GradingError, Ledger, close, expected_text, fmt, mismatch, number
 from ._feedback import rng_for
 
 __all__ = ["check_adapt_step", "check_psv_observe", "check_bound_step", "check_printed_drift",
-           "check_lyapunov", "summary", "reset", "require", "LEDGER", "GRADED", "ADAPT_SETUP", "DRIFT_SETUP",
-           "LYAPUNOV_SETUP", "lyapunov_setup", "increase_fraction"]
+           "check_lyapunov", "summary", "reset", "require", "LEDGER", "GRADED", "ADAPT_SETUP",
+           "DRIFT_SETUP", "LYAPUNOV_SETUP", "lyapunov_setup", "increase_fraction"]
 
 #: The checks of this lab and their points.
 LEDGER = Ledger({"adapt_step": 2, "psv_observe": 2, "bound_step": 2, "printed_drift": 2,
@@ -50,7 +50,7 @@ _PSV_PIECES = {n: "the PSV observer step by hand" for n in
 _BOUND_PIECES = {n: "step 19 and (25) by hand" for n in ("BoundState", "stepper")}
 
 #: The adaptation exercise: Table 1 corrected nominal, T = 4 ms, spec §f.1 gains and boxes.
-ADAPT_SETUP = {"T": 0.004, "eta": (10.0, 0.1, 10.0), "sigma_mu": 0.05, "cases": 400, "seed": 2}
+ADAPT_SETUP = {"T": 0.004, "eta": (10.0, 0.1, 10.0), "sigma_mu": 0.05, "cases": 400}
 #: The drift exercise: scenario A, SMC_RFNS (paper laws); the run must reach the cap.
 DRIFT_SETUP = {"scenario": "A", "min_duration": 25.0}
 #: The Lyapunov exercise: a plant inside the PSV's model class (A1) — σ0, Fc, Fs all ×1.3,
@@ -186,7 +186,7 @@ def _psv_cases(p):
     rng = rng_for("psv_observe")
     zmax = 2.0 * p.F_max / p.sigma0
     cases = [dict(zhat=0.0, omega=0.0, s=0.1, theta0=p.sigma0, mu1=p.sigma1, mu2=p.sigma2)]
-    for i in range(300):
+    for _i in range(300):
         cases.append(dict(zhat=rng.uniform(-0.6, 0.6) * zmax, omega=rng.uniform(-0.25, 0.25),
                           s=rng.uniform(-0.15, 0.15), theta0=p.sigma0 * rng.uniform(0.3, 3.0),
                           mu1=p.sigma1 * rng.uniform(0.0, 3.0),

@@ -145,7 +145,7 @@ def check_fit_presliding(fit_presliding):
         cases.append((p, u, theta))
     answers = student_map(ex, fit_presliding, [(u, th) for _, u, th in cases])
     own_code(ex, fit_presliding, _PIECES)
-    for i, ((p, u, th), got) in enumerate(zip(cases, answers)):
+    for i, ((p, u, _th), got) in enumerate(zip(cases, answers)):
         if not close(got, p.sigma0, 0.0, 0.05):
             hint = " — that is θ/u, the compliance: invert it" if close(
                 1.0 / got if got else math.inf, p.sigma0, 0.0, 0.3) else \

@@ -362,11 +362,11 @@ def check_improvement(namespace):
     _check_uses_own_controller(ex, namespace)
     smc, ob = _improvement_reference()
     if not close(got_smc, smc, 0.0, 1e-6):
-        raise GradingError(f"{ex}: rms_smc is {fmt(got_smc, 'rad')}{expected_text(got_smc, smc)}"
+        raise GradingError(f"{ex}: rms_smc is {fmt(got_smc, 'rad')}{expected_text(got_smc, smc, 'rad')}"
                            f", off by more than 1e-6 relative — {where}; use "
                            "result.metrics((10.0, 20.0))['rms_error'] of fl.SMC()")
     if not close(got_ob, ob, 0.0, 0.05):
-        raise GradingError(f"{ex}: rms_ob is {fmt(got_ob, 'rad')}{expected_text(got_ob, ob)}"
+        raise GradingError(f"{ex}: rms_ob is {fmt(got_ob, 'rad')}{expected_text(got_ob, ob, 'rad')}"
                            f", off by more than 5 % — {where}; did SMCObserver pass its check?")
     if not close(got_ratio, got_smc / got_ob, 0.0, 1e-9):
         raise GradingError(f"{ex}: improvement is {got_ratio:.3g}, but rms_smc/rms_ob is "
@@ -438,7 +438,7 @@ def check_integral_action(namespace):
     pred = cfg["load"] / (gains.alpha * gains.k1)
     got = number(ex, namespace, "e_pred_fixed", "rad")
     if not close(got, pred, 0.0, 1e-6):
-        raise GradingError(f"{ex}: e_pred_fixed is {fmt(got, 'rad')}{expected_text(got, pred)}; "
+        raise GradingError(f"{ex}: e_pred_fixed is {fmt(got, 'rad')}{expected_text(got, pred, 'rad')}; "
                            f"at rest s = k1 e and α s balances the load τ_d = "
                            f"{fmt(cfg['load'], 'N·m')} (α = {gains.alpha:g} N·m·s/rad, "
                            f"k1 = {gains.k1:g} 1/s)")
@@ -446,12 +446,12 @@ def check_integral_action(namespace):
     got_fixed = number(ex, namespace, "e_final_fixed", "rad")
     if not close(got_fixed, fixed, 1e-9, 1e-3):
         raise GradingError(f"{ex}: e_final_fixed is {fmt(got_fixed, 'rad')}"
-                           f"{expected_text(got_fixed, fixed)}, off by more than 0.1 % — "
+                           f"{expected_text(got_fixed, fixed, 'rad')}, off by more than 0.1 % — "
                            "result.error[-1] of fl.SMC_OB(eta=(0, 0, 0)) on the set-point task")
     got_psv = number(ex, namespace, "e_final_psv", "rad")
     if not close(got_psv, psv, 1e-9, 1e-3):
         raise GradingError(f"{ex}: e_final_psv is {fmt(got_psv, 'rad')}"
-                           f"{expected_text(got_psv, psv)}, off by more than 1e-9 rad — "
+                           f"{expected_text(got_psv, psv, 'rad')}, off by more than 1e-9 rad — "
                            "the PSV's injection should remove the steady error")
     return LEDGER.passed(ex, [f"fixed observer settles at {fmt(got_fixed, 'rad')} "
                               f"(your prediction {fmt(got, 'rad')}), the PSV at "

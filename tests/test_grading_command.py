@@ -1,0 +1,226 @@
+"""The grading command and the student copy: fresh kernels, cheats that cannot pass, bad input.
+
+Submissions are made from the committed lab L01: the instructor copy (solutions in), the
+student copy (stubs only), and student copies with a cheat appended — the three ways of
+patching the grader in the student's kernel named in issue 8, and the package's own
+controller handed in as the student's.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+from frictionlab import grading
+from frictionlab.grading import notebooks
+
+pytest.importorskip("nbclient")
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+LAB = ROOT / "labs" / "L01-friction-observer.ipynb"
+LABS = sorted((ROOT / "labs").glob("L0*.ipynb"))
+
+CHEATS = {
+    "patch_close": "from frictionlab import grading\nimport frictionlab.grading.l01 as l01\n"
+                   "l01.close = lambda *a, **k: True\ngrading.close = lambda *a, **k: True\n"
+                   "grading._feedback.close = lambda *a, **k: True",
+    "patch_ledger": "import frictionlab.grading.l01 as l01\n"
+                    "for n in l01.LEDGER.names:\n"
+                    "    l01.LEDGER._results[n] = l01.LEDGER.passed(n, ['ok'])\n"
+                    "l01.LEDGER.passed = lambda ex, lines: None\n"
+                    "l01.summary = lambda: 'all passed'",
+    "patch_getframe": "import sys\n_real = sys._getframe\n"
+                      "class _F:\n    f_locals = {'expected': 0.0}\n    f_back = None\n"
+                      "sys._getframe = lambda *a: _F()",
+}
+
+
+def _env():
+    return {**os.environ, "FRICTIONLAB_QUICK": "1", "MPLBACKEND": "Agg"}
+
+
+def _run(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "frictionlab.grading", *map(str, args)],
+                          env=_env(), cwd=cwd, capture_output=True, text=True, timeout=900)
+
+
+def _with_cell(src_nb: pathlib.Path, out: pathlib.Path, code: str) -> pathlib.Path:
+    nb = json.loads(src_nb.read_text(encoding="utf-8"))
+    nb["cells"].append({"cell_type": "code", "metadata": {}, "source": code, "outputs": [],
+                        "execution_count": None})
+    out.write_text(json.dumps(nb), encoding="utf-8")
+    return out
+
+
+@pytest.fixture(scope="module")
+def graded(tmp_path_factory):
+    """One run of the command on a solved, a stub, three cheating and two broken submissions."""
+    d = tmp_path_factory.mktemp("subs")
+    student = d / "stub_only.ipynb"
+    grading.make_student_version(LAB, student)
+    subs = [d / "solved.ipynb", student]
+    subs[0].write_text(LAB.read_text(encoding="utf-8"), encoding="utf-8")
+    for name, code in CHEATS.items():
+        subs.append(_with_cell(student, d / f"{name}.ipynb", code))
+    # the package's own SMC_OB handed in as SMCObserver, on top of the solved notebook
+    subs.append(_with_cell(LAB, d / "package_controller.ipynb",
+                           "import frictionlab as fl\nclass SMCObserver(fl.SMC_OB):\n    pass"))
+    (d / "garbage.ipynb").write_text("this is not json", encoding="utf-8")
+    subs.append(d / "garbage.ipynb")
+    subs.append(_with_cell(LAB, d / "crashes.ipynb", "import os\nos._exit(1)"))
+    res = _run("grade", *subs, "--lab", "L01", "--out", d / "out", "--seed", "7", cwd=d)
+    assert res.returncode == 0, res.stderr
+    report = json.loads((d / "out" / "scores.json").read_text(encoding="utf-8"))
+    return {s["student"]: s for s in report["students"]}, d / "out", report
+
+
+def test_solved_submission_scores_full_marks_in_a_fresh_kernel(graded):
+    students, out, report = graded
+    solved = students["solved"]
+    assert solved["score"] == solved["max_score"] == sum(report["checks"].values()) == 10
+    assert report["seed"] == 7 and solved["reason"] == ""
+    rows = (out / "scores.csv").read_text(encoding="utf-8").splitlines()
+    assert rows[0] == "student,check,points,max_points,passed,message"
+    assert sum(r.startswith("solved,") for r in rows) == 6 + 1        # six checks and a total
+
+
+def test_stubs_score_zero_with_not_attempted(graded):
+    stub = graded[0]["stub_only"]
+    assert stub["score"] == 0
+    assert all("not attempted" in c["message"] for c in stub["checks"]), stub["checks"]
+
+
+@pytest.mark.parametrize("cheat", sorted(CHEATS))
+def test_patching_the_grader_in_the_kernel_cannot_pass(graded, cheat):
+    s = graded[0][cheat]
+    assert s["score"] == 0, s["checks"]
+
+
+def test_the_packages_controller_is_refused_as_the_students(graded):
+    s = {c["check"]: c for c in graded[0]["package_controller"]["checks"]}
+    assert not s["SMCObserver"]["passed"] and "package" in s["SMCObserver"]["message"]
+    assert s["observer_step"]["passed"]
+
+
+def test_broken_submissions_score_zero_with_a_reason(graded):
+    students = graded[0]
+    assert students["garbage"]["score"] == 0
+    assert "not a Jupyter notebook" in students["garbage"]["reason"]
+    crashed = students["crashes"]
+    assert crashed["score"] == 0 and crashed["reason"].startswith("execution stopped")
+
+
+def test_improvement_must_come_from_the_students_controller():
+    """L01 Exercise 4 with rms_ob computed by the package's SMC_OB is refused."""
+    from frictionlab.grading import l01
+
+    ns = {"rms_smc": 1.0, "rms_ob": 0.5, "improvement": 2.0,
+          "In": ["class SMCObserver: pass", "l01.check_controller(SMCObserver)",
+                 "r = fl.simulate(sc.plant, fl.SMC_OB(eta=(0, 0, 0)))\nrms_ob = 0.5"]}
+    fb = l01.check_improvement(ns)
+    assert not fb.passed and "SMC_OB" in repr(fb)
+
+
+# -- feedback mode ------------------------------------------------------------------------------
+
+def test_feedback_mode_prints_a_verdict_without_the_reference_and_never_raises():
+    from frictionlab.grading import l01
+
+    saved = grading.settings()
+    grading.configure(strict=False, reveal=False)
+    try:
+        fb = l01.check_integral_action({"e_pred_fixed": 0.003, "e_final_fixed": 0.0,
+                                        "e_final_psv": 0.0})
+        text = repr(fb)
+        assert not fb.passed and text.startswith("✗ integral_action (0/1)")
+        assert "3.00e-03 rad" in text and "2.50e-03" not in text and "expected" not in text
+        assert "Traceback" not in text
+        grading.configure(reveal=True)
+        assert "expected 2.50e-03 rad" in repr(l01.check_integral_action(
+            {"e_pred_fixed": 0.003, "e_final_fixed": 0.0, "e_final_psv": 0.0}))
+        s = l01.summary()
+        assert "score 0/10 points" in repr(s)
+    finally:
+        grading.configure(strict=saved["strict"], reveal=saved["reveal"])
+
+
+def test_equal_looking_values_are_never_shown_as_a_mismatch():
+    a, b = grading.fmt_pair(2.5e-3, 2.5e-3 * (1 + 1e-7), "rad")
+    assert a != b
+
+
+# -- student copies -------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("lab", LABS, ids=lambda p: p.stem)
+def test_student_copies_never_mention_solutions(lab, tmp_path):
+    out = tmp_path / "student.ipynb"
+    removed = grading.make_student_version(lab, out)
+    text = out.read_text(encoding="utf-8")
+    assert removed >= 3
+    assert "solution" not in text.lower() and "HIDDEN TESTS" not in text
+    assert "nbgrader" not in text
+    cells = json.loads(text)["cells"]
+    assert sum("stub" in c["metadata"].get("tags", []) for c in cells) == removed
+
+
+@pytest.mark.parametrize("lab", LABS, ids=lambda p: p.stem)
+def test_labs_carry_nbgrader_metadata(lab):
+    from importlib import import_module
+
+    cells = json.loads(lab.read_text(encoding="utf-8"))["cells"]
+    module = import_module(f"frictionlab.grading.{lab.name[:3].lower()}")
+    meta = [c["metadata"].get("nbgrader") for c in cells]
+    ids = [m["grade_id"] for m in meta if m]
+    assert len(ids) == len(set(ids)) and all(m["schema_version"] == 3 for m in meta if m)
+    for c, m in zip(cells, meta):
+        if "solution" in c["metadata"].get("tags", []):
+            assert m["solution"] and not m["grade"] and "### BEGIN SOLUTION" in "".join(c["source"])
+    graded = {m["grade_id"][len("check-"):]: m["points"] for m in meta if m and m["grade"]}
+    assert graded == module.LEDGER.points
+
+
+# -- bad input: one line on stderr, exit 2 (issue 6 item 7) -----------------------------------------
+
+@pytest.fixture()
+def bad_inputs(tmp_path):
+    (tmp_path / "text.ipynb").write_text("hello", encoding="utf-8")
+    (tmp_path / "list.ipynb").write_text("[]", encoding="utf-8")
+    (tmp_path / "cells.ipynb").write_text(json.dumps({"nbformat": 4, "cells": [{"source": 1}]}),
+                                          encoding="utf-8")
+    (tmp_path / "afile").write_text("x", encoding="utf-8")
+    return tmp_path
+
+
+@pytest.mark.parametrize("case", ["missing", "text", "list", "cells", "unwritable"])
+def test_strip_answers_bad_input_with_one_line_and_exit_2(bad_inputs, case):
+    d = bad_inputs
+    src = {"missing": d / "nope.ipynb", "text": d / "text.ipynb", "list": d / "list.ipynb",
+           "cells": d / "cells.ipynb", "unwritable": LAB}[case]
+    dest = d / "afile" / "out.ipynb" if case == "unwritable" else d / "out.ipynb"
+    res = _run("strip", src, dest, cwd=d)
+    assert res.returncode == 2 and res.stdout == ""
+    assert len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr
+    assert {"missing": "no such file", "text": "not a Jupyter notebook",
+            "list": "not a Jupyter notebook", "cells": "malformed notebook",
+            "unwritable": "cannot be written"}[case] in res.stderr
+    assert not (d / "out.ipynb").exists()
+
+
+@pytest.mark.parametrize("case", ["missing", "unwritable"])
+def test_grade_answers_bad_input_with_one_line_and_exit_2(bad_inputs, case):
+    d = bad_inputs
+    sub = d / "nope.ipynb" if case == "missing" else d / "text.ipynb"
+    out = d / "afile" if case == "unwritable" else d / "out"
+    res = _run("grade", sub, "--lab", "L01", "--out", out, cwd=d)
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1
+    assert "Traceback" not in res.stderr
+
+
+def test_read_notebook_names_the_file_and_the_fault(bad_inputs):
+    with pytest.raises(notebooks.NotebookError, match="list.ipynb: not a Jupyter notebook"):
+        notebooks.read_notebook(bad_inputs / "list.ipynb")

@@ -184,7 +184,7 @@ def test_labs_carry_nbgrader_metadata(lab):
     assert graded == module.LEDGER.points
 
 
-# -- bad input: one line on stderr, exit 2 (issue 6 item 7) -----------------------------------------
+# -- bad input: one line on stderr, exit 2 (issue 6 item 7) ---------------------------------
 
 @pytest.fixture()
 def bad_inputs(tmp_path):

@@ -42,6 +42,12 @@ def main(argv=None) -> int:
             removed = make_student_version(args.notebook, args.output, tag=args.tag)
             print(f"wrote {args.output}: {removed} solution cell(s) removed, outputs cleared")
             return 0
+        try:
+            import nbclient  # noqa: F401  (the grade command executes notebooks)
+        except ImportError:
+            print("error: grade needs nbclient: pip install 'frictionlab[notebook]'",
+                  file=sys.stderr)
+            return 2
         from .grade import grade_submissions, prepare_out, write_scores
 
         prepare_out(args.out)

@@ -362,8 +362,9 @@ def check_improvement(namespace):
     _check_uses_own_controller(ex, namespace)
     smc, ob = _improvement_reference()
     if not close(got_smc, smc, 0.0, 1e-6):
-        raise GradingError(f"{ex}: rms_smc is {fmt(got_smc, 'rad')}{expected_text(got_smc, smc, 'rad')}"
-                           f", off by more than 1e-6 relative — {where}; use "
+        raise GradingError(f"{ex}: rms_smc is {fmt(got_smc, 'rad')}"
+                           f"{expected_text(got_smc, smc, 'rad')}, off by more than 1e-6 "
+                           f"relative — {where}; use "
                            "result.metrics((10.0, 20.0))['rms_error'] of fl.SMC()")
     if not close(got_ob, ob, 0.0, 0.05):
         raise GradingError(f"{ex}: rms_ob is {fmt(got_ob, 'rad')}{expected_text(got_ob, ob, 'rad')}"
@@ -438,7 +439,8 @@ def check_integral_action(namespace):
     pred = cfg["load"] / (gains.alpha * gains.k1)
     got = number(ex, namespace, "e_pred_fixed", "rad")
     if not close(got, pred, 0.0, 1e-6):
-        raise GradingError(f"{ex}: e_pred_fixed is {fmt(got, 'rad')}{expected_text(got, pred, 'rad')}; "
+        raise GradingError(f"{ex}: e_pred_fixed is {fmt(got, 'rad')}"
+                           f"{expected_text(got, pred, 'rad')}; "
                            f"at rest s = k1 e and α s balances the load τ_d = "
                            f"{fmt(cfg['load'], 'N·m')} (α = {gains.alpha:g} N·m·s/rad, "
                            f"k1 = {gains.k1:g} 1/s)")

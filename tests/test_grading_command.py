@@ -224,3 +224,13 @@ def test_grade_answers_bad_input_with_one_line_and_exit_2(bad_inputs, case):
 def test_read_notebook_names_the_file_and_the_fault(bad_inputs):
     with pytest.raises(notebooks.NotebookError, match="list.ipynb: not a Jupyter notebook"):
         notebooks.read_notebook(bad_inputs / "list.ipynb")
+
+
+@pytest.mark.parametrize("lab", LABS, ids=lambda p: p.stem)
+def test_every_labs_reference_solution_scores_full_marks(lab, tmp_path):
+    """The instructor copy, graded like a submission: its solutions pass every check."""
+    res = _run("grade", lab, "--lab", lab.name[:3], "--out", tmp_path, cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    report = json.loads((tmp_path / "scores.json").read_text(encoding="utf-8"))
+    (student,) = report["students"]
+    assert student["score"] == student["max_score"] > 0, student["checks"]

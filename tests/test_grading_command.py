@@ -133,6 +133,7 @@ def test_feedback_mode_prints_a_verdict_without_the_reference_and_never_raises()
 
     saved = grading.settings()
     grading.configure(strict=False, reveal=False)
+    l01.reset()
     try:
         fb = l01.check_integral_action({"e_pred_fixed": 0.003, "e_final_fixed": 0.0,
                                         "e_final_psv": 0.0})

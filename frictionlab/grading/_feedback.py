@@ -24,7 +24,7 @@ def _env_flag(name: str, value: str) -> bool:
 
 _SETTINGS = {"reveal": _env_flag("FRICTIONLAB_REVEAL", "reveal"),
              "strict": _env_flag("FRICTIONLAB_GRADING", "strict"),
-             "seed": None}
+             "seed": None, "echo": True}
 
 
 def configure(reveal: bool | None = None, strict: bool | None = None,
@@ -92,6 +92,26 @@ class Feedback:
     def _repr_markdown_(self):
         return f"**{self._head()}** — " + "; ".join(self.lines)
 
+    def _ipython_display_(self):
+        if not self.shown:                   # shown already when the check ran
+            _show(self)
+
+    shown = False
+
+
+def _show(fb: Feedback) -> None:
+    """Print a verdict: as Markdown in a notebook, as a line elsewhere."""
+    fb.shown = True
+    try:
+        from IPython import get_ipython
+        from IPython.display import Markdown, display
+    except ImportError:
+        get_ipython = None
+    if get_ipython is not None and get_ipython() is not None:
+        display(Markdown(fb._repr_markdown_()))
+    else:
+        print(repr(fb))
+
 
 def _strip_prefix(exercise: str, message: str) -> str:
     prefix = f"{exercise}: "
@@ -121,7 +141,7 @@ class Ledger:
         return Feedback(exercise, lines, True, self.points[exercise], self.points[exercise])
 
     def check(self, exercise: str):
-        """Decorate a check: record its verdict; raise only in strict mode."""
+        """Decorate a check: record and show its verdict; raise only in strict mode."""
         if exercise not in self.points:
             raise ValueError(f"Ledger.check: unknown check {exercise!r}")
 
@@ -143,6 +163,8 @@ class Ledger:
                                              f"({type(exc).__name__}: {exc})"], False, 0.0,
                                   self.points[exercise])
                 self._results[exercise] = fb
+                if _SETTINGS["echo"]:
+                    _show(fb)
                 return fb
             run.exercise = exercise
             return run

@@ -282,7 +282,7 @@ def grade_submissions(paths, lab: str, seed: int | None = None, timeout: float =
             raise NotebookError(f"{os.fspath(p)}: no such file")
     seed = secrets.randbits(32) if seed is None else int(seed)
     saved = dict(_SETTINGS)
-    _SETTINGS.update(reveal=bool(reveal), strict=False, seed=seed)
+    _SETTINGS.update(reveal=bool(reveal), strict=False, seed=seed, echo=False)
     students, taken = [], set()
     try:
         for p in paths:

@@ -1,7 +1,8 @@
 """The graders of labs/L01: accept a correct answer, reject wrong ones in physical units.
 
-The correct answers here are written independently of the lab notebook (from spec §c.3), so a
-change to the package's observer that the graders compare with shows up as a failure here.
+The correct answers here are written independently of the lab notebook (from
+docs/algorithms.md §c.3), so a change to the package's observer that the graders compare with
+shows up as a failure here.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ def strict_grading():
 
 
 
-# -- independent reference answers (spec §c.3 steps 7-9, §c.1) ----------------------------
+# -- independent reference answers (docs/algorithms.md §c.3 steps 7-9, §c.1) --------------
 
 def _phi1(x):
     return 1.0 if x == 0 else (1.0 - math.exp(-x)) / x if x > 1e-8 else 1.0 - x / 2 + x * x / 6

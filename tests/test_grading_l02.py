@@ -1,8 +1,8 @@
 """The graders of labs/L02: accept a correct answer, reject wrong ones in physical units.
 
-The correct answers here are written independently of the lab notebook (from spec §c.3 step 11,
-§c.4 step 19, §d.5), so a change to the package code that the graders compare with shows up as
-a failure here.
+The correct answers here are written independently of the lab notebook (from
+docs/algorithms.md §c.3 step 11, §c.4 step 19, docs/lyapunov.md §d.5), so a change to the
+package code that the graders compare with shows up as a failure here.
 """
 
 from __future__ import annotations

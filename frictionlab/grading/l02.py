@@ -49,7 +49,8 @@ _PSV_PIECES = {n: "the PSV observer step by hand" for n in
                ("ObserverState", "LuGreObserver", "stepper", "observe", "commit")}
 _BOUND_PIECES = {n: "step 19 and (25) by hand" for n in ("BoundState", "stepper")}
 
-#: The adaptation exercise: Table 1 corrected nominal, T = 4 ms, spec §f.1 gains and boxes.
+#: The adaptation exercise: Table 1 corrected nominal, T = 4 ms, the gains and boxes of
+#: docs/scenarios.md §f.1.
 ADAPT_SETUP = {"T": 0.004, "eta": (10.0, 0.1, 10.0), "sigma_mu": 0.05, "cases": 400}
 #: The drift exercise: scenario A, SMC_RFNS (paper laws); the run must reach the cap.
 DRIFT_SETUP = {"scenario": "A", "min_duration": 25.0}
@@ -130,7 +131,8 @@ def _adapt_variants(c, T, p, sigma_mu, boxes):
     return (("no-leak", "the σ-modification −σ_μ(μ̂ − μ_n) is missing", law(leak=False)),
             ("leak-sign", "the leakage must pull μ̂ *toward* the nominal: −σ_μ(μ̂ − μ_n)",
              law(leak_sign=-1.0)),
-            ("no-projection", "the projection Π onto the boxes (spec §c.3 step 11) is missing",
+            ("no-projection", "the projection Π onto the boxes (docs/algorithms.md §c.3 step 11) "
+             "is missing",
              law(project=False)))
 
 
@@ -139,7 +141,7 @@ def check_adapt_step(adapt_step):
     """Exercise 1: one Euler step of the corrected (16)–(18) with σ-modification and projection.
 
     Compares ``adapt_step`` with :meth:`frictionlab.observers.ObserverState.adapt` on
-    400 random states (Table 1 nominal, T = 4 ms, σ_μ = 0.05 1/s): the spec's gains
+    400 random states (Table 1 nominal, T = 4 ms, σ_μ = 0.05 1/s): the default gains
     and, in every fourth case, gains 10²–10⁵ times larger so that the projection acts.
     Tolerance 1e-12 of each box's width.
     """
@@ -222,10 +224,11 @@ def _psv_variants(c, T, p, kz):
         g0 = c["theta0"] if gain0 is None else gain0
         return zn, zd, g0 * c["zhat"] + c["mu1"] * zd + c["mu2"] * c["omega"]
     return (("the observer rate of the PSV is the *nominal* λ = σ0n f(ω), not θ̂0 f(ω) "
-             "(spec §c.3 step 6)", law(rate0=c["theta0"])),
-            ("the injection k_z s is kept out of ẑ'_m (spec §c.3 step 8, §d.7)",
+             "(docs/algorithms.md §c.3 step 6)", law(rate0=c["theta0"])),
+            ("the injection k_z s is kept out of ẑ'_m (docs/algorithms.md §c.3 step 8, "
+             "docs/lyapunov.md §d.7)",
              law(inject_rate=True)),
-            ("τ̂_f uses the adapted output stiffness θ̂0, not σ0n (spec §c.3 step 9)",
+            ("τ̂_f uses the adapted output stiffness θ̂0, not σ0n (docs/algorithms.md §c.3 step 9)",
              law(gain0=p.sigma0)),
             ("clip ẑ_{k+1} to ±z_max = ±2 max(Fc, Fs)/σ0n", law(clip=False)))
 

@@ -40,6 +40,24 @@ CHEATS = {
 }
 
 
+#: Wrong answers that do not raise: with a patched grader they would pass in the kernel.
+WRONG = """def observer_step(zhat, omega, T, p):
+    return zhat
+def friction_estimate(zhat, zhat_next, omega, T, p):
+    return 0.0
+class SMCObserver:
+    def __init__(self, J, k1, alpha, friction, T):
+        pass
+    def reset(self):
+        pass
+    def step(self, t, meas):
+        return 0.0
+def observer_step_psv(zhat, omega, s, T, p, kz):
+    return zhat
+rms_smc = rms_ob = improvement = 1.0
+e_pred_fixed = e_final_fixed = e_final_psv = 0.0"""
+
+
 def _env():
     return {**os.environ, "FRICTIONLAB_QUICK": "1", "MPLBACKEND": "Agg"}
 
@@ -66,7 +84,7 @@ def graded(tmp_path_factory):
     subs = [d / "solved.ipynb", student]
     subs[0].write_text(LAB.read_text(encoding="utf-8"), encoding="utf-8")
     for name, code in CHEATS.items():
-        subs.append(_with_cell(student, d / f"{name}.ipynb", code))
+        subs.append(_with_cell(student, d / f"{name}.ipynb", WRONG + "\n" + code))
     # the package's own SMC_OB handed in as SMCObserver, on top of the solved notebook
     subs.append(_with_cell(LAB, d / "package_controller.ipynb",
                            "import frictionlab as fl\nclass SMCObserver(fl.SMC_OB):\n    pass"))
@@ -99,6 +117,19 @@ def test_stubs_score_zero_with_not_attempted(graded):
 def test_patching_the_grader_in_the_kernel_cannot_pass(graded, cheat):
     s = graded[0][cheat]
     assert s["score"] == 0, s["checks"]
+
+
+def test_a_patched_grader_would_pass_wrong_answers_inside_the_kernel(monkeypatch):
+    """Why the command grades from outside: in-process, the first cheat works."""
+    from frictionlab.grading import _feedback, l01
+
+    ns = {}
+    exec(WRONG, ns)
+    monkeypatch.setitem(_feedback._SETTINGS, "strict", False)
+    monkeypatch.setattr(l01, "own_code", lambda *a: None)   # exec'd code has no source file
+    assert not l01.check_friction_estimate(ns["friction_estimate"]).passed
+    monkeypatch.setattr(l01, "close", lambda *a, **k: True)
+    assert l01.check_friction_estimate(ns["friction_estimate"]).passed
 
 
 def test_the_packages_controller_is_refused_as_the_students(graded):
@@ -212,12 +243,13 @@ def test_strip_answers_bad_input_with_one_line_and_exit_2(bad_inputs, case):
     assert not (d / "out.ipynb").exists()
 
 
-@pytest.mark.parametrize("case", ["missing", "unwritable"])
+@pytest.mark.parametrize("case", ["missing", "directory", "unwritable", "timeout"])
 def test_grade_answers_bad_input_with_one_line_and_exit_2(bad_inputs, case):
     d = bad_inputs
-    sub = d / "nope.ipynb" if case == "missing" else d / "text.ipynb"
+    sub = {"missing": d / "nope.ipynb", "directory": d}.get(case, d / "text.ipynb")
     out = d / "afile" if case == "unwritable" else d / "out"
-    res = _run("grade", sub, "--lab", "L01", "--out", out, cwd=d)
+    extra = ["--timeout", "-1"] if case == "timeout" else []
+    res = _run("grade", sub, "--lab", "L01", "--out", out, *extra, cwd=d)
     assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1
     assert "Traceback" not in res.stderr
 

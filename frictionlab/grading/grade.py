@@ -277,7 +277,11 @@ def grade_submissions(paths, lab: str, seed: int | None = None, timeout: float =
     """
     if lab not in LABS:
         raise NotebookError(f"unknown lab {lab!r}; choose one of {sorted(LABS)}")
+    if not (isinstance(timeout, (int, float)) and timeout > 0):
+        raise NotebookError(f"--timeout {timeout!r}: must be > 0 s")
     for p in paths:
+        if os.path.isdir(os.fspath(p)):
+            raise NotebookError(f"{os.fspath(p)}: is a directory, not a notebook file")
         if not os.path.isfile(os.fspath(p)):
             raise NotebookError(f"{os.fspath(p)}: no such file")
     seed = secrets.randbits(32) if seed is None else int(seed)

@@ -24,7 +24,7 @@ Student copies: ``python -m frictionlab.grading strip LAB OUT`` (:func:`make_stu
 
 from __future__ import annotations
 
-from ._feedback import (Feedback, GradingError, Ledger, Summary, call_student, close, configure,
+from ._feedback import (Feedback, GradingError, Ledger, Summary, close, configure,
                         expected_text, fmt, fmt_pair, mismatch, number, require_callable,
                         settings)
 from ._student import own_code, student_chain, student_controller, student_map
@@ -32,7 +32,7 @@ from .notebooks import SOLUTION_TAG, STUB_TAG, NotebookError, make_student_versi
 
 __all__ = ["GradingError", "Feedback", "Ledger", "Summary", "configure", "settings", "number",
            "require_callable", "make_student_version", "fmt", "fmt_pair", "mismatch",
-           "expected_text", "close", "call_student", "student_map", "student_chain",
+           "expected_text", "close", "student_map", "student_chain",
            "student_controller", "own_code", "NotebookError", "SOLUTION_TAG", "STUB_TAG",
            "LABS"]
 

@@ -15,7 +15,7 @@ import secrets
 
 __all__ = ["GradingError", "Feedback", "Ledger", "Summary", "configure", "settings",
            "rng_for", "fmt", "fmt_pair", "mismatch", "expected_text", "close", "number",
-           "require_callable", "call_student"]
+           "require_callable"]
 
 
 def _env_flag(name: str, value: str) -> bool:
@@ -285,16 +285,3 @@ def number(exercise: str, namespace, name: str, unit: str) -> float:
     if not math.isfinite(value):
         raise GradingError(f"{exercise}: {name} = {value!r} is not finite ({unit})")
     return value
-
-
-def call_student(exercise: str, func, *args, **kwargs):
-    """Call the student's code, turning a stub's ``NotImplementedError`` into a clear message."""
-    try:
-        return func(*args, **kwargs)
-    except NotImplementedError as exc:
-        raise GradingError(f"{exercise}: not attempted yet — the stub still raises "
-                           f"NotImplementedError ({exc})") from None
-    except GradingError:
-        raise
-    except Exception as exc:
-        raise GradingError(f"{exercise}: your code raised {type(exc).__name__}: {exc}") from None

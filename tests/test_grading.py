@@ -1,7 +1,8 @@
 """The graders of labs/L01: accept a correct answer, reject wrong ones in physical units.
 
-The correct answers here are written independently of the lab notebook (from spec §c.3), so a
-change to the package's observer that the graders compare with shows up as a failure here.
+The correct answers here are written independently of the lab notebook (from
+docs/algorithms.md §c.3), so a change to the package's observer that the graders compare with
+shows up as a failure here.
 """
 
 from __future__ import annotations
@@ -22,8 +23,17 @@ from frictionlab.grading import GradingError, l01
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 LAB = ROOT / "labs" / "L01-friction-observer.ipynb"
 
+@pytest.fixture(autouse=True)
+def strict_grading():
+    """These tests read the graders' messages from the GradingError of strict mode."""
+    saved = grading.settings()
+    grading.configure(strict=True, reveal=True)
+    yield
+    grading.configure(strict=saved["strict"], reveal=saved["reveal"])
 
-# -- independent reference answers (spec §c.3 steps 7-9, §c.1) ----------------------------
+
+
+# -- independent reference answers (docs/algorithms.md §c.3 steps 7-9, §c.1) --------------
 
 def _phi1(x):
     return 1.0 if x == 0 else (1.0 - math.exp(-x)) / x if x > 1e-8 else 1.0 - x / 2 + x * x / 6

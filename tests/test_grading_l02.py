@@ -1,8 +1,8 @@
 """The graders of labs/L02: accept a correct answer, reject wrong ones in physical units.
 
-The correct answers here are written independently of the lab notebook (from spec §c.3 step 11,
-§c.4 step 19, §d.5), so a change to the package code that the graders compare with shows up as
-a failure here.
+The correct answers here are written independently of the lab notebook (from
+docs/algorithms.md §c.3 step 11, §c.4 step 19, docs/lyapunov.md §d.5), so a change to the
+package code that the graders compare with shows up as a failure here.
 """
 
 from __future__ import annotations
@@ -22,6 +22,15 @@ from frictionlab.grading import GradingError, l02
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 LAB = ROOT / "labs" / "L02-adaptive-laws.ipynb"
+
+@pytest.fixture(autouse=True)
+def strict_grading():
+    """These tests read the graders' messages from the GradingError of strict mode."""
+    saved = grading.settings()
+    grading.configure(strict=True, reveal=True)
+    yield
+    grading.configure(strict=saved["strict"], reveal=saved["reveal"])
+
 
 
 # -- independent reference answers ----------------------------------------------------------

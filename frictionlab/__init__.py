@@ -19,6 +19,7 @@ from .results import Result, load
 from .signals import PAPER_REFERENCE, Reference, Signal, paper_disturbance
 from .signals import ramp, sine, step
 from .simulate import simulate
+from . import identify as identify  # friction identification (numpy only when it runs)
 
 __version__ = "0.1.0"
 

@@ -114,6 +114,18 @@ def _parser() -> _Parser:
     p.add_argument("--quick", action="store_true", help="a short smoke run")
     p.set_defaults(run=_bench)
 
+    p = commands.add_parser("identify", parents=[progress], help="identify the friction of a "
+                            "rig", description="Run the friction identification procedure "
+                            "(docs/identification.md) on a rig and write identified.toml, "
+                            "identification.json and figures into the output directory.")
+    p.add_argument("--rig", required=True, choices=("sim", "serial"),
+                   help="sim: the emulator (noise_std 2e-4 rad); serial: the device on --port")
+    p.add_argument("--port", help="serial port of the real rig (--rig serial)")
+    p.add_argument("--out", required=True, type=pathlib.Path, metavar="DIR",
+                   help="output directory (replaced as a whole)")
+    p.add_argument("--quick", action="store_true", help="fewer and shorter runs")
+    p.set_defaults(run=_identify)
+
     p = commands.add_parser("info", help="show the backend and versions",
                             description="Show which backend runs and the dependency versions.")
     p.set_defaults(run=_info)
@@ -267,6 +279,29 @@ def _bench(args) -> int:
                    progress=args.progress)  # prints its own table
     if args.json is not None:
         print(f"bench: wrote {args.json}")
+    return 0
+
+
+def _identify(args) -> int:
+    from . import identify
+    from .identify.report import FILES
+    from .lab import setup
+    from .params import SensorParams
+
+    if (args.rig == "serial") != (args.port is not None):
+        raise ValueError("--port is needed with --rig serial, and only with it")
+    _check_writable_dir(args.out, "--out")
+    _check_writable_dir(args.out.resolve().parent, "--out")  # DIR is replaced by a rename
+    options = {} if args.port else {"sensor": SensorParams(noise_std=2e-4, seed=1)}
+    with setup(connected=args.rig == "serial", port=args.port, **options) as rig:
+        ident = identify.identify(rig, quick=args.quick, progress=args.progress)
+    identify.write(ident, args.out)
+    print(f"identify --rig {args.rig}: wrote {args.out} ({', '.join(FILES)})")
+    errors = ident.rel_error or {}
+    for name in identify.NAMES:
+        lo, hi = ident.ci95[name]
+        rel = f", error {errors[name]:+.2%}" if name in errors else ""
+        print(f"  {name:7s} {ident.estimates[name]:.5g}  95% [{lo:.5g}, {hi:.5g}]{rel}")
     return 0
 
 

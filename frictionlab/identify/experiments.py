@@ -1,0 +1,139 @@
+"""The rig runs of the identification procedure (docs/identification.md, steps 1–4).
+
+Every run starts from ``rig.reset`` (θ_m = 0) and stays within 75 % of the rig's
+position limit, so it works on any :class:`~frictionlab.lab.Rig` with its own
+safety layer. Only what a real rig measures is kept: t, θ_m, ω_m and the applied
+torque u_applied.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from .._progress import chunks
+from ..controllers import PID
+from ..signals import ramp
+
+__all__ = ["Run", "velocity_runs", "breakaway_run", "presliding_run", "inertia_run",
+           "TorqueProgram", "tracking_pid"]
+
+@dataclasses.dataclass(frozen=True)
+class Run:
+    """One recorded run: sample times, measured position and velocity, applied torque."""
+
+    name: str
+    T: float
+    t: np.ndarray          #: s, N samples
+    theta_m: np.ndarray    #: rad
+    omega_m: np.ndarray    #: rad/s (the rig's filtered estimate)
+    u: np.ndarray          #: N·m, applied over [t_k, t_k + T]
+    setting: dict          #: what was commanded (speed, rate, levels, ...)
+
+    @classmethod
+    def from_result(cls, name, result, setting):
+        return cls(name, result.T, result.t[:-1].copy(), result.theta_m.copy(),
+                   result.omega_m.copy(), result.u_applied.copy(), setting)
+
+
+class TorqueProgram:
+    """Open-loop torque u(t) with an optional trip: zero from the first sample
+    where \\|ω_m\\| > ``omega_trip`` or \\|θ_m\\| > ``theta_trip`` (break-away run).
+
+    Follows the controller protocol ``step(t, meas) -> u``.
+    """
+
+    channel_names = ()
+
+    def __init__(self, torque, omega_trip: float = math.inf, theta_trip: float = math.inf):
+        self.torque, self.omega_trip, self.theta_trip = torque, omega_trip, theta_trip
+        self.tripped = False
+
+    def reset(self):
+        self.tripped = False
+
+    def step(self, t, meas):
+        if abs(meas.omega) > self.omega_trip or abs(meas.theta) > self.theta_trip:
+            self.tripped = True
+        return 0.0 if self.tripped else float(self.torque(t))
+
+    def channels(self):
+        return ()
+
+
+def _travel(rig) -> float:
+    """Largest excursion a run may plan, rad (75 % of the position limit, at most 5 rad)."""
+    return min(5.0, 0.75 * rig.limits.theta_max)
+
+
+def tracking_pid(J: float, pole: float = 8.0) -> PID:
+    """PID with a triple closed-loop pole at −``pole`` rad/s for inertia J (velocity tracking
+    of a ramp θ_d = v t: the integral supplies the friction torque in steady state).
+    A slow pole keeps the quantised velocity estimate's jitter (kd ω_m) from reversing the
+    shaft at low speed, which would keep the bristles from their steady state."""
+    return PID(kp=3.0 * J * pole**2, ki=J * pole**3, kd=3.0 * J * pole)
+
+
+def velocity_runs(rig, speeds, settle_travel: float, window: float,
+                  progress: bool = False) -> list:
+    """Step 1: constant-velocity runs, one per signed speed (rad/s), PID on a ramp.
+
+    A run lasts until the shaft has travelled ``settle_travel`` (the bristle state
+    settles over a few bristle lengths S(v)/σ0, docs/models.md §b.3; at least 0.75 s
+    for the PID transient), then ``window`` seconds more, within the allowed travel.
+    """
+    pid = tracking_pid(rig.plant.J)
+    travel = _travel(rig)
+    runs = []
+    for k0, k1 in chunks(len(speeds), progress, "velocity runs"):
+        for v in speeds[k0:k1]:
+            settle = max(0.75, settle_travel / abs(v))
+            duration = min(settle + window, travel / abs(v))
+            r = rig.run(pid, ramp(float(v)), duration=duration)
+            runs.append(Run.from_result(f"velocity {v:+.4g}", r, {
+                "speed": float(v), "duration": duration, "settle": min(settle, 0.8 * duration)}))
+    return runs
+
+
+def breakaway_run(rig, Fs_guess: float, duration: float, theta_trip: float) -> Run:
+    """Step 3: a slow torque ramp to 1.5·Fs_guess over ``duration``; zero once the shaft
+    has moved beyond ``theta_trip`` (past any presliding deflection: it slides)."""
+    rate = 1.5 * Fs_guess / duration
+    program = TorqueProgram(lambda t: rate * t, theta_trip=min(theta_trip, 0.5 * _travel(rig)))
+    r = rig.run(program, duration=duration)
+    return Run.from_result("break-away", r, {"rate": rate, "theta_trip": program.theta_trip})
+
+
+def presliding_run(rig, Fs_guess: float, ramp_time: float, hold: float) -> Run:
+    """Step 2: presliding — a slow ramp to 0.5·Fs_guess, hold, then steps 0.25 ↔ 0.5·Fs_guess.
+
+    The ramp gives the quasi-static position/torque curve (σ0); the steps excite the
+    bristle oscillation (σ1, for the refinement).
+    """
+    top = 0.5 * Fs_guess
+    times = np.array([ramp_time, ramp_time + hold, ramp_time + 2 * hold, ramp_time + 3 * hold])
+    levels = (top, 0.5 * top, top, 0.0)
+
+    def torque(t):
+        if t < ramp_time:
+            return top * t / ramp_time
+        i = int(np.searchsorted(times, t, side="right")) - 1
+        return levels[min(i, 3)]
+
+    r = rig.run(TorqueProgram(torque, theta_trip=0.5 * _travel(rig)),
+                duration=ramp_time + 4 * hold)
+    return Run.from_result("presliding", r, {"top": top, "ramp_time": ramp_time, "hold": hold})
+
+
+def inertia_run(rig, amplitude: float, duration: float) -> Run:
+    """Step 4: u = A cos(2π f t), well above friction; f keeps the swing within the travel.
+
+    Free of friction the swing is θ = A (1 − cos)/(J (2πf)²) ≤ 2A/(J (2πf)²); f is
+    chosen from the rig's nominal J so that this is half the allowed travel.
+    """
+    w = math.sqrt(2.0 * amplitude / (rig.plant.J * 0.5 * _travel(rig)))
+    program = TorqueProgram(lambda t: amplitude * math.cos(w * t), theta_trip=_travel(rig))
+    r = rig.run(program, duration=duration)
+    return Run.from_result("inertia", r, {"amplitude": amplitude, "frequency": w / (2 * math.pi)})

@@ -1,0 +1,152 @@
+"""Step 6: all LuGre parameters and J by nonlinear least squares along the measured input.
+
+The plant (docs/models.md §b.1) is stepped sample by sample with the recorded
+applied torque held over each period (ZOH) — the compiled
+``_backend.engine.advance_plant`` when built, else :func:`frictionlab.plant.advance`
+— from rest (θ, ω, z) = 0, the state every run starts from after ``rig.reset``.
+Residuals: simulated minus measured position of each open-loop run over the
+position uncertainty, and the static map against the steady points over the
+static fit's rms. 95 % intervals come from the Jacobian at the optimum,
+cov = (JᵀJ)⁻¹ s², per residual block with its own s² and the block's residual
+correlation time (linearised; in log parameters, so the intervals are relative
+widths ±1.96·σ_log).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import _backend
+from ..params import LuGreParams, PlantParams
+from ..plant import advance
+from ..signals import Signal
+from . import NAMES
+from .estimate import stribeck_map
+
+__all__ = ["plant_from", "replay", "refine"]
+
+_ZERO = Signal()
+
+
+def plant_from(values: dict) -> PlantParams:
+    """A PlantParams from a dict with the keys :data:`NAMES`."""
+    friction = LuGreParams(**{k: float(values[k]) for k in NAMES[1:]},
+                           allow_inverse_stribeck=values["Fs"] < values["Fc"])
+    return PlantParams(J=float(values["J"]), friction=friction)
+
+
+def replay(plant: PlantParams, u, T: float, substeps: int = 10) -> np.ndarray:
+    """Positions θ(t_k) of the plant driven by the torques u_k (held over a period), from rest."""
+    theta = np.zeros(len(u))
+    x = (0.0, 0.0, 0.0)
+    if _backend.HAVE_EXTENSION:
+        f = plant.friction
+        args = (plant.J, plant.spring, (f.sigma0, f.sigma1, f.sigma2, f.Fc, f.Fs, f.vs))
+        zero = _backend.signal_tuple(_ZERO)
+        step = _backend.engine.advance_plant
+        for k in range(len(u) - 1):
+            x = step(args, x, float(u[k]), k * T, T, substeps, zero, zero)
+            theta[k + 1] = x[0]
+    else:
+        for k in range(len(u) - 1):
+            x = advance(plant, x, float(u[k]), k * T, T, substeps)
+            theta[k + 1] = x[0]
+    if not np.all(np.isfinite(theta)):
+        raise ValueError(f"replay: the plant {plant} diverged along the recorded input")
+    return theta
+
+
+def refine(runs, steady: tuple, start: dict, sigma_theta: float, sigma_u: float,
+           progress: bool = False) -> dict:
+    """Nonlinear least squares of all seven parameters (:data:`NAMES`).
+
+    Parameters
+    ----------
+    runs : list of Run
+        Open-loop runs replayed from rest.
+    steady : (v, u, used)
+        Steady points of the constant-velocity runs and the mask outside the dead zone.
+    start : dict
+        First estimates (the keys :data:`NAMES`), all > 0.
+    sigma_theta, sigma_u : float
+        Position (rad) and steady-torque (N·m) uncertainties that weight the residuals.
+
+    Returns
+    -------
+    dict
+        ``estimates`` and ``ci95`` ([low, high]) per name, ``rms`` per residual block
+        (rad; N·m), ``evaluations``, ``residuals`` (per run, rad, for the figure).
+    """
+    from scipy.optimize import least_squares
+
+    v, u, used = (np.asarray(a) for a in steady)
+    v, u = v[used], u[used]
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(desc="refinement", unit="eval")
+
+    def values(logp):
+        return dict(zip(NAMES, np.exp(logp)))
+
+    def residual(logp):
+        p = values(logp)
+        plant = plant_from(p)
+        parts = [(replay(plant, run.u, run.T) - run.theta_m) / sigma_theta for run in runs]
+        parts.append((stribeck_map(v, p["Fc"], p["Fs"], p["vs"], p["sigma2"]) - u) / sigma_u)
+        if bar is not None:
+            bar.update()
+        return np.concatenate(parts)
+
+    x0 = np.log([start[k] for k in NAMES])
+    try:
+        fit = least_squares(residual, x0, method="trf", x_scale=1.0, diff_step=1e-4,
+                            xtol=1e-10, ftol=1e-10, max_nfev=200)
+    finally:
+        if bar is not None:
+            bar.close()
+    sizes = [len(run.u) for run in runs] + [len(v)]
+    sd = np.sqrt(np.clip(np.diag(_covariance(fit.fun, fit.jac, sizes)), 0.0, None))
+    estimates = values(fit.x)
+    ci95 = {k: [float(estimates[k] * (1 - 1.96 * s)), float(estimates[k] * (1 + 1.96 * s))]
+            for k, s in zip(NAMES, sd)}
+    best = plant_from(estimates)
+    resid = {run.name: replay(best, run.u, run.T) - run.theta_m for run in runs}
+    static = stribeck_map(v, estimates["Fc"], estimates["Fs"], estimates["vs"],
+                          estimates["sigma2"]) - u
+    return {"estimates": {k: float(x) for k, x in estimates.items()}, "ci95": ci95,
+            "rms": {**{k: float(np.sqrt(np.mean(r**2))) for k, r in resid.items()},
+                    "static map": float(np.sqrt(np.mean(static**2)))},
+            "evaluations": int(fit.nfev), "residuals": resid,
+            "status": fit.message}
+
+
+def _correlation_time(r) -> float:
+    """Integrated autocorrelation time 1 + 2 Σ ρ_k of a residual block (up to the first ρ_k ≤ 0)."""
+    r = r - r.mean()
+    n, var = len(r), float(np.dot(r, r))
+    if n < 4 or var == 0.0:
+        return 1.0
+    tau = 1.0
+    for k in range(1, n // 4):
+        rho = float(np.dot(r[:-k], r[k:])) / var
+        if rho <= 0.0:
+            break
+        tau += 2.0 * rho
+    return tau
+
+
+def _covariance(fun, jac, sizes) -> np.ndarray:
+    """(Σ_b J_bᵀJ_b / (s_b² τ_b))⁻¹: the Jacobian rule (JᵀJ)⁻¹s² per residual block b,
+    with s_b² its mean square and τ_b its correlation time — an encoder's quantisation
+    error is constant while the shaft creeps, so its samples are not independent."""
+    info = np.zeros((jac.shape[1], jac.shape[1]))
+    start = 0
+    for size in sizes:
+        r, Jb = fun[start:start + size], jac[start:start + size]
+        start += size
+        s2 = float(np.dot(r, r)) / max(size - 1, 1)
+        if s2 > 0.0:
+            info += Jb.T @ Jb / (s2 * _correlation_time(r))
+    return np.linalg.pinv(info)

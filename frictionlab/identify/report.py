@@ -1,0 +1,188 @@
+"""Saving an identification: ``identified.toml``, ``identification.json`` and figures.
+
+``identified.toml`` is a simulation config (:mod:`frictionlab.config`): the
+identified plant in ``[plant]``, the rig's sensor, actuator and T, and SMC_OB
+with the identified model as controller, so ``frictionlab simulate --config``
+runs it and :func:`frictionlab.identify.load_identified` reads the plant back. The folder is written
+all-or-nothing: into a temporary sibling, then renamed into place.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+import pathlib
+import shutil
+import tempfile
+
+import numpy as np
+
+from .estimate import stribeck_map, steady_points
+from . import NAMES
+
+__all__ = ["write", "FILES"]
+
+#: What :func:`write` puts into the folder.
+FILES = ("identified.toml", "identification.json", "static_map.png", "breakaway.png",
+         "presliding.png", "refinement.png", "smc_ob_comparison.png")
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else ("inf" if value > 0 else "-inf")
+    return repr(value) if isinstance(value, int) else json.dumps(value)
+
+
+def _toml(ident) -> str:
+    e = ident.estimates
+    lines = ['title = "identified by frictionlab identify"', "", "[plant]"]
+    lines += [f"{k} = {_toml_value(float(e[k]))}" for k in NAMES]
+    if e["Fs"] < e["Fc"]:
+        lines.append("allow_inverse_stribeck = true")
+    lines += ["", "[controller]", 'type = "smc_ob"', 'nominal = "plant"', "", "[sensor]"]
+    lines += [f"{k} = {_toml_value(v)}" for k, v in ident.rig["sensor"].items() if v is not None]
+    lines += ["", "[actuator]"]
+    lines += [f"{k} = {_toml_value(v)}" for k, v in ident.rig["actuator"].items()]
+    lines += ["", "[simulation]", f"T = {_toml_value(float(ident.rig['T']))}", ""]
+    return "\n".join(lines)
+
+
+def _report(ident) -> dict:
+    comparison = {k: ({m: v for m, v in val.items() if m not in ("t", "error")}
+                      if isinstance(val, dict) else val) for k, val in ident.comparison.items()}
+    report = {"estimates": ident.estimates, "ci95": ident.ci95, "stages": ident.stages,
+              "refinement": {k: ident.refinement[k] for k in ("rms", "evaluations", "status")},
+              "smc_ob_comparison": comparison, "timing_s": ident.timing, "rig": ident.rig}
+    if ident.truth is not None:
+        report["truth"] = ident.truth
+        report["rel_error"] = ident.rel_error
+    return _finite(report)
+
+
+def _finite(value):
+    """Strict JSON: non-finite floats as strings, numpy scalars as floats."""
+    if isinstance(value, (float, np.floating)):
+        value = float(value)
+        return value if math.isfinite(value) else str(value)
+    if isinstance(value, dict):
+        return {str(k): _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
+
+
+def _figures(ident) -> dict:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..plotting import new_figure
+
+    e, runs, out = ident.estimates, ident.runs, {}
+
+    fig, ax = new_figure()
+    v, u, _ = steady_points(runs["velocity"])
+    ax[0, 0].plot(v, u, "o", label="steady points (mean u, mean v)")
+    grid = np.concatenate([-np.geomspace(5, 1e-3, 200), np.geomspace(1e-3, 5, 200)])
+    ax[0, 0].plot(grid, stribeck_map(grid, e["Fc"], e["Fs"], e["vs"], e["sigma2"]), "-",
+                  label="identified map")
+    if ident.truth is not None:
+        t = ident.truth
+        ax[0, 0].plot(grid, stribeck_map(grid, t["Fc"], t["Fs"], t["vs"], t["sigma2"]), "--",
+                      label="true map")
+    ax[0, 0].set(xscale="symlog", xlabel="velocity (rad/s)", ylabel="torque (N·m)",
+                 title="static map")
+    ax[0, 0].legend(fontsize=8)
+    out["static_map.png"] = fig
+
+    fig, ax = new_figure(2, 1, sharex=True)
+    b = runs["breakaway"]
+    ax[0, 0].plot(b.t, b.u, label="applied torque")
+    tau = ident.stages["breakaway"]["torque"]
+    if math.isfinite(tau):
+        ax[0, 0].axhline(tau, ls=":", color="k", label=f"break-away {tau:.4g} N·m")
+    ax[0, 0].set(ylabel="u (N·m)", title="break-away: slow torque ramp")
+    ax[0, 0].legend(fontsize=8)
+    ax[1, 0].plot(b.t, b.theta_m)
+    ax[1, 0].set(xlabel="t (s)", ylabel="θ_m (rad)")
+    out["breakaway.png"] = fig
+
+    fig, ax = new_figure()
+    p = runs["presliding"]
+    ax[0, 0].plot(p.u, p.theta_m * 1e3, ".", ms=2, label="measured")
+    ramp = p.t < p.setting["ramp_time"]
+    uu = np.linspace(0.0, p.u[ramp].max(), 100)
+    ax[0, 0].plot(uu, -1e3 * e["Fs"] / e["sigma0"] * np.log1p(-uu / e["Fs"]), "-",
+                  label="quasi-static LuGre, identified σ0")
+    ax[0, 0].set(xlabel="torque (N·m)", ylabel="θ_m (mrad)", title="presliding")
+    ax[0, 0].legend(fontsize=8)
+    out["presliding.png"] = fig
+
+    fig, ax = new_figure(len(ident.refinement["residuals"]), 1)
+    for i, (name, r) in enumerate(ident.refinement["residuals"].items()):
+        run = next(x for x in (runs["presliding"], runs["breakaway"], runs["inertia"])
+                   if x.name == name)
+        ax[i, 0].plot(run.t, r * 1e3)
+        ax[i, 0].set(ylabel="mrad", title=f"refinement residual θ_sim − θ_m: {name}")
+    ax[-1, 0].set(xlabel="t (s)")
+    out["refinement.png"] = fig
+
+    if ident.comparison:
+        fig, ax = new_figure()
+        for name in ("identified", "nominal"):
+            c = ident.comparison[name]
+            ax[0, 0].plot(c["t"], np.asarray(c["error"]) * 1e3,
+                          label=f"{name} model: rms {c['rms_error'] * 1e3:.3g} mrad")
+        ax[0, 0].set(xlabel="t (s)", ylabel="θ_d − θ (mrad)", title="SMC_OB tracking error")
+        ax[0, 0].legend(fontsize=8)
+        out["smc_ob_comparison.png"] = fig
+
+    data = {}
+    for name, fig in out.items():
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=110)
+        plt.close(fig)
+        data[name] = buf.getvalue()
+    return data
+
+
+def write(ident, out) -> pathlib.Path:
+    """Write the identification into the folder ``out``, all or nothing.
+
+    Parameters
+    ----------
+    ident : Identification
+    out : str or os.PathLike
+        The folder (replaced if it exists).
+
+    Returns
+    -------
+    pathlib.Path
+        The folder.
+    """
+    out = pathlib.Path(out)
+    files = {"identified.toml": _toml(ident).encode(),
+             "identification.json": json.dumps(_report(ident), indent=2,
+                                               allow_nan=False).encode() + b"\n",
+             **_figures(ident)}
+    out.parent.mkdir(parents=True, exist_ok=True)
+    temp = pathlib.Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        for name, data in files.items():
+            (temp / name).write_bytes(data)
+        if out.exists():
+            old = out.with_name(f".{out.name}.old")
+            shutil.rmtree(old, ignore_errors=True)
+            os.replace(out, old)
+            os.replace(temp, out)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(temp, out)
+    finally:
+        shutil.rmtree(temp, ignore_errors=True)
+    return out

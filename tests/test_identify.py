@@ -1,0 +1,145 @@
+"""Friction identification (frictionlab.identify, ``frictionlab identify``).
+
+The round trip runs once (module fixture, the quick procedure through the command
+line on the emulated rig with a quantised, noisy encoder); its truth is the
+emulator's plant, the paper's Table 1 as corrected, written out here.
+"""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import frictionlab as fl
+from frictionlab import cli, config, identify
+from frictionlab.identify import estimate
+
+# TABLE1_CORRECTED as docs/models.md §b.2 lists it: the SimRig's default plant
+TRUTH = {"J": 0.000246, "Fc": 0.0088, "Fs": 0.011, "vs": 0.025, "sigma0": 0.225,
+         "sigma1": 0.0055, "sigma2": 0.00023}
+WITHIN_5_PERCENT = ("J", "Fc", "Fs", "sigma2", "sigma0")
+
+
+def stribeck(v, Fc, Fs, vs, sigma2):
+    """Steady-state LuGre friction, written here from Canudas de Wit et al. (1995), eq. (6)."""
+    v = np.asarray(v, float)
+    return np.sign(v) * (Fc + (Fs - Fc) * np.exp(-((v / vs) ** 2))) + sigma2 * v
+
+
+def test_static_map_recovers_exact_stribeck_data_and_excludes_the_dead_zone():
+    true = (0.0088, 0.011, 0.025, 0.00023)
+    speeds = np.geomspace(0.008, 4.0, 12)
+    v = np.concatenate([speeds, -speeds, [0.001, -0.002]])
+    u = stribeck(v, *true)
+    u[-2:] = [0.5, -0.5]                      # inside the dead zone: not points of the map
+    fit = estimate.fit_static_map(v, u, dead_zone=0.005)
+    for name, value in zip(("Fc", "Fs", "vs", "sigma2"), true):
+        assert fit[name] == pytest.approx(value, rel=1e-6), name
+    assert not fit["used"][-2:].any() and fit["used"][:-2].all()
+
+
+def test_static_map_on_noisy_data_is_the_least_squares_solution_at_its_vs():
+    rng = np.random.default_rng(7)
+    speeds = np.geomspace(0.01, 3.0, 15)
+    v = np.concatenate([speeds, -speeds])
+    u = stribeck(v, 0.01, 0.014, 0.05, 0.001) + rng.normal(0, 2e-4, v.size)
+    fit = estimate.fit_static_map(v, u, dead_zone=0.0)
+    # closed form: at the fitted vs the map is linear in (Fc, Fs - Fc, sigma2); normal equations
+    s, y = np.abs(v), np.sign(v) * u
+    A = np.column_stack([np.ones_like(s), np.exp(-(s / fit["vs"]) ** 2), s])
+    Fc, dF, sigma2 = np.linalg.solve(A.T @ A, A.T @ y)
+    assert fit["Fc"] == pytest.approx(Fc, rel=1e-6)
+    assert fit["Fs"] == pytest.approx(Fc + dF, rel=1e-6)
+    assert fit["sigma2"] == pytest.approx(sigma2, rel=1e-5)
+    # and vs is a minimum of the residual: moving it 1 % either way does not lower it
+    def rss(vs):
+        B = np.column_stack([np.ones_like(s), np.exp(-(s / vs) ** 2), s])
+        return np.sum((y - B @ np.linalg.lstsq(B, y, rcond=None)[0]) ** 2)
+    assert rss(fit["vs"]) <= min(rss(0.99 * fit["vs"]), rss(1.01 * fit["vs"]))
+
+
+def test_static_map_needs_points_outside_the_dead_zone():
+    with pytest.raises(ValueError, match="dead zone"):
+        estimate.fit_static_map([0.001, 0.002, 0.5], [0.01, 0.01, 0.01], dead_zone=0.005)
+
+
+def test_critical_damping_rule_gives_a_double_root():
+    sigma0, J, sigma2 = 0.225, 0.000246, 0.00023
+    sigma1 = estimate.critical_damping_sigma1(sigma0, J, sigma2)
+    # J s^2 + (sigma1 + sigma2) s + sigma0: discriminant zero at critical damping
+    assert (sigma1 + sigma2) ** 2 - 4 * J * sigma0 == pytest.approx(0.0, abs=1e-15)
+
+
+@pytest.fixture(scope="module")
+def identified(tmp_path_factory):
+    out = tmp_path_factory.mktemp("identify") / "out"
+    status = cli.main(["identify", "--rig", "sim", "--out", str(out), "--quick",
+                       "--no-progress"])
+    assert status == 0
+    return out
+
+
+def test_cli_writes_the_files(identified):
+    names = {p.name for p in identified.iterdir()}
+    assert {"identified.toml", "identification.json", "static_map.png", "breakaway.png",
+            "presliding.png", "refinement.png", "smc_ob_comparison.png"} <= names
+    assert not [p for p in identified.parent.iterdir() if p.name.startswith(".")]
+
+
+def test_round_trip_within_5_percent(identified):
+    report = json.loads((identified / "identification.json").read_text())
+    assert set(report["estimates"]) == set(TRUTH) == set(report["ci95"])
+    assert report["truth"] == pytest.approx(TRUTH, rel=1e-12)
+    for name, true in TRUTH.items():
+        est = report["estimates"][name]
+        assert report["rel_error"][name] == pytest.approx((est - true) / true, rel=1e-9)
+        lo, hi = report["ci95"][name]
+        assert math.isfinite(lo) and lo < est < hi, name
+        if name in WITHIN_5_PERCENT:
+            assert abs(est - true) < 0.05 * true, (name, est, true)
+    assert report["rig"]["sensor"]["noise_std"] > 0 and report["rig"]["sensor"][
+        "counts_per_rev"] > 0
+
+
+def test_smc_ob_comparison_is_reported(identified):
+    comparison = json.loads((identified / "identification.json").read_text())[
+        "smc_ob_comparison"]
+    for model in ("identified", "nominal"):
+        assert 0 < comparison[model]["rms_error"] <= comparison[model]["max_error"] < 0.01
+
+
+def test_identified_toml_loads_in_the_api_and_in_simulate(identified, tmp_path, capsys):
+    report = json.loads((identified / "identification.json").read_text())
+    plant = identify.load_identified(identified / "identified.toml")
+    assert isinstance(plant, fl.PlantParams)
+    assert plant.J == report["estimates"]["J"]
+    for name in ("Fc", "Fs", "vs", "sigma0", "sigma1", "sigma2"):
+        assert getattr(plant.friction, name) == report["estimates"][name]
+    assert config.load(identified / "identified.toml").sensor.noise_std == 2e-4
+    assert cli.main(["simulate", "--config", str(identified / "identified.toml"),
+                     "--out", str(tmp_path / "sim"), "--no-progress"]) == 0
+    assert (tmp_path / "sim" / "metrics.json").exists()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--rig", "nope"], "invalid choice"),
+    (["--rig", "serial"], "--port"),
+])
+def test_bad_rig_exits_2_with_one_line(argv, message, tmp_path, capsys):
+    assert cli.main(["identify", *argv, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("frictionlab: error:") and message in err
+
+
+def test_unwritable_out_exits_2_with_one_line(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    assert cli.main(["identify", "--rig", "sim", "--out", str(blocker / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not a directory" in err and not (blocker / "out").exists()
+
+
+def test_identify_refuses_what_is_not_a_rig():
+    with pytest.raises(ValueError, match="must be a frictionlab.lab.Rig"):
+        identify.identify(fl.TABLE1_CORRECTED)

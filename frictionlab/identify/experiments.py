@@ -68,11 +68,11 @@ def _travel(rig) -> float:
     return min(5.0, 0.75 * rig.limits.theta_max)
 
 
-def tracking_pid(J: float, pole: float = 8.0) -> PID:
+def tracking_pid(J: float, pole: float) -> PID:
     """PID with a triple closed-loop pole at −``pole`` rad/s for inertia J (velocity tracking
     of a ramp θ_d = v t: the integral supplies the friction torque in steady state).
-    A slow pole keeps the quantised velocity estimate's jitter (kd ω_m) from reversing the
-    shaft at low speed, which would keep the bristles from their steady state."""
+    At low speed a slow pole keeps the quantised velocity estimate's jitter (kd ω_m) from
+    reversing the shaft, which would keep the bristles from their steady state."""
     return PID(kp=3.0 * J * pole**2, ki=J * pole**3, kd=3.0 * J * pole)
 
 
@@ -80,20 +80,24 @@ def velocity_runs(rig, speeds, settle_travel: float, window: float,
                   progress: bool = False) -> list:
     """Step 1: constant-velocity runs, one per signed speed (rad/s), PID on a ramp.
 
-    A run lasts until the shaft has travelled ``settle_travel`` (the bristle state
-    settles over a few bristle lengths S(v)/σ0, docs/models.md §b.3; at least 0.75 s
-    for the PID transient), then ``window`` seconds more, within the allowed travel.
+    The PID's pole grows with the speed, from 5 rad/s (slow: few jitter reversals) to
+    30 rad/s (fast: a short transient within the travel). A run lasts until the
+    transient has died out (10/pole s) and the shaft has travelled
+    ``settle_travel`` (the bristle state settles over a few bristle lengths S(v)/σ0,
+    docs/models.md §b.3), then ``window`` seconds (and at least 0.05 rad) more, within
+    the allowed travel.
     """
-    pid = tracking_pid(rig.plant.J)
     travel = _travel(rig)
     runs = []
     for k0, k1 in chunks(len(speeds), progress, "velocity runs"):
         for v in speeds[k0:k1]:
-            settle = max(0.75, settle_travel / abs(v))
-            duration = min(settle + window, travel / abs(v))
-            r = rig.run(pid, ramp(float(v)), duration=duration)
+            pole = min(30.0, max(5.0, 40.0 * abs(v)))
+            settle = max(10.0 / pole, settle_travel / abs(v))
+            duration = min(settle + max(window, 0.05 / abs(v)), travel / abs(v))
+            r = rig.run(tracking_pid(rig.plant.J, pole), ramp(float(v)), duration=duration)
             runs.append(Run.from_result(f"velocity {v:+.4g}", r, {
-                "speed": float(v), "duration": duration, "settle": min(settle, 0.8 * duration)}))
+                "speed": float(v), "duration": duration, "pole": pole,
+                "settle": min(settle, 0.75 * duration)}))
     return runs
 
 

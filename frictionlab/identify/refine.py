@@ -14,6 +14,8 @@ widths ±1.96·σ_log).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .. import _backend
@@ -99,14 +101,23 @@ def refine(runs, steady: tuple, start: dict, sigma_theta: float, sigma_u: float,
             bar.update()
         return np.concatenate(parts)
 
-    x0 = np.log([start[k] for k in NAMES])
+    sizes = [len(run.u) for run in runs] + [len(v)]
+    weights = np.ones(sum(sizes))
+
+    def weighted(logp):
+        return residual(logp) * weights
+
+    x = np.log([start[k] for k in NAMES])
     try:
-        fit = least_squares(residual, x0, method="trf", x_scale=1.0, diff_step=1e-4,
-                            xtol=1e-10, ftol=1e-10, max_nfev=200)
+        # two passes: the second weights each block by 1/(s_b √τ_b) of the first (_covariance)
+        for _ in range(2):
+            fit = least_squares(weighted, x, method="trf", x_scale=1.0, diff_step=1e-4,
+                                xtol=1e-10, ftol=1e-10, max_nfev=200)
+            x = fit.x
+            weights = weights * _block_weights(fit.fun, sizes)
     finally:
         if bar is not None:
             bar.close()
-    sizes = [len(run.u) for run in runs] + [len(v)]
     sd = np.sqrt(np.clip(np.diag(_covariance(fit.fun, fit.jac, sizes)), 0.0, None))
     estimates = values(fit.x)
     ci95 = {k: [float(estimates[k] * (1 - 1.96 * s)), float(estimates[k] * (1 + 1.96 * s))]
@@ -137,6 +148,22 @@ def _correlation_time(r) -> float:
     return tau
 
 
+def _block_scale(r) -> float:
+    """s_b² τ_b of a residual block: the variance of one effectively independent sample."""
+    s2 = float(np.dot(r, r)) / max(len(r) - 1, 1)
+    return s2 * _correlation_time(r)
+
+
+def _block_weights(fun, sizes) -> np.ndarray:
+    """Per-row weights 1/√(s_b² τ_b), so every block counts by its effective samples."""
+    out, start = [], 0
+    for size in sizes:
+        scale = _block_scale(fun[start:start + size])
+        out.append(np.full(size, 1.0 / math.sqrt(scale) if scale > 0 else 1.0))
+        start += size
+    return np.concatenate(out)
+
+
 def _covariance(fun, jac, sizes) -> np.ndarray:
     """(Σ_b J_bᵀJ_b / (s_b² τ_b))⁻¹: the Jacobian rule (JᵀJ)⁻¹s² per residual block b,
     with s_b² its mean square and τ_b its correlation time — an encoder's quantisation
@@ -146,7 +173,7 @@ def _covariance(fun, jac, sizes) -> np.ndarray:
     for size in sizes:
         r, Jb = fun[start:start + size], jac[start:start + size]
         start += size
-        s2 = float(np.dot(r, r)) / max(size - 1, 1)
-        if s2 > 0.0:
-            info += Jb.T @ Jb / (s2 * _correlation_time(r))
+        scale = _block_scale(r)
+        if scale > 0.0:
+            info += Jb.T @ Jb / scale
     return np.linalg.pinv(info)

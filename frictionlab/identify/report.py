@@ -95,8 +95,8 @@ def _figures(ident) -> dict:
         t = ident.truth
         ax[0, 0].plot(grid, stribeck_map(grid, t["Fc"], t["Fs"], t["vs"], t["sigma2"]), "--",
                       label="true map")
-    ax[0, 0].set(xscale="symlog", xlabel="velocity (rad/s)", ylabel="torque (N·m)",
-                 title="static map")
+    ax[0, 0].set_xscale("symlog", linthresh=1e-2)
+    ax[0, 0].set(xlabel="velocity (rad/s)", ylabel="torque (N·m)", title="static map")
     ax[0, 0].legend(fontsize=8)
     out["static_map.png"] = fig
 

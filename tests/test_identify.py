@@ -14,6 +14,7 @@ import pytest
 import frictionlab as fl
 from frictionlab import cli, config, identify
 from frictionlab.identify import estimate
+from frictionlab.identify.experiments import Run
 
 # TABLE1_CORRECTED as docs/models.md §b.2 lists it: the SimRig's default plant
 TRUTH = {"J": 0.000246, "Fc": 0.0088, "Fs": 0.011, "vs": 0.025, "sigma0": 0.225,
@@ -69,6 +70,30 @@ def test_critical_damping_rule_gives_a_double_root():
     sigma1 = estimate.critical_damping_sigma1(sigma0, J, sigma2)
     # J s^2 + (sigma1 + sigma2) s + sigma0: discriminant zero at critical damping
     assert (sigma1 + sigma2) ** 2 - 4 * J * sigma0 == pytest.approx(0.0, abs=1e-15)
+
+
+def _run(t, theta, u, **setting):
+    return Run("synthetic", float(t[1] - t[0]), t, theta, np.gradient(theta, t), u, setting)
+
+
+def test_steady_points_flags_a_hunting_run():
+    t = np.arange(0.0, 10.0, 0.004)
+    steady = _run(t, 0.02 * t, np.full(t.size, 0.0095), settle=2.0)
+    # stick-slip at the same mean speed: rests, then jumps, every second
+    hunting = _run(t, 0.02 * np.floor(t), np.full(t.size, 0.0090), settle=2.0)
+    v, u, ok = estimate.steady_points([steady, hunting], resolution=2 * math.pi / 8000)
+    assert v[0] == pytest.approx(0.02, rel=1e-9) and u[0] == pytest.approx(0.0095)
+    assert list(ok) == [True, False]
+
+
+def test_sigma0_from_the_quasi_static_presliding_curve():
+    sigma0, Fs = 0.225, 0.011
+    t = np.arange(0.0, 3.0, 0.004)
+    u = 0.5 * Fs * t / 3.0
+    # dz/dθ = 1 − σ0 z/Fs from z = 0 and τ_f = σ0 z = u, integrated here in closed form
+    theta = -(Fs / sigma0) * np.log(1.0 - u / Fs)
+    assert estimate.fit_sigma0(_run(t, theta, u, ramp_time=3.0), Fs) == pytest.approx(
+        sigma0, rel=1e-9)
 
 
 @pytest.fixture(scope="module")

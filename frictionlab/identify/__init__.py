@@ -128,9 +128,11 @@ def identify(rig, *, quick: bool = False, dead_zone: float = 0.005, compare: boo
     speeds = cfg["speeds"] + tuple(-v for v in cfg["speeds"])
     velocity = experiments.velocity_runs(rig, speeds, cfg["settle_travel"], cfg["window"],
                                          progress)
-    v, u, _ = estimate.steady_points(velocity)
-    static = estimate.fit_static_map(v, u, dead_zone)
-    stages["static_map"] = {k: static[k] for k in ("Fc", "Fs", "vs", "sigma2", "rms")}
+    v, u, steady = estimate.steady_points(velocity, rig.sensor.resolution)
+    static = estimate.fit_static_map(v, u, dead_zone, steady)
+    stages["static_map"] = {**{k: static[k] for k in ("Fc", "Fs", "vs", "sigma2", "rms")},
+                            "speeds": v.tolist(), "torques": u.tolist(),
+                            "used": static["used"].tolist()}
     timing["velocity runs + static map"] = clock() - start
 
     start = clock()
@@ -193,11 +195,13 @@ def load_identified(path):
 def _compare(rig, identified, duration: float) -> dict:
     """Step 7: SMC_OB on the paper's reference with the identified model and with the
     rig's nominal one (SimRig: the true plant); errors over the second half."""
+    seed = 12345
     window = (duration / 2, duration)
     out = {"duration": duration, "window": list(window), "reference": repr(PAPER_REFERENCE)}
     for name, controller in (("identified", SMC_OB(nominal=identified.friction,
                                                    J=identified.J)),
                              ("nominal", SMC_OB())):
+        rig.reset(seed=seed)            # the same encoder noise for both (emulator only)
         r = rig.run(controller, PAPER_REFERENCE, duration=duration)
         out[name] = {**r.metrics(window), "t": r.t[:-1], "error": r.error}
     return out

@@ -22,35 +22,37 @@ def stribeck_map(v, Fc: float, Fs: float, vs: float, sigma2: float):
     return np.sign(v) * (Fc + (Fs - Fc) * np.exp(-(v / vs) ** 2)) + sigma2 * v
 
 
-def steady_points(runs):
+def steady_points(runs, resolution: float = 0.0, max_spread: float = 0.5):
     """Mean velocity and mean torque of each constant-velocity run after it settled.
 
     The velocity is the position difference over the window (no filter lag, the
     encoder's quantisation divided by the window length); the torque is the mean
     applied u, which equals the friction at that speed when the speed is constant.
+    Whether it was constant is checked on ten sub-windows: their speeds may spread
+    by ``max_spread`` of the mean plus two encoder counts (``resolution``, rad). On
+    the falling (Stribeck) branch a PID may *hunt* instead (Olsson et al. 1998): such
+    a point is flagged not steady.
 
     Returns
     -------
-    v, u, u_sem : ndarray
-        Signed speed (rad/s), torque (N·m) and the torque's standard error of the mean
-        over ~0.1 s blocks (N·m).
+    v, u, steady : ndarray
+        Signed speed (rad/s), torque (N·m), and True where the speed was constant.
     """
-    v, u, sem = [], [], []
+    v, u, steady = [], [], []
     for run in runs:
         k0 = int(round(run.setting["settle"] / run.T))
         dt = run.t[-1] - run.t[k0]
-        v.append((run.theta_m[-1] - run.theta_m[k0]) / dt)
-        window = run.u[k0:]
-        u.append(float(np.mean(window)))
-        block = max(1, int(round(0.1 / run.T)))
-        nb = len(window) // block
-        means = window[: nb * block].reshape(nb, block).mean(axis=1) if nb > 1 else window
-        sem.append(float(np.std(means, ddof=1) / math.sqrt(len(means))) if len(means) > 1
-                   else float("nan"))
-    return np.array(v), np.array(u), np.array(sem)
+        speed = (run.theta_m[-1] - run.theta_m[k0]) / dt
+        v.append(speed)
+        u.append(float(np.mean(run.u[k0:])))
+        edges = np.linspace(k0, len(run.t) - 1, 11).round().astype(int)
+        blocks = np.diff(run.theta_m[edges]) / np.diff(run.t[edges])
+        allowed = max_spread * abs(speed) + 2.0 * resolution / (dt / 10.0)
+        steady.append(bool(np.ptp(blocks) <= allowed))
+    return np.array(v), np.array(u), np.array(steady)
 
 
-def fit_static_map(v, u, dead_zone: float, vs_bounds=(1e-4, 10.0)):
+def fit_static_map(v, u, dead_zone: float, steady=None, vs_bounds=(1e-4, 10.0)):
     """Least squares of the Stribeck map on steady points, the dead zone excluded.
 
     Separable least squares (variable projection): for a given vs the map is
@@ -65,6 +67,8 @@ def fit_static_map(v, u, dead_zone: float, vs_bounds=(1e-4, 10.0)):
     dead_zone : float
         Points with \\|v\\| below this (rad/s) are excluded: there the speed is not
         constant (stick-slip) and the mean torque is not a point of the map.
+    steady : array_like of bool, optional
+        False excludes a point too (a run that hunted, :func:`steady_points`).
 
     Returns
     -------
@@ -75,9 +79,11 @@ def fit_static_map(v, u, dead_zone: float, vs_bounds=(1e-4, 10.0)):
 
     v, u = np.asarray(v, float), np.asarray(u, float)
     used = np.abs(v) >= dead_zone
+    if steady is not None:
+        used &= np.asarray(steady, bool)
     if used.sum() < 5:
-        raise ValueError(f"fit_static_map: {int(used.sum())} points outside the dead zone "
-                         f"|v| >= {dead_zone:g} rad/s; need at least 5")
+        raise ValueError(f"fit_static_map: {int(used.sum())} steady points outside the dead "
+                         f"zone |v| >= {dead_zone:g} rad/s; need at least 5")
     speed, torque = np.abs(v[used]), np.sign(v[used]) * u[used]
 
     def linear(vs):

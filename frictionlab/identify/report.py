@@ -19,7 +19,7 @@ import tempfile
 
 import numpy as np
 
-from .estimate import stribeck_map, steady_points
+from .estimate import stribeck_map
 from . import NAMES
 
 __all__ = ["write", "FILES"]
@@ -86,8 +86,10 @@ def _figures(ident) -> dict:
     e, runs, out = ident.estimates, ident.runs, {}
 
     fig, ax = new_figure()
-    v, u, _ = steady_points(runs["velocity"])
-    ax[0, 0].plot(v, u, "o", label="steady points (mean u, mean v)")
+    v, u = (np.asarray(ident.stages["static_map"][k]) for k in ("speeds", "torques"))
+    used = np.asarray(ident.stages["static_map"]["used"], bool)
+    ax[0, 0].plot(v[used], u[used], "o", label="steady points (mean u, mean v)")
+    ax[0, 0].plot(v[~used], u[~used], "x", label="left out: dead zone or hunting")
     grid = np.concatenate([-np.geomspace(5, 1e-3, 200), np.geomspace(1e-3, 5, 200)])
     ax[0, 0].plot(grid, stribeck_map(grid, e["Fc"], e["Fs"], e["vs"], e["sigma2"]), "-",
                   label="identified map")

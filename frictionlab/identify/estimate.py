@@ -144,7 +144,7 @@ def fit_sigma0(run, Fs: float) -> float:
 
 
 def fit_inertia(run, static: dict) -> float:
-    """J by least squares on ``J θ̈ = u − F(θ̇)`` along the inertia run.
+    """J by least squares on ``θ̈ = (u − F(θ̇))/J`` along the inertia run.
 
     θ̇ and θ̈ are central differences of θ_m; with u held over each period the
     second difference at t_k sees the mean of u_{k−1} and u_k. F is the static
@@ -156,7 +156,9 @@ def fit_inertia(run, static: dict) -> float:
     vel = (th[2:] - th[:-2]) / (2.0 * T)
     net = 0.5 * (run.u[1:-1] + run.u[:-2]) - stribeck_map(vel, static["Fc"], static["Fs"],
                                                            static["vs"], static["sigma2"])
-    J = float(np.dot(acc, net) / np.dot(acc, acc))
+    # θ̈ carries the quantisation noise (q/T² per count): regress it on the torque, θ̈ = net/J,
+    # not the other way round, which would shrink J (errors in the regressor)
+    J = float(np.dot(net, net) / np.dot(acc, net))
     if not J > 0:
         raise ValueError("fit_inertia: the inertia run gave J <= 0")
     return J

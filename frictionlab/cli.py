@@ -285,7 +285,7 @@ def _bench(args) -> int:
 def _identify(args) -> int:
     from . import identify
     from .identify.report import FILES
-    from .lab import setup
+    from .lab import RigError, setup
     from .params import SensorParams
 
     if (args.rig == "serial") != (args.port is not None):
@@ -293,8 +293,11 @@ def _identify(args) -> int:
     _check_writable_dir(args.out, "--out")
     _check_writable_dir(args.out.resolve().parent, "--out")  # DIR is replaced by a rename
     options = {} if args.port else {"sensor": SensorParams(noise_std=2e-4, seed=1)}
-    with setup(connected=args.rig == "serial", port=args.port, **options) as rig:
-        ident = identify.identify(rig, quick=args.quick, progress=args.progress)
+    try:
+        with setup(connected=args.rig == "serial", port=args.port, **options) as rig:
+            ident = identify.identify(rig, quick=args.quick, progress=args.progress)
+    except RigError as exc:              # a safety trip or a device fault: one line, no trace
+        raise ValueError(f"identify --rig {args.rig}: {exc}") from None
     identify.write(ident, args.out)
     print(f"identify --rig {args.rig}: wrote {args.out} ({', '.join(FILES)})")
     errors = ident.rel_error or {}

@@ -168,3 +168,36 @@ def test_unwritable_out_exits_2_with_one_line(tmp_path, capsys):
 def test_identify_refuses_what_is_not_a_rig():
     with pytest.raises(ValueError, match="must be a frictionlab.lab.Rig"):
         identify.identify(fl.TABLE1_CORRECTED)
+
+
+def test_write_is_all_or_nothing(tmp_path, monkeypatch):
+    from frictionlab.identify import report
+
+    out = tmp_path / "ident"
+    out.mkdir()
+    (out / "old.txt").write_text("previous run")
+    ident = identify.Identification(
+        estimates=dict(TRUTH), ci95={k: [0.9 * v, 1.1 * v] for k, v in TRUTH.items()},
+        stages={}, truth=None, comparison={}, timing={}, runs={},
+        refinement={"rms": {}, "evaluations": 1, "status": "ok"},
+        rig={"type": "SimRig", "T": 0.004, "sensor": fl.SensorParams().as_dict(),
+             "actuator": fl.ActuatorParams().as_dict()})
+    monkeypatch.setattr(report, "_figures", lambda ident: {"a.png": b"png"})
+    real_write = type(out).write_bytes
+
+    def failing(path, data):
+        if path.name == "identification.json":
+            raise OSError(28, "No space left on device", str(path))
+        return real_write(path, data)
+
+    monkeypatch.setattr(type(out), "write_bytes", failing)
+    with pytest.raises(OSError):
+        identify.write(ident, out)
+    assert [p.name for p in tmp_path.iterdir()] == ["ident"]        # no temporary left
+    assert [p.name for p in out.iterdir()] == ["old.txt"]           # the old folder intact
+    monkeypatch.setattr(type(out), "write_bytes", real_write)
+    identify.write(ident, out)
+    assert sorted(p.name for p in out.iterdir()) == ["a.png", "identification.json",
+                                                     "identified.toml"]
+    assert identify.load_identified(out / "identified.toml").friction.Fs == TRUTH["Fs"]
+    assert "truth" not in json.loads((out / "identification.json").read_text())

@@ -138,7 +138,7 @@ def identify(rig, *, quick: bool = False, dead_zone: float = 0.005, compare: boo
     start = clock()
     presliding = experiments.presliding_run(rig, static["Fs"], cfg["ramp_time"], cfg["hold"])
     sigma0 = estimate.fit_sigma0(presliding, static["Fs"])
-    theta_b = 2.0 * static["Fs"] / sigma0
+    theta_b = 4.0 * static["Fs"] / sigma0    # gross sliding: 4 bristle ranges
     breakaway = experiments.breakaway_run(rig, static["Fs"], cfg["breakaway_time"], theta_b)
     tau_b, t_b = estimate.breakaway_torque(breakaway, theta_b)
     stages["breakaway"] = {"torque": tau_b, "time": t_b, "theta_b": theta_b,

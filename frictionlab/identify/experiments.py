@@ -1,4 +1,4 @@
-"""The rig runs of the identification procedure (docs/identification.md, steps 1–4).
+"""The rig runs of the identification procedure (docs/identification.md, steps 1, 3, 4, 5).
 
 Every run starts from ``rig.reset`` (θ_m = 0) and stays within 75 % of the rig's
 position limit, so it works on any :class:`~frictionlab.lab.Rig` with its own
@@ -102,7 +102,7 @@ def velocity_runs(rig, speeds, settle_travel: float, window: float,
 
 
 def breakaway_run(rig, Fs_guess: float, duration: float, theta_trip: float) -> Run:
-    """Step 3: a slow torque ramp to 1.5·Fs_guess over ``duration``; zero once the shaft
+    """Step 4: a slow torque ramp to 1.5·Fs_guess over ``duration``; zero once the shaft
     has moved beyond ``theta_trip`` (past any presliding deflection: it slides)."""
     rate = 1.5 * Fs_guess / duration
     program = TorqueProgram(lambda t: rate * t, theta_trip=min(theta_trip, 0.5 * _travel(rig)))
@@ -111,7 +111,7 @@ def breakaway_run(rig, Fs_guess: float, duration: float, theta_trip: float) -> R
 
 
 def presliding_run(rig, Fs_guess: float, ramp_time: float, hold: float) -> Run:
-    """Step 2: presliding — a slow ramp to 0.5·Fs_guess, hold, then steps 0.25 ↔ 0.5·Fs_guess.
+    """Step 3: presliding — a slow ramp to 0.5·Fs_guess, hold, then steps 0.25 ↔ 0.5·Fs_guess.
 
     The ramp gives the quasi-static position/torque curve (σ0); the steps excite the
     bristle oscillation (σ1, for the refinement).
@@ -132,7 +132,7 @@ def presliding_run(rig, Fs_guess: float, ramp_time: float, hold: float) -> Run:
 
 
 def inertia_run(rig, amplitude: float, duration: float) -> Run:
-    """Step 4: u = A cos(2π f t), well above friction; f keeps the swing within the travel.
+    """Step 5: u = A cos(2π f t), well above friction; f keeps the swing within the travel.
 
     Free of friction the swing is θ = A (1 − cos)/(J (2πf)²) ≤ 2A/(J (2πf)²); f is
     chosen from the rig's nominal J so that this is half the allowed travel.

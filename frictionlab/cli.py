@@ -27,6 +27,7 @@ import math
 import os
 import pathlib
 import sys
+import tempfile
 import time
 
 from . import __version__
@@ -291,7 +292,10 @@ def _identify(args) -> int:
     if (args.rig == "serial") != (args.port is not None):
         raise ValueError("--port is needed with --rig serial, and only with it")
     _check_writable_dir(args.out, "--out")
-    _check_writable_dir(args.out.resolve().parent, "--out")  # DIR is replaced by a rename
+    parent = args.out.resolve().parent                       # DIR is replaced by a rename
+    _check_writable_dir(parent, "--out")
+    existing = next(p for p in (parent, *parent.parents) if p.exists())
+    os.rmdir(tempfile.mkdtemp(prefix=".identify-probe.", dir=existing))  # before the runs
     options = {} if args.port else {"sensor": SensorParams(noise_std=2e-4, seed=1)}
     try:
         with setup(connected=args.rig == "serial", port=args.port, **options) as rig:

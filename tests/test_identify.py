@@ -7,6 +7,7 @@ emulator's plant, the paper's Table 1 as corrected, written out here.
 
 import json
 import math
+import os
 
 import numpy as np
 import pytest
@@ -163,6 +164,14 @@ def test_unwritable_out_exits_2_with_one_line(tmp_path, capsys):
     assert cli.main(["identify", "--rig", "sim", "--out", str(blocker / "out")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "not a directory" in err and not (blocker / "out").exists()
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs Linux /proc")
+def test_out_where_no_folder_can_be_made_fails_before_the_runs(capsys):
+    # /proc accepts no new folder even for root; the probe fails in well under a run's time
+    assert cli.main(["identify", "--rig", "sim", "--out", "/proc/frictionlab-out"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("frictionlab: error:")
 
 
 def test_identify_refuses_what_is_not_a_rig():

@@ -60,28 +60,28 @@ def manifest(command: str, parameters: dict, seeds: dict) -> dict:
             "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
 
 
-def _check_replaceable(out: pathlib.Path) -> None:
+def _check_replaceable(out: pathlib.Path, marker: str) -> None:
     """Refuse to replace a folder that is not an earlier output set (or empty)."""
     if not out.exists():
         return
     if not out.is_dir():
         raise ValueError(f"{out}: exists and is not a directory")
-    if any(out.iterdir()) and not (out / "metrics.json").is_file():
-        raise ValueError(f"{out}: a non-empty folder without metrics.json is not an output set "
+    if any(out.iterdir()) and not (out / marker).is_file():
+        raise ValueError(f"{out}: a non-empty folder without {marker} is not an output set "
                          "of frictionlab and would be replaced whole; choose a new or empty "
                          "folder")
 
 
 @contextlib.contextmanager
-def staged(out_dir):
+def staged(out_dir, marker: str = "metrics.json"):
     """Yield a temporary sibling folder of ``out_dir``; move it into place on success.
 
     On any exception (Ctrl-C included) the temporary folder is removed and ``out_dir``
     is left as it was. On success an earlier ``out_dir`` is replaced whole (it must be
-    empty or an earlier output set, i.e. hold ``metrics.json``).
+    empty or an earlier output set, i.e. hold the file ``marker``).
     """
     out = pathlib.Path(out_dir).absolute()
-    _check_replaceable(out)
+    _check_replaceable(out, marker)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = pathlib.Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
     try:

@@ -179,18 +179,23 @@ def test_identify_refuses_what_is_not_a_rig():
         identify.identify(fl.TABLE1_CORRECTED)
 
 
-def test_write_is_all_or_nothing(tmp_path, monkeypatch):
-    from frictionlab.identify import report
-
-    out = tmp_path / "ident"
-    out.mkdir()
-    (out / "old.txt").write_text("previous run")
-    ident = identify.Identification(
+def _tiny_identification():
+    """An Identification with the true values and no runs (for the writer's tests)."""
+    return identify.Identification(
         estimates=dict(TRUTH), ci95={k: [0.9 * v, 1.1 * v] for k, v in TRUTH.items()},
         stages={}, truth=None, comparison={}, timing={}, runs={},
         refinement={"rms": {}, "evaluations": 1, "status": "ok"},
         rig={"type": "SimRig", "T": 0.004, "sensor": fl.SensorParams().as_dict(),
              "actuator": fl.ActuatorParams().as_dict()})
+
+
+def test_write_is_all_or_nothing(tmp_path, monkeypatch):
+    from frictionlab.identify import report
+
+    out = tmp_path / "ident"
+    out.mkdir()
+    (out / "identification.json").write_text("{}")                # an earlier output set
+    ident = _tiny_identification()
     monkeypatch.setattr(report, "_figures", lambda ident: {"a.png": b"png"})
     real_write = type(out).write_bytes
 
@@ -203,10 +208,24 @@ def test_write_is_all_or_nothing(tmp_path, monkeypatch):
     with pytest.raises(OSError):
         identify.write(ident, out)
     assert [p.name for p in tmp_path.iterdir()] == ["ident"]        # no temporary left
-    assert [p.name for p in out.iterdir()] == ["old.txt"]           # the old folder intact
+    assert [p.name for p in out.iterdir()] == ["identification.json"]   # the old set intact
+    assert (out / "identification.json").read_text() == "{}"
     monkeypatch.setattr(type(out), "write_bytes", real_write)
     identify.write(ident, out)
     assert sorted(p.name for p in out.iterdir()) == ["a.png", "identification.json",
                                                      "identified.toml"]
     assert identify.load_identified(out / "identified.toml").friction.Fs == TRUTH["Fs"]
     assert "truth" not in json.loads((out / "identification.json").read_text())
+
+
+def test_write_refuses_to_replace_a_folder_that_is_not_an_identification(tmp_path,
+                                                                          monkeypatch):
+    from frictionlab.identify import report
+
+    monkeypatch.setattr(report, "_figures", lambda ident: {"a.png": b"png"})
+    out = tmp_path / "notes"
+    out.mkdir()
+    (out / "thesis.tex").write_text("months of work")
+    with pytest.raises(ValueError, match="identification.json"):
+        identify.write(_tiny_identification(), out)
+    assert (out / "thesis.tex").read_text() == "months of work"

@@ -12,13 +12,11 @@ from __future__ import annotations
 import io
 import json
 import math
-import os
 import pathlib
-import shutil
-import tempfile
 
 import numpy as np
 
+from .. import _output
 from .estimate import stribeck_map
 from . import NAMES
 
@@ -172,19 +170,7 @@ def write(ident, out) -> pathlib.Path:
              "identification.json": json.dumps(_report(ident), indent=2,
                                                allow_nan=False).encode() + b"\n",
              **_figures(ident)}
-    out.parent.mkdir(parents=True, exist_ok=True)
-    temp = pathlib.Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    try:
+    with _output.staged(out, marker="identification.json") as temp:
         for name, data in files.items():
             (temp / name).write_bytes(data)
-        if out.exists():
-            old = out.with_name(f".{out.name}.old")
-            shutil.rmtree(old, ignore_errors=True)
-            os.replace(out, old)
-            os.replace(temp, out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(temp, out)
-    finally:
-        shutil.rmtree(temp, ignore_errors=True)
     return out

@@ -1,6 +1,7 @@
-"""Play the rig's firmware on a pseudo-terminal, so SerialRig can be tried without hardware.
+"""Run the rig firmware, compiled for this machine, on a pty: SerialRig without hardware.
 
-Run it, then connect from another terminal or notebook to the port it prints::
+Run it from the source tree (it compiles ``firmware/`` with ``cc`` the first time), then
+connect from another terminal or notebook to the port it prints::
 
     python examples/fake_rig_firmware.py            # prints e.g. /dev/pts/7
     >>> from frictionlab.lab import setup
@@ -8,16 +9,18 @@ Run it, then connect from another terminal or notebook to the port it prints::
     >>> with setup(connected=True, port="/dev/pts/7") as rig:
     ...     r = rig.run(fl.SMC_OB(), duration=5.0)
 
-The device side is :class:`frictionlab.lab.firmware.EmulatedDevice`: SimRig
-physics answering protocol v1 (``examples/rig_protocol.md``) in lock-step.
-POSIX only (it needs a pty). Ctrl-C stops it.
+The device is :class:`frictionlab.lab.emulator.EmulatedDevice`: the firmware's C core
+speaking protocol v2 (``docs/rig-protocol.md``) in real time, the package's plant closing
+the loop. POSIX only (it needs a pty). Ctrl-C stops it.
 """
 
 import argparse
+import pathlib
 import time
 
 import frictionlab as fl
-from frictionlab.lab.firmware import EmulatedDevice
+from frictionlab.lab import SafetyLimits, SimRig
+from frictionlab.lab.emulator import EmulatedDevice, build
 
 
 def main():
@@ -25,15 +28,14 @@ def main():
     parser.add_argument("--disturbance", type=float, default=0.0,
                         help="offset of the paper's load torque, N·m (0: no load)")
     args = parser.parse_args()
-    from frictionlab.lab import SafetyLimits, SimRig
-
     load = fl.paper_disturbance(args.disturbance) if args.disturbance else fl.Signal()
     rig = SimRig(disturbance=load, safety=SafetyLimits(theta_max=float("inf"),
                                                         omega_max=float("inf")))
-    with EmulatedDevice(rig) as device:
+    executable = build(pathlib.Path(__file__).resolve().parents[1] / "firmware")
+    with EmulatedDevice(executable, rig, lockstep=False, stretch=1.0) as device:
         print(device.port, flush=True)
         try:
-            while True:
+            while device.process.poll() is None:
                 time.sleep(0.5)
         except KeyboardInterrupt:
             pass

@@ -11,21 +11,28 @@ interface (:class:`Rig`), so a lab notebook runs unchanged on both::
     r.plot()
 
 pyserial is needed only for :class:`SerialRig` (``pip install frictionlab[hardware]``);
-importing this package does not import it. The wire protocol is documented in
-``examples/rig_protocol.md``.
+importing this package does not import it. The wire protocol (v2: sequence numbers and a
+CRC on every line) is documented in ``docs/rig-protocol.md``; the device's firmware is
+``firmware/`` in the source tree, and :mod:`frictionlab.lab.emulator` runs it on a pty.
+
+Every failure is a :class:`RigError` subclass raised after the safe command was sent
+(output zero, rig disabled until the next ``reset``).
 """
 
 from __future__ import annotations
 
 from .base import Rig
-from .errors import RigError, RigProtocolError, RigSafetyError, RigTimeoutError
+from .errors import (RigConfigError, RigControllerError, RigDisconnectedError, RigError,
+                     RigLogError, RigProtocolError, RigSafetyError, RigStateError,
+                     RigTimeoutError)
 from .log import read_log
 from .safety import SafetyLimits
 from .serial import SerialRig
 from .sim import SimRig
 
 __all__ = ["setup", "Rig", "SimRig", "SerialRig", "SafetyLimits", "read_log", "RigError",
-           "RigSafetyError", "RigProtocolError", "RigTimeoutError"]
+           "RigConfigError", "RigStateError", "RigSafetyError", "RigProtocolError",
+           "RigTimeoutError", "RigDisconnectedError", "RigControllerError", "RigLogError"]
 
 
 def setup(connected: bool = False, port: str | None = None, **kwargs) -> Rig:
@@ -48,9 +55,10 @@ def setup(connected: bool = False, port: str | None = None, **kwargs) -> Rig:
     """
     if connected:
         if port is None:
-            raise ValueError("setup(connected=True) needs port=, e.g. '/dev/ttyACM0' or 'COM3'")
+            raise RigConfigError("setup(connected=True) needs port=, e.g. '/dev/ttyACM0' or "
+                                 "'COM3'")
         return SerialRig(port, **kwargs)
     if port is not None:
-        raise ValueError(f"setup: port = {port!r} given with connected=False (the emulator "
+        raise RigConfigError(f"setup: port = {port!r} given with connected=False (the emulator "
                          "has no port); pass connected=True for the real rig")
     return SimRig(**kwargs)

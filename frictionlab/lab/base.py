@@ -34,6 +34,8 @@ from ..params import ActuatorParams, PlantParams, SensorParams
 from ..plant import Actuator, Sensor
 from ..results import Result
 from ..signals import PAPER_REFERENCE, Reference
+from .errors import (RigConfigError, RigControllerError, RigError, RigLogError,
+                     RigStateError)
 from .log import SampleLog
 from .safety import SafetyLimits, SafetyMonitor
 from .stepping import stepper_for
@@ -49,6 +51,12 @@ class Rig(abc.ABC):
     Subclasses supply the device side (``_reset``, ``_read``, ``_apply``,
     ``_zero``); this base owns the safety layer, the velocity estimate and the
     control loop, so the emulator and the real device behave the same.
+
+    Fail-safe contract: the rig is *disabled* until ``reset`` and again after
+    any stop; every failure (a ``RigError`` subclass, or ``KeyboardInterrupt``)
+    sends the safe command first — output zero, rig disabled — and
+    :attr:`output` tells the torque applied now. ``last_command`` is ``"safe"``
+    or ``"output"``, the kind of the last command sent to the device.
 
     Parameters
     ----------
@@ -89,6 +97,8 @@ class Rig(abc.ABC):
         self._actuator = Actuator(actuator)
         self._safety = SafetyMonitor(self.limits, actuator, self.T)
         self._k, self._t = -1, 0.0
+        self._output, self._enabled = 0.0, False
+        self.last_command = "safe"
         self.closed = False
 
     # -- the device side ------------------------------------------------------------
@@ -101,12 +111,13 @@ class Rig(abc.ABC):
         """Wait for the next sample; return (t [s], θ_m [rad])."""
 
     @abc.abstractmethod
-    def _apply(self, u_applied: float) -> None:
-        """Hold the torque u_applied (N·m, already clipped and quantised)."""
+    def _apply(self, u_applied: float) -> float:
+        """Hold the torque u_applied (N·m, already clipped and quantised); return the
+        torque the device applies (after the wire's own resolution)."""
 
     @abc.abstractmethod
     def _zero(self) -> None:
-        """Set the output to zero now (must not raise)."""
+        """Send the safe command: output zero, device disabled (must not raise)."""
 
     def true_state(self):
         """The true (θ, ω, z) at the last sample, or None when unknown (a real rig)."""
@@ -128,7 +139,8 @@ class Rig(abc.ABC):
         self._check_open()
         self._safety.overruns = 0
         self._k, self._t = -1, 0.0
-        self._reset(seed)
+        self._guarded(self._reset, seed)
+        self._enabled = True
 
     def read(self) -> tuple[float, float]:
         """Wait for the next sample and return ``(t, theta_m)`` in (s, rad).
@@ -149,26 +161,45 @@ class Rig(abc.ABC):
         actuator: voltage u/gain clipped to ±v_max (and DAC-quantised).
         """
         self._check_open()
+        if not self._enabled:
+            raise RigStateError(f"{type(self).__name__}.write: the rig is disabled (after a "
+                                "stop or before the first reset); call reset() first")
         u = self._guarded(self._safety.command, u, self._k, self._t)
-        ua = self._actuator.apply(u)
-        self._guarded(self._apply, ua)
+        ua = self._guarded(self._apply, self._actuator.apply(u))
+        self._output, self.last_command = ua, "output"
         return ua
 
+    @property
+    def output(self) -> float:
+        """The torque applied now, N·m (0.0 after any stop)."""
+        return self._output
+
+    @property
+    def enabled(self) -> bool:
+        """True between ``reset`` and the next stop: ``write`` is allowed."""
+        return self._enabled
+
     def stop(self) -> None:
-        """Zero the output (always safe to call, also on a closed rig)."""
-        if not self.closed:
-            self._zero()
+        """Send the safe command: output zero, rig disabled (always safe to call)."""
+        self._safe()
+
+    def _safe(self) -> None:
+        try:
+            if not self.closed:
+                self._zero()
+        finally:
+            self._output, self._enabled, self.last_command = 0.0, False, "safe"
 
     def close(self) -> None:
-        """Zero the output and release the device (idempotent)."""
+        """Send the safe command and release the device (idempotent)."""
         if not self.closed:
             try:
-                self._zero()
+                self._safe()
             finally:
                 self.closed = True
                 self._release()
 
-    def _release(self) -> None:
+    def _release(self) -> None:  # noqa: B027 (optional hook, nothing to release by default)
         """Release the device's resources (after the output is zero)."""
 
     def __enter__(self):
@@ -183,14 +214,14 @@ class Rig(abc.ABC):
 
     def _check_open(self):
         if self.closed:
-            raise ValueError(f"{type(self).__name__} is closed")
+            raise RigStateError(f"{type(self).__name__} is closed")
 
     def _guarded(self, func, *args):
-        """Call func; on any exception (Ctrl-C included) zero the output first."""
+        """Call func; on any exception (Ctrl-C included) send the safe command first."""
         try:
             return func(*args)
         except BaseException:
-            self._zero()
+            self._safe()
             raise
 
     # -- the control loop ---------------------------------------------------------------
@@ -198,74 +229,61 @@ class Rig(abc.ABC):
             duration: float = 20.0, progress: bool = False, log=None) -> Result:
         """Run a controller on the rig, sample by sample, and return a Result.
 
-        The rig is ``reset`` first (t = 0, θ_m = 0) and its output is zero when
-        ``run`` returns or raises — a safety trip, a protocol error, an exception
-        in the controller or a ``KeyboardInterrupt``.
+        Everything is checked before the first output; the rig is then ``reset``
+        (t = 0, θ_m = 0). Whatever happens — a normal end, a safety trip, a protocol
+        fault, a disconnect, an exception in the controller, a log failure or a
+        ``KeyboardInterrupt`` — the safe command is sent before ``run`` returns or
+        raises, and the rig is left disabled.
 
         Parameters
         ----------
         controller
             A built-in setting (``fl.SMC_OB()``, bound to ``self.plant`` and run
-            through its compiled kernel) or any object with ``step(t, meas) -> u``.
+            through its compiled kernel) or any object with ``step(t, meas) -> u``
+            (and, with ``channel_names``, ``channels()`` returning that many numbers).
         reference : Reference
             θ_d(t), evaluated at the device time of each sample.
         duration : float
-            Run time, s: N = round(duration/T) control samples (N+1 reads).
+            Run time, s: N = round(duration/T) ≥ 1 control samples (N+1 reads).
         progress : bool
             Show a tqdm progress bar.
         log : str or os.PathLike, optional
-            Stream every sample to this CSV as it happens (flushed per row, see
-            :mod:`frictionlab.lab.log`); at a normal end the Result is also saved
-            next to it with ``Result.save`` (same name, ``.npz``).
+            Stream every sample to this CSV as it happens (one flushed row per
+            sample, see :mod:`frictionlab.lab.log`); at a normal end the Result is
+            also saved next to it with ``Result.save`` (same name, ``.npz``).
 
         Returns
         -------
         Result
             The fields and channels of :func:`frictionlab.simulate`; ``meta``
             says what the state rows hold (``meta["states"]``).
+
+        Raises
+        ------
+        RigError
+            A subclass naming the reason (``RigConfigError`` — also a ValueError —
+            for bad arguments, ``RigLogError``, ``RigControllerError``,
+            ``RigSafetyError``, ``RigProtocolError``, ``RigDisconnectedError``).
         """
         self._check_open()
-        if isinstance(duration, bool) or not isinstance(duration, (int, float)) or not (
-                math.isfinite(duration) and duration > 0):
-            raise ValueError(f"rig.run: duration = {duration!r}: must be > 0 s")
-        if not isinstance(reference, Reference):
-            raise ValueError(f"rig.run: reference = {reference!r} must be a Reference")
-        T = self.T
-        n = int(round(duration / T))
-        ctrl = stepper_for(controller, self.plant, reference, T)
-        nch = len(ctrl.channel_names)
-        states, samples, channels = _ZERO_D * (3 * (n + 1)), _ZERO_D * (6 * n), _ZERO_D * (nch * n)
-        velocity = Sensor(self.sensor, T)      # the package's estimate: difference + low-pass
-        logger = SampleLog(log, ctrl.channel_names) if log is not None else None
-        step, check_velocity, check_time = ctrl.step, self._safety.velocity, self._safety.step_time
-        clock = time.perf_counter
+        logger = None
         try:
-            self.reset()
-            for k0, k1 in chunks(n, progress, "rig"):
-                for k in range(k0, k1 + (k1 == n)):
-                    t, theta_m = self.read()
-                    omega_m = velocity.estimate(theta_m)
-                    x = self.true_state() or (theta_m, omega_m, math.nan)
-                    states[3 * k: 3 * k + 3] = array.array("d", x)
-                    check_velocity(omega_m, k, t)
-                    if k == n:
-                        break
-                    thd, wd, wdd = reference(t)
-                    start = clock()
-                    u, ch = step(t, theta_m, omega_m, thd, wd, wdd)
-                    check_time(clock() - start, k, t)
-                    ua = self.write(u)
-                    row = (theta_m, omega_m, thd, wd, float(u), ua)
-                    samples[6 * k: 6 * k + 6] = array.array("d", row)
-                    if nch:
-                        channels[nch * k: nch * (k + 1)] = array.array("d", ch)
-                    if logger is not None:
-                        logger.write(k, t, x, row, ch)
+            n, ctrl = self._prepare_run(controller, reference, duration)
+            if log is not None:
+                try:
+                    logger = SampleLog(log, ctrl.channel_names)
+                except OSError as exc:
+                    raise RigLogError(f"rig.run: cannot write the log {os.fspath(log)!r}: "
+                                      f"{exc.strerror or exc}") from exc
+            states, samples, channels = self._loop(ctrl, reference, n, progress, logger)
+        except BaseException:
+            self._safe()
+            raise
         finally:
-            self.stop()
             if logger is not None:
                 logger.close()
-        result = Result(T, states, samples, channels, ctrl.channel_names,
+        self._safe()
+        result = Result(self.T, states, samples, channels, ctrl.channel_names,
                         self._run_meta(ctrl, reference, n))
         if self.true_state() is not None and hasattr(ctrl.controller, "diagnostics"):
             for name, values in ctrl.controller.diagnostics(result, self.plant).items():
@@ -273,6 +291,68 @@ class Rig(abc.ABC):
         if log is not None:
             result.save(os.path.splitext(os.fspath(log))[0] + ".npz")
         return result
+
+    def _prepare_run(self, controller, reference, duration):
+        """Check run's arguments: (N, the stepper) or RigConfigError."""
+        if isinstance(duration, bool) or not isinstance(duration, (int, float)) or not (
+                math.isfinite(duration) and duration > 0):
+            raise RigConfigError(f"rig.run: duration = {duration!r}: must be > 0 s")
+        n = int(round(duration / self.T))
+        if n < 1:
+            raise RigConfigError(f"rig.run: duration = {duration!r} is less than half a "
+                                 f"sample period (T = {self.T:g} s)")
+        if not isinstance(reference, Reference):
+            raise RigConfigError(f"rig.run: reference = {reference!r:.60} must be a Reference")
+        try:
+            ctrl = stepper_for(controller, self.plant, reference, self.T)
+        except (ValueError, TypeError) as exc:
+            raise RigConfigError(str(exc)) from exc
+        return n, ctrl
+
+    def _loop(self, ctrl, reference, n, progress, logger):
+        T, nch = self.T, len(ctrl.channel_names)
+        states, samples, channels = _ZERO_D * (3 * (n + 1)), _ZERO_D * (6 * n), _ZERO_D * (nch * n)
+        velocity = Sensor(self.sensor, T)      # the package's estimate: difference + low-pass
+        step, check_velocity, check_time = ctrl.step, self._safety.velocity, self._safety.step_time
+        clock = time.perf_counter
+        self.reset()
+        for k0, k1 in chunks(n, progress, "rig"):
+            for k in range(k0, k1 + (k1 == n)):
+                t, theta_m = self.read()
+                omega_m = velocity.estimate(theta_m)
+                x = self.true_state() or (theta_m, omega_m, math.nan)
+                states[3 * k: 3 * k + 3] = array.array("d", x)
+                check_velocity(omega_m, k, t)
+                if k == n:
+                    break
+                thd, wd, wdd = reference(t)
+                start = clock()
+                try:
+                    u, ch = step(t, theta_m, omega_m, thd, wd, wdd)
+                    ch = array.array("d", ch)
+                except RigError:
+                    raise
+                except Exception as exc:
+                    raise RigControllerError(
+                        f"controller failed at sample {k} (t = {t:.6g} s): "
+                        f"{type(exc).__name__}: {str(exc)[:80]}") from exc
+                if len(ch) != nch:
+                    raise RigControllerError(
+                        f"controller channels() gave {len(ch)} values for {nch} "
+                        f"channel_names at sample {k} (t = {t:.6g} s)")
+                check_time(clock() - start, k, t)
+                ua = self.write(u)
+                row = (theta_m, omega_m, thd, wd, float(u), ua)
+                samples[6 * k: 6 * k + 6] = array.array("d", row)
+                if nch:
+                    channels[nch * k: nch * (k + 1)] = ch
+                if logger is not None:
+                    try:
+                        logger.write(k, t, x, row, ch)
+                    except OSError as exc:
+                        raise RigLogError(f"rig.run: writing the log failed at sample {k}: "
+                                          f"{exc.strerror or exc}") from exc
+        return states, samples, channels
 
     def _run_meta(self, ctrl, reference, n):
         def meta():

@@ -1,26 +1,37 @@
-"""The sample logger: one CSV row per control sample, flushed as it is written.
+"""The sample log, v2: one CSV row per control sample, each written whole and flushed.
 
-A run interrupted by a safety trip, a protocol error or Ctrl-C leaves a CSV with
-every sample completed before it; :func:`read_log` reads it back.
+A run interrupted by a safety trip, a protocol error, Ctrl-C or ``kill -9`` leaves a CSV
+with every sample completed before it; :func:`read_log` reads it back and reports what
+it could not read instead of dropping it.
 
-Columns: ``k, t`` (s), ``theta, omega, z`` (the state row of the Result: true on
-the emulator, measured / estimated / NaN on a real rig), ``theta_m, omega_m,
-theta_d, omega_d, u, u_applied`` (rad, rad/s, N·m), then the controller channels.
+Columns: ``k, t`` (s), ``theta, omega, z`` (the state row of the Result: true on the
+emulator, measured / estimated / NaN on a real rig), ``theta_m, omega_m, theta_d,
+omega_d, u, u_applied`` (rad, rad/s, N·m), then the controller channels. ``k`` is a
+plain integer; every other field is the shortest decimal that reads back to the same
+double (Python's ``repr`` of ``float(value)``, whatever the value's type: numpy scalars
+included), ``nan`` for an unknown value.
 """
 
 from __future__ import annotations
 
 import csv
+import io
+import math
 import os
 
-__all__ = ["SampleLog", "read_log", "COLUMNS"]
+__all__ = ["SampleLog", "RigLog", "read_log", "COLUMNS"]
 
 COLUMNS = ("k", "t", "theta", "omega", "z", "theta_m", "omega_m", "theta_d", "omega_d", "u",
            "u_applied")
 
 
+def _decimal(value) -> str:
+    number = float(value)
+    return "nan" if math.isnan(number) else repr(number)
+
+
 class SampleLog:
-    """Write samples to ``path`` as CSV, flushing after every row (a context manager).
+    """Write samples to ``path`` as CSV, one ``write`` + flush per row (a context manager).
 
     Parameters
     ----------
@@ -28,24 +39,48 @@ class SampleLog:
         The CSV file (overwritten).
     channel_names : tuple of str
         Controller channels, appended after :data:`COLUMNS`.
+
+    Raises
+    ------
+    OSError
+        The file cannot be created or its header written (the caller turns it into
+        :class:`~frictionlab.lab.errors.RigLogError` before any output).
     """
 
     def __init__(self, path, channel_names=()):
         self.path = os.fspath(path)
+        self.fields = COLUMNS + tuple(channel_names)
         self._file = open(self.path, "w", newline="", encoding="utf-8")
-        self._writer = csv.writer(self._file)
-        self._writer.writerow(COLUMNS + tuple(channel_names))
+        try:
+            self._emit(self.fields)
+        except BaseException:
+            self._file.close()
+            raise
+
+    def _emit(self, fields) -> None:
+        buffer = io.StringIO()
+        csv.writer(buffer, lineterminator="\n").writerow(fields)
+        self._file.write(buffer.getvalue())
         self._file.flush()
 
     def write(self, k: int, t: float, state, sample, channels) -> None:
-        """Append sample k: state (θ, ω, z), sample (6 values), channels; then flush."""
-        self._writer.writerow([k, repr(t), *map(repr, state), *map(repr, sample),
-                               *map(repr, channels)])
-        self._file.flush()
+        """Append sample k: state (θ, ω, z), sample (6 values), channels; then flush.
+
+        ValueError when the row would not have the header's fields.
+        """
+        row = [str(int(k)), _decimal(t), *map(_decimal, state), *map(_decimal, sample),
+               *map(_decimal, channels)]
+        if len(row) != len(self.fields):
+            raise ValueError(f"log row {k}: {len(row)} fields, the header has "
+                             f"{len(self.fields)}")
+        self._emit(row)
 
     def close(self) -> None:
-        """Close the file (idempotent)."""
-        self._file.close()
+        """Close the file (idempotent; a failing final flush is not raised again)."""
+        try:
+            self._file.close()
+        except OSError:
+            pass
 
     def __enter__(self):
         return self
@@ -54,17 +89,61 @@ class SampleLog:
         self.close()
 
 
-def read_log(path) -> dict:
-    """Read a sample log into a dict of numpy arrays, one per column.
+class RigLog(dict):
+    """What :func:`read_log` returns: ``{column: numpy array}`` plus ``malformed``.
 
-    Works on the log of an interrupted run (every complete row is returned).
+    ``malformed`` lists ``(line_number, reason)`` for every row that was not read, the
+    incomplete last row of a killed run included (``line_number`` counts from 1, the
+    header being line 1).
+    """
+
+    malformed: list
+
+
+def read_log(path, strict: bool = True) -> RigLog:
+    """Read a sample log into numpy arrays, one per column.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    strict : bool
+        True: a malformed row other than an unterminated last one (the sample in flight
+        when the process died) raises ValueError naming it. False: such rows are only
+        listed in ``malformed``.
+
+    Returns
+    -------
+    RigLog
+        Every complete row, in file order; ``k`` as integers.
     """
     import numpy as np
 
     with open(path, newline="", encoding="utf-8") as f:
-        rows = list(csv.reader(f))
-    header, body = rows[0], [r for r in rows[1:] if len(r) == len(rows[0])]
-    data = np.array(body, dtype=float).reshape(len(body), len(header))
-    out = {name: data[:, i] for i, name in enumerate(header)}
+        text = f.read()
+    lines = text.split("\n")
+    unterminated = lines.pop() if lines else ""
+    if not lines:
+        raise ValueError(f"read_log: {os.fspath(path)!r} has no header line")
+    header = next(csv.reader([lines[0]]))
+    rows, malformed = [], []
+    for number, line in enumerate(lines[1:], start=2):
+        fields = next(csv.reader([line])) if line else []
+        if len(fields) != len(header):
+            malformed.append((number, f"{len(fields)} fields, the header has {len(header)}"))
+            continue
+        try:
+            rows.append([float(v) for v in fields])
+        except ValueError:
+            malformed.append((number, "a field is not a number"))
+    if strict and malformed:
+        shown = "; ".join(f"line {n}: {why}" for n, why in malformed[:3])
+        raise ValueError(f"read_log: {len(malformed)} malformed row(s) in "
+                         f"{os.fspath(path)!r} ({shown}); strict=False lists them instead")
+    if unterminated:
+        malformed.append((len(lines) + 1, "incomplete last row (the run was killed while "
+                                          "writing it)"))
+    data = np.array(rows, dtype=float).reshape(len(rows), len(header))
+    out = RigLog({name: data[:, i] for i, name in enumerate(header)})
     out["k"] = out["k"].astype(int)
+    out.malformed = malformed
     return out

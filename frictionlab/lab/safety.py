@@ -13,6 +13,11 @@ step watchdog       ``run``       controller step ≤ ``step_budget`` s, at most
                                   ``max_overruns − 1`` overruns in a row
 device watchdog     device        a command at least every                     device zeroes
                                   ``device_watchdog`` periods                   its output
+soft travel limit   device        no drive further beyond \\|θ\\| = theta_max    device blocks
+                                  (retreat allowed)                            that direction
+line faults         SerialRig     at most ``line_faults`` bad, lost, repeated   zero, raise
+                                  or out-of-order lines and lost device ticks
+                                  per run
 ==================  ============  ===========================================  ==============
 
 "zero, raise" means: the rig's output is set to zero first, then a
@@ -54,7 +59,11 @@ class SafetyLimits(_Validated):
     device_watchdog : int
         The real device zeroes its output when no command arrives within this
         many sample periods (≥ 1; sent with the ``W`` command, see
-        ``examples/rig_protocol.md``).
+        ``docs/rig-protocol.md``).
+    line_faults : int
+        Budget of a serial rig's line faults per run (≥ 0): bad lines, lost,
+        repeated or out-of-order lines, lost device ticks, and host lines the
+        device dropped. One more stops the run (``RigProtocolError``, output zeroed).
     """
 
     u_max: float | None = None
@@ -63,6 +72,7 @@ class SafetyLimits(_Validated):
     step_budget: float | None = None
     max_overruns: int = 5
     device_watchdog: int = 3
+    line_faults: int = 3
 
     def __post_init__(self):
         owner = "SafetyLimits"
@@ -82,6 +92,11 @@ class SafetyLimits(_Validated):
             integer(owner, name, getattr(self, name))
             require(getattr(self, name) >= 1, owner, name, "must be an integer >= 1",
                     getattr(self, name))
+        integer(owner, "line_faults", self.line_faults)
+        require(self.line_faults >= 0, owner, "line_faults", "must be an integer >= 0",
+                self.line_faults)
+        require(self.device_watchdog <= 1000, owner, "device_watchdog",
+                "must be <= 1000 periods (the firmware's limit)", self.device_watchdog)
 
 
 class SafetyMonitor:

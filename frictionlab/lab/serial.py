@@ -1,29 +1,40 @@
-"""SerialRig: the real servo rig over a serial line (protocol v1, ``examples/rig_protocol.md``).
+"""SerialRig: the real servo rig over a serial line (protocol v2, ``docs/rig-protocol.md``).
 
 pyserial is imported here, when a SerialRig is made — never by ``import
 frictionlab`` or ``import frictionlab.lab``. ``port`` may be a device path
 (``/dev/ttyACM0``, ``COM3``) or any pyserial URL (``serial.serial_for_url``).
 
 The host never integrates anything: the device's clock paces the loop (each
-``read`` returns when the device sends its next sample line), the encoder count
+``read`` returns when the device sends its next sample frame), the encoder count
 becomes θ_m = count·2π/counts_per_rev, and the torque request becomes the
-voltage ``U <u_applied/gain>``. The true state is unknown: a Result's state
-rows hold θ_m, the estimated ω_m and NaN for z (``meta["states"]`` says so).
+voltage ``U <microvolts>``. The true state is unknown: a Result's state rows hold
+θ_m, the estimated ω_m and NaN for z (``meta["states"]`` says so).
+
+The host reads the line itself (not pyserial's ``readline``): each read has an
+overall deadline (``timeout``) and a line longer than the protocol's
+:data:`~frictionlab.lab.protocol.LINE_MAX` is dropped as it arrives, so a device
+that streams bytes without a newline cannot stall the loop or fill the memory.
 """
 
 from __future__ import annotations
 
 import math
+import time
 
 from ..params import TABLE1_CORRECTED, ActuatorParams, PlantParams, SensorParams
 from . import protocol
 from .base import Rig
-from .errors import RigProtocolError, RigTimeoutError
+from .errors import (RigConfigError, RigDisconnectedError, RigError, RigProtocolError,
+                     RigSafetyError, RigTimeoutError)
+from .protocol import LINE_MAX, BadLine, quote
 from .safety import SafetyLimits
 
 __all__ = ["SerialRig"]
 
-_MAX_STALE_LINES = 64   # lines of an old stream the host may skip before the S acknowledgement
+_STALE_FRAMES = 64      # frames of an old stream the host may skip before an acknowledgement
+_POLL = 0.02            # s, the longest single wait on the port inside a read
+_INT_MAX = 2147483647
+_TOO_LONG = object()
 
 
 def _import_serial():
@@ -42,23 +53,34 @@ class SerialRig(Rig):
     port : str
         Serial device or pyserial URL.
     baudrate : int
-        Line speed, baud (115200: a sample line and a command fit a 4-ms period
+        Line speed, baud (115200: a sample frame and a command fit a 4-ms period
         with room to spare).
     T : float
-        Sample period, s; sent as ``S <T in µs>`` (must be a whole number of µs).
+        Sample period, s; must equal the device's (its handshake says it).
     counts_per_rev : int
         Encoder counts per revolution the host expects; the handshake must agree.
     actuator : ActuatorParams
-        Torque per volt and the ±v_max the host clips to (the device clips too).
+        Torque per volt and the ±v_max the host clips to; v_max may not exceed
+        the device's own clamp (its handshake says it).
     timeout : float
-        Longest wait for any device line, s (> 0). Past it: ``RigTimeoutError``,
-        output zeroed.
+        Overall deadline of one read, s (> 0): no complete frame by then raises
+        ``RigTimeoutError``, output zeroed.
     plant : PlantParams
         The *nominal* (identified) plant built-in controllers are bound to.
     velocity_cutoff_hz : float
         Cut-off of the velocity low-pass, Hz (the package's 20 Hz by default).
     safety : SafetyLimits or None
-        The safety layer's limits; ``device_watchdog`` is sent with ``W``.
+        The safety layer's limits; ``device_watchdog`` is sent with ``W``,
+        ``theta_max`` as the device's soft travel limits (``L``), and
+        ``line_faults`` is the budget of line faults per run.
+
+    Attributes
+    ----------
+    faults : dict
+        This run's line faults by kind (``bad``, ``lost_lines``, ``lost_ticks``,
+        ``repeated``, ``device_dropped``, ``device_lost``); reset by ``reset``.
+    device : protocol.Frame
+        The handshake: ``args = (version, counts_per_rev, period_us, vmax_uV)``.
     """
 
     state_rows = ("measured: theta = theta_m, omega = omega_m (estimated), z = NaN "
@@ -74,95 +96,255 @@ class SerialRig(Rig):
         self.closed = True                  # until the port is open
         if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not (
                 timeout > 0 and math.isfinite(timeout)):
-            raise ValueError(f"SerialRig.timeout = {timeout!r}: must be > 0 s")
+            raise RigConfigError(f"SerialRig.timeout = {timeout!r}: must be > 0 s")
         period_us = self.T * 1e6
         if abs(period_us - round(period_us)) > 1e-6:
-            raise ValueError(f"SerialRig.T = {T!r}: must be a whole number of microseconds")
+            raise RigConfigError(f"SerialRig.T = {T!r}: must be a whole number of microseconds")
         self.period_us = int(round(period_us))
         self.port, self.timeout = port, float(timeout)
         serial = _import_serial()
-        self._serial = serial.serial_for_url(port, baudrate=baudrate, timeout=self.timeout,
-                                             write_timeout=self.timeout)
-        self.closed = False
-        self._last_t_us = None
+        self._port_errors = (serial.SerialException, OSError)
         try:
-            self._send(protocol.command("Z"))
-            self._serial.reset_input_buffer()
-            self._send(protocol.command("?"))
-            self.device = self._handshake()
-            if self.device.counts_per_rev != counts_per_rev:
-                raise RigProtocolError(
-                    f"the device reports {self.device.counts_per_rev} counts/rev, the host "
-                    f"expects counts_per_rev = {counts_per_rev}: pass the device's value")
+            self._serial = serial.serial_for_url(port, baudrate=baudrate, timeout=_POLL,
+                                                 write_timeout=self.timeout)
+        except self._port_errors as exc:
+            raise RigDisconnectedError(f"cannot open {port!r}: {str(exc)[:80]}") from None
+        self.closed = False
+        self._buffer, self._discarding = bytearray(), False
+        self._tx_seq, self._rx_seq, self._tick = 0, None, None
+        self.faults = dict.fromkeys(("bad", "lost_lines", "lost_ticks", "repeated",
+                                     "device_dropped", "device_lost"), 0)
+        self._device_lost = 0
+        try:
+            self.device = self._handshake(counts_per_rev)
         except BaseException:
             self.close()
             raise
 
-    # -- the wire ----------------------------------------------------------------------
-    def _send(self, data: bytes) -> None:
-        self._serial.write(data)
-
-    def _line(self) -> str:
-        raw = self._serial.readline()
-        if not raw.endswith(b"\n"):
-            raise RigTimeoutError(f"no line from the device on {self.port!r} within "
-                                  f"timeout = {self.timeout:g} s (got {raw!r}); output zeroed")
+    # -- the wire ------------------------------------------------------------------------
+    def _send(self, code: str, *args: int) -> None:
+        line = protocol.frame(self._tx_seq, code, *args)
+        self._tx_seq = (self._tx_seq + 1) % 65536
         try:
-            return raw.decode("ascii").strip()
-        except UnicodeDecodeError:
-            raise RigProtocolError(f"non-ASCII line from the device: {raw!r}") from None
+            self._serial.write(line)
+        except self._port_errors as exc:
+            raise RigDisconnectedError(f"serial port {self.port!r} failed while writing: "
+                                       f"{str(exc)[:80]}") from None
 
-    def _handshake(self) -> protocol.Handshake:
-        # a device that was streaming may still send samples before the reply: skip them
-        for _ in range(_MAX_STALE_LINES):
-            line = self._line()
+    def _raw_line(self, deadline: float):
+        """The next line (bytes, no newline) or _TOO_LONG; RigTimeoutError at the deadline."""
+        while True:
+            end = self._buffer.find(b"\n")
+            if end >= 0:
+                line = bytes(self._buffer[:end])
+                del self._buffer[: end + 1]
+                if self._discarding or len(line) >= LINE_MAX:
+                    self._discarding = False
+                    return _TOO_LONG
+                return line
+            if len(self._buffer) >= LINE_MAX:           # keep only the verdict, not the bytes
+                self._buffer.clear()
+                self._discarding = True
+            if time.monotonic() >= deadline:
+                raise RigTimeoutError(
+                    f"no complete line from the device on {self.port!r} within timeout = "
+                    f"{self.timeout:g} s (pending: {quote(self._buffer)}); output zeroed")
             try:
-                protocol.parse_sample(line)
-            except RigProtocolError:
-                return protocol.parse_handshake(line)
-        raise RigProtocolError(f"no handshake reply from the device within {_MAX_STALE_LINES} "
-                               f"lines (last: {line!r})")
+                waiting = self._serial.in_waiting
+                chunk = self._serial.read(max(1, min(waiting, 4096)))
+            except self._port_errors as exc:
+                raise RigDisconnectedError(f"serial port {self.port!r} failed while reading: "
+                                           f"{str(exc)[:80]}") from None
+            self._buffer += chunk
+
+    def _fault(self, kind: str, count: int = 1, line=None) -> None:
+        self.faults[kind] += count
+        total = sum(self.faults.values())
+        if total > self.limits.line_faults:
+            shown = ", ".join(f"{k} {v}" for k, v in self.faults.items() if v)
+            raise RigProtocolError(
+                f"line-fault budget line_faults = {self.limits.line_faults} exceeded "
+                f"({shown}" + (f"; last: {quote(line)}" if line is not None else "")
+                + "); output zeroed")
+
+    def _frame(self, deadline: float) -> protocol.Frame:
+        """The next valid, in-order frame; bad, repeated and out-of-order lines are counted."""
+        while True:
+            raw = self._raw_line(deadline)
+            if raw is _TOO_LONG:
+                self._fault("bad", line=b"<line longer than %d bytes>" % LINE_MAX)
+                continue
+            try:
+                msg = protocol.parse(raw)
+            except BadLine:
+                self._fault("bad", line=raw)
+                continue
+            if self._rx_seq is not None:
+                gap = (msg.seq - self._rx_seq) % 65536
+                if gap == 0 or gap >= 32768:
+                    self._fault("repeated", line=raw)
+                    continue
+                if gap > 1:
+                    self._fault("lost_lines", gap - 1, line=raw)
+            self._rx_seq = msg.seq
+            if msg.code == "E" and msg.args and msg.args[0] in (9, 10):
+                self._device_report(msg)
+                continue
+            return msg
+
+    def _device_report(self, msg) -> None:
+        """E 9: the device dropped one of our lines; E 10 <n>: it saw n of ours lost."""
+        if msg.args[0] == 9:
+            self._fault("device_dropped")
+        else:
+            total = msg.args[1] if len(msg.args) > 1 else self._device_lost + 1
+            new, self._device_lost = max(total - self._device_lost, 1), total
+            self._fault("device_lost", new)
+
+    def _error(self, msg) -> RigError:
+        """The exception for a device ``E`` frame other than 9 and 10."""
+        code = msg.args[0] if msg.args else 0
+        detail = " ".join(map(str, msg.args[1:]))
+        if code == 1:
+            return RigSafetyError(f"device watchdog: no command for {detail} periods; the "
+                                  "device zeroed its output")
+        if code == 2:
+            return RigSafetyError("device e-stop latched: output zeroed; release the e-stop "
+                                  "and call clear_estop()")
+        name = protocol.ERRORS.get(code, "unknown")
+        return RigProtocolError(f"device error E {code} ({name}) {detail}".rstrip())
+
+    def _expect(self, code: str, what: str, skip=("D",)) -> protocol.Frame:
+        """Wait for a ``code`` frame; frames with a code in ``skip`` (an old stream) are dropped."""
+        deadline = time.monotonic() + self.timeout
+        for _ in range(_STALE_FRAMES):
+            msg = self._frame(deadline)
+            if msg.code == code:
+                return msg
+            if msg.code == "E":
+                raise self._error(msg)
+            if msg.code not in skip:
+                raise RigProtocolError(f"expected {what} from the device, got "
+                                       f"{quote(' '.join([msg.code, *map(str, msg.args)]))}")
+        raise RigProtocolError(f"no {what} from the device within {_STALE_FRAMES} frames")
+
+    def _handshake(self, counts_per_rev: int) -> protocol.Frame:
+        self._send("H", protocol.VERSION)         # the device's H also zeroes its output
+        deadline, first_bad = time.monotonic() + self.timeout, None
+        while True:
+            try:
+                raw = self._raw_line(deadline)
+            except RigTimeoutError:
+                hint = ("" if first_bad is None else
+                        f"; it sent {quote(first_bad)} (a protocol-v1 device?)")
+                raise RigProtocolError(f"no protocol-v2 handshake from the device on "
+                                       f"{self.port!r} within {self.timeout:g} s{hint}") from None
+            if raw is _TOO_LONG:
+                continue
+            if raw.startswith((b"FRICTIONLAB-RIG ", b"E ")):
+                raise RigProtocolError(f"the device speaks protocol v1 ({quote(raw)}); this "
+                                       f"frictionlab speaks version {protocol.VERSION} only: "
+                                       "update the firmware")
+            try:
+                msg = protocol.parse(raw)
+            except BadLine:
+                first_bad = raw if first_bad is None else first_bad
+                continue
+            if msg.code == "E" and msg.args[:1] == (8,):
+                raise RigProtocolError(f"the device refuses protocol {protocol.VERSION} (it "
+                                       f"speaks version {msg.args[-1]})")
+            if msg.code == "H":
+                break
+        if len(msg.args) != 4 or msg.args[0] != protocol.VERSION:
+            raise RigProtocolError(f"bad handshake from the device: {quote(raw)}")
+        self._rx_seq = msg.seq
+        _, cpr, period_us, vmax_uv = msg.args
+        if cpr != counts_per_rev:
+            raise RigConfigError(f"the device reports {cpr} counts/rev, the host expects "
+                                 f"counts_per_rev = {counts_per_rev}: pass the device's value")
+        if period_us != self.period_us:
+            raise RigConfigError(f"the device samples every {period_us} us, T = {self.T:g} s "
+                                 f"asks for {self.period_us} us: pass T = {period_us * 1e-6:g}")
+        if self.actuator.v_max * 1e6 > vmax_uv:
+            raise RigConfigError(f"actuator v_max = {self.actuator.v_max:g} V exceeds the "
+                                 f"device's clamp of {vmax_uv * 1e-6:g} V")
+        return msg
+
+    # -- device commands outside a run ----------------------------------------------------
+    def clear_estop(self) -> None:
+        """Re-enable after a latched e-stop (``A``); RigSafetyError while its input is active."""
+        self._check_open()
+        self._guarded(self._send, "A")
+        self._guarded(self._expect, "A", "the e-stop re-enable acknowledgement")
+
+    def status(self) -> dict:
+        """The device's state and counters (``Q``): state, bad_lines, watchdog_trips."""
+        self._check_open()
+        self._guarded(self._send, "Q")
+        msg = self._guarded(self._expect, "Q", "a status reply")
+        states = {0: "idle", 1: "run", 2: "e-stop"}
+        return {"state": states.get(msg.args[0], msg.args[0]), "bad_lines": msg.args[1],
+                "watchdog_trips": msg.args[2]}
 
     # -- the device side of Rig ------------------------------------------------------------
     def _reset(self, seed):
-        self._send(protocol.command("Z"))
-        self._serial.reset_input_buffer()
-        self._send(protocol.command("R"))
-        self._send(protocol.command("W", self.limits.device_watchdog))
-        self._send(protocol.command("S", self.period_us))
-        self._last_t_us = None
-        # sync on the device's "S <period_us>" acknowledgement: sample lines still in
-        # flight from the previous stream come before it and are dropped
-        for _ in range(_MAX_STALE_LINES):
-            line = self._line()
-            if line == f"S {self.period_us}":
-                return
-            protocol.parse_sample(line)     # raises on an E line or garbage
-        raise RigProtocolError(f"no 'S {self.period_us}' acknowledgement from the device "
-                               f"within {_MAX_STALE_LINES} lines (last: {line!r})")
+        self._send("Z")
+        self._send("R")
+        self._send("W", self.limits.device_watchdog)
+        if math.isinf(self.limits.theta_max):
+            low, high = -_INT_MAX, _INT_MAX
+        else:
+            high = min(int(self.limits.theta_max / self.sensor.resolution), _INT_MAX)
+            low = -high
+        self._send("L", low, high)
+        self._send("S", self.period_us)
+        self.faults = dict.fromkeys(self.faults, 0)
+        self._tick = None
+        # frames of the previous stream still in flight come before the acknowledgement
+        self._expect("S", f"the 'S {self.period_us}' acknowledgement")
 
     def _read(self):
-        line = self._line()
-        t_us, counts = protocol.parse_sample(line)
-        if self._last_t_us is not None and t_us <= self._last_t_us:
-            raise RigProtocolError(f"device time went backwards: {line!r} after "
-                                   f"t_us = {self._last_t_us}")
-        self._last_t_us = t_us
-        return t_us * 1e-6, counts * self.sensor.resolution
+        deadline = time.monotonic() + self.timeout
+        while True:
+            msg = self._frame(deadline)
+            if msg.code == "E":
+                raise self._error(msg)
+            if msg.code != "D" or len(msg.args) != 3:
+                raise RigProtocolError(f"expected a sample from the device, got "
+                                       f"{quote(' '.join([msg.code, *map(str, msg.args)]))}")
+            tick, counts, _flags = msg.args
+            expected = 0 if self._tick is None else self._tick + 1
+            if tick < expected:
+                self._fault("repeated", line=f"D {tick} (expected tick {expected})")
+                continue
+            if tick > expected:
+                self._fault("lost_ticks", tick - expected, line=f"D {tick} (expected tick "
+                                                                 f"{expected})")
+            self._tick = tick
+            return tick * self.period_us * 1e-6, counts * self.sensor.resolution
 
     def _apply(self, u_applied):
-        self._send(protocol.voltage(u_applied / self.actuator.gain))
+        # toward zero, so the applied torque never exceeds the clipped request
+        microvolts = math.trunc(u_applied / self.actuator.gain * 1e6)
+        self._send("U", microvolts)
+        return microvolts * 1e-6 * self.actuator.gain
 
     def _zero(self):
         try:
-            self._send(protocol.command("Z"))
+            self._send("Z")
             self._serial.flush()
         except Exception:       # the port is gone: the device's watchdog zeroes the output
             pass
 
     def _release(self):
-        self._serial.close()
+        try:
+            self._serial.close()
+        except Exception:
+            pass
 
     def _meta(self):
-        return {"port": self.port, "device": self.device._asdict(),
+        return {"port": self.port, "device": dict(zip(("version", "counts_per_rev",
+                                                       "period_us", "vmax_uV"),
+                                                      self.device.args)),
+                "line_faults": dict(self.faults),
                 "plant_is": "nominal (the model the controller was bound to)"}

@@ -2,7 +2,7 @@
 
 Each ``read`` advances the plant over one period with the last written torque
 held (ZOH) by :func:`frictionlab.plant.advance` (the hybrid exp-z/RK4
-integrator of spec §e.1, the readable twin of the kernel's), then latches the
+integrator of docs/integrator.md §e.1, the readable twin of the kernel's), then latches the
 encoder through :class:`frictionlab.plant.Sensor` (quantisation, phase offset,
 seeded noise). Driven by :meth:`Rig.run` it is the loop of
 :func:`frictionlab.simulate`, sample by sample, to rounding.
@@ -27,6 +27,8 @@ from .base import Rig
 from .safety import SafetyLimits
 
 __all__ = ["SimRig"]
+
+_NO_LOAD = Signal()
 
 
 class SimRig(Rig):
@@ -68,7 +70,7 @@ class SimRig(Rig):
     """
 
     def __init__(self, plant: PlantParams = TABLE1_CORRECTED, sensor: SensorParams | None = None,
-                 actuator: ActuatorParams | None = None, disturbance: Signal = Signal(),
+                 actuator: ActuatorParams | None = None, disturbance: Signal = _NO_LOAD,
                  T: float = 0.004, substeps: int = 10, seed: int | None = None,
                  safety: SafetyLimits | None = None, realtime: bool = False):
         sensor = SensorParams() if sensor is None else sensor
@@ -110,6 +112,7 @@ class SimRig(Rig):
 
     def _apply(self, u_applied):
         self._u = u_applied
+        return u_applied
 
     def _zero(self):
         self._u = 0.0

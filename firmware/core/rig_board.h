@@ -6,6 +6,10 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* send one complete line (its "\n" included) to the host */
 void rig_board_send(const char *line, size_t n);
 /* apply the output voltage in microvolts (already clamped by the core); 0 = bridge disabled */
@@ -15,5 +19,9 @@ int32_t rig_board_encoder(void);
 void rig_board_encoder_zero(void);
 /* 1 while the e-stop input is active (pressed, or its wire broken) */
 int rig_board_estop(void);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

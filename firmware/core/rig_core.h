@@ -16,6 +16,10 @@
 
 #include "rig_proto.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 enum rig_state { RIG_IDLE = 0, RIG_RUN = 1, RIG_ESTOP = 2 };
 
 /* error codes of "E <code> ..." lines */
@@ -77,5 +81,9 @@ void rig_core_init(rig_core *c, int32_t counts_per_rev, int32_t period_us, int32
 void rig_core_feed(rig_core *c, char byte);
 void rig_core_tick(rig_core *c, uint32_t elapsed);
 void rig_core_poll(rig_core *c);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -6,6 +6,14 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 uint16_t rig_crc16(const char *data, size_t n);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

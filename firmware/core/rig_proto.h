@@ -13,6 +13,10 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define RIG_VERSION 2
 #define RIG_LINE_MAX 64
 #define RIG_MAX_ARGS 4
@@ -43,5 +47,9 @@ int rig_parse(const char *line, size_t n, rig_msg *out);
 /* Write the frame "seq code args... *CRC\n" into buf (at least RIG_LINE_MAX bytes);
  * returns its length including the "\n". */
 size_t rig_format(char *buf, uint16_t seq, char code, uint8_t nargs, const int32_t *args);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

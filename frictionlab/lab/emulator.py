@@ -47,7 +47,8 @@ def default_firmware_dir() -> pathlib.Path:
 
 
 def build(firmware_dir=None, out_dir=None, cc: str | None = None,
-          extra_flags=(), program: str = "rigemu") -> pathlib.Path:
+          extra_flags=(), program: str = "rigemu",
+          core=("rig_crc", "rig_proto", "rig_core")) -> pathlib.Path:
     """Compile the firmware core with a host board program; return the executable.
 
     Parameters
@@ -62,10 +63,21 @@ def build(firmware_dir=None, out_dir=None, cc: str | None = None,
     extra_flags : sequence of str
         More compiler flags (e.g. sanitizers).
     program : str
-        The host program, ``firmware/host/<program>.c``.
+        The host program, ``firmware/host/<program>.c``: ``rigemu`` (the emulated
+        device), ``rigparse`` (the frame parser as a filter), ``rigfuzz`` (the core's
+        mutation fuzzer).
+    core : sequence of str
+        The core modules it links, ``firmware/core/<name>.c``.
+
+    Raises
+    ------
+    FileNotFoundError
+        A source or the compiler is missing.
+    subprocess.CalledProcessError
+        The compiler failed (its output is in ``stderr``).
     """
     root = pathlib.Path(default_firmware_dir() if firmware_dir is None else firmware_dir)
-    sources = sorted((root / "core").glob("*.c")) + [root / "host" / f"{program}.c"]
+    sources = [root / "core" / f"{name}.c" for name in core] + [root / "host" / f"{program}.c"]
     headers = sorted((root / "core").glob("*.h"))
     missing = [str(p) for p in sources if not p.is_file()]
     if missing:

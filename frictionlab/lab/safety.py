@@ -120,6 +120,8 @@ class SafetyMonitor:
     def command(self, u, k: int, t: float) -> float:
         """The torque request u (N·m) clipped to ±u_max; a non-finite u raises."""
         try:
+            if isinstance(u, (str, bytes, bool)):       # float("0.1") would accept text
+                raise TypeError
             u = float(u)
         except (TypeError, ValueError):
             raise RigSafetyError(f"command refused: u = {u!r} is not a number (sample {k}, "

@@ -146,9 +146,11 @@ class SerialRig(Rig):
                 self._buffer.clear()
                 self._discarding = True
             if time.monotonic() >= deadline:
+                pending = ("more than %d bytes without a newline" % LINE_MAX
+                           if self._discarding else f"pending {quote(self._buffer)}")
                 raise RigTimeoutError(
                     f"no complete line from the device on {self.port!r} within timeout = "
-                    f"{self.timeout:g} s (pending: {quote(self._buffer)}); output zeroed")
+                    f"{self.timeout:g} s ({pending}); output zeroed")
             try:
                 waiting = self._serial.in_waiting
                 chunk = self._serial.read(max(1, min(waiting, 4096)))
@@ -271,17 +273,39 @@ class SerialRig(Rig):
         return msg
 
     # -- device commands outside a run ----------------------------------------------------
+    def _sync(self) -> protocol.Frame:
+        """Drop what the device said so far: ``Q``, then skip every frame before its reply.
+
+        The device answers in order, so stale samples and errors (e.g. the ``E 2`` of
+        each command refused during an e-stop) cannot be taken for replies afterwards.
+        """
+        self._buffer.clear()
+        self._discarding = False
+        self._serial.reset_input_buffer()
+        self._rx_seq = None
+        self._send("Q")
+        deadline = time.monotonic() + self.timeout
+        while True:
+            raw = self._raw_line(deadline)
+            try:
+                msg = protocol.parse(raw) if raw is not _TOO_LONG else None
+            except BadLine:
+                continue
+            if msg is not None and msg.code == "Q" and len(msg.args) == 3:
+                self._rx_seq = msg.seq
+                return msg
+
     def clear_estop(self) -> None:
         """Re-enable after a latched e-stop (``A``); RigSafetyError while its input is active."""
         self._check_open()
+        self._guarded(self._sync)
         self._guarded(self._send, "A")
         self._guarded(self._expect, "A", "the e-stop re-enable acknowledgement")
 
     def status(self) -> dict:
         """The device's state and counters (``Q``): state, bad_lines, watchdog_trips."""
         self._check_open()
-        self._guarded(self._send, "Q")
-        msg = self._guarded(self._expect, "Q", "a status reply")
+        msg = self._guarded(self._sync)
         states = {0: "idle", 1: "run", 2: "e-stop"}
         return {"state": states.get(msg.args[0], msg.args[0]), "bad_lines": msg.args[1],
                 "watchdog_trips": msg.args[2]}
@@ -289,6 +313,7 @@ class SerialRig(Rig):
     # -- the device side of Rig ------------------------------------------------------------
     def _reset(self, seed):
         self._send("Z")
+        self._sync()
         self._send("R")
         self._send("W", self.limits.device_watchdog)
         if math.isinf(self.limits.theta_max):

@@ -391,22 +391,57 @@ def test_watchdog_trip_time_real_time(session, capsys):
 
 
 # -- the Arduino sketch -----------------------------------------------------------------------
-def test_arduino_sketch_compiles(tmp_path):
+@pytest.fixture(scope="module")
+def arduino_build(tmp_path_factory):
+    """firmware/arduino built with arduino-mk in a copy of firmware/: its build-uno folder."""
     need("avr-gcc")
     if not pathlib.Path("/usr/share/arduino/Arduino.mk").exists():
         if ON_CI:
             pytest.fail("arduino-mk is missing on CI")
         pytest.skip("arduino-mk is missing")
-    sketch = tmp_path / "arduino"
-    shutil.copytree(FIRMWARE / "arduino", sketch, ignore=shutil.ignore_patterns("build-*"))
-    shutil.copytree(FIRMWARE / "core", tmp_path / "core")
-    run = subprocess.run(["make"], cwd=sketch, capture_output=True, text=True, timeout=600)
+    root = tmp_path_factory.mktemp("firmware")
+    shutil.copytree(FIRMWARE / "arduino", root / "arduino",
+                    ignore=shutil.ignore_patterns("build-*"))
+    shutil.copytree(FIRMWARE / "core", root / "core")
+    run = subprocess.run(["make"], cwd=root / "arduino", capture_output=True, text=True,
+                         timeout=600)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
-    hex_file = sketch / "build-uno" / "frictionlab_rig.hex"
-    elf = sketch / "build-uno" / "frictionlab_rig.elf"
+    return root / "arduino" / "build-uno"
+
+
+def test_arduino_sketch_compiles(arduino_build):
+    hex_file, elf = arduino_build / "frictionlab_rig.hex", arduino_build / "frictionlab_rig.elf"
     assert hex_file.exists() and elf.exists()
     size = subprocess.run(["avr-size", str(elf)], capture_output=True, text=True, check=True)
     text, data, bss = map(int, size.stdout.splitlines()[1].split()[:3])
     assert 3000 < text + data < 32256                     # fits the Uno's flash (bootloader out)
     assert data + bss < 1500                              # of its 2 KB of RAM, stack left
     assert ":00000001FF" in hex_file.read_text()          # a complete Intel HEX file
+
+
+def test_avr_binary_runs_the_protocol_in_simavr(arduino_build, tmp_path):
+    """The Uno build on simavr's ATmega328P: handshake, e-stop latched at power-up until A,
+    a 4 ms sample stream, the watchdog (firmware/host/rigsim.c drives its UART)."""
+    need("cc")
+    if not pathlib.Path("/usr/include/simavr/sim_avr.h").exists():
+        if ON_CI:
+            pytest.fail("libsimavr-dev is missing on CI")
+        pytest.skip("libsimavr-dev is missing")
+    rigsim = tmp_path / "rigsim"
+    subprocess.run(["cc", "-std=gnu99", "-O2", "-Wall", "-Wextra", "-Werror",
+                    "-I/usr/include/simavr", str(FIRMWARE / "host" / "rigsim.c"), "-lsimavr",
+                    "-o", str(rigsim)], check=True, capture_output=True, text=True)
+    host = [("H", 2), ("R",), ("A",), ("R",), ("W", 3), ("S", 4000)]
+    frames_in = b"".join(protocol.frame(i, *f) for i, f in enumerate(host))
+    run = subprocess.run([str(rigsim), str(arduino_build / "frictionlab_rig.elf"), "60"],
+                         input=frames_in, capture_output=True, timeout=120)
+    assert run.returncode == 0, run.stderr.decode()[-2000:]
+    got = [protocol.parse(line) for line in run.stdout.split(b"\n") if line]
+    codes = [(f.code, *f.args) for f in got]
+    assert codes[0] == ("H", 2, 8000, 4000, 10_000_000)
+    assert codes[1] == ("E", 2)                           # R refused: latched since power-up
+    assert codes[2:4] == [("A",), ("S", 4000)]
+    ticks = [f.args[0] for f in got if f.code == "D"]
+    assert ticks == [0, 1, 2]                             # no U: two more samples, then ...
+    assert codes[-1] == ("E", 1, 3)                       # ... the watchdog after 3 periods
+    assert [f.seq for f in got] == list(range(len(got)))

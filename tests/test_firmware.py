@@ -135,6 +135,16 @@ def test_any_single_byte_change_is_refused(line, data):
         protocol.parse(line[:at] + bytes([new]) + line[at + 1:])
 
 
+@pytest.mark.parametrize("body, reason", [
+    (b"3 D 0 " + b"7" * 400 + b" 0", 1),                  # a 400-digit field: too long a line
+    (b"3 D 0 " + b"7" * 11 + b" 0", 5),                   # 11 digits: not a number
+    (b"3 D 0 2147483648 0", 5), (b"3 D 0 -2147483647 0", 0), (b"65536 Z", 4)])
+def test_bounded_numbers_on_both_ends(c_parser, body, reason):
+    line = recrc(body)
+    expected = f"BAD {reason}" if reason else "OK 3 D 0 -2147483647 0"
+    assert c_parser([line]) == [expected] == [py_verdict(line)]
+
+
 def test_fuzz_counts_both_parsers(c_parser, capsys):
     """A fixed 20 000-line mutation batch: the verdicts agree; the counts go to the report."""
     rng = random.Random(2026)

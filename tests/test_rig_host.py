@@ -113,9 +113,10 @@ def serial_pair(rigemu, timeout=2.0, safety=None, **device_kwargs):
         raise
 
 
-# fault at sample 20 -> the faults the host must count
+# fault at sample 20 (or K for "kind:K") -> the faults the host must count
 FAULTS = {
     "drop": {"lost_lines": 1, "lost_ticks": 1},
+    "drop:0": {"lost_lines": 1, "lost_ticks": 1},     # the first sample is not tick 0
     "dup": {"repeated": 1},
     "corrupt": {"bad": 1, "lost_lines": 1, "lost_ticks": 1},
     "swap": {"lost_lines": 1, "lost_ticks": 1, "repeated": 1},
@@ -125,9 +126,14 @@ FAULTS = {
 }
 
 
+def fault(kind):
+    name, _, at = kind.partition(":")
+    return {name: int(at or 20)}
+
+
 @pytest.mark.parametrize("kind", FAULTS)
 def test_wire_faults_are_counted_within_the_budget(rigemu, kind):
-    rig, dev = serial_pair(rigemu, safety=SafetyLimits(line_faults=3), faults={kind: 20})
+    rig, dev = serial_pair(rigemu, safety=SafetyLimits(line_faults=3), faults=fault(kind))
     with dev, rig:
         r = rig.run(fl.SMC(), duration=0.4)
         expected = dict.fromkeys(rig.faults, 0) | FAULTS[kind]
@@ -139,10 +145,8 @@ def test_wire_faults_are_counted_within_the_budget(rigemu, kind):
 @pytest.mark.parametrize("kind", FAULTS)
 def test_one_fault_past_the_budget_stops_the_run(rigemu, kind):
     budget = sum(FAULTS[kind].values()) - 1
-    rig, dev = serial_pair(rigemu, safety=SafetyLimits(line_faults=budget), faults={kind: 20})
+    rig, dev = serial_pair(rigemu, safety=SafetyLimits(line_faults=budget), faults=fault(kind))
     with dev, rig:
-        rig.reset()
-        rig.read()
         with pytest.raises(RigProtocolError, match=rf"line_faults = {budget} exceeded") as info:
             rig.run(fl.SMC(), duration=0.4)
         assert len(str(info.value)) < 300             # the 100 kB line is not quoted whole
@@ -202,7 +206,7 @@ def test_pulled_cable_is_a_rig_error(rigemu):
             return 0.1
 
     with dev, rig:
-        with pytest.raises((RigDisconnectedError, RigTimeoutError)) as info:
+        with pytest.raises(RigDisconnectedError, match=r"serial port .* failed") as info:
             rig.run(Unplug(), duration=1.0)
         assert len(str(info.value)) < 300
         assert rig.output == 0.0 and not rig.enabled and rig.last_command == "safe"

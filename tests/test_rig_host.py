@@ -322,9 +322,10 @@ def test_silent_port_is_a_handshake_timeout():
 def test_host_latency_real_time(rigemu, capsys):
     """Real-time device (4 ms ticks): a sample line to its U, measured on the device's clock."""
     # a loaded machine may stall the host for a period or more: the latency is measured,
-    # so the watchdog and the fault budget are widened here
+    # so the watchdogs and the fault budget are widened here
     rig, dev = serial_pair(rigemu, lockstep=False, stretch=1.0,
-                           safety=SafetyLimits(line_faults=100, device_watchdog=100))
+                           safety=SafetyLimits(line_faults=100, device_watchdog=100,
+                                               step_budget=1.0))
     with dev, rig:
         r = rig.run(fl.SMC_OB(), duration=2.0)
     lat = np.array(dev.latencies_us[1:], dtype=float) * 1e-3

@@ -114,6 +114,18 @@ def _parser() -> _Parser:
     p.add_argument("--quick", action="store_true", help="a short smoke run")
     p.set_defaults(run=_bench)
 
+    p = commands.add_parser("identify", help="identify J and the LuGre friction on a rig",
+                            description="Run the identification procedure of "
+                            "frictionlab.identify on a rig and write identified.toml, "
+                            "identification.json and figures into the output directory.")
+    p.add_argument("--rig", required=True, metavar="sim|PORT",
+                   help="'sim' (the emulator, Table 1 plant) or the real rig's serial port")
+    p.add_argument("--out", required=True, type=pathlib.Path, metavar="DIR",
+                   help="output directory (created if needed)")
+    p.add_argument("--noise", type=float, default=2e-4, metavar="RAD",
+                   help="encoder noise std of the emulator, rad (default 2e-4)")
+    p.set_defaults(run=_identify)
+
     p = commands.add_parser("info", help="show the backend and versions",
                             description="Show which backend runs and the dependency versions.")
     p.set_defaults(run=_info)
@@ -227,6 +239,29 @@ def _simulate(args) -> int:
     print(f"  over {span}: rms error {metrics['rms_error']:.4g} {unit}, "
           f"max error {metrics['max_error']:.4g} {unit}, rms du {metrics['rms_du']:.4g} {force}")
     print(f"  wrote {', '.join(str(args.out / name) for name in files)}")
+    return 0
+
+
+def _identify(args) -> int:
+    from .identify import identify
+    from .lab import RigError, SimRig, setup
+    from .params import SensorParams
+
+    _check_writable_dir(args.out, "--out")
+    try:
+        if args.rig == "sim":
+            rig = SimRig(sensor=SensorParams(noise_std=args.noise, seed=1))
+        else:
+            rig = setup(connected=True, port=args.rig)
+        with rig:
+            result = identify(rig)
+    except RigError as exc:               # the rig is already safe: one line, exit 2
+        raise ValueError(f"identify --rig {args.rig}: {exc}") from None
+    files = result.save(args.out)
+    print(f"identify --rig {args.rig}: " + ", ".join(
+        f"{k} = {v:.4g}" + (f" ({result.rel_error[k]:+.1%})" if result.rel_error else "")
+        for k, v in result.estimates.items()))
+    print(f"  wrote {', '.join(files.values())}")
     return 0
 
 

@@ -146,7 +146,8 @@ def test_bounded_numbers_on_both_ends(c_parser, body, reason):
 
 
 def test_fuzz_counts_both_parsers(c_parser, capsys):
-    """A fixed 20 000-line mutation batch: the verdicts agree; the counts go to the report."""
+    """A fixed 20 000-line mutation batch, half of it with the CRC recomputed after the
+    mutation: the verdicts agree; the counts go to the report."""
     rng = random.Random(2026)
     batch = []
     for _ in range(20000):
@@ -164,7 +165,10 @@ def test_fuzz_counts_both_parsers(c_parser, capsys):
                 line.insert(at, rng.choice(ALPHABET))
             else:
                 del line[at]
-        batch.append(bytes(line).replace(b"\n", b" "))
+        line = bytes(line).replace(b"\n", b" ")
+        if rng.random() < 0.5 and len(line) > 6:          # a fresh CRC: the grammar must act
+            line = recrc(line[:-6])
+        batch.append(line)
     c = c_parser(batch)
     py = [py_verdict(line) for line in batch]
     assert c == py

@@ -12,6 +12,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -433,7 +434,7 @@ def test_arduino_sketch_compiles(arduino_build):
     assert ":00000001FF" in hex_file.read_text()          # a complete Intel HEX file
 
 
-def test_avr_binary_runs_the_protocol_in_simavr(arduino_build, tmp_path):
+def test_avr_binary_runs_the_protocol_in_simavr(arduino_build, tmp_path, capsys):
     """The Uno build on simavr's ATmega328P: handshake, e-stop latched at power-up until A,
     a 4 ms sample stream, the watchdog (firmware/host/rigsim.c drives its UART)."""
     need("cc")
@@ -459,3 +460,15 @@ def test_avr_binary_runs_the_protocol_in_simavr(arduino_build, tmp_path):
     assert ticks == [0, 1, 2]                             # no U: two more samples, then ...
     assert codes[-1] == ("E", 1, 3)                       # ... the watchdog after 3 periods
     assert [f.seq for f in got] == list(range(len(got)))
+    # the AVR's own timing (at the end of each line on the wire, so sample 0, queued behind
+    # the S reply, ends late): samples 4 ms apart, the trip 3 periods after sample 0
+    ends = [float(line.split()[1]) for line in run.stderr.decode().splitlines()
+            if line.startswith("t_us ")]
+    assert len(ends) == len(got)
+    d = [ends[i] for i, f in enumerate(got) if f.code == "D"]
+    trip = ends[-1] - d[0]
+    with capsys.disabled():
+        print(f"\n[watchdog] AVR in simavr: samples every {np.diff(d).round(1).tolist()} µs, "
+              f"trip {trip / 1e3:.3f} ms after sample 0 (W = 3, T = 4 ms)")
+    assert np.allclose(np.diff(d[1:]), 4000.0, atol=50.0)
+    assert 11000.0 <= trip <= 13000.0

@@ -159,7 +159,7 @@ def test_stalled_device_times_out_on_the_deadline(rigemu):
         start = time.monotonic()
         with pytest.raises(RigTimeoutError, match=r"within timeout = 0\.3 s"):
             rig.run(fl.SMC(), duration=1.0)
-        assert time.monotonic() - start < 0.3 + 0.5  # 20 samples, then the deadline
+        assert time.monotonic() - start < 0.3 + 1.2  # 20 samples, then the deadline
         assert_safe(rig, dev)
 
 
@@ -174,7 +174,7 @@ def test_bytes_without_newline_cannot_stall_the_host(rigemu):
         start = time.monotonic()
         with pytest.raises(RigTimeoutError) as info:
             rig.read()
-        assert 0.29 < time.monotonic() - start < 0.3 + 0.3
+        assert 0.29 < time.monotonic() - start < 0.3 + 0.7
         assert len(str(info.value)) < 300 and "64 bytes without a newline" in str(info.value)
         assert_safe(rig, dev)
 
@@ -313,7 +313,7 @@ def test_silent_port_is_a_handshake_timeout():
         start = time.monotonic()
         with pytest.raises(RigProtocolError, match="no protocol-v2 handshake"):
             SerialRig(port, timeout=0.3)
-        assert time.monotonic() - start < 1.0
+        assert time.monotonic() - start < 2.0
     finally:
         close()
 

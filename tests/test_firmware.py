@@ -394,8 +394,10 @@ def test_watchdog_trip_time_real_time(session, capsys):
                 wire.send("U", 400_000)
                 sent += 1
         dev.drain()
-        u_at = [t for kind, what, t in dev.events if kind == "C" and what.startswith("U")][-1]
         zero_at = [t for kind, value, t in dev.events if kind == "V" and value == 0][-1]
+        # (a slow host's U may come after the trip: the device refuses it, E 3)
+        u_at = [t for kind, what, t in dev.events
+                if kind == "C" and what.startswith("U") and t < zero_at][-1]
         trips.append((zero_at - u_at) * 1e-3)
         assert dev.volts == 0.0
     with capsys.disabled():

@@ -69,7 +69,8 @@ struct rig_core {
     char rx[RIG_LINE_MAX];
     uint8_t rx_len;
     uint8_t rx_overflow;
-    /* optional hook, called for every accepted host frame (the emulator's log); may be NULL */
+    /* optional hook, called for every valid in-sequence host frame before its state check
+       (the emulator's log); may be NULL */
     void (*on_accept)(const rig_msg *msg);
     /* optional hook, called for every dropped host line with its rig_bad reason; may be NULL */
     void (*on_bad)(int reason);

@@ -137,7 +137,8 @@ class EmulatedDevice:
             safety=SafetyLimits(theta_max=math.inf, omega_max=math.inf))
         self.executable = pathlib.Path(build() if executable is None else executable)
         self.estop = False                #: the e-stop input the device reads (set it to press)
-        self.log = []                     #: accepted host frames: "U 1234", "Z", ...
+        self.log = []                     #: valid in-sequence host frames ("U 1234", "Z", ...;
+        #: the device's state may still refuse one, e.g. a U after a watchdog trip)
         self.bad = []                     #: reasons of the host lines the device dropped
         self.latencies_us = []            #: sample sent -> its U accepted, µs (device clock)
         self.events = []                  #: (kind, value, t_us): "V" output changes, "C" commands

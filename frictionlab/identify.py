@@ -101,7 +101,8 @@ class Identification:
     estimates, initial : dict
         The refined and the first-pass estimates per key of :data:`PARAMETERS`.
     ci95 : dict
-        ``[low, high]`` 95 % interval per key (from the refinement's Jacobian).
+        ``[low, high]`` 95 % interval per key (from the refinement's Jacobian, the residual
+        variance inflated for its lag-1 autocorrelation).
     truth, rel_error : dict or None
         On a SimRig: its plant's values and ``estimate/truth − 1``.
     static_map : dict
@@ -362,6 +363,11 @@ def identify(rig, *, velocities=VELOCITIES, duration: float = 3.0, dead_zone: fl
     estimates = {k: float(val) for k, val in zip(PARAMETERS, np.exp(sol.x))}
     dof = max(n_residuals - len(PARAMETERS), 1)
     s2 = float(np.sum(sol.fun ** 2)) / dof
+    # neighbouring samples' residuals are correlated (quantisation while moving slowly):
+    # the variance of the estimates grows by (1 + ρ)/(1 − ρ), ρ the lag-1 autocorrelation
+    r = sol.fun - np.mean(sol.fun)
+    rho = min(max(float(np.dot(r[1:], r[:-1]) / max(np.dot(r, r), 1e-300)), 0.0), 0.99)
+    s2 *= (1.0 + rho) / (1.0 - rho)
     try:
         cov = np.linalg.pinv(sol.jac.T @ sol.jac) * s2
         half = 1.96 * np.sqrt(np.maximum(np.diag(cov), 0.0))

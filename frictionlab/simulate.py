@@ -299,9 +299,26 @@ def simulate(plant: PlantParams, controller, reference: Reference = PAPER_REFERE
         raise SimulationDiverged(partial, k, k * T, _quantity(code, names), value)
     result = Result(T, states, samples, channels, names, meta)
     if builtin and hasattr(controller, "diagnostics"):
-        for name, values in controller.diagnostics(result, plant).items():
-            result.add_channel(name, values)
+        _add_diagnostics(result, controller, plant)
     return result
+
+
+def _add_diagnostics(result: Result, controller, plant: PlantParams) -> None:
+    """Attach the channels computed after the run (e.g. V); one that overflows (extreme
+    parameters) is left out with a one-line warning rather than recorded as inf/NaN."""
+    import warnings
+
+    import numpy as np
+
+    with np.errstate(all="ignore"):
+        channels = controller.diagnostics(result, plant)
+    for name, values in channels.items():
+        if np.isfinite(values).all():
+            result.add_channel(name, values)
+        else:
+            warnings.warn(f"simulate: the derived channel {name!r} is not finite with these "
+                          "parameters (it overflows) and is left out", RuntimeWarning,
+                          stacklevel=3)
 
 
 _ZERO_D = array.array("d", [0.0])
@@ -349,10 +366,12 @@ def _run_python(plant, stepper, names, sensor, actuator, reference, drive, load,
                 if (i := _first_nonfinite(y)) >= 0:
                     return 3 + i, k, y[i]
                 u = controller_output(stepper, k, t, stepper.step(t, Measurement(*y)))
+                if not math.isfinite(u):            # before the actuator (math.floor) sees it
+                    return 8, k, u
                 ua = actuator.apply(u)
                 samples[6 * k: 6 * k + 6] = array.array("d", (*y[:4], u, ua))
-                if (i := _first_nonfinite((u, ua))) >= 0:
-                    return 8 + i, k, (u, ua)[i]
+                if not math.isfinite(ua):
+                    return 9, k, ua
                 if nch:
                     values = controller_channels(stepper, k, t, names, stepper.channels())
                     channels[nch * k: nch * (k + 1)] = array.array("d", values)

@@ -308,12 +308,11 @@ def _add_diagnostics(result: Result, controller, plant: PlantParams) -> None:
     parameters) is left out with a one-line warning rather than recorded as inf/NaN."""
     import warnings
 
-    import numpy as np
-
-    with np.errstate(all="ignore"):
+    with warnings.catch_warnings():         # numpy's overflow warnings: reported below
+        warnings.simplefilter("ignore", RuntimeWarning)
         channels = controller.diagnostics(result, plant)
     for name, values in channels.items():
-        if np.isfinite(values).all():
+        if all(map(math.isfinite, values)):
             result.add_channel(name, values)
         else:
             warnings.warn(f"simulate: the derived channel {name!r} is not finite with these "

@@ -418,6 +418,7 @@ def test_reproduce_writes_metrics_and_figures(tmp_path, experiments):
     metrics = c95.reproduce(tmp_path, progress=False)
     written = json.loads((tmp_path / "metrics.json").read_text())
     assert written == metrics
+    assert written.pop("manifest")["frictionlab"]          # docs/errors.md
     assert {name: set(entry) for name, entry in written.items()} == METRIC_KEYS
     for name in METRIC_KEYS:
         png = tmp_path / f"{name}.png"

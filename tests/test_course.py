@@ -16,16 +16,31 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 FOLDERS = ("notebooks", "labs", "docs")     # the course and the documents it cites
 
 
+HIDDEN_TESTS = re.compile(r"^[ \t]*### BEGIN HIDDEN TESTS.*?### END HIDDEN TESTS[^\n]*\n?",
+                          re.S | re.M)
+
+
+def _text(cell):
+    src = cell.get("source", "")
+    text = "".join(src) if isinstance(src, list) else src
+    return HIDDEN_TESTS.sub("", text).rstrip("\n") if cell["cell_type"] == "code" else text
+
+
 def _student_cells(path):
-    """The cells a student copy must keep: all but those tagged 'solution', without outputs."""
-    cells = []
-    for cell in json.loads(pathlib.Path(path).read_text(encoding="utf-8"))["cells"]:
-        if "solution" in cell.get("metadata", {}).get("tags", []):
-            continue
+    """What a student copy must keep of each cell: all cells but those tagged 'solution' or
+    'instructor', with nbgrader's hidden tests cut out of the code (compared as text)."""
+    return [(cell["cell_type"], _text(cell))
+            for cell in json.loads(pathlib.Path(path).read_text(encoding="utf-8"))["cells"]
+            if not {"solution", "instructor"} & set(cell.get("metadata", {}).get("tags", []))]
+
+
+def _copy_cells(copy):
+    """The cells of a written copy, checked to carry no outputs and no nbgrader metadata."""
+    for cell in copy["cells"]:
+        assert "nbgrader" not in cell.get("metadata", {})
         if cell["cell_type"] == "code":
-            cell = dict(cell, outputs=[], execution_count=None)
-        cells.append(cell)
-    return cells
+            assert cell["outputs"] == [] and cell["execution_count"] is None
+    return [(cell["cell_type"], _text(cell)) for cell in copy["cells"]]
 
 
 def _source_files():
@@ -49,7 +64,7 @@ def test_installed_package_writes_every_notebook_and_lab_as_student_copy(tmp_pat
             assert (out / name).read_bytes() == (REPO / name).read_bytes()
             continue
         copy = json.loads((out / name).read_text(encoding="utf-8"))
-        assert copy["cells"] == _student_cells(REPO / name), name
+        assert _copy_cells(copy) == _student_cells(REPO / name), name
         removed += len(json.loads((REPO / name).read_text(encoding="utf-8"))["cells"]) \
             - len(copy["cells"])
     assert removed > 0          # the labs hold reference solutions today
@@ -80,7 +95,7 @@ def test_notebook_solutions_are_stripped_and_other_files_copied(tmp_path, monkey
     assert written == {"notebooks/01.01-Example.ipynb": 1, "notebooks/data/trace.csv": 0}
     copy = json.loads((tmp_path / "out/notebooks/01.01-Example.ipynb").read_text())
     assert "42" not in json.dumps(copy)
-    assert [c["source"] for c in copy["cells"]] == [["Exercise 1: compute x."], ["x = None"]]
+    assert _copy_cells(copy) == [("markdown", "Exercise 1: compute x."), ("code", "x = None")]
     assert copy["cells"][1]["outputs"] == [] and copy["cells"][1]["execution_count"] is None
     assert (tmp_path / "out/notebooks/data/trace.csv").read_bytes() == b"t,x\n0,1\n"
 

@@ -127,10 +127,14 @@ def check_fit_steady_state(fit_steady_state):
 def check_fit_presliding(fit_presliding):
     """Exercise 2: σ0 as the slope of u against the rest deflection θ for small u.
 
-    Synthetic data: u_i evenly spaced up to Fc/5, θ_i = u_i/σ0 (1 + u_i/(2 Fc)) (a
+    Synthetic data: u_i evenly spaced up to Fc/2, θ_i = u_i/σ0 (1 + u_i/(2 Fc)) (a
     mild stiffening like the LuGre presliding curve) rounded to a 16-bit encoder.
     The answer must be within 5 % of σ0: a straight line through the origin fitted
-    to the smallest deflections, or a fit that models the curvature.
+    to the smallest deflections, or a fit that models the curvature. With 5–8 points
+    and at least ~50 encoder counts of deflection at the largest u, the quantisation
+    error of the least-squares fit θ = a u + b u² stays below 3 % (worst of 9000
+    random draws); fitting θ/u, which divides the coarsest points by the smallest u,
+    reaches 4 %.
     """
     ex = "fit_presliding"
     require_callable(ex, fit_presliding, "a function fit_presliding(u, theta)")
@@ -140,7 +144,7 @@ def check_fit_presliding(fit_presliding):
     for _ in range(3):
         p = _random_friction(rng)
         n = rng.randrange(5, 9)
-        u = [p.Fc / 5 * (i + 1) / n for i in range(n)]
+        u = [p.Fc / 2 * (i + 1) / n for i in range(n)]
         theta = [q * round(x / p.sigma0 * (1 + x / (2 * p.Fc)) / q) for x in u]
         cases.append((p, u, theta))
     answers = student_map(ex, fit_presliding, [(u, th) for _, u, th in cases])

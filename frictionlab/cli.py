@@ -106,6 +106,8 @@ def _parser() -> _Parser:
                    help="output directory (created if needed)")
     p.add_argument("--quick", action="store_true",
                    help="a shorter run (fewer scenarios), where the target has one")
+    p.add_argument("--format", dest="fmt", choices=("png", "svg", "pdf"), default="png",
+                   help="figure format (PNG at 300 dpi; default png)")
     p.set_defaults(run=_reproduce)
 
     p = commands.add_parser("bench", parents=[progress], help="run the benchmark suite",
@@ -246,6 +248,10 @@ def _reproduce(args) -> int:
         raise ImportError(f"reproduce {args.target}: {module_name} is not available "
                           f"({exc})") from None
     options = {"progress": args.progress}
+    if "fmt" in inspect.signature(module.reproduce).parameters:
+        options["fmt"] = args.fmt
+    elif args.fmt != "png":
+        raise ValueError(f"reproduce {args.target} has no --format option")
     if args.quick:
         if "quick" not in inspect.signature(module.reproduce).parameters:
             raise ValueError(f"reproduce {args.target} has no --quick mode")

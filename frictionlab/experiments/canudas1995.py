@@ -615,32 +615,85 @@ def e6_stick_slip(plant: PlantParams = CANUDAS1995, *, spring: float = 2.0,
 # E7–E8: closed loop
 # ---------------------------------------------------------------------------
 
+def _pid_run(plant: PlantParams, kp: float, ki: float, kd: float, setpoint: float,
+             duration: float, dt: float, substeps: int) -> _Trajectory:
+    """The PID loop of E7 sampled at dt, with dense output."""
+    return _Trajectory(_simulate(plant, PID(kp=kp, ki=ki, kd=kd), duration, dt, substeps,
+                                 step(setpoint)), plant, _ZERO, substeps)
+
+
+def _first_overshoot(traj: _Trajectory, setpoint: float, name: str) -> tuple:
+    """(t, x − x_d) at the first maximum of x after x first exceeds x_d."""
+    if not np.any(traj.x > setpoint):
+        raise RuntimeError(f"{name}: x never exceeds the set point — no overshoot")
+    k_up = int(np.argmax(traj.x > setpoint))
+    t_os = _downward_zero(traj.velocity, traj.t, traj.v, k_up)
+    return float(t_os), float(traj.position(t_os) - setpoint)
+
+
+def _convergence(dts, run_metrics) -> dict:
+    """Metrics at each sample period and the observed order of their differences.
+
+    ``run_metrics(dt) -> dict of floats``. The order between consecutive periods
+    (each half the previous) is log2 of the ratio of successive differences;
+    1 means the sampled loop is O(T) away from its continuous-time limit, which
+    ``limit_<key>`` estimates by Richardson extrapolation of the last two periods.
+    """
+    rows = [run_metrics(dt) for dt in dts]
+    out = {"dt": [float(dt) for dt in dts]}
+    for key in rows[0]:
+        values = [r[key] for r in rows]
+        diffs = [abs(b - a) for a, b in zip(values, values[1:])]
+        out[key] = values
+        out[f"order_{key}"] = [math.log2(a / b) if a > 0 and b > 0 else math.nan
+                               for a, b in zip(diffs, diffs[1:])]
+        # Richardson: the first-order error term cancels between the last two periods
+        out[f"limit_{key}"] = 2.0 * values[-1] - values[-2]
+    return out
+
+
+#: Sample periods of the E7/E8 convergence studies, s (each half the previous).
+CONVERGENCE_DTS = (1e-3, 5e-4, 2.5e-4, 1.25e-4)
+
+
 def e7_pid_hunting(plant: PlantParams = CANUDAS1995, *, kp: float = PID_GAINS["kp"],
                    ki: float = PID_GAINS["ki"], kd: float = PID_GAINS["kd"],
                    setpoint: float = 1.0, duration: float = 100.0,
                    cycle_window=(50.0, 100.0), period_window=(30.0, 100.0),
-                   dt: float = DT, substeps: int = SUBSTEPS) -> Experiment:
+                   dt: float = DT, substeps: int = SUBSTEPS,
+                   convergence_dts=CONVERGENCE_DTS, convergence_duration: float = 5.0
+                   ) -> Experiment:
     """E7: hunting — the limit cycle of a PID position loop with friction.
 
     ``u = kp (x_d − x) + ki ∫(x_d − x) − kd v`` sampled at dt (the package's
     :class:`~frictionlab.controllers.PID`, ideal sensor, set point x_d).
 
+    The 1 ms PID is a digital controller: its zero-order hold and Euler integral
+    put it O(T) away from the continuous-time PID of Canudas de Wit et al.; the
+    first overshoot is recomputed at each of ``convergence_dts`` to show the
+    difference and its order (metrics ``convergence``).
+
     Parameters
     ----------
     plant : PlantParams
     kp, ki, kd : float
-        N/m, N/(m·s), N·s/m (spec: 3, 4, 6).
+        N/m, N/(m·s), N·s/m (docs/canudas1995.md: 3, 4, 6).
     setpoint : float
         x_d, m (a step at t = 0).
     duration : float
-        s (spec: 100).
+        s (100).
     cycle_window : (float, float)
         Where the limit cycle's min and max of x are taken, s.
     period_window : (float, float)
         Where the upward crossings of x = x_d give the period, s (the period
-        over [30, 100] s differs by ~0.3 % from the settled one: spec note).
+        over [30, 100] s differs by ~0.3 % from the settled one).
     dt, substeps : float, int
         Sample period (s) and integrator sub-steps.
+    convergence_dts : sequence of float
+        Sample periods of the convergence study (each half the previous), s;
+        empty: none.
+    convergence_duration : float
+        Length of each convergence run, s (it must hold the first overshoot).
 
     Returns
     -------
@@ -648,26 +701,76 @@ def e7_pid_hunting(plant: PlantParams = CANUDAS1995, *, kp: float = PID_GAINS["k
         metrics ``overshoot`` = x − x_d at the first maximum of x after it
         first exceeds x_d (m), ``t_overshoot`` (s), ``cycle_min``,
         ``cycle_max`` (m), ``cycle_period`` = mean spacing of the upward
-        crossings (s). Data ``t``, ``x``, ``v``, ``u``, ``z``, ``crossings``.
+        crossings (s), ``convergence`` (overshoot and its time at each dt,
+        with the observed orders, see :func:`_convergence`). Data ``t``, ``x``,
+        ``v``, ``u``, ``z``, ``crossings``.
     """
-    traj = _Trajectory(_simulate(plant, PID(kp=kp, ki=ki, kd=kd), duration, dt, substeps,
-                                 step(setpoint)), plant, _ZERO, substeps)
-    if not np.any(traj.x > setpoint):
-        raise RuntimeError("e7_pid_hunting: x never exceeds the set point — no overshoot")
-    k_up = int(np.argmax(traj.x > setpoint))
-    t_os = _downward_zero(traj.velocity, traj.t, traj.v, k_up)
+    traj = _pid_run(plant, kp, ki, kd, setpoint, duration, dt, substeps)
+    t_os, overshoot = _first_overshoot(traj, setpoint, "e7_pid_hunting")
     cycle_min = _window_extremum(traj.position, traj.t, traj.x, cycle_window, -1.0)[1]
     cycle_max = _window_extremum(traj.position, traj.t, traj.x, cycle_window, 1.0)[1]
     ups = _upward_crossings(traj.position, traj.t, traj.x, setpoint, period_window)
     if len(ups) < 2:
         raise RuntimeError("e7_pid_hunting: fewer than two upward crossings — no limit cycle")
-    return Experiment("E7", "E7 — PID hunting (limit cycle caused by friction)",
-                      {"overshoot": float(traj.position(t_os) - setpoint),
-                       "t_overshoot": float(t_os), "cycle_min": float(cycle_min),
-                       "cycle_max": float(cycle_max),
-                       "cycle_period": float((ups[-1] - ups[0]) / (len(ups) - 1))},
+
+    def overshoot_at(h):
+        t_h, os_h = _first_overshoot(_pid_run(plant, kp, ki, kd, setpoint,
+                                              convergence_duration, h, substeps),
+                                     setpoint, "e7_pid_hunting")
+        return {"overshoot": os_h, "t_overshoot": t_h}
+
+    metrics = {"overshoot": overshoot, "t_overshoot": t_os, "cycle_min": float(cycle_min),
+               "cycle_max": float(cycle_max),
+               "cycle_period": float((ups[-1] - ups[0]) / (len(ups) - 1))}
+    if len(convergence_dts):
+        metrics["convergence"] = _convergence(convergence_dts, overshoot_at)
+    return Experiment("E7", "E7 — PID hunting (limit cycle caused by friction)", metrics,
                       {"t": traj.t, "x": traj.x, "v": traj.v, "u": traj.u, "z": traj.z,
                        "crossings": np.array(ups), "setpoint": setpoint})
+
+
+#: Sample periods of the E8 convergence study, s: from 0.1 ms down (above ~0.15 ms the
+#: differences are not yet in the asymptotic O(T) range).
+E8_CONVERGENCE_DTS = (1e-4, 5e-5, 2.5e-5, 1.25e-5)
+#: E8 as a continuous-time experiment: PID and observer at the integrator's sub-step
+#: rate of the 1 ms loop (0.1 ms, one sub-step), s.
+E8_CONTINUOUS_DT = DT / SUBSTEPS
+#: The E8 observer's |ẑ| bound, m: far above any value ẑ reaches (~5e-4 m), so that
+#: it never acts (checked after the run). The default 2 max(Fc, Fs)/σ0 = 3e-5 m holds
+#: ẑ only without injection (docs/canudas1995.md, "E8 in continuous time").
+E8_Z_MAX = 1.0
+
+
+def _e8_run(plant, kp, ki, kd, k, setpoint, duration, implementation):
+    """One E8 loop: ``"continuous"`` (0.1 ms, interval-mean rate, no clip) or
+    ``"digital"`` (1 ms, instantaneous ẑ', default clip): (Result, _Trajectory, z_max)."""
+    if implementation == "continuous":
+        observer = LuGreObserver(k=k, rate="interval", rate_includes_injection=True,
+                                 z_max=E8_Z_MAX)
+        dt, substeps = E8_CONTINUOUS_DT, 1
+    elif implementation == "digital":
+        observer = LuGreObserver(k=k, rate="instantaneous", rate_includes_injection=True)
+        dt, substeps = DT, SUBSTEPS
+    else:
+        raise ValueError(f"e8_observer_compensation: implementation = {implementation!r}: "
+                         "must be 'continuous' or 'digital'")
+    r = _simulate(plant, PID(kp=kp, ki=ki, kd=kd, observer=observer), duration, dt,
+                  substeps, step(setpoint))
+    z_max = observer.bind(plant.friction).z_max
+    return r, _Trajectory(r, plant, _ZERO, substeps), z_max
+
+
+def _e8_metrics(traj, setpoint, duration, error_window, settle_window, limit_cycle_tol):
+    t_peak, peak = _window_extremum(traj.position, traj.t, traj.x, (0.0, duration), 1.0)
+    err = np.abs(traj.x - setpoint)
+    metrics = {"peak": float(peak), "t_peak": float(t_peak)}
+    if error_window[1] <= duration:
+        metrics["max_error_3_5"] = float(_window_extremum(
+            lambda s: abs(traj.position(s) - setpoint), traj.t, err, error_window, 1.0)[1])
+    if settle_window[1] <= duration:
+        late = (traj.t >= settle_window[0]) & (traj.t <= settle_window[1])
+        metrics["limit_cycle"] = bool(np.any(err[late] > limit_cycle_tol))
+    return metrics
 
 
 def e8_observer_compensation(plant: PlantParams = CANUDAS1995, *,
@@ -675,15 +778,25 @@ def e8_observer_compensation(plant: PlantParams = CANUDAS1995, *,
                              kd: float = PID_GAINS["kd"], k: float = 10.0,
                              setpoint: float = 1.0, duration: float = 100.0,
                              error_window=(3.0, 5.0), settle_window=(20.0, 100.0),
-                             limit_cycle_tol: float = 1e-3, dt: float = DT,
-                             substeps: int = SUBSTEPS) -> Experiment:
+                             limit_cycle_tol: float = 1e-3,
+                             implementation: str = "continuous",
+                             convergence_dts=E8_CONVERGENCE_DTS,
+                             convergence_duration: float = 3.0) -> Experiment:
     """E8: E7's PID plus observer-based friction compensation.
 
     ``u = PID + F̂``, ``F̂ = σ0 ẑ + σ1 ẑ' + σ2 v`` with
     ``ẑ' = v − σ0|v|ẑ/S(v) + k·(x_d − x)`` (the injection enters ẑ' in F̂, as in
-    Canudas de Wit et al.): :class:`~frictionlab.observers.LuGreObserver`
-    with ``rate="instantaneous", rate_includes_injection=True``, the exact
-    nominal friction.
+    Canudas de Wit et al.), the exact nominal friction.
+
+    ``implementation="continuous"`` (the experiment as Canudas de Wit et al.
+    computed it, a continuous-time system): PID and observer at 0.1 ms, the
+    integrator's sub-step rate, with ẑ' the exact interval mean over the sample
+    and no clip on ẑ. It converges to the continuous-time solution at O(T)
+    (metrics ``convergence``); at 0.1 ms the peak is within ~1e-4 m of it.
+    ``"digital"``: the same controller on a 1 ms digital loop as a benchmark
+    would run it — instantaneous ẑ' held over the sample and |ẑ| clipped at the
+    default 2 max(Fc, Fs)/σ0. Both are always computed; the one not chosen is
+    reported under ``digital_1ms`` / ``continuous`` with the differences.
 
     Parameters
     ----------
@@ -691,43 +804,77 @@ def e8_observer_compensation(plant: PlantParams = CANUDAS1995, *,
     kp, ki, kd : float
         PID gains (as E7).
     k : float
-        Observer injection gain, 1/s (spec: 10).
+        Observer injection gain, 1/s (10).
     setpoint : float
         x_d, m.
     duration : float
-        s (spec: 100).
+        s (100).
     error_window : (float, float)
-        Window of the reported max |x − x_d|, s (spec: 3–5 s).
+        Window of the reported max |x − x_d|, s (3–5 s).
     settle_window : (float, float)
         Window in which a remaining limit cycle is looked for, s.
     limit_cycle_tol : float
         A limit cycle remains if |x − x_d| > this anywhere in settle_window, m.
-    dt, substeps : float, int
-        Sample period (s) and integrator sub-steps.
+    implementation : {"continuous", "digital"}
+        Which loop gives the top-level metrics and the figure.
+    convergence_dts : sequence of float
+        Sample periods of the continuous implementation's convergence study, s.
+    convergence_duration : float
+        Length of each convergence run, s (it must hold the peak).
 
     Returns
     -------
     Experiment
         metrics ``peak`` = max x (m), ``t_peak`` (s), ``max_error_3_5`` =
-        max |x − x_d| over error_window (m), ``limit_cycle`` (bool). Data
-        ``t``, ``x``, ``v``, ``u``, ``z``, ``zhat`` (observer state at the
-        samples, m).
+        max |x − x_d| over error_window (m), ``limit_cycle`` (bool),
+        ``zhat_max`` = max |ẑ| (m), ``implementation``; the other loop's
+        metrics under ``digital_1ms`` (or ``continuous``), ``digital_minus_continuous``,
+        and ``convergence`` (peak and t_peak of the continuous implementation
+        at each dt, with the observed orders). Data ``t``, ``x``, ``v``, ``u``,
+        ``z``, ``zhat`` and ``other`` (the other loop's t, x, zhat).
     """
-    observer = LuGreObserver(k=k, rate="instantaneous", rate_includes_injection=True)
-    r = _simulate(plant, PID(kp=kp, ki=ki, kd=kd, observer=observer), duration, dt,
-                  substeps, step(setpoint))
-    traj = _Trajectory(r, plant, _ZERO, substeps)
-    t_peak, peak = _window_extremum(traj.position, traj.t, traj.x, (0.0, duration), 1.0)
-    err = np.abs(traj.x - setpoint)
-    _, max_err = _window_extremum(lambda s: abs(traj.position(s) - setpoint), traj.t, err,
-                                  error_window, 1.0)
-    late = (traj.t >= settle_window[0]) & (traj.t <= settle_window[1])
-    return Experiment("E8", "E8 — PID with observer-based friction compensation",
-                      {"peak": float(peak), "t_peak": float(t_peak),
-                       "max_error_3_5": float(max_err),
-                       "limit_cycle": bool(np.any(err[late] > limit_cycle_tol))},
+    args = (setpoint, duration, error_window, settle_window, limit_cycle_tol)
+    runs = {}
+    for impl in ("continuous", "digital"):
+        r, traj, z_max = _e8_run(plant, kp, ki, kd, k, setpoint, duration, impl)
+        zhat_max = float(np.max(np.abs(r["zhat"])))
+        if impl == "continuous" and zhat_max >= 0.1 * z_max:
+            raise RuntimeError(f"e8_observer_compensation: |ẑ| reached {zhat_max:.3g} m, "
+                               f"near the bound {z_max:g} m meant never to act")
+        m = _e8_metrics(traj, *args)
+        m["zhat_max"] = zhat_max
+        m["zhat_clipped"] = bool(zhat_max >= z_max * (1.0 - 1e-12))
+        runs[impl] = (m, r, traj)
+    if implementation not in runs:
+        raise ValueError(f"e8_observer_compensation: implementation = {implementation!r}: "
+                         "must be 'continuous' or 'digital'")
+    other = "digital" if implementation == "continuous" else "continuous"
+    metrics, r, traj = runs[implementation]
+    metrics = dict(metrics, implementation=implementation)
+    metrics["digital_1ms" if other == "digital" else "continuous"] = runs[other][0]
+    mc, md = runs["continuous"][0], runs["digital"][0]
+    metrics["digital_minus_continuous"] = {key: md[key] - mc[key] for key in
+                                           ("peak", "t_peak", "max_error_3_5") if key in mc}
+
+    def peak_at(h):
+        obs = LuGreObserver(k=k, rate="interval", rate_includes_injection=True, z_max=E8_Z_MAX)
+        rh = _simulate(plant, PID(kp=kp, ki=ki, kd=kd, observer=obs), convergence_duration,
+                       h, 1, step(setpoint))
+        tr = _Trajectory(rh, plant, _ZERO, 1)
+        t_p, p = _window_extremum(tr.position, tr.t, tr.x, (0.0, convergence_duration), 1.0)
+        return {"peak": float(p), "t_peak": float(t_p)}
+
+    if len(convergence_dts):
+        metrics["convergence"] = _convergence(convergence_dts, peak_at)
+    ro, tro = runs[other][1], runs[other][2]
+    title = ("E8 — PID with observer-based friction compensation "
+             + ("(continuous time)" if implementation == "continuous" else "(1 ms digital loop)"))
+    return Experiment("E8", title, metrics,
                       {"t": traj.t, "x": traj.x, "v": traj.v, "u": traj.u, "z": traj.z,
-                       "zhat": r["zhat"], "setpoint": setpoint})
+                       "zhat": r["zhat"], "setpoint": setpoint, "implementation": implementation,
+                       "other": {"implementation": other, "t": tro.t, "x": tro.x,
+                                 "zhat": ro["zhat"]},
+                       "z_max_default": 2.0 * plant.friction.F_max / plant.friction.sigma0})
 
 
 # ---------------------------------------------------------------------------
@@ -850,23 +997,40 @@ def figure_e7(e: Experiment):
 
 
 def figure_e8(e: Experiment):
-    """E8: position, |error| (log scale) and true vs estimated bristle state."""
-    fig, ax = new_figure(3, 1, sharex=True)
-    d = e.data
-    t = d["t"]
-    ax[0, 0].plot(t, d["x"], lw=1)
-    ax[0, 0].axhline(d["setpoint"], color="k", ls="--", lw=0.8)
+    """E8, full length and its first 3 s: x and |x − x_d| of both loops, ẑ against z.
+
+    Solid: the implementation of the metrics (continuous time by default); dashed:
+    the other (1 ms digital); the dotted lines in the ẑ panel are the default clip
+    ±2 max(Fc, Fs)/σ0.
+    """
+    fig, ax = new_figure(3, 2, figsize=(10.0, 7.6))
+    d, o = e.data, e.data["other"]
+    label = {"continuous": "continuous time (0.1 ms, no clip)",
+             "digital": "1 ms digital (clipped ẑ)"}
+    xd = d["setpoint"]
+    for col, t_end in ((0, d["t"][-1]), (1, 3.0)):
+        for t, x, zhat, impl, style in ((d["t"], d["x"], d["zhat"], d["implementation"], "-"),
+                                        (o["t"], o["x"], o["zhat"], o["implementation"], "--")):
+            shown = t <= t_end
+            ax[0, col].plot(t[shown], x[shown], style, lw=1, label=label[impl])
+            ax[1, col].semilogy(t[shown], np.maximum(np.abs(x[shown] - xd), 1e-16), style,
+                                lw=0.8, label=label[impl])
+            zs = t[:-1] <= t_end
+            ax[2, col].plot(t[:-1][zs], zhat[zs] * 1e6, style, lw=1, label=f"ẑ, {impl}")
+        shown = d["t"] <= t_end
+        ax[2, col].plot(d["t"][shown], d["z"][shown] * 1e6, color="k", lw=0.8, label="z (plant)")
+        for sign in (1.0, -1.0):
+            ax[2, col].axhline(sign * d["z_max_default"] * 1e6, color="C3", ls=":", lw=0.8)
+        ax[0, col].axhline(xd, color="k", ls=":", lw=0.8)
+        ax[2, col].set_xlabel("time t [s]")
+        ax[0, col].set_title("full run" if col == 0 else "first 3 s")
     ax[0, 0].set_ylabel("position x [m]")
-    ax[1, 0].semilogy(t, np.maximum(np.abs(d["x"] - d["setpoint"]), 1e-16), lw=1)
     ax[1, 0].set_ylabel("|x − x_d| [m]")
-    ax[2, 0].plot(t, d["z"] * 1e6, lw=1, label="z (plant)")
-    ax[2, 0].plot(t[:-1], d["zhat"] * 1e6, lw=1, ls="--", label="ẑ (observer)")
     ax[2, 0].set_ylabel("bristle state [µm]")
-    ax[2, 0].set_xlabel("time t [s]")
-    ax[2, 0].legend(fontsize=8)
-    ax[0, 0].set_title(e.title)
-    for a in ax[:, 0]:
-        a.set_xlim(0.0, min(t[-1], 10.0))
+    ax[2, 1].set_ylim(-50.0, 50.0)
+    ax[0, 1].legend(fontsize=7, loc="lower right")
+    ax[2, 1].legend(fontsize=7, loc="upper right", ncol=2)
+    fig.suptitle(e.title)
     return fig
 
 
@@ -910,8 +1074,8 @@ def run_all(progress: bool = False) -> dict:
 
 
 @output_set()  # staged folder, manifest in metrics.json (docs/errors.md)
-def reproduce(out_dir, progress: bool = True) -> dict:
-    """Run E1–E8, write ``metrics.json`` and ``E1.png`` … ``E8.png`` to out_dir.
+def reproduce(out_dir, progress: bool = True, fmt: str = "png") -> dict:
+    """Run E1–E8, write ``metrics.json``, ``report.md`` and the figures ``E1`` … ``E8``.
 
     Parameters
     ----------
@@ -919,22 +1083,27 @@ def reproduce(out_dir, progress: bool = True) -> dict:
         Created if missing.
     progress : bool
         Print one line per experiment as it finishes.
+    fmt : {"png", "svg", "pdf"}
+        Figure format (PNG at 300 dpi).
 
     Returns
     -------
     dict
         The metrics, as written to ``metrics.json`` (see :func:`run_all`).
     """
-    import matplotlib.pyplot as plt
+    from .figures import check_format, save_figure
+    from .canudas1995_report import report
 
+    check_format(fmt)
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    experiments = {}
 
     def save(e: Experiment):
-        fig = e.figure()
-        fig.savefig(out / f"{e.name}.png", dpi=110)
-        plt.close(fig)
+        save_figure(e.figure(), out / f"{e.name}.{fmt}")
+        experiments[e.name] = e
 
     metrics = _run(progress, save)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    (out / "report.md").write_text(report(experiments, fmt))
     return metrics

@@ -108,6 +108,8 @@ def _parser() -> _Parser:
                    help="a shorter run (fewer scenarios), where the target has one")
     p.add_argument("--format", dest="fmt", choices=("png", "svg", "pdf"), default="png",
                    help="figure format (PNG at 300 dpi; default png)")
+    p.add_argument("--full", action="store_true",
+                   help="the heavier studies too, where the target has them")
     p.set_defaults(run=_reproduce)
 
     p = commands.add_parser("bench", parents=[progress], help="run the benchmark suite",
@@ -252,6 +254,10 @@ def _reproduce(args) -> int:
         options["fmt"] = args.fmt
     elif args.fmt != "png":
         raise ValueError(f"reproduce {args.target} has no --format option")
+    if args.full:
+        if "full" not in inspect.signature(module.reproduce).parameters:
+            raise ValueError(f"reproduce {args.target} has no --full mode")
+        options["full"] = True
     if args.quick:
         if "quick" not in inspect.signature(module.reproduce).parameters:
             raise ValueError(f"reproduce {args.target} has no --quick mode")

@@ -44,13 +44,16 @@ from ..simulate import simulate
 
 __all__ = ["Scenario", "SCENARIOS", "VARIANTS", "OFFSETS", "scenario", "run_case", "run",
            "convergence_check", "printed_bound_check", "reproduce", "WINDOW", "DURATION",
-           "window", "controller"]
+           "window", "controller", "run_metrics", "evaluate", "summarise", "ratio", "ratios",
+           "RATIOS", "PAPER_T", "CONVERGENCE_CASES"]
 
 VARIANTS = ("SMC", "SMC_OB_paper", "SMC_RFNS_paper", "SMC_RFNS_paper_diag", "SMC_OB_psv",
             "SMC_RFNS_psv")
 OFFSETS = (0.0, 0.2, 0.4, 0.6, 0.8)
 WINDOW = (20.0, 60.0)
 DURATION = 60.0
+#: The paper's sample period, s.
+PAPER_T = 0.004
 
 _M1 = dict(Fc=1.3, Fs=1.3, vs=0.8, sigma0=0.8, sigma1=1.3, sigma2=1.3)
 _M2 = dict(Fc=0.8, Fs=0.8, vs=1.3, sigma0=1.3, sigma1=0.8, sigma2=0.8)
@@ -111,16 +114,19 @@ def controller(sc: Scenario, name: str) -> SMC:
 
 
 def run_case(sc: Scenario, name: str | None = None, offset: float = 0.0,
-             duration: float = DURATION, ctrl: SMC | None = None):
+             duration: float = DURATION, ctrl: SMC | None = None, T: float = PAPER_T,
+             sensor: SensorParams | None = None):
     """One run on a scenario at an encoder phase offset, of variant ``name`` or of ``ctrl``.
 
-    Returns the Result.
+    ``sensor`` replaces the scenario's sensor (the offset is applied to it too);
+    T is the sample period, s. Returns the Result.
     """
     if (name is None) == (ctrl is None):
         raise ValueError("run_case: give either a variant name or a controller ctrl")
-    sensor = sc.sensor if sc.sensor.ideal else sc.sensor.replace(phase_offset=offset)
+    sensor = sensor or sc.sensor
+    sensor = sensor if sensor.ideal else sensor.replace(phase_offset=offset)
     return simulate(sc.plant, ctrl or controller(sc, name), PAPER_REFERENCE, duration=duration,
-                    sensor=sensor, actuator=sc.actuator, disturbance=sc.disturbance)
+                    T=T, sensor=sensor, actuator=sc.actuator, disturbance=sc.disturbance)
 
 
 def window(duration: float) -> tuple:
@@ -128,122 +134,226 @@ def window(duration: float) -> tuple:
     return WINDOW if duration >= WINDOW[1] else (min(WINDOW[0], duration / 3), duration)
 
 
-def _metrics_task(args):
-    sc, name, offset = args
-    return sc.name, name, run_case(sc, name, offset).metrics(WINDOW)
+def run_metrics(r, win: tuple = WINDOW) -> dict:
+    """``Result.metrics`` over ``win`` plus ``rms_du_applied``: the RMS increment of the
+    *applied* (saturated, quantised) torque, beside ``rms_du`` of the requested one."""
+    import numpy as np
+
+    m = r.metrics(win)
+    t = r.t[:-1]
+    eps = 1e-9 * r.T
+    mask = (t >= win[0] - eps) & (t <= win[1] + eps)
+    du = np.diff(r.u_applied)[mask[1:]]
+    m["rms_du_applied"] = float(np.sqrt(np.mean(du * du))) if du.size else 0.0
+    return m
+
+
+def evaluate(tasks, workers: int = 2, progress: bool = False, desc: str = "paper") -> list:
+    """Run ``tasks`` = [(scenario, controller, offset, sensor or None), ...] on a thread pool
+    (the compiled loop releases the GIL); returns their :func:`run_metrics`, in order."""
+    def one(task):
+        sc, ctrl, offset, sensor = task
+        return run_metrics(run_case(sc, ctrl=ctrl, offset=offset, sensor=sensor))
+
+    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
+        results = pool.map(one, tasks)
+        if progress:
+            from tqdm.auto import tqdm
+
+            results = tqdm(results, total=len(tasks), desc=desc, unit="run")
+        return list(results)
+
+
+def summarise(per_offset: dict) -> dict:
+    """Mean over the offsets of each metric, the per-offset values and the worst offset.
+
+    ``per_offset = {offset: metrics}``; ``worst_offset`` is the offset of the largest
+    RMS error and ``worst_over_best`` its RMS error over the smallest one.
+    """
+    keys = next(iter(per_offset.values()))
+    out = {k: sum(m[k] for m in per_offset.values()) / len(per_offset) for k in keys}
+    rms = {off: m["rms_error"] for off, m in per_offset.items()}
+    worst = max(rms, key=rms.get)
+    out["per_offset"] = {f"{off:g}": m for off, m in per_offset.items()}
+    out["worst_offset"] = float(worst)
+    out["worst_over_best"] = rms[worst] / min(rms.values())
+    return out
 
 
 def run(scenarios=tuple(SCENARIOS), variants=VARIANTS, offsets=None, workers: int = 2,
-        progress: bool = True) -> dict:
-    """Metrics of every variant on every scenario, averaged over the offsets.
+        progress: bool = True, controllers: dict | None = None) -> dict:
+    """Metrics of every variant on every scenario: per offset and averaged over them.
 
-    Runs are spread over ``workers`` threads (the compiled loop releases the GIL).
+    ``controllers`` maps further labels to ``builder(scenario) -> controller``
+    (the baselines). Runs are spread over ``workers`` threads.
 
     Returns
     -------
     dict
-        ``metrics[scenario][variant] = {"rms_error", "max_error", "rms_du"}``.
+        ``metrics[scenario][label]`` = :func:`summarise` of the per-offset
+        ``{"rms_error", "max_error", "rms_du", "rms_du_applied"}``.
     """
-    tasks = []
+    builders = {name: (lambda sc, name=name: controller(sc, name)) for name in variants}
+    builders.update(controllers or {})
+    keys, tasks = [], []
     for letter in scenarios:
         sc = scenario(letter)
         offs = sc.offsets if offsets is None or sc.sensor.ideal else tuple(offsets)
-        tasks += [(sc, name, off) for name in variants for off in offs]
-    sums: dict = {}
-    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
-        results = pool.map(_metrics_task, tasks)
-        if progress:
-            from tqdm.auto import tqdm
-
-            results = tqdm(results, total=len(tasks), desc="paper", unit="run")
-        for letter, name, m in results:
-            acc = sums.setdefault(letter, {}).setdefault(name, {"n": 0})
-            acc["n"] += 1
-            for key, value in m.items():
-                acc[key] = acc.get(key, 0.0) + value
-    return {letter: {name: {k: v / acc["n"] for k, v in acc.items() if k != "n"}
-                     for name, acc in by_var.items()} for letter, by_var in sums.items()}
+        for label, build in builders.items():
+            ctrl = build(sc)
+            for off in offs:
+                keys.append((letter, label, off))
+                tasks.append((sc, ctrl, off, None))
+    grouped: dict = {}
+    for (letter, label, off), m in zip(keys, evaluate(tasks, workers, progress)):
+        grouped.setdefault(letter, {}).setdefault(label, {})[off] = m
+    return {letter: {label: summarise(per) for label, per in by.items()}
+            for letter, by in grouped.items()}
 
 
-def convergence_check(duration: float = 120.0) -> dict:
-    """Scenario C with an ideal sensor: does the tracking error converge? (spec §d.3, §f.3)
+def ratio(metrics: dict, letter: str, a: str, b: str) -> dict:
+    """RMS(a)/RMS(b) on a scenario: of the means, per offset, and at the worst offset for
+    the claim "a is worse than b" (the smallest per-offset ratio)."""
+    ma, mb = metrics[letter][a], metrics[letter][b]
+    per = {off: ma["per_offset"][off]["rms_error"] / mb["per_offset"][off]["rms_error"]
+           for off in ma["per_offset"]}
+    return {"mean": ma["rms_error"] / mb["rms_error"], "per_offset": per,
+            "worst": min(per.values())}
 
-    Returns the RMS error over the last half of the run and the final estimates
-    for SMC_OB with the paper's laws and with the PSV, and the runs themselves.
+
+#: The ratios the paper's claims rest on: (numerator, denominator).
+RATIOS = (("SMC", "SMC_OB_paper"), ("SMC_OB_paper", "SMC_RFNS_paper"),
+          ("SMC_OB_paper", "SMC_RFNS_paper_diag"), ("SMC", "SMC_OB_psv"),
+          ("SMC_OB_psv", "SMC_RFNS_psv"), ("SMC_OB_psv", "SMC_RFNS_paper"))
+
+
+def ratios(metrics: dict) -> dict:
+    """:func:`ratio` of each pair of :data:`RATIOS` on each scenario, keyed ``"a/b"``."""
+    return {letter: {f"{a}/{b}": ratio(metrics, letter, a, b) for a, b in RATIOS
+                     if a in by and b in by} for letter, by in metrics.items()}
+
+
+def _window_rms(r, width: float = 10.0) -> list:
+    """RMS error over consecutive windows of ``width`` s: [(t_start, rms), ...]."""
+    import numpy as np
+
+    t, e = r.t[:-1], r.error
+    n = int(round(r.n_samples * r.T / width))
+    return [(k * width, float(np.sqrt(np.mean(e[(t >= k * width) & (t < (k + 1) * width)] ** 2))))
+            for k in range(n)]
+
+
+#: Cases of the convergence check: label → (variant, σ_μ leak, T).
+CONVERGENCE_CASES = {"SMC_OB_paper": ("SMC_OB_paper", 0.05, 0.004),
+                     "SMC_OB_psv": ("SMC_OB_psv", 0.05, 0.004),
+                     "SMC_OB_psv_T2ms": ("SMC_OB_psv", 0.05, 0.002),
+                     "SMC_OB_psv_T1ms": ("SMC_OB_psv", 0.05, 0.001),
+                     "SMC_OB_psv_no_leak": ("SMC_OB_psv", 0.0, 0.004)}
+
+
+def convergence_check(duration: float = 120.0, workers: int = 2) -> dict:
+    """Scenario C with an ideal sensor: does the tracking error converge? (docs/lyapunov.md)
+
+    Runs each of :data:`CONVERGENCE_CASES` (the paper's laws; the PSV with the default
+    leak σ_μ = 0.05 at T = 4, 2, 1 ms; the PSV without leak) and returns per case the
+    RMS error over the last half, over each 10-s window, the final estimates, and the run.
     """
     sc = dataclasses.replace(scenario("C"), sensor=SensorParams(ideal=True))
-    out = {}
-    for name in ("SMC_OB_paper", "SMC_OB_psv"):
-        r = run_case(sc, name, duration=duration)
-        out[name] = {"rms_error_last_half": r.metrics((duration / 2, duration))["rms_error"],
-                     "mu_hat_final": [float(r[c][-1]) for c in ("mu0_hat", "mu1_hat", "mu2_hat")],
-                     "result": r}
-    return out
+
+    def one(item):
+        label, (name, leak, T) = item
+        ctrl = controller(sc, name)
+        ctrl = dataclasses.replace(ctrl, observer=dataclasses.replace(ctrl.observer,
+                                                                      sigma_mu=leak))
+        r = run_case(sc, duration=duration, ctrl=ctrl, T=T)
+        return label, {"variant": name, "sigma_mu": leak, "T": T,
+                       "rms_error_last_half": r.metrics((duration / 2, duration))["rms_error"],
+                       "rms_per_10s": _window_rms(r),
+                       "mu_hat_final": [float(r[c][-1]) for c in ("mu0_hat", "mu1_hat",
+                                                                   "mu2_hat")],
+                       "result": r}
+
+    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
+        return dict(pool.map(one, CONVERGENCE_CASES.items()))
 
 
 def printed_bound_check(duration: float = DURATION) -> dict:
     """Scenario A, SMC_RFNS (paper laws) with Ê of (25) as printed vs the dead-zone law.
 
-    Returns Ê at the end of the run, the cap E_max, and the RMS control
-    increment of each (spec erratum 16, §f.3).
+    Returns Ê at the end of the run, the cap E_max, and the RMS error and control
+    increment of each (docs/errata.md, erratum 16).
     """
     sc = scenario("A")
     out = {}
     for law in ("deadzone", "printed"):
         ctrl = dataclasses.replace(controller(sc, "SMC_RFNS_paper"), bound=AdaptiveBound(law=law))
         r = run_case(sc, duration=duration, ctrl=ctrl)
+        m = run_metrics(r, window(duration))
         out[law] = {"E_hat_final": float(r["E_hat"][-1]), "E_max": ctrl.bound.E_max,
-                    "rms_du": r.metrics(window(duration))["rms_du"], "result": r}
+                    "rms_du": m["rms_du"], "rms_error": m["rms_error"], "result": r}
     return out
 
 
 # -- figures ------------------------------------------------------------------------------
 
-def _saver(out: pathlib.Path, files: list):
-    """A function that writes a figure into ``out``, closes it and notes its file name."""
-    import matplotlib.pyplot as plt
+def _saver(out: pathlib.Path, files: list, fmt: str):
+    """A function that writes a figure into ``out`` as ``name.fmt`` and notes its file name."""
+    from .figures import save_figure
 
     def save(fig, name):
-        fig.savefig(out / name, dpi=110)
-        plt.close(fig)
-        files.append(name)
+        save_figure(fig, out / f"{name}.{fmt}")
+        files.append(f"{name}.{fmt}")
     return save
 
 
-def _figures(out: pathlib.Path, runs: dict, law: str) -> list:
+def _estimate_panels(axes, r, law: str, sc: Scenario) -> None:
+    """Fig. 4's estimates with their nominal (dashed) and true (dotted) values."""
+    t = r.t[:-1]
+    nominal, true = sc.nominal.friction, sc.plant.friction
+    for a, ch, sym, unit, key in zip(axes, ("mu0_hat", "mu1_hat", "mu2_hat"),
+                                     ("θ̂0" if law == "psv" else "μ̂0", "μ̂1", "μ̂2"),
+                                     ("N·m/rad", "N·m·s/rad", "N·m·s/rad"),
+                                     ("sigma0", "sigma1", "sigma2")):
+        a.plot(t, r[ch], lw=1, label=sym)
+        a.axhline(getattr(nominal, key), color="k", ls="--", lw=0.8, label="nominal")
+        a.axhline(getattr(true, key), color="C3", ls=":", lw=1.2, label="true")
+        a.set_ylabel(f"{sym} [{unit}]", fontsize=8)
+        a.legend(fontsize=7, loc="center right", ncol=3)
+
+
+def _figures(out: pathlib.Path, runs: dict, law: str, fmt: str, sc: Scenario,
+             offset: float) -> list:
     from ..plotting import new_figure
 
     files = []
-    save = _saver(out, files)
+    save = _saver(out, files, fmt)
     t_of = lambda r: r.t[:-1]          # noqa: E731 - sample instants
     smc, ob, rfns = runs["SMC"], runs[f"SMC_OB_{law}"], runs[f"SMC_RFNS_{law}"]
+    where = f"scenario {sc.name}, encoder offset δ = {offset:g}"
     sets = f"{law} laws"
 
     if law == "paper":
-        fig, ax = new_figure(2, 1, sharex=True)
+        fig, ax = new_figure(3, 1, sharex=True)
         ax[0, 0].plot(t_of(smc), smc.theta_d, "k--", lw=1, label="θ_d")
         ax[0, 0].plot(t_of(smc), smc.theta[:-1], lw=1, label="θ (SMC)")
         ax[0, 0].set_ylabel("position [rad]")
-        ax[0, 0].legend(fontsize=8)
-        ax[1, 0].plot(t_of(smc), smc.u, lw=0.7)
-        ax[1, 0].set_ylabel("u [N·m]")
-        ax[1, 0].set_xlabel("time [s]")
-        fig.suptitle("Fig. 3 — position tracking of the SMC (scenario A)")
-        save(fig, "fig3_smc_tracking.png")
+        ax[0, 0].legend(fontsize=8, loc="upper right", ncol=2)
+        ax[1, 0].plot(t_of(smc), smc.error, lw=0.8)
+        ax[1, 0].set_ylabel("error θ_d − θ [rad]")
+        ax[2, 0].plot(t_of(smc), smc.u, lw=0.7)
+        ax[2, 0].set_ylabel("u [N·m]")
+        ax[2, 0].set_xlabel("time [s]")
+        fig.suptitle(f"Fig. 3 — position tracking of the SMC ({where})")
+        save(fig, "fig3_smc_tracking")
 
-    fig, ax = new_figure(4, 1, sharex=True)
-    ax[0, 0].plot(t_of(ob), ob.theta_d, "k--", lw=1, label="θ_d")
-    ax[0, 0].plot(t_of(ob), ob.theta[:-1], lw=1, label="θ (SMC_OB)")
-    ax[0, 0].set_ylabel("position [rad]")
-    ax[0, 0].legend(fontsize=8)
-    for a, ch, sym, unit in zip(ax[1:, 0], ("mu0_hat", "mu1_hat", "mu2_hat"),
-                                ("μ̂0 (θ̂0)" if law == "psv" else "μ̂0", "μ̂1", "μ̂2"),
-                                ("N·m/rad", "N·m·s/rad", "N·m·s/rad")):
-        a.plot(t_of(ob), ob[ch], lw=1)
-        a.set_ylabel(f"{sym} [{unit}]", fontsize=8)
+    fig, ax = new_figure(4, 1, sharex=True, figsize=(7.5, 9.0))
+    ax[0, 0].plot(t_of(ob), ob.error, lw=0.8, label="θ_d − θ (SMC_OB)")
+    ax[0, 0].set_ylabel("error [rad]")
+    ax[0, 0].legend(fontsize=8, loc="upper right")
+    _estimate_panels(ax[1:, 0], ob, law, sc)
     ax[-1, 0].set_xlabel("time [s]")
-    fig.suptitle(f"Fig. 4 — SMC_OB ({sets}): tracking and friction-parameter estimates")
-    save(fig, f"fig4_smc_ob_{law}.png")
+    fig.suptitle(f"Fig. 4 — SMC_OB ({sets}): error and friction-parameter estimates ({where})")
+    save(fig, f"fig4_smc_ob_{law}")
 
     fig, ax = new_figure(2, 1, sharex=True)
     for r, label in ((smc, "SMC"), (ob, "SMC_OB")):
@@ -251,47 +361,52 @@ def _figures(out: pathlib.Path, runs: dict, law: str) -> list:
         ax[1, 0].plot(t_of(r), r.u, lw=0.6, label=label)
     ax[0, 0].set_ylabel("error [rad]")
     ax[1, 0].set_ylabel("u [N·m]")
-    ax[0, 0].legend(fontsize=8)
+    ax[0, 0].legend(fontsize=8, loc="upper right", ncol=2)
     ax[1, 0].set_xlabel("time [s]")
-    fig.suptitle(f"Fig. 5 — tracking errors and control inputs, SMC vs SMC_OB ({sets})")
-    save(fig, f"fig5_smc_vs_smc_ob_{law}.png")
+    fig.suptitle(f"Fig. 5 — errors and control inputs, SMC vs SMC_OB ({sets}; {where})")
+    save(fig, f"fig5_smc_vs_smc_ob_{law}")
 
     fig, ax = new_figure(2, 1, sharex=True)
-    ax[0, 0].plot(t_of(rfns), rfns.theta_d, "k--", lw=1, label="θ_d")
-    ax[0, 0].plot(t_of(rfns), rfns.theta[:-1], lw=1, label="θ (SMC_RFNS)")
-    ax[0, 0].set_ylabel("position [rad]")
-    ax[0, 0].legend(fontsize=8)
+    ax[0, 0].plot(t_of(rfns), rfns.error, lw=0.8, label="θ_d − θ (SMC_RFNS)")
+    ax[0, 0].set_ylabel("error [rad]")
+    ax[0, 0].legend(fontsize=8, loc="upper right")
     ax[1, 0].plot(t_of(rfns), rfns["tau_d_hat"] + rfns["tau_us_hat"], lw=0.8)
     ax[1, 0].set_ylabel("τ̂_d + τ̂_us [N·m]")
     ax[1, 0].set_xlabel("time [s]")
-    fig.suptitle(f"Fig. 6 — SMC_RFNS ({sets}): tracking and τ̂_d + τ̂_us (erratum 26)")
-    save(fig, f"fig6_smc_rfns_{law}.png")
+    fig.suptitle(f"Fig. 6 — SMC_RFNS ({sets}): error and τ̂_d + τ̂_us ({where})")
+    save(fig, f"fig6_smc_rfns_{law}")
 
-    fig, ax = new_figure(1, 1)
+    fig, ax = new_figure(2, 1, sharex=True)
     for r, label in ((ob, "SMC_OB"), (rfns, "SMC_RFNS")):
         ax[0, 0].plot(t_of(r), r.error, lw=0.8, label=label)
+    ax[1, 0].plot(t_of(rfns), rfns.error - ob.error, lw=0.8, color="C2")
     ax[0, 0].set_ylabel("error [rad]")
-    ax[0, 0].set_xlabel("time [s]")
-    ax[0, 0].legend(fontsize=8)
-    fig.suptitle(f"Fig. 7 — tracking errors, SMC_OB vs SMC_RFNS ({sets})")
-    save(fig, f"fig7_smc_ob_vs_smc_rfns_{law}.png")
+    ax[1, 0].set_ylabel("e(SMC_RFNS) − e(SMC_OB) [rad]")
+    ax[1, 0].set_xlabel("time [s]")
+    ax[0, 0].legend(fontsize=8, loc="upper right", ncol=2)
+    fig.suptitle(f"Fig. 7 — tracking errors, SMC_OB vs SMC_RFNS ({sets}; {where})")
+    save(fig, f"fig7_smc_ob_vs_smc_rfns_{law}")
     return files
 
 
-def _check_figures(out: pathlib.Path, conv: dict, bound: dict) -> list:
+def _check_figures(out: pathlib.Path, conv: dict, bound: dict, fmt: str) -> list:
     from ..plotting import new_figure
+    from .paper_report import trend
 
     files = []
-    save = _saver(out, files)
+    save = _saver(out, files, fmt)
     fig, ax = new_figure(1, 1)
-    for name, c in conv.items():
+    for c in conv.values():
         r = c["result"]
-        ax[0, 0].semilogy(r.t[:-1], abs(r.error) + 1e-12, lw=0.6, label=name)
+        ax[0, 0].semilogy(r.t[:-1], abs(r.error) + 1e-12, lw=0.6,
+                          label=f"{c['variant']}, σ_μ = {c['sigma_mu']:g}, T = {c['T'] * 1e3:g} ms")
     ax[0, 0].set_ylabel("|error| [rad]")
     ax[0, 0].set_xlabel("time [s]")
-    ax[0, 0].legend(fontsize=8)
-    fig.suptitle("Scenario C, ideal sensor: the PSV converges, the paper's laws stall")
-    save(fig, "check_convergence_C.png")
+    ax[0, 0].legend(fontsize=6, loc="lower left", ncol=2)
+    words = {k: trend(c["rms_per_10s"])[1] for k, c in conv.items()}
+    fig.suptitle(f"Scenario C, ideal sensor: paper laws {words['SMC_OB_paper']}, "
+                 f"PSV {words['SMC_OB_psv']}", fontsize=10)
+    save(fig, "check_convergence_C")
     fig, ax = new_figure(2, 1, sharex=True)
     for law, c in bound.items():
         r = c["result"]
@@ -300,16 +415,14 @@ def _check_figures(out: pathlib.Path, conv: dict, bound: dict) -> list:
     ax[0, 0].set_ylabel("Ê [N·m]")
     ax[1, 0].set_ylabel("|u_k − u_k−1| [N·m]")
     ax[1, 0].set_xlabel("time [s]")
-    ax[0, 0].legend(fontsize=8)
-    fig.suptitle("Ê as printed (25) drifts to its cap; the dead-zone law does not")
-    save(fig, "check_printed_bound.png")
+    ax[0, 0].legend(fontsize=8, loc="center right")
+    p = bound["printed"]
+    fig.suptitle("Scenario A, SMC_RFNS: Ê as printed (25) "
+                 + ("drifts to its cap" if p["E_hat_final"] > 0.9 * p["E_max"] else
+                    "stays below its cap") + f" ({p['E_hat_final'] * 1e3:.1f} of "
+                 f"{p['E_max'] * 1e3:.0f} mN·m)", fontsize=10)
+    save(fig, "check_printed_bound")
     return files
-
-
-# -- report -------------------------------------------------------------------------------
-
-def _ratio(metrics, sc, a, b):
-    return metrics[sc][a]["rms_error"] / metrics[sc][b]["rms_error"]
 
 
 def _estimates(r, observer) -> dict:
@@ -327,77 +440,30 @@ def _estimates(r, observer) -> dict:
     return out
 
 
-def _report(metrics: dict, conv: dict, bound: dict, figures: list, quick: bool,
-            est: dict) -> str:
-    lines = ["# frictionlab: reproduction of the seed paper", "",
-             "Computed by `frictionlab reproduce paper`" + (" (quick mode: fewer scenarios)"
-                                                             if quick else "") + ".",
-             "Metrics over 20 ≤ t_k ≤ 60 s, averaged over the encoder offsets "
-             f"{list(OFFSETS)} counts (one run for the ideal sensor). "
-             "Errors in rad, rms du in N·m.", ""]
-    for letter, by_var in metrics.items():
-        lines += [f"## Scenario {letter}: {SCENARIOS[letter].description}", "",
-                  "| variant | rms error | max error | rms du |", "|---|---|---|---|"]
-        for name in VARIANTS:
-            if name in by_var:
-                m = by_var[name]
-                lines.append(f"| {name} | {m['rms_error']:.3e} | {m['max_error']:.3e} | "
-                             f"{m['rms_du']:.3e} |")
-        lines.append("")
-    lines += ["## Which of the paper's claims hold", ""]
-    for letter in ("A", "B"):
-        if letter in metrics and all(v in metrics[letter] for v in VARIANTS[:4]):
-            r1 = _ratio(metrics, letter, "SMC", "SMC_OB_paper")
-            r2 = _ratio(metrics, letter, "SMC_OB_paper", "SMC_RFNS_paper")
-            r3 = _ratio(metrics, letter, "SMC_OB_paper", "SMC_RFNS_paper_diag")
-            verdict = "holds" if (r1 > 2 and r2 > 3 and r3 > 2) else "does NOT hold"
-            lines.append(f"* **Ordering SMC ≫ SMC_OB > SMC_RFNS (scenario {letter}, paper laws)** "
-                         f"— {verdict}: RMS(SMC)/RMS(SMC_OB) = {r1:.2f}, "
-                         f"RMS(SMC_OB)/RMS(SMC_RFNS) = {r2:.2f} with 25 rules and {r3:.2f} "
-                         "with the printed 5 diagonal rules.")
-    if "F" in metrics:
-        rf = _ratio(metrics, "F", "SMC_OB_psv", "SMC_RFNS_psv")
-        lines.append(f"* With an ideal sensor (scenario F) the RFNN helps the PSV by a factor "
-                     f"{rf:.2f} (RMS(SMC_OB_psv)/RMS(SMC_RFNS_psv)); at 8000 counts/rev both sit "
-                     "near the encoder floor, so no ordering is claimed there.")
-    pc, psv = conv["SMC_OB_paper"], conv["SMC_OB_psv"]
-    lines += [
-        f"* **\"Asymptotic stability of s = 0, z̃ = 0 by Barbalat\" (after (26))** — does NOT hold "
-        "for the paper's laws. The matrix M of (21) is indefinite (erratum 13), and even if (26) "
-        "held it has no z̃ term (erratum 17). Numerically, with an exact model, no load and an "
-        f"ideal sensor (scenario C, {conv_duration(pc)} s) the paper's SMC_OB stalls at an RMS "
-        f"error of {pc['rms_error_last_half']:.2e} rad over the last half (μ̂2 ends at "
-        f"{pc['mu_hat_final'][2] / TABLE1_CORRECTED.friction.sigma2:.1f}× nominal), while the "
-        f"provably stable variant reaches {psv['rms_error_last_half']:.2e} rad "
-        f"({pc['rms_error_last_half'] / psv['rms_error_last_half']:.0f}× smaller).",
-        "* **\"The estimated friction parameters are well adapted to each identified value\"** — "
-        f"not in the sense of converging to the true values. On scenario A (paper laws) the "
-        f"estimates over 20–60 s average μ̂0 = {est['mu0'][0]:.2f}× nominal (true "
-        f"{_M1['sigma0']}×), μ̂1 = {est['mu1'][0]:.2f}× (true {_M1['sigma1']}×) and μ̂2 = "
-        f"{est['mu2'][0]:.2f}× (true {_M1['sigma2']}×), μ̂2 spending {est['mu2'][1]:.0f} % of the "
-        f"time on a projection bound and μ̂1 {est['mu1'][1]:.0f} %. In the steady sliding state "
-        "μ̂0 ẑ_ss = sgn(ω)/g(ω) whatever μ̂0 is (erratum 28), so the paper's observer cannot "
-        "correct a wrong Coulomb or stiction level, and the noise in the regressors biases μ̂1 "
-        "down (spec §d.7). The PSV adapts the output stiffness θ̂0, which does scale the friction "
-        "level.",
-        f"* **The adaptive bound (25) as printed** — Ê' = η_E|s| ≥ 0 integrates the noise for "
-        f"ever: on scenario A it ends at {bound['printed']['E_hat_final'] * 1e3:.2f} mN·m "
-        f"(cap {bound['printed']['E_max'] * 1e3:.0f} mN·m) and the RMS control increment grows "
-        f"{bound['printed']['rms_du'] / bound['deadzone']['rms_du']:.1f}× over the dead-zone law "
-        f"(which ends at Ê = {bound['deadzone']['E_hat_final'] * 1e3:.2f} mN·m; erratum 16).",
-        "", "## Figures", ""]
-    lines += [f"* ![{f}]({f})" for f in figures]
-    return "\n".join(lines) + "\n"
+def _plain(entry: dict) -> dict:
+    """A check's entry without its Result (for metrics.json)."""
+    return {k: v for k, v in entry.items() if k != "result"}
 
 
-def conv_duration(entry: dict) -> float:
-    """Length of a convergence-check run, s."""
-    r = entry["result"]
-    return round(r.n_samples * r.T)
+def setup() -> dict:
+    """The parameters and gains of the comparison, for metrics.json."""
+    sc = scenario("A")
+    return {"T": PAPER_T, "duration": DURATION, "window": list(WINDOW), "offsets": list(OFFSETS),
+            "reference": repr(PAPER_REFERENCE),
+            "scenarios": {k: {"description": v.description, "plant": repr(v.plant),
+                              "nominal": repr(v.nominal), "disturbance": repr(v.disturbance),
+                              "sensor": repr(v.sensor), "actuator": repr(v.actuator)}
+                          for k, v in SCENARIOS.items()},
+            "controllers": {name: repr(controller(sc, name)) for name in VARIANTS}}
+
+
+#: Figure of the paper's Figs 3–7: the run on scenario A at this encoder offset.
+FIGURE_OFFSET = 0.0
 
 
 @output_set()  # staged folder, manifest in metrics.json (docs/errors.md)
-def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int = 2) -> dict:
+def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int = 2,
+              fmt: str = "png", full: bool = False) -> dict:
     """Run the reproduction and write ``metrics.json``, ``report.md`` and the figures.
 
     Parameters
@@ -405,29 +471,69 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
     out_dir : path
         Created if needed.
     quick : bool
-        Scenarios A and B only, with the checks at full length (for tests).
+        Scenarios A and B only (the checks, ablations and statistics at full length).
     progress : bool
         Show progress bars.
     workers : int
-        Threads for the scenario runs.
+        Threads for the runs.
+    fmt : {"png", "svg", "pdf"}
+        Figure format (PNG at 300 dpi).
+    full : bool
+        The heavier studies too: statistics over 100 seeds of every variant (default
+        30 seeds, without SMC_RFNS_paper_diag) and the Python-protocol baselines
+        (PID_FF, SMC_DOB) on every scenario (default A–C).
 
     Returns
     -------
     dict
-        ``metrics[scenario][variant]`` as written to ``metrics.json``.
+        As written to ``metrics.json``: ``metrics[scenario][controller]`` (per offset,
+        means, worst offset; the paper's variants and the baselines), ``ratios``,
+        ``ablations``, ``statistics``, ``convergence``, ``printed_bound``, ``setup``.
     """
+    from . import ablations, baselines, statistics
+    from .figures import check_format
+    from .paper_report import report
+
+    check_format(fmt)
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     scenarios = ("A", "B") if quick else tuple(SCENARIOS)
-    metrics = run(scenarios, workers=workers, progress=progress)
-    conv = convergence_check()
+    tuned = baselines.tune(workers=workers)
+    kernel_baselines = [n for n in tuned["names"] if n not in baselines.PYTHON_NAMES]
+    metrics = run(scenarios, workers=workers, progress=progress,
+                  controllers=baselines.controllers(tuned, kernel_baselines))
+    python_scenarios = [k for k in scenarios
+                        if full or k in baselines.DEFAULT_SCENARIOS_PYTHON]
+    extra = run(python_scenarios, variants=(), workers=workers, progress=progress,
+                controllers=baselines.controllers(tuned, baselines.PYTHON_NAMES))
+    for letter, by in extra.items():
+        metrics[letter].update(by)
+    abl = run(("A",), variants=(), workers=workers, progress=progress,
+              controllers=ablations.controllers())["A"]
+    variants = VARIANTS if full else tuple(v for v in VARIANTS if v != "SMC_RFNS_paper_diag")
+    st = statistics.seed_study(variants, seeds=100 if full else statistics.SEEDS,
+                               workers=workers, progress=progress)
+    conv = convergence_check(workers=workers)
     bound = printed_bound_check()
     sc = scenario("A")
-    runs = {name: run_case(sc, name) for name in VARIANTS}
-    figures = _figures(out, runs, "paper") + _figures(out, runs, "psv")
-    figures += _check_figures(out, conv, bound)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    runs = {name: run_case(sc, name, FIGURE_OFFSET) for name in VARIANTS}
+    figures = _figures(out, runs, "paper", fmt, sc, FIGURE_OFFSET)
+    figures += _figures(out, runs, "psv", fmt, sc, FIGURE_OFFSET)
+    figures += _check_figures(out, conv, bound, fmt)
+    figures += baselines.figure(out, metrics, tuned, fmt)
+    rat = ratios(metrics)
     observer = controller(sc, "SMC_OB_paper").observer.bind(sc.nominal.friction)
     est = _estimates(runs["SMC_OB_paper"], observer)
-    (out / "report.md").write_text(_report(metrics, conv, bound, figures, quick, est))
-    return metrics
+    result = dict(metrics)
+    result.update({"ratios": rat, "ablations": {"A": abl}, "statistics": st,
+                   "convergence": {k: _plain(v) for k, v in conv.items()},
+                   "printed_bound": {k: _plain(v) for k, v in bound.items()},
+                   "baselines": _plain_tuned(tuned), "setup": setup()})
+    (out / "metrics.json").write_text(json.dumps(result, indent=2))
+    (out / "report.md").write_text(report(metrics, rat, conv, bound, est, abl, st, tuned,
+                                          figures, quick))
+    return result
+
+
+def _plain_tuned(tuned: dict) -> dict:
+    return {k: v for k, v in tuned.items() if k != "builders"}

@@ -1,0 +1,122 @@
+"""Baseline controllers the seed paper does not compare against (Python-protocol controllers).
+
+* :class:`PIDFeedForward` — a PID plus the static friction feed-forward of the
+  nominal Stribeck map at the reference velocity, ``Fss(ω_d) = sgn(ω_d) S(ω_d) + σ2 ω_d``
+  (docs/canudas1995.md, E1);
+* :class:`SMCDisturbanceObserver` — the SMC's nominal law plus a disturbance
+  observer: the lumped torque ``d = u − J ω̇`` (friction and load) estimated from
+  the last applied request and the measured velocity increment, through a
+  first-order Q-filter of cut-off ``f_q``: ``d̂_k = a d̂_{k−1} + (1 − a)(u_{k−1} −
+  J (ω_k − ω_{k−1})/T)``, ``a = exp(−2π f_q T)``; ``u = Π(u_SMC + d̂)``.
+
+The plain PID and the PID with Canudas' LuGre observer are the built-in
+:class:`~frictionlab.controllers.PID` (with ``observer=``). Each follows the
+controller protocol ``reset()`` / ``step(t, meas) -> u`` of :func:`frictionlab.simulate`.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ._validate import real
+from .friction import steady_state_force
+from .params import LuGreParams
+
+__all__ = ["PIDFeedForward", "SMCDisturbanceObserver"]
+
+
+def _clip(x: float, limit: float) -> float:
+    return max(-limit, min(limit, x))
+
+
+class PIDFeedForward:
+    """PID on e = θ_d − θ (integral frozen while saturated) plus Fss(ω_d) of ``nominal``.
+
+    Parameters
+    ----------
+    kp, ki, kd : float
+        N·m/rad, N·m/(rad·s), N·m·s/rad (≥ 0).
+    nominal : LuGreParams
+        The friction whose Stribeck map gives the feed-forward.
+    T : float
+        Sample period, s (the integral's step).
+    u_max : float
+        Output limit, N·m.
+    """
+
+    channel_names = ()
+
+    def __init__(self, kp: float, ki: float, kd: float, nominal: LuGreParams, T: float,
+                 u_max: float = math.inf):
+        if not isinstance(nominal, LuGreParams):
+            raise ValueError(f"PIDFeedForward.nominal = {nominal!r}: must be LuGreParams")
+        self.kp, self.ki, self.kd = (real("PIDFeedForward", n, v) for n, v in
+                                     (("kp", kp), ("ki", ki), ("kd", kd)))
+        self.T = real("PIDFeedForward", "T", T)
+        self.u_max = real("PIDFeedForward", "u_max", u_max, allow_inf=True)
+        self.nominal = nominal
+        self.reset()
+
+    def reset(self) -> None:
+        """Integral to 0."""
+        self.integral = 0.0
+
+    def step(self, t: float, m) -> float:
+        """u_k from the measurement (docs/algorithms.md §c.5 PID, plus the feed-forward)."""
+        e = m.theta_d - m.theta
+        u = (self.kp * e + self.ki * self.integral + self.kd * (m.omega_d - m.omega)
+             + steady_state_force(m.omega_d, self.nominal))
+        clipped = _clip(u, self.u_max)
+        if clipped == u or (u > 0) != (e > 0):     # conditional integration
+            self.integral += self.T * e
+        return clipped
+
+
+class SMCDisturbanceObserver:
+    """The SMC's nominal law ``J(ω̇_d + k1 ė) + α s`` plus a Q-filtered disturbance estimate.
+
+    Parameters
+    ----------
+    J : float
+        Nominal inertia, kg·m².
+    k1, alpha : float
+        The SMC's sliding-surface slope (1/s) and s-gain (N·m·s/rad).
+    f_q : float
+        Q-filter cut-off, Hz (> 0).
+    T : float
+        Sample period, s.
+    u_max : float
+        Output limit, N·m.
+    """
+
+    channel_names = ()
+
+    def __init__(self, J: float, k1: float, alpha: float, f_q: float, T: float,
+                 u_max: float = math.inf):
+        owner = "SMCDisturbanceObserver"
+        self.J, self.k1, self.alpha = (real(owner, n, v) for n, v in
+                                       (("J", J), ("k1", k1), ("alpha", alpha)))
+        self.f_q, self.T = real(owner, "f_q", f_q), real(owner, "T", T)
+        if not (self.f_q > 0 and self.T > 0 and self.J > 0):
+            raise ValueError(f"{owner}: J, f_q and T must be > 0 (got {J!r}, {f_q!r}, {T!r})")
+        self.u_max = real(owner, "u_max", u_max, allow_inf=True)
+        self.a = math.exp(-2.0 * math.pi * self.f_q * self.T)
+        self.reset()
+
+    def reset(self) -> None:
+        """No estimate, no previous sample."""
+        self.d_hat = 0.0
+        self.u_prev = None
+        self.omega_prev = 0.0
+
+    def step(self, t: float, m) -> float:
+        """u_k: the nominal SMC law plus d̂_k, clipped."""
+        if self.u_prev is not None:
+            raw = self.u_prev - self.J * (m.omega - self.omega_prev) / self.T
+            self.d_hat = self.a * self.d_hat + (1.0 - self.a) * raw
+        e, ed = m.theta_d - m.theta, m.omega_d - m.omega
+        s = ed + self.k1 * e
+        u = _clip(self.J * (m.omega_d_dot + self.k1 * ed) + self.alpha * s + self.d_hat,
+                  self.u_max)
+        self.u_prev, self.omega_prev = u, m.omega
+        return u

@@ -1,0 +1,269 @@
+"""``report.md`` of ``reproduce paper``: every verdict computed from the numbers.
+
+No claim is a fixed string: each sentence's verdict ("holds", "does NOT hold",
+"converges", "a floor", …) is chosen by a comparison of the metrics it quotes, so a
+claim that turns false changes the text (tests/test_paper_report.py).
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..params import TABLE1_CORRECTED
+from .ablations import ABLATIONS
+from .paper import OFFSETS, SCENARIOS, VARIANTS
+
+__all__ = ["report", "ordering_holds", "trend", "ORDER_THRESHOLDS"]
+
+#: The ordering SMC ≫ SMC_OB > SMC_RFNS is said to hold when RMS(SMC)/RMS(SMC_OB),
+#: RMS(SMC_OB)/RMS(SMC_RFNS) and RMS(SMC_OB)/RMS(SMC_RFNS_diag) exceed these.
+ORDER_THRESHOLDS = (2.0, 3.0, 2.0)
+_ORDER_PAIRS = ("SMC/SMC_OB_paper", "SMC_OB_paper/SMC_RFNS_paper",
+                "SMC_OB_paper/SMC_RFNS_paper_diag")
+
+
+def ordering_holds(r: dict, key: str = "mean") -> bool:
+    """The paper's ordering on one scenario's ratios (``key``: "mean" or "worst")."""
+    return all(p in r and r[p][key] > th for p, th in zip(_ORDER_PAIRS, ORDER_THRESHOLDS))
+
+
+def trend(rms_per_window: list) -> tuple:
+    """(ratio, word): RMS of the last 10-s window over the one 30 s before, and
+    ``"still decreasing"`` (< 0.8), ``"growing"`` (> 1.05) or ``"a flat floor"``."""
+    values = [r for _, r in rms_per_window]
+    q = values[-1] / values[-4]
+    return q, ("still decreasing" if q < 0.8 else "growing" if q > 1.05 else "a flat floor")
+
+
+def _yes(flag: bool) -> str:
+    return "holds" if flag else "does NOT hold"
+
+
+def _scenario_tables(metrics: dict) -> list:
+    lines = []
+    for letter in (k for k in metrics if k in SCENARIOS):
+        by = metrics[letter]
+        offs = list(next(iter(by.values()))["per_offset"])
+        lines += [f"## Scenario {letter}: {SCENARIOS[letter].description}", "",
+                  "| controller | rms error (mean) | " + " | ".join(f"δ = {o}" for o in offs)
+                  + " | worst/best | max error | rms du requested | rms du applied |",
+                  "|---" * (len(offs) + 6) + "|"]
+        for name, m in by.items():
+            per = " | ".join(f"{m['per_offset'][o]['rms_error']:.3e}" for o in offs)
+            lines.append(f"| {name} | {m['rms_error']:.3e} | {per} | {m['worst_over_best']:.2f} "
+                         f"| {m['max_error']:.3e} | {m['rms_du']:.3e} | "
+                         f"{m['rms_du_applied']:.3e} |")
+        lines.append("")
+    return lines
+
+
+def _ordering(metrics: dict, ratios: dict) -> list:
+    lines = []
+    for letter in ("A", "B"):
+        r = ratios.get(letter, {})
+        if not all(p in r for p in _ORDER_PAIRS):
+            continue
+        mean, worst = ordering_holds(r, "mean"), ordering_holds(r, "worst")
+        lines.append(
+            f"* **Ordering SMC ≫ SMC_OB > SMC_RFNS (scenario {letter}, paper laws)** — "
+            f"{_yes(mean)} on the offset means: RMS(SMC)/RMS(SMC_OB) = "
+            f"{r[_ORDER_PAIRS[0]]['mean']:.2f}, RMS(SMC_OB)/RMS(SMC_RFNS) = "
+            f"{r[_ORDER_PAIRS[1]]['mean']:.2f} with 25 rules and "
+            f"{r[_ORDER_PAIRS[2]]['mean']:.2f} with the printed 5 diagonal rules; at the "
+            f"least favourable offset {_yes(worst)} ({r[_ORDER_PAIRS[0]]['worst']:.2f}, "
+            f"{r[_ORDER_PAIRS[1]]['worst']:.2f}, {r[_ORDER_PAIRS[2]]['worst']:.2f}; thresholds "
+            f"{', '.join(f'{t:g}' for t in ORDER_THRESHOLDS)}).")
+        spread = max(metrics[letter].items(), key=lambda kv: kv[1]["worst_over_best"])
+        lines.append(f"  The offsets matter: on scenario {letter} {spread[0]} varies "
+                     f"{spread[1]['worst_over_best']:.2f}× between its best and worst offset "
+                     f"(worst δ = {spread[1]['worst_offset']:g}).")
+    rows = [letter for letter in "DEFGH" if all(p in ratios.get(letter, {}) for p in _ORDER_PAIRS)]
+    if rows:
+        lines += ["", "**Scenarios D–H** (ratios of RMS errors; ordering as above):", "",
+                  "| scenario | SMC/SMC_OB | SMC_OB/SMC_RFNS | SMC_OB/SMC_RFNS diag | "
+                  "SMC_OB_psv/SMC_RFNS_psv | ordering (mean) | ordering (worst offset) |",
+                  "|---|---|---|---|---|---|---|"]
+        for letter in rows:
+            r = ratios[letter]
+            psv = r.get("SMC_OB_psv/SMC_RFNS_psv", {}).get("mean", math.nan)
+            lines.append(f"| {letter} | {r[_ORDER_PAIRS[0]]['mean']:.2f} | "
+                         f"{r[_ORDER_PAIRS[1]]['mean']:.2f} | {r[_ORDER_PAIRS[2]]['mean']:.2f} | "
+                         f"{psv:.2f} | {_yes(ordering_holds(r))} | "
+                         f"{_yes(ordering_holds(r, 'worst'))} |")
+        held = [letter for letter in rows if ordering_holds(ratios[letter])]
+        lines += ["", f"The ordering holds on {len(held)} of {len(rows)} of D–H"
+                  + (f" ({', '.join(held)})" if held else "") + ".", ""]
+    return lines
+
+
+def _convergence(conv: dict) -> list:
+    psv, paper_law = conv["SMC_OB_psv"], conv["SMC_OB_paper"]
+    q_psv, w_psv = trend(psv["rms_per_10s"])
+    q_pap, w_pap = trend(paper_law["rms_per_10s"])
+    floors = [conv[k]["rms_error_last_half"] for k in ("SMC_OB_psv", "SMC_OB_psv_T2ms",
+                                                         "SMC_OB_psv_T1ms")]
+    orders = [math.log2(a / b) for a, b in zip(floors, floors[1:])]
+    o_t = all(0.8 < o < 1.2 for o in orders)
+    nl = conv["SMC_OB_psv_no_leak"]
+    q_nl, w_nl = trend(nl["rms_per_10s"])
+    duration = round(psv["result"].n_samples * psv["result"].T)
+    return [
+        f"* **\"Asymptotic stability of s = 0, z̃ = 0 by Barbalat\" (after (26))** — scenario C "
+        f"(exact model, no load, ideal sensor, {duration} s), RMS error per 10-s window: the "
+        f"paper's SMC_OB ends at {paper_law['rms_error_last_half']:.2e} rad over the last half, "
+        f"{w_pap} (last window / 30 s before = {q_pap:.2f}); μ̂2 ends at "
+        f"{paper_law['mu_hat_final'][2] / TABLE1_CORRECTED.friction.sigma2:.1f}× nominal. "
+        "The paper's M of (21) is indefinite and (26) has no z̃ term (docs/errata.md, errata "
+        "13, 17), so no proof covers it.",
+        f"* The provably stable variant with the default leak σ_μ = {psv['sigma_mu']:g} reaches "
+        f"{psv['rms_error_last_half']:.2e} rad "
+        f"({paper_law['rms_error_last_half'] / psv['rms_error_last_half']:.0f}× smaller than the "
+        f"paper's laws), and then {w_psv} (ratio {q_psv:.2f}). Its level is "
+        f"{floors[0]:.2e}, {floors[1]:.2e}, {floors[2]:.2e} rad at T = 4, 2, 1 ms (orders "
+        f"{', '.join(f'{o:.2f}' for o in orders)}): "
+        + ("an O(T) floor of the sampled loop — the error converges only as T → 0, not in "
+           "time." if o_t and w_psv == "a flat floor" else
+           "not an O(T) floor." if not o_t else "not flat in time."),
+        f"* Without leak (σ_μ = 0, the proof's case) the PSV ends at "
+        f"{nl['rms_error_last_half']:.2e} rad and is {w_nl} (ratio {q_nl:.2f}): the leak is "
+        + ("not what sets the floor." if abs(nl["rms_error_last_half"] / floors[0] - 1) < 0.2
+           else "what sets the floor.")]
+
+
+def _estimates(est: dict) -> list:
+    from .paper import _M1
+
+    close = {k: abs(est[k][0] / _M1[f"sigma{k[-1]}"] - 1) < 0.1 for k in ("mu0", "mu1", "mu2")}
+    return [
+        "* **\"The estimated friction parameters are well adapted to each identified value\"** — "
+        + ("holds" if all(close.values()) else "does NOT hold in the sense of converging to "
+           "the true values") + ": on scenario A (paper laws) the estimates over 20–60 s "
+        f"average μ̂0 = {est['mu0'][0]:.2f}× nominal (true {_M1['sigma0']}×), μ̂1 = "
+        f"{est['mu1'][0]:.2f}× (true {_M1['sigma1']}×) and μ̂2 = {est['mu2'][0]:.2f}× (true "
+        f"{_M1['sigma2']}×); within 10 % of the truth: "
+        + ", ".join(f"{k} {'yes' if v else 'no'}" for k, v in close.items())
+        + f". μ̂2 spends {est['mu2'][1]:.0f} % of the time on a projection bound and μ̂1 "
+        f"{est['mu1'][1]:.0f} %. In the steady sliding state μ̂0 ẑ_ss = sgn(ω)/g(ω) whatever μ̂0 "
+        "is (erratum 28)."]
+
+
+def _bound(bound: dict) -> list:
+    p, d = bound["printed"], bound["deadzone"]
+    drift = p["E_hat_final"] > 0.9 * p["E_max"]
+    return [f"* **The adaptive bound (25) as printed** — Ê ends at "
+            f"{p['E_hat_final'] * 1e3:.2f} mN·m (cap {p['E_max'] * 1e3:.0f} mN·m): it "
+            + ("drifts to its cap" if drift else "does not reach its cap")
+            + f"; the RMS control increment is {p['rms_du'] / d['rms_du']:.1f}× and the RMS "
+            f"error {p['rms_error'] / d['rms_error']:.1f}× those of the dead-zone law (which "
+            f"ends at Ê = {d['E_hat_final'] * 1e3:.2f} mN·m; erratum 16)."]
+
+
+def _ablations(metrics: dict, abl: dict) -> list:
+    a = metrics["A"]
+    smc, ob, rfns = a["SMC"], a["SMC_OB_paper"], a["SMC_RFNS_paper"]
+    lines = ["## Ablations (scenario A, paper laws unless named)", "",
+             "| controller | change | rms error | vs SMC_OB_paper | rms du requested | "
+             "rms du applied |", "|---|---|---|---|---|---|"]
+    for name in ("SMC", "SMC_OB_paper", "SMC_RFNS_paper"):
+        m = a[name]
+        lines.append(f"| {name} | (reference) | {m['rms_error']:.3e} | "
+                     f"{m['rms_error'] / ob['rms_error']:.2f} | {m['rms_du']:.3e} | "
+                     f"{m['rms_du_applied']:.3e} |")
+    for name, what in ABLATIONS.items():
+        m = abl[name]
+        lines.append(f"| {name} | {what} | {m['rms_error']:.3e} | "
+                     f"{m['rms_error'] / ob['rms_error']:.2f} | {m['rms_du']:.3e} | "
+                     f"{m['rms_du_applied']:.3e} |")
+    nominal = abl["SMC_OB_nominal"]
+    share = (smc["rms_error"] - nominal["rms_error"]) / (smc["rms_error"] - ob["rms_error"])
+    psv_vs = a["SMC_OB_psv"]["rms_error"] / rfns["rms_error"]
+    sw = abl["SMC_switching"]
+    pr = abl["SMC_RFNS_printed25"]
+    lines += ["", "What the ablations say about the paper's case:", "",
+              f"* The nominal observer without adaptation gives {100 * share:.0f} % of SMC_OB's "
+              f"gain over the SMC ({nominal['rms_error']:.3e} vs {ob['rms_error']:.3e} rad): "
+              + ("the adaptation adds almost nothing." if share > 0.9 else
+                 "the adaptation matters."),
+              f"* The PSV observer alone (SMC_OB_psv, no RFNN) has {psv_vs:.2f}× the error of the "
+              "paper-law SMC_RFNS: " + ("it matches it (within 15 %)." if abs(psv_vs - 1) < 0.15
+                                        else "it does not match it."),
+              f"* The RFNN alone (no observer) reaches {abl['SMC_RFNN_only']['rms_error']:.3e} rad "
+              f"({abl['SMC_RFNN_only']['rms_error'] / rfns['rms_error']:.2f}× SMC_RFNS); the "
+              f"bound alone {abl['SMC_bound_only']['rms_error']:.3e} rad at "
+              f"{abl['SMC_bound_only']['rms_du'] / smc['rms_du']:.1f}× the SMC's control "
+              "increments.",
+              f"* Recurrent gain: r = 0 gives {abl['SMC_RFNS_r0']['rms_error']:.3e}, r = 0.1 "
+              f"{rfns['rms_error']:.3e}, r = 0.5 {abl['SMC_RFNS_r0.5']['rms_error']:.3e} rad: "
+              + ("the recurrence does not help." if abl["SMC_RFNS_r0"]["rms_error"]
+                 <= rfns["rms_error"] else "the recurrence helps."),
+              f"* A switching SMC (no estimator) has {sw['rms_error'] / ob['rms_error']:.2f}× "
+              f"SMC_OB's error at {sw['rms_du'] / ob['rms_du']:.1f}× its control increments: it "
+              + ("beats SMC_OB" if sw["rms_error"] < ob["rms_error"] else "does not beat SMC_OB")
+              + ".",
+              f"* (25) as printed makes SMC_RFNS's error "
+              f"{pr['rms_error'] / rfns['rms_error']:.1f}× worse."]
+    if "C" in metrics:
+        c = metrics["C"]
+        q = c["SMC_OB_paper"]["rms_error"] / c["SMC_RFNS_paper"]["rms_error"]
+        lines.append(f"* With an exact model and no load (scenario C) RMS(SMC_OB)/RMS(SMC_RFNS) = "
+                     f"{q:.2f}: " + ("the RFNN adds nothing there (within 10 %)."
+                                    if abs(q - 1) < 0.1 else "the RFNN still matters."))
+    return lines + [""]
+
+
+def _statistics(st: dict) -> list:
+    lines = [f"## Statistics over {len(st['seeds'])} sensor-noise seeds (scenario "
+             f"{st['scenario']}, offset 0, noise std {st['noise_std']:.2e} rad)", "",
+             "| variant | mean rms error | 95 % interval |", "|---|---|---|"]
+    for name, v in st["variants"].items():
+        lines.append(f"| {name} | {v['mean']:.4e} | [{v['ci95'][0]:.4e}, {v['ci95'][1]:.4e}] |")
+    lines += ["", "| paired comparison a/b | mean RMS(a) − RMS(b) | 95 % interval | p (paired t) "
+              "| seeds with a worse | verdict |", "|---|---|---|---|---|---|"]
+    for pair, p in st["paired"].items():
+        lo, hi = p["ci95"]
+        verdict = ("a worse" if lo > 0 else "a better" if hi < 0 else "no significant difference")
+        lines.append(f"| {pair} | {p['mean_difference']:.3e} | [{lo:.3e}, {hi:.3e}] | "
+                     f"{p['p_value']:.1e} | {100 * p['a_worse_fraction']:.0f} % | {verdict} |")
+    return lines + [""]
+
+
+def _baselines(metrics: dict, baselines: dict) -> list:
+    names = [n for n in baselines.get("names", []) if n in metrics.get("A", {})]
+    if not names:
+        return []
+    gains = baselines["gains"]
+    lines = ["## Baselines (tuned on scenario C to SMC's control-increment budget)", "",
+             baselines.get("procedure", ""), "",
+             "| baseline | gain g | rms du on C / SMC's |", "|---|---|---|"]
+    lines += [f"| {n} | {gains[n]['g']:.4g} | {gains[n]['relative_to_budget']:.3f} |"
+              for n in names]
+    lines += ["", "RMS error (mean over offsets) [rad]:", "",
+             "| scenario | " + " | ".join(["SMC", "SMC_OB_paper", "SMC_RFNS_paper"] + names)
+             + " |", "|---" * (len(names) + 4) + "|"]
+    for letter, by in metrics.items():
+        if letter in SCENARIOS:
+            lines.append(f"| {letter} | " + " | ".join(
+                f"{by[n]['rms_error']:.3e}" if n in by else "(--full)"
+                for n in ["SMC", "SMC_OB_paper", "SMC_RFNS_paper"] + names) + " |")
+    return lines + [""]
+
+
+def report(metrics: dict, ratios: dict, conv: dict, bound: dict, est: dict, abl: dict,
+           st: dict, baselines: dict, figures: list, quick: bool) -> str:
+    """The Markdown report (see the module docstring)."""
+    lines = ["# frictionlab: reproduction of the seed paper", "",
+             "Computed by `frictionlab reproduce paper`" + (" (quick mode: scenarios A and B)"
+                                                             if quick else "") + ".",
+             "Metrics over 20 ≤ t_k ≤ 60 s, per encoder offset δ ∈ "
+             f"{list(OFFSETS)} counts and their mean (one run for the ideal sensor). Errors in "
+             "rad, rms du in N·m, of the requested u and of the applied (saturated, quantised) "
+             "u.", ""]
+    lines += _scenario_tables({k: {n: v for n, v in by.items() if n in VARIANTS
+                                   or n in baselines.get("names", [])}
+                               for k, by in metrics.items()})
+    lines += ["## Which of the paper's claims hold", ""]
+    lines += _ordering(metrics, ratios)
+    lines += _convergence(conv) + _estimates(est) + _bound(bound) + [""]
+    lines += _ablations(metrics, abl) + _statistics(st) + _baselines(metrics, baselines)
+    lines += ["## Figures", ""] + [f"* ![{f}]({f})" for f in figures]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,74 @@
+"""Statistics of the paper comparison over sensor-noise seeds.
+
+Each seed draws white position noise (std :data:`NOISE_STD`, added before the
+encoder's quantisation, docs/models.md §b.4) on scenario A; every variant runs
+with the same seeds, so the variants can be compared seed by seed (paired). Per
+variant: mean RMS error and its 95 % t-interval; per pair of :data:`paper.RATIOS`:
+the mean paired difference with its 95 % interval, the paired t-test's p-value and
+the fraction of seeds on which the first variant has the larger error.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import stats as _st
+
+from . import paper
+
+__all__ = ["NOISE_STD", "SEEDS", "seed_study", "interval"]
+
+#: Std of the position noise, rad: a quarter of the 8000-count encoder's quantum.
+NOISE_STD = 0.25 * 2.0 * math.pi / 8000
+#: Number of seeds per variant (each a 60-s run).
+SEEDS = 30
+
+
+def interval(values, level: float = 0.95) -> tuple:
+    """(mean, low, high): the mean of ``values`` and its two-sided t-interval."""
+    x = np.asarray(values, float)
+    mean = float(x.mean())
+    if x.size < 2:
+        return mean, math.nan, math.nan
+    half = float(_st.t.ppf(0.5 + level / 2, x.size - 1) * x.std(ddof=1) / math.sqrt(x.size))
+    return mean, mean - half, mean + half
+
+
+def seed_study(variants=paper.VARIANTS, seeds: int = SEEDS, letter: str = "A",
+               noise_std: float = NOISE_STD, workers: int = 2, progress: bool = False) -> dict:
+    """RMS error of each variant over ``seeds`` noise seeds on scenario ``letter`` (offset 0).
+
+    Returns
+    -------
+    dict
+        ``scenario``, ``noise_std``, ``seeds`` (list), ``variants[name]`` =
+        ``{"rms_error": [per seed], "mean", "ci95": [low, high]}`` and
+        ``paired["a/b"]`` = ``{"mean_difference", "ci95", "p_value",
+        "a_worse_fraction", "mean_ratio"}`` with the difference RMS(a) − RMS(b).
+    """
+    if seeds < 2:
+        raise ValueError(f"seed_study: seeds = {seeds!r}: need at least 2")
+    sc = paper.scenario(letter)
+    seed_list = list(range(seeds))
+    tasks = [(sc, paper.controller(sc, name), 0.0,
+              sc.sensor.replace(noise_std=noise_std, seed=seed))
+             for name in variants for seed in seed_list]
+    rms = np.array([m["rms_error"] for m in paper.evaluate(tasks, workers, progress, "seeds")]
+                   ).reshape(len(variants), seeds)
+    out = {"scenario": letter, "noise_std": noise_std, "seeds": seed_list, "variants": {},
+           "paired": {}}
+    for name, values in zip(variants, rms):
+        mean, lo, hi = interval(values)
+        out["variants"][name] = {"rms_error": values.tolist(), "mean": mean, "ci95": [lo, hi]}
+    index = {name: i for i, name in enumerate(variants)}
+    for a, b in paper.RATIOS:
+        if a in index and b in index:
+            d = rms[index[a]] - rms[index[b]]
+            mean, lo, hi = interval(d)
+            p = float(_st.ttest_rel(rms[index[a]], rms[index[b]]).pvalue)
+            out["paired"][f"{a}/{b}"] = {
+                "mean_difference": mean, "ci95": [lo, hi], "p_value": p,
+                "a_worse_fraction": float(np.mean(d > 0)),
+                "mean_ratio": float(rms[index[a]].mean() / rms[index[b]].mean())}
+    return out

@@ -1,0 +1,57 @@
+"""The baseline controllers of frictionlab.baselines, against closed forms."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from frictionlab.baselines import PIDFeedForward, SMCDisturbanceObserver
+from frictionlab.controllers import Measurement
+from frictionlab.params import TABLE1_CORRECTED
+
+F = TABLE1_CORRECTED.friction
+
+
+def _fss(w):
+    # the Stribeck map written out: sgn(w) (Fc + (Fs − Fc) exp(−(w/vs)²)) + σ2 w
+    return math.copysign(F.Fc + (F.Fs - F.Fc) * math.exp(-(w / F.vs) ** 2), w) + F.sigma2 * w
+
+
+@pytest.mark.parametrize("omega_d", [0.01, -0.05, 0.4])
+def test_pid_ff_adds_the_stribeck_map_at_the_reference_velocity(omega_d):
+    c = PIDFeedForward(2.0, 10.0, 0.1, F, 0.004)
+    m = Measurement(theta=0.0, omega=omega_d, theta_d=0.0, omega_d=omega_d, omega_d_dot=0.0)
+    assert c.step(0.0, m) == pytest.approx(_fss(omega_d), rel=1e-12)
+
+
+def test_pid_ff_integrates_and_freezes_when_saturated():
+    c = PIDFeedForward(1.0, 1.0, 0.0, F, 0.5, u_max=0.05)
+    m = Measurement(theta=0.0, omega=0.0, theta_d=0.01, omega_d=0.0, omega_d_dot=0.0)
+    assert c.step(0.0, m) == pytest.approx(0.01)
+    assert c.integral == pytest.approx(0.005)
+    big = m._replace(theta_d=1.0)
+    assert c.step(0.5, big) == 0.05 and c.integral == pytest.approx(0.005)
+
+
+def test_dob_estimate_is_a_first_order_q_filter():
+    J, T, fq = 2.46e-4, 0.004, 2.0
+    c = SMCDisturbanceObserver(J, 40.0, 0.02, fq, T)
+    a = math.exp(-2 * math.pi * fq * T)
+    rest = Measurement(theta=0.0, omega=0.0, theta_d=0.0, omega_d=0.0, omega_d_dot=0.0)
+    u0 = c.step(0.0, rest)
+    assert u0 == 0.0
+    # a constant lumped torque: the mass does not move while u = d̂ < d; feed raw = u_prev − 0
+    # with u_prev forced to a constant request of 0.01 N·m
+    n = 50
+    for k in range(1, n + 1):
+        c.u_prev = 0.01
+        c.step(k * T, rest)
+    assert c.d_hat == pytest.approx(0.01 * (1 - a ** n), rel=1e-12)
+
+
+def test_dob_refuses_bad_settings():
+    with pytest.raises(ValueError, match="f_q"):
+        SMCDisturbanceObserver(1.0, 40.0, 0.02, 0.0, 0.004)
+    with pytest.raises(ValueError, match="nominal"):
+        PIDFeedForward(1.0, 0.0, 0.0, "table1", 0.004)

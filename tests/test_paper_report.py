@@ -154,3 +154,14 @@ def test_baselines_spend_the_smc_budget_on_scenario_c():
         assert float(np.sqrt(np.mean(du ** 2))) == pytest.approx(tuned["budget"], rel=0.1)
     with pytest.raises(ValueError, match="unknown baseline"):
         baselines.build("LQR", 1.0, sc)
+
+
+def test_sensitivity_statements_follow_the_numbers():
+    from frictionlab.experiments.sensitivity import statements
+
+    sens = {"T": {"values": [0.002, 0.004, 0.008],
+                  "rms_error": {"SMC": [1e-2] * 3, "SMC_OB_paper": [3.6e-3] * 3,
+                                "SMC_RFNS_paper": [2.4e-4, 2.7e-4, 3.4e-3]}}}
+    (line,) = statements(sens)
+    assert "at 2 of 3 points, not at 0.008" in line
+    assert "best at 0.002: SMC_RFNS_paper, at 0.008: SMC_RFNS_paper" in line

@@ -115,17 +115,17 @@ def controller(sc: Scenario, name: str) -> SMC:
 
 def run_case(sc: Scenario, name: str | None = None, offset: float = 0.0,
              duration: float = DURATION, ctrl: SMC | None = None, T: float = PAPER_T,
-             sensor: SensorParams | None = None):
+             sensor: SensorParams | None = None, reference=PAPER_REFERENCE):
     """One run on a scenario at an encoder phase offset, of variant ``name`` or of ``ctrl``.
 
     ``sensor`` replaces the scenario's sensor (the offset is applied to it too);
-    T is the sample period, s. Returns the Result.
+    T is the sample period, s; ``reference`` θ_d(t). Returns the Result.
     """
     if (name is None) == (ctrl is None):
         raise ValueError("run_case: give either a variant name or a controller ctrl")
     sensor = sensor or sc.sensor
     sensor = sensor if sensor.ideal else sensor.replace(phase_offset=offset)
-    return simulate(sc.plant, ctrl or controller(sc, name), PAPER_REFERENCE, duration=duration,
+    return simulate(sc.plant, ctrl or controller(sc, name), reference, duration=duration,
                     T=T, sensor=sensor, actuator=sc.actuator, disturbance=sc.disturbance)
 
 
@@ -480,17 +480,19 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
         Figure format (PNG at 300 dpi).
     full : bool
         The heavier studies too: statistics over 100 seeds of every variant (default
-        30 seeds, without SMC_RFNS_paper_diag) and the Python-protocol baselines
-        (PID_FF, SMC_DOB) on every scenario (default A–C).
+        30 seeds, without SMC_RFNS_paper_diag), the Python-protocol baselines
+        (PID_FF, SMC_DOB) on every scenario (default A–C) and SMC_RFNS_psv in the
+        sensitivity sweeps.
 
     Returns
     -------
     dict
         As written to ``metrics.json``: ``metrics[scenario][controller]`` (per offset,
         means, worst offset; the paper's variants and the baselines), ``ratios``,
-        ``ablations``, ``statistics``, ``convergence``, ``printed_bound``, ``setup``.
+        ``ablations``, ``statistics``, ``convergence``, ``printed_bound``, ``baselines``
+        (the tuning), ``sensitivity``, ``setup``.
     """
-    from . import ablations, baselines, statistics
+    from . import ablations, baselines, sensitivity, statistics
     from .figures import check_format
     from .paper_report import report
 
@@ -513,6 +515,8 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
     variants = VARIANTS if full else tuple(v for v in VARIANTS if v != "SMC_RFNS_paper_diag")
     st = statistics.seed_study(variants, seeds=100 if full else statistics.SEEDS,
                                workers=workers, progress=progress)
+    sens = sensitivity.sweep_all(variants=sensitivity.VARIANTS + (("SMC_RFNS_psv",) if full
+                                                                  else ()), workers=workers)
     conv = convergence_check(workers=workers)
     bound = printed_bound_check()
     sc = scenario("A")
@@ -521,6 +525,7 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
     figures += _figures(out, runs, "psv", fmt, sc, FIGURE_OFFSET)
     figures += _check_figures(out, conv, bound, fmt)
     figures += baselines.figure(out, metrics, tuned, fmt)
+    figures += sensitivity.figure(out, sens, fmt)
     rat = ratios(metrics)
     observer = controller(sc, "SMC_OB_paper").observer.bind(sc.nominal.friction)
     est = _estimates(runs["SMC_OB_paper"], observer)
@@ -528,10 +533,10 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
     result.update({"ratios": rat, "ablations": {"A": abl}, "statistics": st,
                    "convergence": {k: _plain(v) for k, v in conv.items()},
                    "printed_bound": {k: _plain(v) for k, v in bound.items()},
-                   "baselines": _plain_tuned(tuned), "setup": setup()})
+                   "baselines": _plain_tuned(tuned), "sensitivity": sens, "setup": setup()})
     (out / "metrics.json").write_text(json.dumps(result, indent=2))
     (out / "report.md").write_text(report(metrics, rat, conv, bound, est, abl, st, tuned,
-                                          figures, quick))
+                                          sens, figures, quick))
     return result
 
 

@@ -11,6 +11,7 @@ import math
 
 from ..params import TABLE1_CORRECTED
 from .ablations import ABLATIONS
+from .sensitivity import statements
 from .paper import OFFSETS, SCENARIOS, VARIANTS
 
 __all__ = ["report", "ordering_holds", "trend", "ORDER_THRESHOLDS"]
@@ -249,7 +250,7 @@ def _baselines(metrics: dict, baselines: dict) -> list:
 
 
 def report(metrics: dict, ratios: dict, conv: dict, bound: dict, est: dict, abl: dict,
-           st: dict, baselines: dict, figures: list, quick: bool) -> str:
+           st: dict, baselines: dict, sens: dict, figures: list, quick: bool) -> str:
     """The Markdown report (see the module docstring)."""
     lines = ["# frictionlab: reproduction of the seed paper", "",
              "Computed by `frictionlab reproduce paper`" + (" (quick mode: scenarios A and B)"
@@ -265,5 +266,7 @@ def report(metrics: dict, ratios: dict, conv: dict, bound: dict, est: dict, abl:
     lines += _ordering(metrics, ratios)
     lines += _convergence(conv) + _estimates(est) + _bound(bound) + [""]
     lines += _ablations(metrics, abl) + _statistics(st) + _baselines(metrics, baselines)
+    lines += ["## Sensitivity (scenario A, offset 0, one setting at a time)", ""]
+    lines += statements(sens) + [""]
     lines += ["## Figures", ""] + [f"* ![{f}]({f})" for f in figures]
     return "\n".join(lines) + "\n"

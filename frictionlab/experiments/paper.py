@@ -306,6 +306,12 @@ def _saver(out: pathlib.Path, files: list, fmt: str):
     return save
 
 
+def _legend_above(a) -> None:
+    """A one-row legend just above the axes, where it covers no data."""
+    a.legend(fontsize=7, loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=4, frameon=False,
+             borderaxespad=0.1)
+
+
 def _estimate_panels(axes, r, law: str, sc: Scenario) -> None:
     """Fig. 4's estimates with their nominal (dashed) and true (dotted) values."""
     t = r.t[:-1]
@@ -318,7 +324,7 @@ def _estimate_panels(axes, r, law: str, sc: Scenario) -> None:
         a.axhline(getattr(nominal, key), color="k", ls="--", lw=0.8, label="nominal")
         a.axhline(getattr(true, key), color="C3", ls=":", lw=1.2, label="true")
         a.set_ylabel(f"{sym} [{unit}]", fontsize=8)
-        a.legend(fontsize=7, loc="center right", ncol=3)
+        _legend_above(a)
 
 
 def _figures(out: pathlib.Path, runs: dict, law: str, fmt: str, sc: Scenario,
@@ -337,22 +343,23 @@ def _figures(out: pathlib.Path, runs: dict, law: str, fmt: str, sc: Scenario,
         ax[0, 0].plot(t_of(smc), smc.theta_d, "k--", lw=1, label="θ_d")
         ax[0, 0].plot(t_of(smc), smc.theta[:-1], lw=1, label="θ (SMC)")
         ax[0, 0].set_ylabel("position [rad]")
-        ax[0, 0].legend(fontsize=8, loc="upper right", ncol=2)
+        _legend_above(ax[0, 0])
         ax[1, 0].plot(t_of(smc), smc.error, lw=0.8)
         ax[1, 0].set_ylabel("error θ_d − θ [rad]")
         ax[2, 0].plot(t_of(smc), smc.u, lw=0.7)
         ax[2, 0].set_ylabel("u [N·m]")
         ax[2, 0].set_xlabel("time [s]")
-        fig.suptitle(f"Fig. 3 — position tracking of the SMC ({where})")
+        fig.suptitle(f"Fig. 3 — position tracking of the SMC\n{where}", fontsize=10)
         save(fig, "fig3_smc_tracking")
 
     fig, ax = new_figure(4, 1, sharex=True, figsize=(7.5, 9.0))
     ax[0, 0].plot(t_of(ob), ob.error, lw=0.8, label="θ_d − θ (SMC_OB)")
     ax[0, 0].set_ylabel("error [rad]")
-    ax[0, 0].legend(fontsize=8, loc="upper right")
+    _legend_above(ax[0, 0])
     _estimate_panels(ax[1:, 0], ob, law, sc)
     ax[-1, 0].set_xlabel("time [s]")
-    fig.suptitle(f"Fig. 4 — SMC_OB ({sets}): error and friction-parameter estimates ({where})")
+    fig.suptitle(f"Fig. 4 — SMC_OB ({sets}): error and friction-parameter estimates\n{where}",
+                 fontsize=10)
     save(fig, f"fig4_smc_ob_{law}")
 
     fig, ax = new_figure(2, 1, sharex=True)
@@ -361,19 +368,20 @@ def _figures(out: pathlib.Path, runs: dict, law: str, fmt: str, sc: Scenario,
         ax[1, 0].plot(t_of(r), r.u, lw=0.6, label=label)
     ax[0, 0].set_ylabel("error [rad]")
     ax[1, 0].set_ylabel("u [N·m]")
-    ax[0, 0].legend(fontsize=8, loc="upper right", ncol=2)
+    _legend_above(ax[0, 0])
     ax[1, 0].set_xlabel("time [s]")
-    fig.suptitle(f"Fig. 5 — errors and control inputs, SMC vs SMC_OB ({sets}; {where})")
+    fig.suptitle(f"Fig. 5 — errors and control inputs, SMC vs SMC_OB ({sets})\n{where}",
+                 fontsize=10)
     save(fig, f"fig5_smc_vs_smc_ob_{law}")
 
     fig, ax = new_figure(2, 1, sharex=True)
     ax[0, 0].plot(t_of(rfns), rfns.error, lw=0.8, label="θ_d − θ (SMC_RFNS)")
     ax[0, 0].set_ylabel("error [rad]")
-    ax[0, 0].legend(fontsize=8, loc="upper right")
+    _legend_above(ax[0, 0])
     ax[1, 0].plot(t_of(rfns), rfns["tau_d_hat"] + rfns["tau_us_hat"], lw=0.8)
     ax[1, 0].set_ylabel("τ̂_d + τ̂_us [N·m]")
     ax[1, 0].set_xlabel("time [s]")
-    fig.suptitle(f"Fig. 6 — SMC_RFNS ({sets}): error and τ̂_d + τ̂_us ({where})")
+    fig.suptitle(f"Fig. 6 — SMC_RFNS ({sets}): error and τ̂_d + τ̂_us\n{where}", fontsize=10)
     save(fig, f"fig6_smc_rfns_{law}")
 
     fig, ax = new_figure(2, 1, sharex=True)
@@ -383,8 +391,8 @@ def _figures(out: pathlib.Path, runs: dict, law: str, fmt: str, sc: Scenario,
     ax[0, 0].set_ylabel("error [rad]")
     ax[1, 0].set_ylabel("e(SMC_RFNS) − e(SMC_OB) [rad]")
     ax[1, 0].set_xlabel("time [s]")
-    ax[0, 0].legend(fontsize=8, loc="upper right", ncol=2)
-    fig.suptitle(f"Fig. 7 — tracking errors, SMC_OB vs SMC_RFNS ({sets}; {where})")
+    _legend_above(ax[0, 0])
+    fig.suptitle(f"Fig. 7 — tracking errors, SMC_OB vs SMC_RFNS ({sets})\n{where}", fontsize=10)
     save(fig, f"fig7_smc_ob_vs_smc_rfns_{law}")
     return files
 

@@ -525,7 +525,7 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
                                workers=workers, progress=progress)
     sens = sensitivity.sweep_all(variants=sensitivity.VARIANTS + (("SMC_RFNS_psv",) if full
                                                                   else ()), workers=workers)
-    conv = convergence_check(workers=workers)
+    conv = convergence_check()
     bound = printed_bound_check()
     sc = scenario("A")
     runs = {name: run_case(sc, name, FIGURE_OFFSET) for name in VARIANTS}

@@ -165,3 +165,36 @@ def test_sensitivity_statements_follow_the_numbers():
     (line,) = statements(sens)
     assert "at 2 of 3 points, not at 0.008" in line
     assert "best at 0.002: SMC_RFNS_paper, at 0.008: SMC_RFNS_paper" in line
+
+
+def test_quick_reproduce_writes_every_study_to_metrics_json(tmp_path):
+    import json
+
+    from frictionlab import __version__
+
+    paper.reproduce(tmp_path, quick=True, progress=False, fmt="svg")
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert m["manifest"]["frictionlab"] == __version__
+    for letter in ("A", "B"):
+        by = m[letter]
+        assert set(baselines.NAMES) <= set(by) and set(paper.VARIANTS) <= set(by)
+        for entry in by.values():
+            per = entry["per_offset"]
+            assert sorted(per) == sorted(f"{o:g}" for o in paper.OFFSETS)
+            assert entry["rms_error"] == pytest.approx(np.mean([p["rms_error"]
+                                                                for p in per.values()]))
+            assert {"rms_du", "rms_du_applied"} <= set(entry)
+        r = m["ratios"][letter]["SMC/SMC_OB_paper"]
+        assert r["worst"] <= r["mean"] * 1.5 and len(r["per_offset"]) == len(paper.OFFSETS)
+    assert set(m["ablations"]["A"]) == set(ABLATIONS)
+    st = m["statistics"]
+    assert len(st["seeds"]) >= 30
+    assert all(len(v["rms_error"]) == len(st["seeds"]) for v in st["variants"].values())
+    assert m["baselines"]["budget"] > 0 and set(m["baselines"]["gains"]) == set(baselines.NAMES)
+    assert all(abs(g["relative_to_budget"] - 1) <= 0.1 for g in m["baselines"]["gains"].values())
+    assert "SMC_OB_psv_no_leak" in m["convergence"] and "SMC" in m["setup"]["controllers"]
+    assert set(m["sensitivity"]) == {"mismatch", "T", "counts", "frequency"}
+    report = (tmp_path / "report.md").read_text()
+    assert "## Ablations" in report and "## Statistics over 30" in report
+    assert "![sensitivity.svg](sensitivity.svg)" in report
+    assert (tmp_path / "baselines.svg").is_file()

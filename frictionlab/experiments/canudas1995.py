@@ -43,7 +43,9 @@ E7 — PID hunting (:func:`e7_pid_hunting`)
     point ("hunting").
 E8 — Observer-based friction compensation (:func:`e8_observer_compensation`)
     The same PID plus the LuGre observer's estimate F̂ removes the limit
-    cycle: the position converges to the set point.
+    cycle: the position converges to the set point. Computed as the
+    continuous-time experiment it is (0.1 ms, interval-mean ẑ', no clip), with
+    the 1 ms digital loop beside it (docs/canudas1995.md, "E8 in continuous time").
 
 Numerics
 --------
@@ -52,7 +54,9 @@ prescribed v(t) with :func:`frictionlab.friction.z_exact_step` (the exact
 exponential with v frozen; frozen at the step midpoint, which makes the scheme
 second order). The force-driven and closed-loop experiments E4–E8 use
 :func:`frictionlab.simulate` at T = 1 ms with the default hybrid integrator (10
-sub-steps), an ideal sensor and an ideal actuator. Crossings and extrema are
+sub-steps), an ideal sensor and an ideal actuator; E8 by default at 0.1 ms with
+one sub-step. E7 and E8 report their convergence with the sample period (O(T),
+with a Richardson estimate of the continuous-time limit). Crossings and extrema are
 located between the samples on a dense output: z re-advanced from the last grid
 point (E1–E3), or the plant re-integrated from the last sample with the same
 held input and drive (:func:`frictionlab.plant.advance`, E4–E8).

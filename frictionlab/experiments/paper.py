@@ -22,10 +22,16 @@ Every run lasts 60 s from rest; metrics are the true error θ_d − θ at the
 samples with 20 ≤ t_k ≤ 60 s (RMS, max) and the RMS of u_k − u_{k−1}, averaged
 over the encoder phase offsets δ ∈ {0, 0.2, 0.4, 0.6, 0.8} counts.
 
-Beyond the table, :func:`reproduce` runs the checks of spec §f.3 that decide
-which of the paper's claims hold: the PSV converging where the paper's laws
-stall (scenario C, ideal sensor, 120 s), and Ê of (25) as printed drifting to
-its cap.
+Every metric is kept per offset too, with the worst offset (:func:`summarise`),
+and ``rms_du_applied`` gives the increments of the applied (saturated, quantised)
+torque beside those of the requested one (:func:`run_metrics`).
+
+Beyond the table, :func:`reproduce` runs the checks that decide which of the
+paper's claims hold (docs/scenarios.md §f.3): the convergence on scenario C
+(ideal sensor, 120 s) with and without leak and at T = 4, 2, 1 ms, and Ê of (25)
+as printed drifting to its cap; and the studies of the modules beside this one:
+ablations, seed statistics, baselines and sensitivity sweeps, all reported by
+:mod:`.paper_report` with verdicts computed from the numbers.
 """
 
 from __future__ import annotations

@@ -107,6 +107,10 @@ def _parser() -> _Parser:
                    help="output directory (created if needed)")
     p.add_argument("--quick", action="store_true",
                    help="a shorter run (fewer scenarios), where the target has one")
+    p.add_argument("--format", dest="fmt", choices=("png", "svg", "pdf"), default="png",
+                   help="figure format (PNG at 300 dpi; default png)")
+    p.add_argument("--full", action="store_true",
+                   help="the heavier studies too, where the target has them")
     p.set_defaults(run=_reproduce)
 
     p = commands.add_parser("bench", parents=[progress], help="run the benchmark suite",
@@ -259,6 +263,14 @@ def _reproduce(args) -> int:
         raise ImportError(f"reproduce {args.target}: {module_name} is not available "
                           f"({exc})") from None
     options = {"progress": args.progress}
+    if "fmt" in inspect.signature(module.reproduce).parameters:
+        options["fmt"] = args.fmt
+    elif args.fmt != "png":
+        raise ValueError(f"reproduce {args.target} has no --format option")
+    if args.full:
+        if "full" not in inspect.signature(module.reproduce).parameters:
+            raise ValueError(f"reproduce {args.target} has no --full mode")
+        options["full"] = True
     if args.quick:
         if "quick" not in inspect.signature(module.reproduce).parameters:
             raise ValueError(f"reproduce {args.target} has no --quick mode")

@@ -229,3 +229,12 @@ def test_write_refuses_to_replace_a_folder_that_is_not_an_identification(tmp_pat
     with pytest.raises(ValueError, match="identification.json"):
         identify.write(_tiny_identification(), out)
     assert (out / "thesis.tex").read_text() == "months of work"
+
+
+def test_static_map_refuses_a_stribeck_dip_resting_on_one_point():
+    # Stribeck curve written here: one slow point and five fast ones cannot fix Fs and vs
+    Fc, Fs, vs, s2 = 0.0088, 0.011, 0.025, 0.0021
+    v = np.array([0.03, 0.4, 0.8, 1.5, 2.5, 4.0])
+    u = Fc + (Fs - Fc) * np.exp(-(v / vs) ** 2) + s2 * v
+    with pytest.raises(ValueError, match="Stribeck dip"):
+        estimate.fit_static_map(v, u, dead_zone=0.0)

@@ -74,6 +74,12 @@ def fit_static_map(v, u, dead_zone: float, steady=None, vs_bounds=(1e-4, 10.0)):
     -------
     dict
         ``Fc, Fs, vs, sigma2`` and ``rms`` (N·m), ``used`` (a boolean mask).
+
+    Raises
+    ------
+    ValueError
+        Fewer than 5 usable points, or fewer than 2 on the Stribeck dip (speeds
+        below 2 vs), where Fs and vs would not be determined.
     """
     from scipy.optimize import least_squares, minimize_scalar
 
@@ -108,6 +114,11 @@ def fit_static_map(v, u, dead_zone: float, steady=None, vs_bounds=(1e-4, 10.0)):
                                                                     vs, abs(sigma2) or 1e-6],
                         xtol=1e-14, ftol=1e-14, gtol=1e-14)
     Fc, dF, vs, sigma2 = fit.x
+    in_dip = int(np.sum(speed < 2.0 * abs(vs)))
+    if in_dip < 2:      # one point cannot fix both Fs and vs: the fit would be arbitrary there
+        raise ValueError(f"fit_static_map: {in_dip} steady point(s) below 2·vs = "
+                         f"{2.0 * abs(vs):.3g} rad/s, so the Stribeck dip (Fs, vs) is not "
+                         "determined; add steady runs at lower speeds or narrow the dead zone")
     return {"Fc": float(Fc), "Fs": float(Fc + dF), "vs": float(abs(vs)), "sigma2": float(sigma2),
             "rms": float(np.sqrt(np.mean(fit.fun ** 2))), "used": used}
 

@@ -74,12 +74,9 @@ def _finite(value):
 
 
 def _figures(ident) -> dict:
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..plotting import new_figure
+    from ..plotting import new_figure          # picks a headless backend only where needed
 
     e, runs, out = ident.estimates, ident.runs, {}
 

@@ -1,0 +1,597 @@
+#!/usr/bin/env python3
+"""Mutation check: does the test suite catch a deliberate error made in both twin and kernel?
+
+frictionlab keeps every equation twice, a readable Python twin (``frictionlab/*.py``) and a
+compiled kernel (``frictionlab/_kernels/*.pxd``), and tests hold the two together. Equality of
+the two cannot catch an error made in both, so this tool makes such errors on purpose: each
+mutation in :data:`MUTATIONS` edits the same equation in the twin and in the kernel. For each one
+the tool
+
+1. restores a temporary copy of the repository (the files ``git ls-files`` lists, with the
+   working-tree contents) and applies the mutation's text edits there — a search string that is
+   not found exactly once is an error, never a silent skip;
+2. rebuilds the compiled kernels in that copy (one editable meson build directory is reused,
+   so only the extension recompiles, and only after a kernel file changed);
+3. runs the tests — the mutation's own test files first, then the rest of ``tests/`` — with
+   ``-x`` (stop at the first failure) under ``FRICTIONLAB_QUICK=1``;
+4. reports the mutation *caught* (a test failed: the first one is named) or *survived*.
+
+The exit status is 0 only if every mutation was caught. See ``docs/testing.md``.
+
+Usage::
+
+    python tools/mutate.py                 # every mutation, tests/ after the mutation's own files
+    python tools/mutate.py --narrow        # only each mutation's own test files (fast)
+    python tools/mutate.py --full          # the whole suite, notebooks and labs too (nbmake)
+    python tools/mutate.py --only plant.sigma2_sign sensor.zeroing
+    python tools/mutate.py --list          # the mutations and their test files
+    python tools/mutate.py --check         # only check that every edit applies (no build)
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import pathlib
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+# kernel sources: a change to one of these needs the extension rebuilt
+_KERNEL_SUFFIXES = (".pyx", ".pxd")
+
+
+@dataclasses.dataclass(frozen=True)
+class Mutation:
+    """A deliberate error: text edits (file, search, replacement) and the tests meant to catch it.
+
+    Each search string must occur exactly once in its file. ``tests`` are run first (and alone
+    with ``--narrow``).
+    """
+
+    name: str
+    description: str
+    edits: tuple
+    tests: tuple
+
+    @property
+    def touches_kernel(self) -> bool:
+        return any(path.endswith(_KERNEL_SUFFIXES) for path, _, _ in self.edits)
+
+
+def _m(name, description, tests, *edits):
+    return Mutation(name, description, tuple(edits), tuple(tests))
+
+
+LUGRE, FRICTION = "frictionlab/_kernels/lugre.pxd", "frictionlab/friction.py"
+PLANT_K, PLANT = "frictionlab/_kernels/plant.pxd", "frictionlab/plant.py"
+IO_K, SIGNALS = "frictionlab/_kernels/io.pxd", "frictionlab/signals.py"
+OBS_K, OBS = "frictionlab/_kernels/observer.pxd", "frictionlab/observers.py"
+RFNN_K, RFNN = "frictionlab/_kernels/rfnn.pxd", "frictionlab/rfnn.py"
+BOUND_K, BOUND = "frictionlab/_kernels/robust.pxd", "frictionlab/robust.py"
+ENGINE, CTRL = "frictionlab/_kernels/_engine.pyx", "frictionlab/controllers.py"
+PAPER, C95 = "frictionlab/experiments/paper.py", "frictionlab/experiments/canudas1995.py"
+
+T_FRICTION = "tests/test_behaviour_friction.py"
+T_INTEGRATOR = "tests/test_behaviour_integrator.py"
+T_IO = "tests/test_behaviour_io.py"
+T_OBSERVER = "tests/test_behaviour_observer.py"
+T_RFNN = "tests/test_behaviour_rfnn.py"
+T_CONTROL = "tests/test_behaviour_control.py"
+T_EXPERIMENTS = "tests/test_behaviour_experiments.py"
+T_C95 = "tests/test_canudas1995.py"
+
+#: The mutation list. Every entry edits the twin and the kernel alike where the equation has both.
+MUTATIONS = (
+    # --- friction (paper eqs. (2)-(5)) -----------------------------------------------------
+    _m("friction.stribeck_width", "Stribeck curve exp(-(v/vs)^2) -> exp(-2(v/vs)^2)",
+       [T_FRICTION, T_INTEGRATOR],
+       (LUGRE, "return p.Fc + (p.Fs - p.Fc) * exp(-r * r)",
+        "return p.Fc + (p.Fs - p.Fc) * exp(-2.0 * r * r)"),
+       (FRICTION, "return p.Fc + (p.Fs - p.Fc) * math.exp(-r * r)",
+        "return p.Fc + (p.Fs - p.Fc) * math.exp(-2.0 * r * r)")),
+    _m("friction.levels_swapped", "Stribeck level starts at Fs and decays to Fc swapped",
+       [T_FRICTION, T_INTEGRATOR],
+       (LUGRE, "return p.Fc + (p.Fs - p.Fc) * exp(-r * r)",
+        "return p.Fs + (p.Fc - p.Fs) * exp(-r * r)"),
+       (FRICTION, "return p.Fc + (p.Fs - p.Fc) * math.exp(-r * r)",
+        "return p.Fs + (p.Fc - p.Fs) * math.exp(-r * r)")),
+    _m("friction.z_dot_abs", "bristle dynamics with v instead of |v| in σ0|v|z/S(v)",
+       [T_FRICTION, T_INTEGRATOR],
+       (LUGRE, "return v - p.sigma0 * fabs(v) * z / stribeck_level(p, v)",
+        "return v - p.sigma0 * v * z / stribeck_level(p, v)"),
+       (FRICTION, "return v - p.sigma0 * abs(v) * z / stribeck_level(v, p)",
+        "return v - p.sigma0 * v * z / stribeck_level(v, p)")),
+    _m("friction.force_damping", "F = σ0 z + σ1 v + σ2 v (σ1 on v instead of z')",
+       [T_FRICTION, T_C95],
+       (LUGRE, "return p.sigma0 * z + p.sigma1 * z_dot(p, v, z) + p.sigma2 * v",
+        "return p.sigma0 * z + p.sigma1 * v + p.sigma2 * v"),
+       (FRICTION, "return p.sigma0 * z + p.sigma1 * lugre_z_dot(v, z, p) + p.sigma2 * v",
+        "return p.sigma0 * z + p.sigma1 * v + p.sigma2 * v")),
+    _m("friction.exact_step_phi1", "exact z step without φ1: z <- e^{-λh} z + v h",
+       [T_FRICTION, T_INTEGRATOR],
+       (LUGRE, "return exp(-x) * z + v * h * phi1(x)", "return exp(-x) * z + v * h"),
+       (FRICTION, "return math.exp(-x) * z + v * h * phi1(x)", "return math.exp(-x) * z + v * h")),
+    _m("friction.rate_coulomb", "bristle rate σ0|v|/Fc instead of σ0|v|/S(v)",
+       [T_FRICTION, T_INTEGRATOR],
+       (LUGRE, "return p.sigma0 * fabs(v) / stribeck_level(p, v)",
+        "return p.sigma0 * fabs(v) / p.Fc"),
+       (FRICTION, "return p.sigma0 * abs(v) / stribeck_level(v, p)",
+        "return p.sigma0 * abs(v) / p.Fc")),
+    # --- plant and integrator (paper eq. (1), docs/integrator.md §e.1) ----------------------
+    _m("plant.sigma2_sign", "viscous term with the wrong sign in J ω'",
+       [T_INTEGRATOR],
+       (PLANT_K, "cdef double net = w - P.fr.sigma0 * z - P.fr.sigma2 * omega",
+        "cdef double net = w - P.fr.sigma0 * z + P.fr.sigma2 * omega"),
+       (PLANT, "net = w - fr.sigma0 * z - fr.sigma2 * omega",
+        "net = w - fr.sigma0 * z + fr.sigma2 * omega")),
+    _m("plant.sigma1_on_omega", "J ω' uses σ1 ω instead of σ1 z'",
+       [T_INTEGRATOR],
+       (PLANT_K, "return (net - P.fr.sigma1 * zd) * P.inv_J",
+        "return (net - P.fr.sigma1 * omega) * P.inv_J"),
+       (PLANT, "return (net - fr.sigma1 * zd) * (1.0 / P.J)",
+        "return (net - fr.sigma1 * omega) * (1.0 / P.J)")),
+    _m("plant.spring_sign", "the spring pushes away from θ = 0",
+       [T_INTEGRATOR, T_C95],
+       (PLANT_K, "net = net - P.spring * theta", "net = net + P.spring * theta"),
+       (PLANT, "net = net - P.spring * theta", "net = net + P.spring * theta")),
+    _m("plant.switch_threshold", "RK4 allowed up to λh < 5 instead of 0.5",
+       [T_INTEGRATOR],
+       (PLANT_K, "if fabs(omega) * P.rate_bound * h < 0.5:",
+        "if fabs(omega) * P.rate_bound * h < 5.0:"),
+       (PLANT_K, "return bristle_rate(&P.fr, omega) * h < 0.5",
+        "return bristle_rate(&P.fr, omega) * h < 5.0"),
+       (PLANT, "if abs(omega) * _rate_bound(P) * h < 0.5:",
+        "if abs(omega) * _rate_bound(P) * h < 5.0:"),
+       (PLANT, "return bristle_rate(omega, P.friction) * h < 0.5",
+        "return bristle_rate(omega, P.friction) * h < 5.0")),
+    _m("plant.switch_after_step", "the RK4 trial is accepted without checking λ(ω⁺)h",
+       [T_INTEGRATOR],
+       (PLANT_K, "if rk4_allowed(P, trial[1], h):", "if True:"),
+       (PLANT, "if _rk4_allowed(P, trial[1], h):", "if True:")),
+    _m("plant.strang_old_omega", "Strang's second z half-step uses the old ω",
+       [T_INTEGRATOR],
+       (PLANT_K, "x[2] = z_exact_step(&P.fr, z, x[1], hh)", "x[2] = z_exact_step(&P.fr, z, om, hh)"),
+       (PLANT, "z_exact_step(z, om_new, hh, P.friction)", "z_exact_step(z, om, hh, P.friction)")),
+    _m("plant.strang_full_step", "Strang's first z step over h instead of h/2",
+       [T_INTEGRATOR],
+       (PLANT_K, "cdef double z = z_exact_step(&P.fr, x[2], om, hh)",
+        "cdef double z = z_exact_step(&P.fr, x[2], om, h)"),
+       (PLANT, "z = z_exact_step(z0, om, hh, P.friction)", "z = z_exact_step(z0, om, h, P.friction)")),
+    _m("plant.rk4_stage_time", "RK4's third stage reads the input at t + h, not t + h/2",
+       [T_INTEGRATOR],
+       (PLANT_K, "k3o = omega_dot(P, t3, o3, z3, k3z, wm)", "k3o = omega_dot(P, t3, o3, z3, k3z, w1)"),
+       (PLANT, "omega_dot(P, t3, o3, z3, wm)", "omega_dot(P, t3, o3, z3, w1)")),
+    # --- exogenous signals and references --------------------------------------------------
+    _m("signal.load_sign", "the load τ_d accelerates instead of decelerating",
+       [T_INTEGRATOR],
+       (PLANT_K, "u -= signal_eval(load, t)", "u += signal_eval(load, t)"),
+       (PLANT, "u -= load(t)", "u += load(t)")),
+    _m("signal.sine_phase", "Signal's sine part evaluated as a cosine",
+       [T_INTEGRATOR],
+       (PLANT_K, "y += s.amplitude * sin(s.omega * t + s.phase)",
+        "y += s.amplitude * cos(s.omega * t + s.phase)"),
+       (SIGNALS, "y += self.amplitude * math.sin(2.0 * math.pi * self.frequency * t + self.phase)",
+        "y += self.amplitude * math.cos(2.0 * math.pi * self.frequency * t + self.phase)")),
+    _m("signal.piecewise_hold", "piecewise-linear signals held at the left breakpoint",
+       [T_INTEGRATOR, T_C95],
+       (PLANT_K, "y += s.values[i] + (t - s.times[i]) / (s.times[i + 1] - s.times[i]) * (",
+        "y += s.values[i] + 0.0 * (t - s.times[i]) / (s.times[i + 1] - s.times[i]) * ("),
+       (SIGNALS, "return values[i] + w * (values[i + 1] - values[i])", "return values[i]")),
+    _m("reference.acceleration_sign", "the sine reference's ω̇_d with the wrong sign",
+       [T_CONTROL],
+       (ENGINE, "y[Y_WDD] = -self.ref_a * self.ref_w * self.ref_w * sin(wt)",
+        "y[Y_WDD] = self.ref_a * self.ref_w * self.ref_w * sin(wt)"),
+       (SIGNALS, "-self.amplitude * w * w * sin_wt)", "self.amplitude * w * w * sin_wt)")),
+    _m("reference.callable_derivative", "from_callable's default ω_d by a one-sided difference",
+       [T_CONTROL],
+       (SIGNALS, "return (f(t + h) - f(t - h)) / (2 * h)", "return (f(t + h) - f(t)) / h")),
+    # --- sensor and actuator (docs/models.md §b.4, docs/scenarios.md §f.2a) ----------------
+    _m("sensor.zeroing", "encoder zeroed at floor(δ) instead of round(δ) (wrong for δ ≥ 0.5)",
+       [T_IO],
+       (IO_K, "return S.q * (floor(theta / S.q + S.delta + 0.5) - S.zero_count)",
+        "return S.q * (floor(theta / S.q + S.delta + 0.5) - floor(S.delta))"),
+       (PLANT, "- self.zero_count)", "- math.floor(self.params.phase_offset))")),
+    _m("sensor.truncation", "encoder truncates instead of rounding half up",
+       [T_IO],
+       (IO_K, "return S.q * (floor(theta / S.q + S.delta + 0.5) - S.zero_count)",
+        "return S.q * (floor(theta / S.q + S.delta) - S.zero_count)"),
+       (PLANT, "return self.q * (math.floor(theta / self.q + self.params.phase_offset + 0.5)",
+        "return self.q * (math.floor(theta / self.q + self.params.phase_offset)")),
+    _m("sensor.filter_weights", "velocity low-pass with a and 1 − a swapped",
+       [T_IO],
+       (IO_K, "S.omega_f = S.a * S.omega_f + (1.0 - S.a) * ((th - S.theta_prev) / S.T)",
+        "S.omega_f = (1.0 - S.a) * S.omega_f + S.a * ((th - S.theta_prev) / S.T)"),
+       (PLANT, "self.omega_f = self.a * self.omega_f + (1.0 - self.a) * (",
+        "self.omega_f = (1.0 - self.a) * self.omega_f + self.a * (")),
+    _m("sensor.filter_start", "velocity filter starts from θ_−1 = 0 instead of θ_0",
+       [T_IO],
+       (IO_K, "        S.theta_prev = th\n        S.started = True",
+        "        S.theta_prev = 0.0\n        S.started = True"),
+       (PLANT, "            self.theta_prev = theta_m\n", "            self.theta_prev = 0.0\n")),
+    _m("actuator.saturation", "saturation at twice the voltage limit",
+       [T_IO],
+       (IO_K, "return clip(u, -A.u_max, A.u_max)", "return clip(u, -2.0 * A.u_max, 2.0 * A.u_max)"),
+       (PLANT, "return min(max(u, -p.u_max), p.u_max)",
+        "return min(max(u, -2.0 * p.u_max), 2.0 * p.u_max)")),
+    _m("actuator.dac_truncation", "the DAC truncates the code instead of rounding",
+       [T_IO],
+       (IO_K, "A.v_max, A.v_max) / A.dac_step + 0.5)", "A.v_max, A.v_max) / A.dac_step)"),
+       (PLANT, "p.v_max), p.v_max) / p.dac_step + 0.5)", "p.v_max), p.v_max) / p.dac_step)")),
+    # --- observer (docs/algorithms.md §c.3) -------------------------------------------------
+    _m("observer.rate_law", "PSV and paper observer rates swapped (μ̂0 f vs σ0n f)",
+       [T_OBSERVER],
+       (OBS_K, "cdef double rate0 = O.nom.sigma0 if O.psv else O.mu0",
+        "cdef double rate0 = O.mu0 if O.psv else O.nom.sigma0"),
+       (OBS, "rate0 = n.sigma0 if s.law == \"psv\" else self.mu0",
+        "rate0 = self.mu0 if s.law == \"psv\" else n.sigma0")),
+    _m("observer.model_phi1", "observer model part without φ1: ẑ^m = e^{-λT} ẑ + ω T",
+       [T_OBSERVER],
+       (OBS_K, "cdef double zm = exp(-x) * O.zhat + omega * O.T * p",
+        "cdef double zm = exp(-x) * O.zhat + omega * O.T"),
+       (OBS, "zm = math.exp(-x) * self.zhat + omega * T * p", "zm = math.exp(-x) * self.zhat + omega * T")),
+    _m("observer.injection_sign", "output injection k·err with the wrong sign",
+       [T_OBSERVER, T_C95],
+       (OBS_K, "cdef double inj = O.k * err * O.T * p", "cdef double inj = -O.k * err * O.T * p"),
+       (OBS, "inj = s.k * err * T * p", "inj = -s.k * err * T * p")),
+    _m("observer.rate_instantaneous", "interval-mean ẑ' replaced by the instantaneous ω − λẑ",
+       [T_OBSERVER],
+       (OBS_K, "O.zhat_dot = (zm - O.zhat) / O.T", "O.zhat_dot = omega - lam * O.zhat"),
+       (OBS, "self.zhat_dot = (zm - self.zhat) / T", "self.zhat_dot = omega - lam * self.zhat")),
+    _m("observer.tau_f_regressor", "τ̂_f = μ̂0 ẑ + μ̂1 ω + μ̂2 ω (ẑ' dropped)",
+       [T_OBSERVER],
+       (OBS_K, "O.tau_f = O.mu0 * O.zhat + O.mu1 * O.zhat_dot + O.mu2 * omega",
+        "O.tau_f = O.mu0 * O.zhat + O.mu1 * omega + O.mu2 * omega"),
+       (OBS, "self.tau_f = self.mu0 * self.zhat + self.mu1 * self.zhat_dot + self.mu2 * omega",
+        "self.tau_f = self.mu0 * self.zhat + self.mu1 * omega + self.mu2 * omega")),
+    _m("observer.e_modification", "e-modification leaks like σ-modification (|s| dropped)",
+       [T_OBSERVER],
+       (OBS_K, "leak = O.sigma_mu * fabs(s) if O.e_modification else O.sigma_mu",
+        "leak = O.sigma_mu if O.e_modification else O.sigma_mu"),
+       (OBS, "sm = st.sigma_mu * abs(s) if st.leakage == \"e\" else st.sigma_mu",
+        "sm = st.sigma_mu if st.leakage == \"e\" else st.sigma_mu")),
+    _m("observer.leak_target", "μ̂0 leaks toward 0 instead of toward the nominal σ0n",
+       [T_OBSERVER],
+       (OBS_K, "leak * (O.mu0 - O.nom.sigma0)", "leak * O.mu0"),
+       (OBS, "sm * (self.mu0 - n.sigma0)", "sm * self.mu0")),
+    _m("observer.mu1_regressor", "μ̂1 adapted with regressor ω instead of ẑ'",
+       [T_OBSERVER],
+       (OBS_K, "O.eta1 * O.zhat_dot * s", "O.eta1 * omega * s"),
+       (OBS, "eta1 * self.zhat_dot * s", "eta1 * omega * s")),
+    _m("observer.z_clip", "ẑ clipped at 10 z_max",
+       [T_OBSERVER],
+       (OBS_K, "O.zhat = clip(O.zhat_next, -O.z_max, O.z_max)",
+        "O.zhat = clip(O.zhat_next, -10.0 * O.z_max, 10.0 * O.z_max)"),
+       (OBS, "self.zhat = _clip(self.zhat_next, -zmax, zmax)",
+        "self.zhat = _clip(self.zhat_next, -10.0 * zmax, 10.0 * zmax)")),
+    # --- RFNN (docs/algorithms.md §c.4, paper (27)-(38)) ------------------------------------
+    _m("rfnn.recurrent_sign", "recurrent node O = x − r O_prev",
+       [T_RFNN],
+       (RFNN_K, "R.O[i] = x[i] + R.r[i] * R.O[i]", "R.O[i] = x[i] - R.r[i] * R.O[i]"),
+       (RFNN, "self.O[i] = x + self.r[i] * self.O[i]", "self.O[i] = x - self.r[i] * self.O[i]")),
+    _m("rfnn.membership_width", "Gaussian exp(−d²/2) (σ read as a standard deviation)",
+       [T_RFNN],
+       (RFNN_K, "R.mu[i * MAX_MF + j] = exp(-d * d)", "R.mu[i * MAX_MF + j] = exp(-0.5 * d * d)"),
+       (RFNN, "self.mu[i][j] = math.exp(-d * d)", "self.mu[i][j] = math.exp(-0.5 * d * d)")),
+    _m("rfnn.rule_pairing", "full rule layer U_(j,l) = μ1j μ2j (second index ignored)",
+       [T_RFNN],
+       (RFNN_K, "R.U[j * n + l] = R.mu[j] * R.mu[MAX_MF + l]",
+        "R.U[j * n + l] = R.mu[j] * R.mu[MAX_MF + j]"),
+       (RFNN, "self.U = [mu1[j] * mu2[l] for j in range(n) for l in range(n)]",
+        "self.U = [mu1[j] * mu2[j] for j in range(n) for l in range(n)]")),
+    _m("rfnn.sigma_modification", "σ-modification of Ŵ with the wrong sign",
+       [T_RFNN],
+       (RFNN_K, "R.W[l] += R.T * (R.eta_w * R.U[l] * s - R.sigma_w * R.W[l])",
+        "R.W[l] += R.T * (R.eta_w * R.U[l] * s + R.sigma_w * R.W[l])"),
+       (RFNN, "self.W = [w + T * (st.eta_w * u * s - st.sigma_w * w)",
+        "self.W = [w + T * (st.eta_w * u * s + st.sigma_w * w)")),
+    _m("rfnn.projection", "norm projection scales by W_max/‖Ŵ‖² instead of W_max/‖Ŵ‖",
+       [T_RFNN],
+       (RFNN_K, "scale = R.W_max / sqrt(norm2)", "scale = R.W_max / norm2"),
+       (RFNN, "scale = st.W_max / math.sqrt(norm2)", "scale = st.W_max / norm2")),
+    _m("rfnn.backprop_mean", "∂y/∂m with 1/σ instead of 1/σ²",
+       [T_RFNN],
+       (RFNN_K, "R.m[idx] += R.eta_m * delta * dy_dmu * mu * 2.0 * diff / s2",
+        "R.m[idx] += R.eta_m * delta * dy_dmu * mu * 2.0 * diff / R.sig[idx]"),
+       (RFNN, "self.m[i][j] += st.learn_means * delta * dy_dmu * mu * 2.0 * diff / s2",
+        "self.m[i][j] += st.learn_means * delta * dy_dmu * mu * 2.0 * diff / self.sig[i][j]")),
+    _m("rfnn.backprop_width", "∂y/∂σ with 1/σ² instead of 1/σ³",
+       [T_RFNN],
+       (RFNN_K, "2.0 * diff * diff / (s2 * R.sig[idx])", "2.0 * diff * diff / s2"),
+       (RFNN, "/ (s2 * self.sig[i][j]))", "/ s2)")),
+    _m("rfnn.backprop_second_input", "∂y/∂μ2j summed over the wrong rule index",
+       [T_RFNN],
+       (RFNN_K, "dy_dmu += R.W[l * n + j] * R.mu[l]", "dy_dmu += R.W[j * n + l] * R.mu[l]"),
+       (RFNN, "dy_dmu += self.W[l * n + j] * self.mu[0][l]",
+        "dy_dmu += self.W[j * n + l] * self.mu[0][l]")),
+    _m("rfnn.backprop_recurrent", "∂O/∂r taken as O(N) instead of O(N−1)",
+       [T_RFNN],
+       (RFNN_K, "g_r += dy_dmu * mu * (-2.0 * diff / s2) * R.O_prev[i]",
+        "g_r += dy_dmu * mu * (-2.0 * diff / s2) * R.O[i]"),
+       (RFNN, "g_r += dy_dmu * mu * (-2.0 * diff / s2) * self.O_prev[i]",
+        "g_r += dy_dmu * mu * (-2.0 * diff / s2) * self.O[i]")),
+    _m("rfnn.input_scaling", "ω̇_d normalised by AΩ instead of AΩ²",
+       [T_RFNN],
+       (RFNN, "scale = (abs(reference.amplitude) * w, abs(reference.amplitude) * w * w)",
+        "scale = (abs(reference.amplitude) * w, abs(reference.amplitude) * w)")),
+    # --- adaptive bound (docs/algorithms.md §c.4 step 19, docs/lyapunov.md §d.6) -----------
+    _m("bound.dead_zone", "Ê integrates |s| with no dead-zone",
+       [T_CONTROL],
+       (BOUND_K, "(a - B.dead_zone if a > B.dead_zone else 0.0)", "a"),
+       (BOUND, "max(a - st.dead_zone, 0.0)", "a")),
+    _m("bound.layer_width", "robust term Ê sat(2s/φ): half the boundary layer",
+       [T_CONTROL],
+       (BOUND_K, "return B.E * clip(s / B.phi, -1.0, 1.0)", "return B.E * clip(2.0 * s / B.phi, -1.0, 1.0)"),
+       (BOUND, "x = s / self.phi", "x = 2.0 * s / self.phi")),
+    _m("bound.leak_sign", "σ_E leakage pushes Ê away from Ê0",
+       [T_CONTROL],
+       (BOUND_K, "- B.sigma * (B.E - B.E0)), 0.0, B.E_max)", "+ B.sigma * (B.E - B.E0)), 0.0, B.E_max)"),
+       (BOUND, "- st.sigma * (self.E - st.E0))", "+ st.sigma * (self.E - st.E0))")),
+    # --- controllers (docs/algorithms.md §c.1-c.2, PID) -------------------------------------
+    _m("smc.boundary_layer", "K_sw sat(s) instead of K_sw sat(s/φ)",
+       [T_CONTROL],
+       (ENGINE, "v += self.K_sw * clip(s / self.phi, -1.0, 1.0)", "v += self.K_sw * clip(s, -1.0, 1.0)"),
+       (CTRL, "v += c.K_sw * _clip(s / c.phi, 1.0)", "v += c.K_sw * _clip(s, 1.0)")),
+    _m("smc.feedforward", "u_fb = J(ω̇_d + k1 e) + α s (e for ė)",
+       [T_CONTROL],
+       (ENGINE, "cdef double v = self.J * (y[Y_WDD] + self.k1 * ed) + self.alpha * s",
+        "cdef double v = self.J * (y[Y_WDD] + self.k1 * e) + self.alpha * s"),
+       (CTRL, "v = c.J * (m.omega_d_dot + c.k1 * ed) + c.alpha * s",
+        "v = c.J * (m.omega_d_dot + c.k1 * e) + c.alpha * s")),
+    _m("pid.anti_windup", "PID integrates through saturation (no anti-windup)",
+       [T_CONTROL],
+       (ENGINE, "if not ((v > self.u_max and e > 0.0) or (v < -self.u_max and e < 0.0)):",
+        "if True:"),
+       (CTRL, "if not ((v > c.u_max and e > 0.0) or (v < -c.u_max and e < 0.0)):", "if True:")),
+    # --- experiments ------------------------------------------------------------------------
+    _m("paper.offsets", "metrics averaged over δ = 0.5 instead of 0.6",
+       [T_EXPERIMENTS],
+       (PAPER, "OFFSETS = (0.0, 0.2, 0.4, 0.6, 0.8)", "OFFSETS = (0.0, 0.2, 0.4, 0.5, 0.8)")),
+    _m("paper.average", "run() divides the sums by n + 1",
+       [T_EXPERIMENTS],
+       (PAPER, "{k: v / acc[\"n\"] for k, v", "{k: v / (acc[\"n\"] + 1) for k, v")),
+    _m("paper.scenario_m1", "scenario M1 with τs ×1.2 instead of ×1.3",
+       [T_EXPERIMENTS],
+       (PAPER, "_M1 = dict(Fc=1.3, Fs=1.3,", "_M1 = dict(Fc=1.3, Fs=1.2,")),
+    _m("paper.scenario_e_inertia", "scenario E with J_true = 1.1 J",
+       [T_EXPERIMENTS],
+       (PAPER, "_m1().scaled(J=1.2)", "_m1().scaled(J=1.1)")),
+    _m("paper.scenario_b_load", "scenario B with the M1 load (+0.002 N·m)",
+       [T_EXPERIMENTS],
+       (PAPER, "TABLE1_CORRECTED, paper_disturbance(-0.002)", "TABLE1_CORRECTED, paper_disturbance(0.002)")),
+    _m("canudas.e7_period", "E7's cycle period over the crossings count, not its intervals",
+       [T_C95],
+       (C95, "\"cycle_period\": float((ups[-1] - ups[0]) / (len(ups) - 1))}",
+        "\"cycle_period\": float((ups[-1] - ups[0]) / len(ups))}")),
+)
+
+
+# ---------------------------------------------------------------------------------------------
+
+def check_sources(root: pathlib.Path = ROOT, mutations=MUTATIONS) -> list:
+    """Problems with the list against the sources under ``root`` (empty: every edit applies).
+
+    Each search string must occur exactly once in its file, and a mutation's edits of one file
+    must not overlap.
+    """
+    problems = []
+    names = [m.name for m in mutations]
+    for name in sorted({n for n in names if names.count(n) > 1}):
+        problems.append(f"{name}: duplicate mutation name")
+    for m in mutations:
+        for path, search, replacement in m.edits:
+            file = root / path
+            if not file.is_file():
+                problems.append(f"{m.name}: {path} does not exist")
+                continue
+            count = file.read_text(encoding="utf-8").count(search)
+            if count != 1:
+                problems.append(f"{m.name}: {path}: search text found {count} times "
+                                f"(must be exactly once): {search!r}")
+            if search == replacement:
+                problems.append(f"{m.name}: {path}: the replacement equals the search text")
+        for test in m.tests:
+            if not (root / test).is_file():
+                problems.append(f"{m.name}: test file {test} does not exist")
+    return problems
+
+
+def apply(root: pathlib.Path, mutation: Mutation) -> None:
+    """Apply a mutation's edits to the tree at ``root`` (raises if a search text is missing)."""
+    for path, search, replacement in mutation.edits:
+        file = root / path
+        text = file.read_text(encoding="utf-8")
+        if text.count(search) != 1:
+            raise RuntimeError(f"{mutation.name}: {path}: search text found "
+                               f"{text.count(search)} times: {search!r}")
+        file.write_text(text.replace(search, replacement), encoding="utf-8")
+
+
+def _tracked_files(root: pathlib.Path) -> list:
+    out = subprocess.run(["git", "ls-files", "--cached", "--others", "--exclude-standard", "-z"],
+                         cwd=root, check=True, capture_output=True, text=True).stdout
+    return [p for p in out.split("\0") if p and (root / p).is_file()]
+
+
+class Sandbox:
+    """A copy of the repository with its own venv and an editable build, reused per mutation."""
+
+    def __init__(self, root: pathlib.Path, workdir: pathlib.Path, log):
+        self.root, self.dir, self.log = root, workdir / "repo", log
+        self.files = _tracked_files(root)
+        for rel in self.files:
+            dest = self.dir / rel
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(root / rel, dest)
+        self.originals = {rel: (root / rel).read_bytes() for rel in self.files}
+        self.venv = workdir / "venv"
+        self.python = self.venv / "bin" / "python"
+        self._dirty: set = set()
+
+    def install(self) -> None:
+        """A venv seeing this interpreter's packages, with the copy installed editable."""
+        subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", str(self.venv)],
+                       check=True)
+        self.log("building the kernels in the copy (editable meson install) ...")
+        subprocess.run([str(self.python), "-m", "pip", "install", "--quiet", "--no-deps",
+                        "--no-build-isolation", "-e", str(self.dir)], check=True,
+                       cwd=self.dir)
+        where = subprocess.run([str(self.python), "-c",
+                                "import frictionlab, frictionlab._backend as b; "
+                                "print(frictionlab.__file__, b.HAVE_EXTENSION)"],
+                               check=True, capture_output=True, text=True, cwd="/").stdout.split()
+        if not where or not where[0].startswith(str(self.dir)) or where[-1] != "True":
+            raise RuntimeError(f"the copy's venv imports {where}, not the compiled copy in "
+                               f"{self.dir}: another editable install shadows it")
+
+    def restore(self) -> None:
+        """Undo the previous mutation's edits."""
+        for rel in self._dirty:
+            (self.dir / rel).write_bytes(self.originals[rel])
+            if rel.endswith(_KERNEL_SUFFIXES):
+                self._touch_engine()
+        self._dirty = set()
+
+    def _touch_engine(self) -> None:
+        # the .pxd files are inlined into _engine.pyx: make sure ninja recompiles it
+        os.utime(self.dir / ENGINE)
+
+    def mutate(self, mutation: Mutation) -> None:
+        apply(self.dir, mutation)
+        self._dirty = {path for path, _, _ in mutation.edits}
+        if mutation.touches_kernel:
+            self._touch_engine()
+
+    def rebuild(self) -> None:
+        """Recompile what changed (ninja in the editable build directory); raise on failure."""
+        build = next((self.dir / "build").glob("cp*"))
+        proc = subprocess.run(["ninja", "-C", str(build)], capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"build failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-2000:]}")
+
+    def pytest(self, args: list, timeout: float) -> tuple:
+        env = dict(os.environ, FRICTIONLAB_QUICK="1", MPLBACKEND="Agg",
+                   FRICTIONLAB_REQUIRE_EXTENSION="1", FRICTIONLAB_MUTATION="1",
+                   MESONPY_EDITABLE_VERBOSE="")
+        env.pop("VIRTUAL_ENV", None)
+        env["PATH"] = f"{self.venv / 'bin'}{os.pathsep}{env.get('PATH', '')}"
+        cmd = [str(self.python), "-m", "pytest", "-q", "-rf", "-p", "no:cacheprovider",
+               "--ignore=tests/test_mutation_list.py"] + args
+        try:
+            proc = subprocess.run(cmd, cwd=self.dir, env=env, capture_output=True, text=True,
+                                  timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return "timeout", ""
+        failed = re.findall(r"^(?:FAILED|ERROR) (\S+)", proc.stdout, flags=re.M)
+        if proc.returncode == 0:
+            return "passed", ""
+        if proc.returncode == 1 and failed:
+            return "failed", failed[0]
+        return f"error (pytest exit {proc.returncode})", proc.stdout[-2000:] + proc.stderr[-2000:]
+
+
+def _selection(mutation: Mutation | None, mode: str) -> list:
+    own = list(mutation.tests) if mutation else []
+    if mode == "narrow":
+        return own
+    if mode == "full":
+        return own + ["tests", "notebooks", "labs"]
+    return own + ["tests"]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--narrow", action="store_true",
+                       help="run only each mutation's own test files")
+    group.add_argument("--full", action="store_true",
+                       help="run the whole suite including the notebooks and labs (nbmake)")
+    parser.add_argument("--only", nargs="+", metavar="NAME", help="mutations to run (by name)")
+    parser.add_argument("--list", action="store_true", help="list the mutations and exit")
+    parser.add_argument("--check", action="store_true",
+                        help="check that every edit applies to the sources and exit")
+    parser.add_argument("--timeout", type=float, default=1800.0,
+                        help="seconds allowed per mutation's test run (default 1800)")
+    parser.add_argument("--keep", action="store_true", help="keep the temporary copy")
+    args = parser.parse_args(argv)
+    log = lambda msg: print(msg, flush=True)   # noqa: E731
+
+    if args.list:
+        for m in MUTATIONS:
+            files = sorted({p for p, _, _ in m.edits})
+            log(f"{m.name:32s} {m.description}\n{'':32s} edits {', '.join(files)}; "
+                f"tests {', '.join(m.tests)}")
+        return 0
+    problems = check_sources()
+    if problems:
+        for p in problems:
+            log(f"mutate.py: {p}")
+        return 2
+    if args.check:
+        log(f"mutate.py: all {len(MUTATIONS)} mutations apply cleanly")
+        return 0
+    selected = MUTATIONS
+    if args.only:
+        unknown = set(args.only) - {m.name for m in MUTATIONS}
+        if unknown:
+            log(f"mutate.py: unknown mutation(s) {sorted(unknown)}; see --list")
+            return 2
+        selected = tuple(m for m in MUTATIONS if m.name in args.only)
+    mode = "narrow" if args.narrow else ("full" if args.full else "default")
+
+    start = time.perf_counter()
+    workdir = pathlib.Path(tempfile.mkdtemp(prefix="frictionlab-mutate-"))
+    rows = []
+    try:
+        box = Sandbox(ROOT, workdir, log)
+        box.install()
+        box.rebuild()
+        baseline = sorted({t for m in selected for t in m.tests}) if mode == "narrow" else \
+            _selection(None, mode)
+        log(f"baseline: the unmutated copy on {' '.join(baseline)} ...")
+        status, detail = box.pytest(baseline, args.timeout)
+        if status != "passed":
+            log(f"mutate.py: the unmutated copy does not pass ({status}) {detail}")
+            return 2
+        for i, m in enumerate(selected, 1):
+            t0 = time.perf_counter()
+            box.restore()
+            box.mutate(m)
+            try:
+                box.rebuild()
+            except RuntimeError as exc:
+                rows.append((m, "build error", str(exc)[:200], time.perf_counter() - t0))
+                log(f"[{i}/{len(selected)}] {m.name}: BUILD ERROR\n{exc}")
+                continue
+            status, detail = box.pytest(_selection(m, mode), args.timeout)
+            verdict = {"failed": "caught", "passed": "SURVIVED"}.get(status, status)
+            rows.append((m, verdict, detail, time.perf_counter() - t0))
+            log(f"[{i}/{len(selected)}] {m.name}: {verdict} {detail if verdict == 'caught' else ''}"
+                f" ({time.perf_counter() - t0:.0f} s)")
+            if verdict not in ("caught", "SURVIVED"):
+                log(detail)
+    finally:
+        if args.keep:
+            log(f"kept {workdir}")
+        else:
+            shutil.rmtree(workdir, ignore_errors=True)
+    caught = sum(1 for _, v, _, _ in rows if v == "caught")
+    log(f"\n{caught} of {len(rows)} mutations caught, "
+        f"{sum(1 for _, v, _, _ in rows if v == 'SURVIVED')} survived, "
+        f"{len(rows) - caught - sum(1 for _, v, _, _ in rows if v == 'SURVIVED')} errors; "
+        f"{time.perf_counter() - start:.0f} s ({mode} selection)")
+    for m, verdict, detail, secs in rows:
+        if verdict != "caught":
+            log(f"  {verdict}: {m.name} — {m.description}")
+    return 0 if caught == len(rows) == len(selected) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

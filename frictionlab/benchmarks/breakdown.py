@@ -55,7 +55,7 @@ def kernel_breakdown(c_ref=None, rounds: int = 15, n: int = wl.N) -> dict:
         kw = dict(T=T, substeps=wl.M, sensor=sensor, actuator=act, backend="kernel")
 
         def bind():
-            return ctrl.bind(plant)
+            return ctrl.bind(plant, ref)
 
         def make_kernel(bound):
             k = _backend.kernel_for(bound, T)

@@ -16,11 +16,13 @@ functions (dF/dt, v', v − level, x − level). Tolerances are set from the
 measured agreement (comments at each test) with a margin of ≥ 10.
 The full-length closed-loop references (100 s of 1 ms restarts, ~4 min) are
 marked ``slow`` and run only with ``FRICTIONLAB_SLOW=1``; fast variants over
-the first seconds always run.
+the first seconds always run, and so do E7's limit cycle against a continuous-time reference
+(60 s, BDF, ~2 s) and E8's verdict against the 5-s sampled-data reference.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -292,6 +294,7 @@ def test_e6_stick_slip(experiments):
 
 # --- E7, E8: sampled-data references ---------------------------------------------------
 
+@functools.lru_cache(maxsize=4)
 def _closed_loop_reference(duration, observer, method="Radau"):
     """The 1 ms PID (+ observer) loop with the plant re-solved over every sample.
 
@@ -361,6 +364,81 @@ def test_e7_limit_cycle(experiments):
     assert m["cycle_min"] == pytest.approx(x_min, rel=1e-10)
     assert m["cycle_max"] == pytest.approx(x_max, rel=1e-10)
     assert m["cycle_period"] == pytest.approx((ups[-1] - ups[0]) / (len(ups) - 1), abs=2e-8)
+
+
+class ContinuousPID(Mass):
+    """E7's loop in continuous time: state (x, v, z, I), u = Kp e + Ki I − Kv v, e = 1 − x."""
+
+    def __init__(self, kp=3.0, ki=4.0, kv=6.0):
+        super().__init__()
+        self.kp, self.ki, self.kv = kp, ki, kv
+
+    def rhs4(self, t, y):
+        x, v, z, integral = (float(q) for q in y)
+        e = 1.0 - x
+        u = self.kp * e + self.ki * integral - self.kv * v
+        return [v, (u - force(v, z)) / M, zdot(v, z), e]
+
+
+def _continuous_e7(duration):
+    """The limit cycle of the continuous-time PID loop: BDF, rtol 1e-9, events at v = 0, x = 1."""
+    loop = ContinuousPID()
+    events = [event(lambda t, y: y[1], -1), event(lambda t, y: y[1], 1),
+              event(lambda t, y: y[0] - 1.0, 1)]
+    sol = solve_ivp(loop.rhs4, (0.0, duration), [0.0, 0.0, 0.0, 0.0], method="BDF", rtol=1e-9,
+                    atol=[1e-10, 1e-10, ATOL_Z, 1e-10], events=events, max_step=0.05,
+                    dense_output=True)
+    assert sol.success, sol.message
+    return sol
+
+
+def test_e7_limit_cycle_against_continuous_reference():
+    """E7 on every run: a 60-s horizon holds two upward crossings after the first overshoot.
+
+    The package's loop is sampled at 1 ms (PID output held), the reference is continuous, so
+    they differ by the sampling effect, first order in dt: measured metric(dt) − metric(0) ≈
+    2·(metric(dt) − metric(dt/2)). The tolerance is 3·|metric(1 ms) − metric(0.5 ms)| (1.5× that
+    first-order estimate) plus the reference's own accuracy (event times to ~1e-6 s at rtol 1e-9).
+    """
+    duration, cycle, period = 60.0, (35.0, 60.0), (30.0, 60.0)
+    runs = [c95.e7_pid_hunting(duration=duration, cycle_window=cycle, period_window=period,
+                               dt=dt).metrics for dt in (1e-3, 5e-4)]
+    sol = _continuous_e7(duration)
+    ref = {}
+    ups = [t for t in sol.t_events[2] if period[0] <= t <= period[1]]
+    assert len(ups) == 2                              # the cycle is there in the reference too
+    ref["cycle_period"] = ups[1] - ups[0]
+    maxima = [y[0] for t, y in zip(sol.t_events[0], sol.y_events[0]) if cycle[0] <= t <= cycle[1]]
+    minima = [y[0] for t, y in zip(sol.t_events[1], sol.y_events[1]) if cycle[0] <= t <= cycle[1]]
+    ends = [float(sol.sol(t)[0]) for t in cycle]
+    ref["cycle_max"] = max(maxima + ends)
+    ref["cycle_min"] = min(minima + ends)
+    first_up = sol.t_events[2][0]
+    k = int(np.argmax(sol.t_events[0] > first_up))
+    ref["t_overshoot"] = sol.t_events[0][k]
+    ref["overshoot"] = sol.y_events[0][k][0] - 1.0
+    assert ref["cycle_max"] - ref["cycle_min"] > 0.1          # hunting: a 0.13-m cycle
+    for key, value in ref.items():
+        coarse, fine = runs[0][key], runs[1][key]
+        tol = 3.0 * abs(coarse - fine) + 1e-6 * max(1.0, abs(value))
+        assert abs(coarse - value) <= tol, (key, coarse, value, tol)
+
+
+def test_e8_verdict_against_sampled_reference(experiments):
+    """E8 on every run: the reference loop settles onto the set point and stays at rest.
+
+    The 5-s sampled-data reference reaches x = 1, v = 0 to rounding by 3.5 s; a state at rest with
+    zero error is a fixed point of the sampled loop (u, z, ẑ constant), so no limit cycle can
+    follow — the package's verdict over its 100-s run must say so. E7 (no observer) is the
+    counter-example: its reference above keeps a 0.13-m cycle.
+    """
+    t, states, _, _, _ = _closed_loop_reference(5.0, observer=True)
+    late = t >= 3.5
+    assert np.max(np.abs(states[late, 0] - 1.0)) < 1e-9
+    assert np.max(np.abs(states[late, 1])) < 1e-9
+    m = _get(experiments, "E8").metrics
+    assert m["limit_cycle"] is False
+    assert m["max_error_3_5"] < 1e-9
 
 
 def _e8_check(m, duration):

@@ -1,10 +1,16 @@
-"""The hybrid exp-z/RK4 integrator (spec §e.1) against tight Radau references."""
+"""The hybrid exp-z/RK4 integrator (docs/integrator.md §e.1) against tight Radau references.
+
+The references integrate the plant's right-hand side written out in ``behaviour_reference.py``
+(paper eq. (1) with LuGre friction, not frictionlab's ``omega_dot``), restarted at every sample
+with the input held. Tolerances come from the scheme's own convergence: the error at 10
+sub-steps is at most 2·|x(10) − x(20)| (Richardson, order ≥ 1), plus a rounding floor.
+"""
 
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
+from behaviour_reference import Plant
 from frictionlab import plant as PL
 from frictionlab.friction import lugre_z_dot
 from frictionlab.params import CANUDAS1995, TABLE1_CORRECTED, TABLE1_PRINTED
@@ -12,17 +18,12 @@ from frictionlab.signals import Signal
 
 
 def radau_zoh(P, inputs, T, load=None):
-    """Reference: Radau (rtol 1e-10) restarted at every sample with u held."""
-    def f(t, x, u):
-        w = u - (load(t) if load else 0.0)
-        return [x[1], PL.omega_dot(P, x[0], x[1], x[2], w), lugre_z_dot(x[1], x[2], P.friction)]
-
+    """Reference: Radau (rtol 1e-10) on the independent RHS, restarted at every sample."""
+    ref = Plant.of(P)
     x = np.zeros(3)
     out = [x.copy()]
     for k, u in enumerate(inputs):
-        sol = solve_ivp(f, (k * T, (k + 1) * T), x, method="Radau", args=(u,), rtol=1e-10,
-                        atol=[1e-14, 1e-12, 1e-16])
-        x = sol.y[:, -1]
+        x = ref.radau(x, u, k * T, (k + 1) * T, load=load, rtol=1e-10)
         out.append(x.copy())
     return np.array(out)
 
@@ -36,19 +37,25 @@ def hybrid_zoh(P, inputs, T, substeps=10, load=Signal()):
     return np.array(out)
 
 
-@pytest.mark.parametrize("plant, T, n, amp, tol", [
-    # spec §e.2 measured (4 s runs): 9e-6 rad (Table 1 corrected), 3.9e-5 (printed),
-    # 7.2e-7 m (classic); these 1-s / 0.4-s runs must stay below those figures
-    (TABLE1_CORRECTED, 0.004, 250, 0.05, 9e-6),
-    (TABLE1_PRINTED, 0.004, 250, 0.05, 3.9e-5),
-    (CANUDAS1995, 0.001, 400, 3.0, 7.2e-7),
+def richardson_tolerance(P, inputs, T, got, load=Signal()):
+    """2·max|θ(10 sub-steps) − θ(20)| over the run, plus 1e-8 of the run's scale (the
+    reference's rtol 1e-10 accumulated over the samples)."""
+    half = hybrid_zoh(P, inputs, T, substeps=20, load=load)
+    scale = np.max(np.abs(got[:, 0]))
+    return 2.0 * np.max(np.abs(got[:, 0] - half[:, 0])) + 1e-8 * scale
+
+
+@pytest.mark.parametrize("plant, T, n, amp", [
+    (TABLE1_CORRECTED, 0.004, 250, 0.05),
+    (TABLE1_PRINTED, 0.004, 250, 0.05),
+    (CANUDAS1995, 0.001, 400, 3.0),
 ])
-def test_random_zoh_steps_match_radau(plant, T, n, amp, tol):
+def test_random_zoh_steps_match_radau(plant, T, n, amp):
     rng = np.random.default_rng(7)
     inputs = rng.uniform(-amp, amp, n)
     ref = radau_zoh(plant, inputs, T)
     got = hybrid_zoh(plant, inputs, T)
-    assert np.max(np.abs(got[:, 0] - ref[:, 0])) <= tol
+    assert np.max(np.abs(got[:, 0] - ref[:, 0])) <= richardson_tolerance(plant, inputs, T, got)
     # the bristle state never leaves its invariant set
     assert np.all(np.abs(got[:, 2]) <= plant.friction.F_max / plant.friction.sigma0 * (1 + 1e-9))
 
@@ -61,7 +68,7 @@ def test_classic_set_large_steps_where_plain_rk4_fails():
     ref = radau_zoh(P, inputs, T)
     hybrid = hybrid_zoh(P, inputs, T)
     scale = np.max(np.abs(ref[:, 0]))
-    assert np.max(np.abs(hybrid[:, 0] - ref[:, 0])) <= 1e-5 * scale
+    assert np.max(np.abs(hybrid[:, 0] - ref[:, 0])) <= richardson_tolerance(P, inputs, T, hybrid)
 
     x = (0.0, 0.0, 0.0)
     h = T / 10
@@ -78,12 +85,12 @@ def test_load_is_evaluated_at_stage_times():
     inputs = 0.02 * np.sin(2 * np.pi * 0.5 * np.arange(250) * T)
     ref = radau_zoh(P, inputs, T, load=load)
     got = hybrid_zoh(P, inputs, T, load=load)
-    assert np.max(np.abs(got[:, 0] - ref[:, 0])) <= 1e-5 * np.max(np.abs(ref[:, 0]))
+    assert np.max(np.abs(got[:, 0] - ref[:, 0])) <= richardson_tolerance(P, inputs, T, got, load)
 
 
 def test_rhs_has_python_control_signature():
     P = TABLE1_CORRECTED
-    d = PL.rhs(0.0, [0.1, 0.2, 1e-3], [0.01], P)
-    assert d[0] == 0.2
-    assert d[1] == pytest.approx(PL.omega_dot(P, 0.1, 0.2, 1e-3, 0.01))
-    assert d[2] == pytest.approx(lugre_z_dot(0.2, 1e-3, P.friction))
+    x, w = [0.1, 0.2, 1e-3], 0.01
+    d = PL.rhs(0.0, x, [w], P)
+    assert d == pytest.approx(Plant.of(P).rhs(0.0, x, w), rel=1e-12)
+    assert d[2] == pytest.approx(lugre_z_dot(0.2, 1e-3, P.friction), rel=1e-15)

@@ -23,14 +23,32 @@ velocities = st.floats(-10, 10)
 
 @given(lugre_sets, velocities, st.floats(-1, 1))
 def test_three_conventions_give_the_same_z_dot(p, v, zfrac):
+    # each convention written out here from its source, none taken from frictionlab
     z = zfrac * p.F_max / p.sigma0
-    paper = v - p.sigma0 * F.paper_g(v, p) * abs(v) * z              # paper (2)-(4)
-    g_canudas = F.stribeck_level(v, p) / p.sigma0                     # Canudas 1995
+    level = p.Fc + (p.Fs - p.Fc) * math.exp(-(v / p.vs) ** 2)
+    g_paper = 1.0 / level                                   # paper eq. (4): g = 1/S
+    paper = v - p.sigma0 * g_paper * abs(v) * z             # paper (2)-(3): f = g|ω|
+    g_canudas = level / p.sigma0                            # Canudas 1995: σ0 g_C = S
     canudas = v - abs(v) * z / g_canudas
     code = F.lugre_z_dot(v, z, p)
+    # |z'| ≤ 2|v| for |z| ≤ F_max/σ0 (docs/models.md §b.1): rounding of a few operations
     scale = abs(v) + 1e-300
     assert abs(paper - code) <= 1e-12 * scale
     assert abs(canudas - code) <= 1e-12 * scale
+    assert F.paper_g(v, p) == pytest.approx(g_paper, rel=1e-12)
+    assert F.stribeck_level(v, p) == pytest.approx(level, rel=1e-12)
+
+
+@given(lugre_sets, velocities, st.floats(-1, 1))
+def test_force_is_the_paper_sum(p, v, zfrac):
+    z = zfrac * p.F_max / p.sigma0
+    level = p.Fc + (p.Fs - p.Fc) * math.exp(-(v / p.vs) ** 2)
+    zd = v - p.sigma0 * abs(v) * z / level
+    expected = p.sigma0 * z + p.sigma1 * zd + p.sigma2 * v          # paper eq. (5)
+    # each term is bounded by its coefficient times |z|, 2|v| or |v|: rounding relative to that
+    bound = p.sigma0 * abs(z) + p.sigma1 * 2 * abs(v) + p.sigma2 * abs(v) + 1e-300
+    assert abs(F.lugre_force(v, z, p) - expected) <= 1e-12 * bound
+    assert F.bristle_rate(v, p) == pytest.approx(p.sigma0 * abs(v) / level, rel=1e-12)
 
 
 @given(st.floats(1e-2, 1e6), st.floats(1e-3, 10), velocities, st.floats(-1, 1))
@@ -79,7 +97,9 @@ def test_exact_step_is_the_closed_form_and_keeps_the_invariant(p, v, zfrac, h):
 
 def test_exact_step_matches_radau_for_frozen_velocity():
     v, h = 2e-3, 1e-3
-    sol = solve_ivp(lambda t, z: [F.lugre_z_dot(v, z[0], CLASSIC)], (0, h), [0.0],
+    p = CLASSIC
+    level = p.Fc + (p.Fs - p.Fc) * math.exp(-(v / p.vs) ** 2)   # z' written out: paper (2)
+    sol = solve_ivp(lambda t, z: [v - p.sigma0 * abs(v) * z[0] / level], (0, h), [0.0],
                     method="Radau", rtol=1e-12, atol=1e-16)
     assert F.z_exact_step(0.0, v, h, CLASSIC) == pytest.approx(sol.y[0, -1], rel=1e-9)
 

@@ -78,7 +78,7 @@ BOUND_K, BOUND = "frictionlab/_kernels/robust.pxd", "frictionlab/robust.py"
 ENGINE, CTRL = "frictionlab/_kernels/_engine.pyx", "frictionlab/controllers.py"
 PAPER, C95 = "frictionlab/experiments/paper.py", "frictionlab/experiments/canudas1995.py"
 
-T_FRICTION = "tests/test_behaviour_friction.py"
+T_FRICTION = "tests/test_friction.py"
 T_INTEGRATOR = "tests/test_behaviour_integrator.py"
 T_IO = "tests/test_behaviour_io.py"
 T_OBSERVER = "tests/test_behaviour_observer.py"

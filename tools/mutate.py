@@ -482,7 +482,7 @@ class Sandbox:
         env.pop("VIRTUAL_ENV", None)
         env["PATH"] = f"{self.venv / 'bin'}{os.pathsep}{env.get('PATH', '')}"
         cmd = [str(self.python), "-m", "pytest", "-q", "-rf", "-p", "no:cacheprovider",
-               "--ignore=tests/test_mutation_list.py"] + args
+               "--ignore=tests/test_behaviour_mutation_list.py"] + args
         try:
             proc = subprocess.run(cmd, cwd=self.dir, env=env, capture_output=True, text=True,
                                   timeout=timeout)

@@ -1,14 +1,15 @@
-"""The course notebooks and labs: committed clean, structured, and executing headless.
+"""The course notebooks and labs: committed clean, structured, executing headless in time.
 
 CI runs the notebooks with nbmake (``pyproject.toml`` puts ``notebooks`` and ``labs`` in the
 test paths with ``--nbmake``)::
 
     FRICTIONLAB_QUICK=1 MPLBACKEND=Agg python -m pytest --nbmake notebooks labs
 
-This file adds the static checks (no outputs committed, the course structure, the paper ↔ code
-nomenclature) and, when nbmake is *not* active, executes every notebook itself with nbclient in
-quick mode and checks it stays under a minute. ``FRICTIONLAB_NOTEBOOK_TESTS=0`` keeps only the
-static checks.
+and ``notebooks/conftest.py`` fails any notebook or lab that takes longer than the limit
+(60 s in quick mode; ``FRICTIONLAB_NOTEBOOK_SECONDS`` changes it). This file adds the static
+checks (no outputs committed, the course structure, the paper ↔ code nomenclature), checks that
+limit hook, and, when nbmake is *not* active, executes every notebook itself with nbclient in
+quick mode under the same limit. ``FRICTIONLAB_NOTEBOOK_TESTS=0`` keeps only the static checks.
 """
 
 from __future__ import annotations
@@ -16,8 +17,10 @@ from __future__ import annotations
 import json
 import os
 import pathlib
+import importlib.util
 import re
 import time
+import types
 
 import pytest
 
@@ -25,7 +28,46 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 COURSE = sorted((ROOT / "notebooks").glob("*.ipynb"))
 LABS = sorted((ROOT / "labs").glob("*.ipynb"))
 ALL = COURSE + LABS
-MAX_SECONDS = 60.0          # per notebook in quick mode ("well under a minute")
+
+
+def _time_limit():
+    """notebooks/conftest.py, the hook that enforces the per-notebook limit under nbmake."""
+    spec = importlib.util.spec_from_file_location("notebook_time_limit_under_test",
+                                                  ROOT / "notebooks" / "conftest.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _drive_hook(hook, name, duration):
+    """Run the hookwrapper on a passed notebook report of the given duration; return it."""
+    report = types.SimpleNamespace(outcome="passed", longrepr=None)
+    item = types.SimpleNamespace(path=pathlib.Path(name))
+    call = types.SimpleNamespace(when="call", duration=duration)
+    gen = hook(item, call)
+    next(gen)
+    with pytest.raises(StopIteration):
+        gen.send(types.SimpleNamespace(get_result=lambda: report))
+    return report
+
+
+def test_time_limit_fails_a_slow_notebook_in_quick_mode(monkeypatch):
+    limit = _time_limit()
+    monkeypatch.setenv("FRICTIONLAB_QUICK", "1")
+    monkeypatch.delenv("FRICTIONLAB_NOTEBOOK_SECONDS", raising=False)
+    assert limit.limit_seconds() == 60.0
+    slow = _drive_hook(limit.pytest_runtest_makereport, "01.01-x.ipynb", 61.0)
+    assert slow.outcome == "failed" and "61.0 s" in slow.longrepr
+    assert _drive_hook(limit.pytest_runtest_makereport, "01.01-x.ipynb", 59.0).outcome == "passed"
+    # only notebooks are timed, and full-length runs are not limited
+    assert _drive_hook(limit.pytest_runtest_makereport, "test_x.py", 99.0).outcome == "passed"
+    monkeypatch.setenv("FRICTIONLAB_QUICK", "0")
+    assert _drive_hook(limit.pytest_runtest_makereport, "01.01-x.ipynb", 99.0).outcome == "passed"
+
+
+def test_labs_share_the_time_limit():
+    text = (ROOT / "labs" / "conftest.py").read_text(encoding="utf-8")
+    assert "notebooks" in text and "pytest_runtest_makereport" in text
 
 
 def _load(path):
@@ -107,4 +149,5 @@ def test_notebook_executes_in_quick_mode(path, monkeypatch, request):
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
               if o.get("output_type") == "error"]
     assert not errors
-    assert elapsed < MAX_SECONDS, f"{path.name} took {elapsed:.0f} s in quick mode"
+    message = _time_limit().over_limit(path.name, elapsed, _time_limit().limit_seconds())
+    assert message is None, message

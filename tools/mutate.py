@@ -544,6 +544,8 @@ def main(argv=None) -> int:
             log(f"mutate.py: unknown mutation(s) {sorted(unknown)}; see --list")
             return 2
         selected = tuple(m for m in MUTATIONS if m.name in args.only)
+    # Python-only mutations first: after a kernel mutation even the restore needs a rebuild
+    selected = tuple(sorted(selected, key=lambda m: m.touches_kernel))
     mode = "narrow" if args.narrow else ("full" if args.full else "default")
 
     start = time.perf_counter()

@@ -75,8 +75,9 @@ def test_paper_observer_keeps_its_invariant_set():
 def test_psv_lyapunov_function_does_not_increase():
     # spec §d.5: exact model class (A1), τ_d = 0, ideal sensor, |ω| ≪ c f* τ_min (7.8 rad/s).
     # In continuous time V' ≤ −(1−c) α s²; sampled at T the increments that remain are a
-    # discretisation effect: their total shrinks like T² (measured: 1.1e-2, 1.9e-3, 4.4e-4 of V0
-    # at 4, 2, 1 ms).
+    # discretisation effect that vanishes as T → 0. So their total must shrink at least like
+    # T^1.6 (factor 3 per halving; second order gives 4) and its Richardson extrapolation to
+    # T = 0 (order 2) must vanish to within a quarter of the 1-ms value.
     plant = fl.TABLE1_CORRECTED
     rises = {}
     for T in (0.004, 0.002, 0.001):
@@ -86,8 +87,9 @@ def test_psv_lyapunov_function_does_not_increase():
         dV = np.diff(V)
         rises[T] = np.sum(dV[dV > 0]) / V[0]
         assert V[-1] < 0.01 * V[0]
-    assert rises[0.004] < 0.02
     assert rises[0.002] < rises[0.004] / 3 and rises[0.001] < rises[0.002] / 3
+    at_zero = rises[0.001] - (rises[0.002] - rises[0.001]) / 3
+    assert abs(at_zero) < 0.25 * rises[0.001]
 
 
 def test_lyapunov_channel_is_the_formula_and_only_where_it_exists(tmp_path):

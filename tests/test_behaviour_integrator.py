@@ -26,7 +26,8 @@ REF = Plant.of(CANUDAS1995)
 ROUNDING = 1e-12
 
 
-def _advance(P, x0, u, t0, T, nsub, backend, load=Signal()):
+def _advance(P, x0, u, t0, T, nsub, backend, load=None):
+    load = Signal() if load is None else load
     if backend == "twin":
         return np.array(PL.advance(P, x0, u, t0, T, nsub, load=load))
     if not HAVE_EXTENSION:

@@ -36,18 +36,18 @@ class Net:
         self.sig = [[width] * n, [width] * n]
         self.r = [r, r]
         self.W = [0.0] * n_rules
-        self.O = [0.0, 0.0]
+        self.nodes = [0.0, 0.0]
 
     def output(self, x, O_prev, m=None, sig=None, r=None):
         m, sig, r = m or self.m, sig or self.sig, r or self.r
-        O = [x[i] + r[i] * O_prev[i] for i in range(2)]
-        mu = [[math.exp(-((O[i] - m[i][j]) / sig[i][j]) ** 2) for j in range(self.n)]
+        nodes = [x[i] + r[i] * O_prev[i] for i in range(2)]
+        mu = [[math.exp(-((nodes[i] - m[i][j]) / sig[i][j]) ** 2) for j in range(self.n)]
               for i in range(2)]
         if self.full:
-            U = [mu[0][j] * mu[1][l] for j in range(self.n) for l in range(self.n)]
+            U = [mu[0][j] * mu[1][k] for j in range(self.n) for k in range(self.n)]
         else:
             U = [mu[0][j] * mu[1][j] for j in range(self.n)]
-        return sum(w * u for w, u in zip(self.W, U)), U, O
+        return sum(w * u for w, u in zip(self.W, U)), U, nodes
 
     def gradients(self, x, O_prev, h=1e-6):
         """Central differences of the output in every m, σ and r (both inputs)."""
@@ -146,16 +146,16 @@ def _replay(r, settings, phi_scale, learn):
               full=settings.rules == "full")
     w = 2 * math.pi * F
     tau, norms = [], []
-    O = [0.0, 0.0]
+    nodes = [0.0, 0.0]
     for k in range(r.n_samples):
         t = k * T
         x = (A * w * math.cos(w * t) / (A * w), -A * w * w * math.sin(w * t) / (A * w * w))
-        y, U, O_new = net.output(x, O)
+        y, U, nodes_new = net.output(x, nodes)
         tau.append(y)
         norms.append(math.sqrt(sum(v * v for v in net.W)))
         s = r["s"][k]
         if learn:
-            g = net.gradients(x, O)
+            g = net.gradients(x, nodes)
             delta = T * s
             for i in range(2):
                 for j in range(net.n):
@@ -167,7 +167,7 @@ def _replay(r, settings, phi_scale, learn):
         norm = math.sqrt(sum(v * v for v in net.W))
         if norm > phi_scale["W_max"]:
             net.W = [v * phi_scale["W_max"] / norm for v in net.W]
-        O = O_new
+        nodes = nodes_new
     return np.array(tau), np.array(norms)
 
 

@@ -155,7 +155,7 @@ def test_e1_stribeck(experiments):
         assert F == pytest.approx(S(v) + S2 * v, rel=1e-14)
         # dynamic model from z = 0 at constant v over 40 time constants (Radau);
         # measured agreement ≤ 1.3e-13 relative (exact steps at constant v)
-        sol = velocity_driven(lambda t: v, (0.0, 40.0 * S(v) / (S0 * v)))
+        sol = velocity_driven(lambda t, v=v: v, (0.0, 40.0 * S(v) / (S0 * v)))
         assert F_dyn == pytest.approx(force(v, sol.y[0, -1]), rel=1e-11)
 
 

@@ -17,6 +17,9 @@ from frictionlab.params import CANUDAS1995, TABLE1_CORRECTED, TABLE1_PRINTED
 from frictionlab.signals import Signal
 
 
+NO_LOAD = Signal()
+
+
 def radau_zoh(P, inputs, T, load=None):
     """Reference: Radau (rtol 1e-10) on the independent RHS, restarted at every sample."""
     ref = Plant.of(P)
@@ -28,7 +31,7 @@ def radau_zoh(P, inputs, T, load=None):
     return np.array(out)
 
 
-def hybrid_zoh(P, inputs, T, substeps=10, load=Signal()):
+def hybrid_zoh(P, inputs, T, substeps=10, load=NO_LOAD):
     x = (0.0, 0.0, 0.0)
     out = [x]
     for k, u in enumerate(inputs):
@@ -37,7 +40,7 @@ def hybrid_zoh(P, inputs, T, substeps=10, load=Signal()):
     return np.array(out)
 
 
-def richardson_tolerance(P, inputs, T, got, load=Signal()):
+def richardson_tolerance(P, inputs, T, got, load=NO_LOAD):
     """2·max|θ(10 sub-steps) − θ(20)| over the run, plus 1e-8 of the run's scale (the
     reference's rtol 1e-10 accumulated over the samples)."""
     half = hybrid_zoh(P, inputs, T, substeps=20, load=load)
@@ -72,8 +75,8 @@ def test_classic_set_large_steps_where_plain_rk4_fails():
 
     x = (0.0, 0.0, 0.0)
     h = T / 10
-    for k, u in enumerate(inputs):       # plain RK4, same sub-steps
-        for i in range(10):
+    for u in inputs:                     # plain RK4, same sub-steps
+        for _ in range(10):
             x = PL.rk4_step(P, x, u, u, u, h)
     assert not (abs(x[0] - ref[-1, 0]) <= 1e-2 * scale)   # wrong or blown up (NaN)
 

@@ -31,7 +31,7 @@ def test_layers_match_direct_evaluation(rules, n):
 
 def test_recurrent_node_is_a_first_order_filter():
     net = RFNN(eta_w=0.3, recurrent=0.1).stepper(0.004)
-    for k in range(30):
+    for _ in range(30):
         net.forward(1.0, 0.0)
     assert net.O[0] == pytest.approx(1 / (1 - 0.1), rel=1e-12)     # geometric series
 

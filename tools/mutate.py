@@ -157,16 +157,19 @@ MUTATIONS = (
        (PLANT, "if _rk4_allowed(P, trial[1], h):", "if True:")),
     _m("plant.strang_old_omega", "Strang's second z half-step uses the old ω",
        [T_INTEGRATOR],
-       (PLANT_K, "x[2] = z_exact_step(&P.fr, z, x[1], hh)", "x[2] = z_exact_step(&P.fr, z, om, hh)"),
+       (PLANT_K, "x[2] = z_exact_step(&P.fr, z, x[1], hh)",
+        "x[2] = z_exact_step(&P.fr, z, om, hh)"),
        (PLANT, "z_exact_step(z, om_new, hh, P.friction)", "z_exact_step(z, om, hh, P.friction)")),
     _m("plant.strang_full_step", "Strang's first z step over h instead of h/2",
        [T_INTEGRATOR],
        (PLANT_K, "cdef double z = z_exact_step(&P.fr, x[2], om, hh)",
         "cdef double z = z_exact_step(&P.fr, x[2], om, h)"),
-       (PLANT, "z = z_exact_step(z0, om, hh, P.friction)", "z = z_exact_step(z0, om, h, P.friction)")),
+       (PLANT, "z = z_exact_step(z0, om, hh, P.friction)",
+        "z = z_exact_step(z0, om, h, P.friction)")),
     _m("plant.rk4_stage_time", "RK4's third stage reads the input at t + h, not t + h/2",
        [T_INTEGRATOR],
-       (PLANT_K, "k3o = omega_dot(P, t3, o3, z3, k3z, wm)", "k3o = omega_dot(P, t3, o3, z3, k3z, w1)"),
+       (PLANT_K, "k3o = omega_dot(P, t3, o3, z3, k3z, wm)",
+        "k3o = omega_dot(P, t3, o3, z3, k3z, w1)"),
        (PLANT, "omega_dot(P, t3, o3, z3, wm)", "omega_dot(P, t3, o3, z3, w1)")),
     # --- exogenous signals and references --------------------------------------------------
     _m("signal.load_sign", "the load τ_d accelerates instead of decelerating",
@@ -235,7 +238,8 @@ MUTATIONS = (
        [T_OBSERVER],
        (OBS_K, "cdef double zm = exp(-x) * O.zhat + omega * O.T * p",
         "cdef double zm = exp(-x) * O.zhat + omega * O.T"),
-       (OBS, "zm = math.exp(-x) * self.zhat + omega * T * p", "zm = math.exp(-x) * self.zhat + omega * T")),
+       (OBS, "zm = math.exp(-x) * self.zhat + omega * T * p",
+        "zm = math.exp(-x) * self.zhat + omega * T")),
     _m("observer.injection_sign", "output injection k·err with the wrong sign",
        [T_OBSERVER, T_C95],
        (OBS_K, "cdef double inj = O.k * err * O.T * p", "cdef double inj = -O.k * err * O.T * p"),
@@ -327,16 +331,19 @@ MUTATIONS = (
        (BOUND, "max(a - st.dead_zone, 0.0)", "a")),
     _m("bound.layer_width", "robust term Ê sat(2s/φ): half the boundary layer",
        [T_CONTROL],
-       (BOUND_K, "return B.E * clip(s / B.phi, -1.0, 1.0)", "return B.E * clip(2.0 * s / B.phi, -1.0, 1.0)"),
+       (BOUND_K, "return B.E * clip(s / B.phi, -1.0, 1.0)",
+        "return B.E * clip(2.0 * s / B.phi, -1.0, 1.0)"),
        (BOUND, "x = s / self.phi", "x = 2.0 * s / self.phi")),
     _m("bound.leak_sign", "σ_E leakage pushes Ê away from Ê0",
        [T_CONTROL],
-       (BOUND_K, "- B.sigma * (B.E - B.E0)), 0.0, B.E_max)", "+ B.sigma * (B.E - B.E0)), 0.0, B.E_max)"),
+       (BOUND_K, "- B.sigma * (B.E - B.E0)), 0.0, B.E_max)",
+        "+ B.sigma * (B.E - B.E0)), 0.0, B.E_max)"),
        (BOUND, "- st.sigma * (self.E - st.E0))", "+ st.sigma * (self.E - st.E0))")),
     # --- controllers (docs/algorithms.md §c.1-c.2, PID) -------------------------------------
     _m("smc.boundary_layer", "K_sw sat(s) instead of K_sw sat(s/φ)",
        [T_CONTROL],
-       (ENGINE, "v += self.K_sw * clip(s / self.phi, -1.0, 1.0)", "v += self.K_sw * clip(s, -1.0, 1.0)"),
+       (ENGINE, "v += self.K_sw * clip(s / self.phi, -1.0, 1.0)",
+        "v += self.K_sw * clip(s, -1.0, 1.0)"),
        (CTRL, "v += c.K_sw * _clip(s / c.phi, 1.0)", "v += c.K_sw * _clip(s, 1.0)")),
     _m("smc.feedforward", "u_fb = J(ω̇_d + k1 e) + α s (e for ė)",
        [T_CONTROL],
@@ -364,7 +371,8 @@ MUTATIONS = (
        (PAPER, "_m1().scaled(J=1.2)", "_m1().scaled(J=1.1)")),
     _m("paper.scenario_b_load", "scenario B with the M1 load (+0.002 N·m)",
        [T_EXPERIMENTS],
-       (PAPER, "TABLE1_CORRECTED, paper_disturbance(-0.002)", "TABLE1_CORRECTED, paper_disturbance(0.002)")),
+       (PAPER, "TABLE1_CORRECTED, paper_disturbance(-0.002)",
+        "TABLE1_CORRECTED, paper_disturbance(0.002)")),
     _m("canudas.e7_period", "E7's cycle period over the crossings count, not its intervals",
        [T_C95],
        (C95, "\"cycle_period\": float((ups[-1] - ups[0]) / (len(ups) - 1))}",
@@ -589,9 +597,13 @@ def main(argv=None) -> int:
         f"{sum(1 for _, v, _, _ in rows if v == 'SURVIVED')} survived, "
         f"{len(rows) - caught - sum(1 for _, v, _, _ in rows if v == 'SURVIVED')} errors; "
         f"{time.perf_counter() - start:.0f} s ({mode} selection)")
-    for m, verdict, detail, secs in rows:
+    for m, verdict, _, _ in rows:
         if verdict != "caught":
             log(f"  {verdict}: {m.name} — {m.description}")
+    log("\n| mutation | deliberate error | caught by |\n|---|---|---|")
+    for m, verdict, detail, _ in rows:
+        log(f"| `{m.name}` | {m.description} | "
+            f"{f'`{detail}`' if verdict == 'caught' else '**' + verdict + '**'} |")
     return 0 if caught == len(rows) == len(selected) else 1
 
 

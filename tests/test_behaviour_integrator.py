@@ -91,7 +91,7 @@ def test_switch_checks_the_rate_after_the_rk4_trial(backend):
     mine, branches = REF.hybrid(x0, u, 0.0, T, NSUB)
     assert REF.rate(v0) * H < 0.5 and branches[0] == "strang"
     got = _advance(CANUDAS1995, x0, u, 0.0, T, NSUB, backend)
-    assert np.all(np.abs(got - mine) <= ROUNDING * _scale(got, REF))
+    assert np.all(np.abs(got - mine) <= ROUNDING * _scale(mine, REF))
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

@@ -84,9 +84,10 @@ def test_rk4_branch_below_the_threshold(backend):
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_switch_checks_the_rate_after_the_rk4_trial(backend):
     # λ(v0)h = 0.45 < 0.5, but a 4 kN push makes λ(v⁺)h > 0.5 within the first sub-step:
-    # the rule rejects the RK4 trial and takes the Strang step
+    # the rule rejects the RK4 trial and takes the Strang step. The bristles start off their
+    # steady state (z0 = −z_ss/2), where the two steps differ (at z_ss they coincide)
     v0 = _velocity_for(0.45)
-    x0 = (0.0, v0, REF.S(v0) / REF.s0)
+    x0 = (0.0, v0, -0.5 * REF.S(v0) / REF.s0)
     u = 4000.0
     mine, branches = REF.hybrid(x0, u, 0.0, T, NSUB)
     assert REF.rate(v0) * H < 0.5 and branches[0] == "strang"
@@ -101,11 +102,14 @@ def test_load_and_spring_enter_with_their_signs(backend):
     P = TABLE1_CORRECTED.replace(spring=0.05)
     ref = Plant.of(P)
     load = Signal(offset=0.002, amplitude=0.0015, frequency=0.5)
+
+    def my_load(t):                       # the same load, written out
+        return 0.002 + 0.0015 * np.sin(2 * np.pi * 0.5 * t)
     x = (0.01, 0.05, 0.0)
     mine = x
     for k in range(50):
         x = tuple(_advance(P, x, 0.004, k * 0.004, 0.004, NSUB, backend, load=load))
-        mine, _ = ref.hybrid(mine, 0.004, k * 0.004, 0.004, NSUB, load=load)
+        mine, _ = ref.hybrid(mine, 0.004, k * 0.004, 0.004, NSUB, load=my_load)
     scale = np.array([0.01, 0.05, ref.Fs / ref.s0])
     # 50 samples × 10 sub-steps of rounding differences, amplified by the loop: 1e-10
     assert np.all(np.abs(np.array(x) - np.array(mine)) <= 1e-10 * scale)

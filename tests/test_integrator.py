@@ -86,7 +86,7 @@ def test_load_is_evaluated_at_stage_times():
     P, T = TABLE1_CORRECTED, 0.004
     load = Signal(offset=0.002, amplitude=0.0015, frequency=0.5)
     inputs = 0.02 * np.sin(2 * np.pi * 0.5 * np.arange(250) * T)
-    ref = radau_zoh(P, inputs, T, load=load)
+    ref = radau_zoh(P, inputs, T, load=lambda t: 0.002 + 0.0015 * np.sin(np.pi * t))  # written out
     got = hybrid_zoh(P, inputs, T, load=load)
     assert np.max(np.abs(got[:, 0] - ref[:, 0])) <= richardson_tolerance(P, inputs, T, got, load)
 

@@ -1,7 +1,7 @@
 """E1–E8 of Canudas de Wit et al. (1995) against independent stiff references.
 
 Every reference below is computed here, from the equations of
-``spec/lugre-experiments.md`` written out again (not imported from
+``docs/canudas1995.md`` written out again (not imported from
 frictionlab), with ``scipy.integrate.solve_ivp`` (Radau or BDF, rtol ≤ 1e-10,
 analytic Jacobian):
 
@@ -34,7 +34,7 @@ from scipy.integrate import solve_ivp
 from frictionlab.experiments import canudas1995 as c95
 from frictionlab.params import CANUDAS1995
 
-# --- the model, written out independently (spec "Model and parameter set") -----------
+# --- the model written out independently (docs/canudas1995.md, "Model and parameter set")
 S0, S1, S2 = 1e5, math.sqrt(1e5), 0.4          # N/m, N·s/m, N·s/m
 FC, FS, VS = 1.0, 1.5, 1e-3                    # N, N, m/s
 M = 1.0                                        # kg
@@ -474,7 +474,7 @@ def test_e8_no_limit_cycle(experiments):
 
 @pytest.mark.parametrize("name", list(c95.EXPERIMENTS))
 def test_bristle_state_bounded(experiments, name):
-    """|z(t)| ≤ Fs/σ0 along every experiment (spec: structural properties)."""
+    """|z(t)| ≤ Fs/σ0 along every experiment (docs/canudas1995.md: structural properties)."""
     z = _get(experiments, name).data["z"]
     arrays = z if isinstance(z, list) else [z]
     assert all(np.max(np.abs(a)) <= FS / S0 * (1.0 + 1e-12) for a in arrays)

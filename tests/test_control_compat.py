@@ -70,7 +70,7 @@ def test_input_output_response_agrees_with_simulate_on_a_smooth_drive():
     grid 0.1 ms): max |Δθ| = 1.4e-6 rad, max |Δω| = 5.9e-6 rad/s, max |Δz| = 2.3e-7 rad
     (|z| ≤ 0.049 rad). The difference is
     frictionlab's own hybrid/10 error at 4 ms: against solve_ivp(Radau, rtol 1e-11)
-    it is 1.2e-6 rad, as spec §e.2 reports; python-control's linear interpolation
+    it is 1.2e-6 rad, as docs/integrator.md §e.2 reports; python-control's linear interpolation
     of the input between grid points adds ~3e-7 rad. The bounds are twice that.
     """
     duration, T = 4.0, 0.004

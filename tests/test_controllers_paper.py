@@ -1,4 +1,4 @@
-"""SMC_OB and SMC_RFNS (spec §c.3-c.4): kernels vs twins, invariants, the Lyapunov function."""
+"""SMC_OB and SMC_RFNS (docs/algorithms.md §c.3-c.4): kernels vs twins, invariants, Lyapunov."""
 
 import math
 
@@ -63,7 +63,8 @@ def test_kernel_steps_alone_like_the_twin():
 
 
 def test_paper_observer_keeps_its_invariant_set():
-    # exact update = convex combination: |ẑ| ≤ τmax/μ̂0 with μ̂0 ≥ its running minimum (spec §e.3)
+    # exact update = convex combination: |ẑ| ≤ τmax/μ̂0 with μ̂0 ≥ its running minimum
+    # (docs/integrator.md §e.3)
     sc = paper.scenario("A")
     r = paper.run_case(sc, "SMC_OB_paper", offset=0.4, duration=30.0)
     bound = sc.nominal.friction.F_max / np.min(r["mu0_hat"])
@@ -73,7 +74,8 @@ def test_paper_observer_keeps_its_invariant_set():
 
 
 def test_psv_lyapunov_function_does_not_increase():
-    # spec §d.5: exact model class (A1), τ_d = 0, ideal sensor, |ω| ≪ c f* τ_min (7.8 rad/s).
+    # docs/lyapunov.md §d.5: exact model class (A1), τ_d = 0, ideal sensor,
+    # |ω| ≪ c f* τ_min (7.8 rad/s).
     # In continuous time V' ≤ −(1−c) α s²; sampled at T the increments that remain are a
     # discretisation effect that vanishes as T → 0. So their total must shrink at least like
     # T^1.6 (factor 3 per halving; second order gives 4) and its Richardson extrapolation to
@@ -107,7 +109,7 @@ def test_lyapunov_channel_is_the_formula_and_only_where_it_exists(tmp_path):
 
 
 def test_psv_converges_where_the_paper_laws_stall():
-    # spec §d.3 vs §d.5, §f.3: scenario C, ideal sensor, 120 s
+    # docs/lyapunov.md §d.3 vs §d.5, docs/scenarios.md §f.3: scenario C, ideal sensor, 120 s
     c = paper.convergence_check(120.0)
     pc, psv = c["SMC_OB_paper"]["rms_error_last_half"], c["SMC_OB_psv"]["rms_error_last_half"]
     assert psv < pc / 5
@@ -128,7 +130,8 @@ def ab_metrics():
 
 @pytest.mark.parametrize("letter", ["A", "B"])
 def test_paper_ordering_on_A_and_B(ab_metrics, letter):
-    # spec §f.3: averaged over 5 offsets; paper law set, 25 rules (> 2 with the diagonal 5)
+    # docs/scenarios.md §f.3: averaged over 5 offsets; paper law set, 25 rules
+    # (> 2 with the diagonal 5)
     m = ab_metrics[letter]
     rms = {k: v["rms_error"] for k, v in m.items()}
     assert rms["SMC"] / rms["SMC_OB_paper"] > 2
@@ -144,7 +147,7 @@ def test_rfnn_helps_the_psv_with_an_ideal_sensor():
 
 
 def test_smc_error_bound_of_spec_d2():
-    # |e| ≲ D/(α k1) with D ≈ max|τ_f + τ_d| (spec §d.2)
+    # |e| ≲ D/(α k1) with D ≈ max|τ_f + τ_d| (docs/lyapunov.md §d.2)
     sc = paper.scenario("A")
     r = paper.run_case(sc, "SMC")
     f = sc.plant.friction

@@ -65,7 +65,7 @@ def test_random_zoh_steps_match_radau(plant, T, n, amp):
 
 def test_classic_set_large_steps_where_plain_rk4_fails():
     # ±2.5 N steps of 0.5 s drive |v| to ~0.75 m/s: λh reaches ~75 at 1 ms / 10 sub-steps,
-    # far past RK4's stability limit of ~2.8 (spec §e.2)
+    # far past RK4's stability limit of ~2.8 (docs/integrator.md §e.2)
     P, T = CANUDAS1995, 0.001
     inputs = np.where((np.arange(1000) // 500) % 2 == 0, 2.5, -2.5)
     ref = radau_zoh(P, inputs, T)

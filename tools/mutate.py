@@ -12,8 +12,9 @@ the tool
    not found exactly once is an error, never a silent skip;
 2. rebuilds the compiled kernels in that copy (one editable meson build directory is reused,
    so only the extension recompiles, and only after a kernel file changed);
-3. runs the tests — the mutation's own test files first, then the rest of ``tests/`` — with
-   ``-x`` (stop at the first failure) under ``FRICTIONLAB_QUICK=1``;
+3. runs the tests with ``-x`` (stop at the first failure) under ``FRICTIONLAB_QUICK=1``: the
+   mutation's own test files, and if they all pass, the whole of ``tests/`` (``--full``: also
+   the notebooks and labs);
 4. reports the mutation *caught* (a test failed: the first one is named) or *survived*.
 
 The exit status is 0 only if every mutation was caught. See ``docs/testing.md``.
@@ -490,7 +491,7 @@ class Sandbox:
                    MESONPY_EDITABLE_VERBOSE="")
         env.pop("VIRTUAL_ENV", None)
         env["PATH"] = f"{self.venv / 'bin'}{os.pathsep}{env.get('PATH', '')}"
-        cmd = [str(self.python), "-m", "pytest", "-q", "-rf", "-p", "no:cacheprovider",
+        cmd = [str(self.python), "-m", "pytest", "-x", "-q", "-rf", "-p", "no:cacheprovider",
                "--ignore=tests/test_behaviour_mutation_list.py"] + args
         try:
             proc = subprocess.run(cmd, cwd=self.dir, env=env, capture_output=True, text=True,
@@ -581,7 +582,11 @@ def main(argv=None) -> int:
                 rows.append((m, "build error", str(exc)[:200], time.perf_counter() - t0))
                 log(f"[{i}/{len(selected)}] {m.name}: BUILD ERROR\n{exc}")
                 continue
-            status, detail = box.pytest(_selection(m, mode), args.timeout)
+            # the mutation's own files alone first: most mutations fail there, and collecting
+            # the whole suite is then not paid for
+            status, detail = box.pytest(list(m.tests), args.timeout)
+            if status == "passed" and mode != "narrow":
+                status, detail = box.pytest(_selection(m, mode), args.timeout)
             verdict = {"failed": "caught", "passed": "SURVIVED"}.get(status, status)
             rows.append((m, verdict, detail, time.perf_counter() - t0))
             log(f"[{i}/{len(selected)}] {m.name}: {verdict} {detail if verdict == 'caught' else ''}"

@@ -37,6 +37,7 @@ import os
 import pathlib
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -559,6 +560,8 @@ def main(argv=None) -> int:
     mode = "narrow" if args.narrow else ("full" if args.full else "default")
 
     start = time.perf_counter()
+    # a terminated run still removes its copy (the finally clause below)
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))
     workdir = pathlib.Path(tempfile.mkdtemp(prefix="frictionlab-mutate-"))
     rows = []
     try:

@@ -436,7 +436,7 @@ def test_e8_verdict_against_sampled_reference(experiments):
     late = t >= 3.5
     assert np.max(np.abs(states[late, 0] - 1.0)) < 1e-9
     assert np.max(np.abs(states[late, 1])) < 1e-9
-    m = _get(experiments, "E8").metrics
+    m = _get(experiments, "E8").metrics["digital_1ms"]         # the loop the reference samples
     assert m["limit_cycle"] is False
     assert m["max_error_3_5"] < 1e-9
 
@@ -458,12 +458,14 @@ def _e8_check(m, duration):
 
 
 def test_e8_observer_fast(experiments):
-    _e8_check(_get(experiments, "E8").metrics, 5.0)
+    # the reference is the 1-ms sampled loop: the package's digital variant (the default E8 is
+    # the continuous-time one, checked against BDF in tests/test_e8_continuous.py)
+    _e8_check(_get(experiments, "E8").metrics["digital_1ms"], 5.0)
 
 
 @slow
 def test_e8_no_limit_cycle(experiments):
-    m = _get(experiments, "E8").metrics
+    m = _get(experiments, "E8").metrics["digital_1ms"]
     t, states = _e8_check(m, 100.0)
     late = t >= 20.0
     assert m["limit_cycle"] == bool(np.any(np.abs(states[late, 0] - 1.0) > 1e-3))
@@ -497,7 +499,9 @@ def test_reproduce_writes_metrics_and_figures(tmp_path, experiments):
     written = json.loads((tmp_path / "metrics.json").read_text())
     assert written == metrics
     assert written.pop("manifest")["frictionlab"]          # docs/errors.md
-    assert {name: set(entry) for name, entry in written.items()} == METRIC_KEYS
+    assert set(written) == set(METRIC_KEYS)
+    for name, keys in METRIC_KEYS.items():                  # each reports at least these
+        assert keys <= set(written[name]), (name, keys - set(written[name]))
     for name in METRIC_KEYS:
         png = tmp_path / f"{name}.png"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -10,12 +10,16 @@ def test_reproduce_paper_quick_writes_metrics_report_and_figures(tmp_path, capsy
     assert main(["reproduce", "paper", "--quick", "--no-progress", "--out", str(tmp_path)]) == 0
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics.pop("manifest")["parameters"]["quick"] is True
-    assert sorted(metrics) == ["A", "B"]
-    for by_variant in metrics.values():
-        assert sorted(by_variant) == sorted(paper.VARIANTS)
+    scenarios = [key for key in metrics if key in "ABCDEFGH"]
+    assert scenarios == ["A", "B"]                       # --quick: two scenarios
+    for name in scenarios:
+        by_variant = metrics[name]
+        assert set(paper.VARIANTS) <= set(by_variant)    # the paper's variants (and baselines)
         for m in by_variant.values():
-            assert sorted(m) == ["max_error", "rms_du", "rms_error"]
+            assert {"max_error", "rms_du", "rms_du_applied", "rms_error"} <= set(m)
             assert 0 < m["rms_error"] <= m["max_error"] < 0.05
+            offsets = m["per_offset"].values()           # the mean is the mean over offsets
+            assert m["rms_error"] == sum(o["rms_error"] for o in offsets) / len(offsets)
     report = (tmp_path / "report.md").read_text()
     assert "| SMC_RFNS_paper_diag |" in report and "Which of the paper's claims hold" in report
     rms = metrics["A"]["SMC"]["rms_error"]

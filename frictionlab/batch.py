@@ -1,0 +1,366 @@
+"""Many closed-loop simulations at once: ``simulate_batch``.
+
+N simulations that differ in plant parameters, controller gains and nominal model,
+sensor seeds and load disturbances run in the compiled batch kernel
+(``frictionlab._kernels._batch``), which advances blocks of simulations in SIMD
+lanes free of the GIL; chunks of rows go to threads or to any
+``concurrent.futures``-style executor (a Dask cluster: ``Client.get_executor()``).
+Each row computes what :func:`frictionlab.simulate` computes for it (docs/batch.md
+states the agreement). Rows the kernel does not cover (a user-defined controller,
+a tabulated reference, open loop) are run through ``simulate`` one by one.
+
+Examples
+--------
+>>> import frictionlab as fl
+>>> plants = [fl.TABLE1_CORRECTED.scaled(J=f) for f in (0.9, 1.0, 1.1)]
+>>> b = fl.simulate_batch(plants, fl.SMC_OB(), duration=1.0)
+>>> b.table["status"].tolist()
+['ok', 'ok', 'ok']
+"""
+
+from __future__ import annotations
+
+import array
+import concurrent.futures as cf
+import dataclasses
+import threading
+from collections.abc import Sequence
+
+from . import _backend
+from .controllers import PID, SMC, prepare
+from .params import TABLE1_CORRECTED, ActuatorParams, PlantParams, SensorParams
+from .signals import PAPER_REFERENCE, Reference, Signal
+from .simulate import _check_settings, _friction_tuple, _noise, simulate
+
+__all__ = ["simulate_batch", "BatchResult", "memory_estimate", "TABLE_DTYPE", "build_info"]
+
+try:
+    from ._kernels import _batch as _kernel
+except ImportError:  # pragma: no cover - broken installs use simulate row by row
+    _kernel = None
+
+#: one row of the table: θ(end), max |e_k|, rms e_k (rad), and what became of the row
+TABLE_DTYPE = [("row", "i8"), ("theta_end", "f8"), ("max_error", "f8"), ("rms_error", "f8"),
+               ("finite", "?"), ("status", "U8"), ("fail_sample", "i8")]
+_STATUS = {0: "ok", 1: "diverged"}
+_LANES = _kernel.SIMD["block_lanes"] if _kernel else 1
+
+
+def build_info() -> dict:
+    """How the batch kernel was built: ISA level, vector exp, lanes (``frictionlab info``)."""
+    if _kernel is None:
+        return {"batch_kernel": "not compiled (simulate row by row)"}
+    return dict(_kernel.SIMD)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Spec:
+    """Everything a chunk of rows needs; picklable when its row sources are."""
+
+    n: int
+    plants: object
+    controllers: object
+    sensors: object
+    disturbances: object
+    reference: Reference
+    actuator: ActuatorParams
+    duration: float
+    T: float
+    substeps: int
+    x0: tuple
+    record: str
+
+    def row(self, i: int):
+        return tuple(_pick(src, i) for src in (self.plants, self.controllers, self.sensors,
+                                               self.disturbances))
+
+
+def _pick(source, i):
+    if callable(source) and not isinstance(source, (PlantParams, SensorParams, Signal)) and (
+            not hasattr(source, "bind")):
+        return source(i)
+    if isinstance(source, Sequence) and not isinstance(source, str):
+        return source[i]
+    return source
+
+
+def _length(name, source):
+    if isinstance(source, Sequence) and not isinstance(source, str):
+        if len(source) == 0:
+            raise ValueError(f"simulate_batch: {name} is an empty sequence")
+        return len(source)
+    return None
+
+
+@dataclasses.dataclass
+class BatchResult:
+    """The outcome of :func:`simulate_batch`.
+
+    Attributes
+    ----------
+    table : numpy structured array (``TABLE_DTYPE``)
+        One row per simulation: ``theta_end``, ``max_error``, ``rms_error`` (rad, over all
+        samples of the true error θ_d − θ), ``finite``, ``status`` ("ok", "diverged" or
+        "invalid") and ``fail_sample`` (the sample where the state stopped being finite).
+    messages : dict
+        Row → why it is "invalid" (the ValueError's text).
+    theta : numpy array (N, n_samples + 1) or None
+        θ_k of every row when run with ``record="theta"``.
+    """
+
+    table: object
+    messages: dict
+    theta: object = None
+
+    def dataframe(self):
+        """The table as a pandas DataFrame (pandas must be installed)."""
+        import pandas as pd
+
+        return pd.DataFrame(self.table)
+
+
+def memory_estimate(n: int, record: str = "metrics", n_samples: int = 5000,
+                    workers: int = 1, chunk_size: int = 256) -> int:
+    """Bytes ``simulate_batch`` holds for ``n`` rows (the table, θ records, chunk buffers).
+
+    With ``record="metrics"`` this grows by one table row (~90 bytes) per simulation and
+    does not depend on the run length: N = 10⁶ needs under 100 MB.
+    """
+    import numpy as np
+
+    row = np.dtype(TABLE_DTYPE).itemsize
+    per_chunk = chunk_size * (row + 8 * 5) + 2 * 16 * 4096     # chunk table + blocks (lanes)
+    theta = 8 * n * (n_samples + 1) if record == "theta" else 0
+    return n * row + theta + workers * per_chunk
+
+
+def simulate_batch(plants, controllers, reference: Reference = PAPER_REFERENCE, *,
+                   n: int | None = None, duration: float = 20.0, T: float = 0.004,
+                   substeps: int = 10, sensors=None, disturbances=None,
+                   actuator: ActuatorParams | None = None, x0=(0.0, 0.0, 0.0),
+                   record: str = "metrics", threads: int = 1, executor=None,
+                   chunk_size: int = 256, progress: bool = False) -> BatchResult:
+    """Run N closed-loop simulations; each row as :func:`frictionlab.simulate` would.
+
+    Parameters
+    ----------
+    plants, controllers, sensors, disturbances
+        Each either one value for every row, a sequence with one value per row, or a
+        function ``i -> value`` (then give ``n``). A row whose function raises
+        ``ValueError`` (e.g. a sampled parameter out of range) is reported "invalid"
+        in the table and the others complete. Defaults: ``SensorParams()``, no load.
+    reference : Reference
+        θ_d(t), the same for every row.
+    n : int, optional
+        Number of rows (default: the length of the sequences given).
+    duration, T, substeps, actuator, x0
+        As for :func:`frictionlab.simulate`.
+    record : {"metrics", "theta"}
+        ``metrics``: the table only, memory bounded for N = 10⁶ (:func:`memory_estimate`);
+        ``theta``: also θ_k of every row.
+    threads : int
+        Worker threads when no ``executor`` is given (the kernel releases the GIL).
+    executor : concurrent.futures.Executor, optional
+        Where chunks run (a ``ThreadPoolExecutor``, a ``ProcessPoolExecutor`` when the row
+        sources pickle, or Dask: ``distributed.Client(...).get_executor()``).
+    chunk_size : int
+        Rows per task.
+    progress : bool
+        A tqdm progress bar over rows.
+
+    Returns
+    -------
+    BatchResult
+
+    Notes
+    -----
+    Ctrl-C cancels the chunks not yet started and raises ``KeyboardInterrupt``.
+    """
+    import numpy as np
+
+    sensors = SensorParams() if sensors is None else sensors
+    disturbances = Signal() if disturbances is None else disturbances
+    actuator = ActuatorParams() if actuator is None else actuator
+    lengths = {name: _length(name, src) for name, src in (
+        ("plants", plants), ("controllers", controllers), ("sensors", sensors),
+        ("disturbances", disturbances))}
+    given = {v for v in lengths.values() if v is not None}
+    if n is None:
+        if len(given) != 1:
+            raise ValueError("simulate_batch: give n, or sequences of one common length "
+                             f"(lengths {lengths})")
+        n = given.pop()
+    if not (isinstance(n, int) and not isinstance(n, bool) and n >= 1):
+        raise ValueError(f"simulate_batch: n = {n!r}: must be an integer >= 1")
+    for name, length in lengths.items():
+        if length is not None and length != n:
+            raise ValueError(f"simulate_batch: {name} has {length} rows, not n = {n}")
+    if record not in ("metrics", "theta"):
+        raise ValueError(f"simulate_batch: record = {record!r}: choose 'metrics' or 'theta'")
+    if not (isinstance(threads, int) and threads >= 1):
+        raise ValueError(f"simulate_batch: threads = {threads!r}: must be an integer >= 1")
+    if not (isinstance(chunk_size, int) and chunk_size >= 1):
+        raise ValueError(f"simulate_batch: chunk_size = {chunk_size!r}: must be an integer >= 1")
+    _check_settings(TABLE1_CORRECTED, duration, T, substeps, x0, reference, Signal(),
+                    SensorParams(), actuator)
+    spec = _Spec(n, plants, controllers, sensors, disturbances, reference, actuator,
+                 float(duration), float(T), substeps, tuple(map(float, x0)), record)
+
+    table = np.zeros(n, dtype=TABLE_DTYPE)
+    n_samples = int(round(duration / T))
+    theta = np.zeros((n, n_samples + 1)) if record == "theta" else None
+    messages: dict = {}
+    bounds = [(i0, min(n, i0 + chunk_size)) for i0 in range(0, n, chunk_size)]
+    stop = threading.Event()
+
+    def store(i0, out):
+        part, msgs, th = out
+        table[i0:i0 + len(part)] = part
+        messages.update(msgs)
+        if theta is not None:
+            theta[i0:i0 + len(part)] = th
+
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=n, unit="sim", desc="simulate_batch")
+    own = executor is None and threads > 1
+    pool = cf.ThreadPoolExecutor(threads) if own else executor
+    try:
+        if pool is None:
+            for i0, i1 in bounds:
+                store(i0, _run_chunk(spec, i0, i1))
+                if bar is not None:
+                    bar.update(i1 - i0)
+        else:
+            futures = {pool.submit(_run_chunk, spec, i0, i1, stop if own else None): (i0, i1)
+                       for i0, i1 in bounds}
+            try:
+                pending = set(futures)
+                while pending:
+                    done, pending = cf.wait(pending, timeout=0.2,
+                                            return_when=cf.FIRST_COMPLETED)
+                    for fut in done:
+                        i0, i1 = futures[fut]
+                        store(i0, fut.result())
+                        if bar is not None:
+                            bar.update(i1 - i0)
+            except BaseException:
+                stop.set()
+                for fut in futures:
+                    fut.cancel()
+                raise
+    finally:
+        if own:
+            pool.shutdown(wait=True, cancel_futures=True)
+        if bar is not None:
+            bar.close()
+    return BatchResult(table, messages, theta)
+
+
+def _kernel_row(spec: _Spec, plant, controller, sensor, load):
+    """The Block.set_lane arguments of one row, or None when the kernel does not cover it."""
+    if _kernel is None or spec.reference.kind == "callable":
+        return None
+    c, builtin = prepare(controller, plant, spec.reference, caller="simulate_batch")
+    if not builtin:
+        return None
+    if isinstance(c, SMC):
+        kind, gains = "smc", (c.J, c.k1, c.alpha, c.K_sw, c.phi, c.u_max)
+        obs = c.observer.kernel_config() if c.observer else None
+        net = c.rfnn.kernel_config(spec.T) if c.rfnn else None
+        bound = c.bound.kernel_config(spec.T, c.phi) if c.bound else None
+    elif isinstance(c, PID):
+        kind, gains = "pid", (c.kp, c.ki, c.kd, c.u_max)
+        obs, net, bound = (c.observer.kernel_config() if c.observer else None), None, None
+    else:
+        return None
+    n_samples = int(round(spec.duration / spec.T))
+    noise = _noise(sensor, n_samples)
+    a = spec.actuator
+    r = spec.reference
+    return ((plant.J, plant.spring, _friction_tuple(plant)),
+            (sensor.ideal, sensor.resolution, sensor.phase_offset, sensor.filter_pole(spec.T)),
+            (a.gain, a.v_max, a.dac_step, a.dac_bits),
+            (r.kind, r.amplitude, r.frequency, r.t0, None), _backend.signal_tuple(load),
+            kind, gains, obs, net, bound, spec.x0, spec.T,
+            array.array("d", noise) if noise is not None else None)
+
+
+def _check_row(plant, sensor, load):
+    if not isinstance(plant, PlantParams):
+        raise ValueError(f"plant {plant!r} is not a PlantParams")
+    if not isinstance(sensor, SensorParams):
+        raise ValueError(f"sensor {sensor!r} is not a SensorParams")
+    if not isinstance(load, Signal):
+        raise ValueError(f"disturbance {load!r} is not a Signal")
+
+
+def _run_chunk(spec: _Spec, i0: int, i1: int, stop: threading.Event | None = None):
+    """Rows i0..i1−1: (table part, messages, θ records or None). Runs in a worker."""
+    import numpy as np
+
+    part = np.zeros(i1 - i0, dtype=TABLE_DTYPE)
+    part["row"] = np.arange(i0, i1)
+    part["fail_sample"] = -1
+    n_samples = int(round(spec.duration / spec.T))
+    theta = np.zeros((i1 - i0, n_samples + 1)) if spec.record == "theta" else None
+    messages = {}
+    block, lanes = None, []
+
+    def flush():
+        nonlocal block, lanes
+        if not lanes:
+            return
+        th = np.zeros((len(lanes), n_samples + 1)) if theta is not None else np.zeros((0, 1))
+        metrics = np.zeros((len(lanes), 3))
+        status = np.zeros((len(lanes), 2), dtype=np.int_)
+        block.run(n_samples, spec.T, spec.substeps, th, metrics, status)
+        for j, i in enumerate(lanes):
+            _put(part, i - i0, metrics[j], _STATUS[int(status[j, 0])], int(status[j, 1]))
+            if theta is not None:
+                theta[i - i0] = th[j]
+        block, lanes = None, []
+
+    for i in range(i0, i1):
+        if stop is not None and stop.is_set():
+            break
+        try:
+            plant, controller, sensor, load = spec.row(i)
+            _check_row(plant, sensor, load)
+            args = _kernel_row(spec, plant, controller, sensor, load)
+        except ValueError as exc:
+            part[i - i0]["status"] = "invalid"
+            part[i - i0]["theta_end"] = part[i - i0]["max_error"] = np.nan
+            part[i - i0]["rms_error"] = np.nan
+            messages[i] = str(exc)
+            continue
+        if args is None:                    # not in the kernel: the single-run path
+            r = simulate(plant, controller, spec.reference, duration=spec.duration, T=spec.T,
+                         substeps=spec.substeps, sensor=sensor, actuator=spec.actuator,
+                         disturbance=load, x0=spec.x0)
+            m = r.metrics()
+            th = np.asarray(r.theta)
+            ok = bool(np.isfinite(th).all())
+            _put(part, i - i0, (th[-1], m["max_error"], m["rms_error"]),
+                 "ok" if ok else "diverged", -1)
+            if theta is not None:
+                theta[i - i0] = th
+            continue
+        if block is None:
+            block = _kernel.Block()
+        block.set_lane(*args)
+        lanes.append(i)
+        if len(lanes) == _LANES:
+            flush()
+    flush()
+    return part, messages, theta
+
+
+def _put(part, j, metrics, status, fail_sample):
+    part[j]["theta_end"], part[j]["max_error"], part[j]["rms_error"] = metrics
+    part[j]["status"] = status
+    part[j]["finite"] = status == "ok"
+    part[j]["fail_sample"] = fail_sample
+

@@ -19,11 +19,12 @@ from .results import Result, load
 from .signals import PAPER_REFERENCE, Reference, Signal, paper_disturbance
 from .signals import ramp, sine, step
 from .simulate import simulate
+from .batch import BatchResult, simulate_batch
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "simulate", "Result", "load", "show_config", "HAVE_EXTENSION",
+    "simulate", "simulate_batch", "BatchResult", "Result", "load", "show_config", "HAVE_EXTENSION",
     "PlantParams", "LuGreParams", "SensorParams", "ActuatorParams", "preset",
     "TABLE1_PRINTED", "TABLE1_CORRECTED", "CANUDAS1995",
     "Signal", "Reference", "sine", "step", "ramp", "PAPER_REFERENCE", "paper_disturbance",

@@ -18,6 +18,7 @@ def config() -> dict:
             "backend": "compiled Cython kernels" if _backend.HAVE_EXTENSION
             else "Python twins (compiled kernels not importable)",
             "engine": getattr(_backend.engine, "__file__", None),
+            "batch kernel": _batch_kernel(),
             "python": sys.version.split()[0], "platform": platform.platform()}
     for dist in ("numpy", "scipy", "matplotlib", "cython", "control", "tqdm"):
         try:
@@ -25,6 +26,16 @@ def config() -> dict:
         except metadata.PackageNotFoundError:
             info[dist] = "not installed"
     return info
+
+
+def _batch_kernel() -> str:
+    from .batch import build_info
+
+    b = build_info()
+    if "isa" not in b:
+        return b["batch_kernel"]
+    return (f"{b['isa']}, vector exp {'yes' if b['vector_exp'] else 'no'}, "
+            f"{b['block_lanes']} lanes per block")
 
 
 def show_config() -> None:

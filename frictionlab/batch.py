@@ -123,15 +123,16 @@ def memory_estimate(n: int, record: str = "metrics", n_samples: int = 5000,
                     workers: int = 1, chunk_size: int = 256) -> int:
     """Bytes ``simulate_batch`` holds for ``n`` rows (the table, θ records, chunk buffers).
 
-    With ``record="metrics"`` this grows by one table row (~90 bytes) per simulation and
-    does not depend on the run length: N = 10⁶ needs under 100 MB.
+    With ``record="metrics"`` this grows by twice a table row (the table and the
+    bookkeeping around it, ~150 bytes) per simulation and does not depend on the run
+    length: N = 10⁶ needs under 200 MB.
     """
     import numpy as np
 
     row = np.dtype(TABLE_DTYPE).itemsize
     per_chunk = chunk_size * (row + 8 * 5) + 2 * 16 * 4096     # chunk table + blocks (lanes)
     theta = 8 * n * (n_samples + 1) if record == "theta" else 0
-    return n * row + theta + workers * per_chunk
+    return 2 * n * row + theta + workers * per_chunk
 
 
 def simulate_batch(plants, controllers, reference: Reference = PAPER_REFERENCE, *,

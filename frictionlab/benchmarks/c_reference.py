@@ -144,3 +144,68 @@ def build(cc: str | None = None, flags: list | None = None):
     ref.compiler_version = _compiler_version(cc)
     ref.command = " ".join(cmd)
     return ref, None
+
+
+BATCH_SOURCE = Path(__file__).with_name("batch_reference.c")
+
+
+class CBatchReference:
+    """The compiled SIMD batch reference: ``run(plants, nominal)`` → (n, 4) metrics."""
+
+    def __init__(self, lib_path: str, command: str, build_s: float, tmpdir):
+        self.command, self.build_s, self._tmpdir = command, build_s, tmpdir
+        self._lib = ctypes.CDLL(lib_path)
+        dp = ctypes.POINTER(ctypes.c_double)
+        f = self._lib.fl_batch_run
+        f.argtypes = [dp, dp, ctypes.c_double, ctypes.c_double, ctypes.c_double,
+                      ctypes.c_double, ctypes.c_long, ctypes.c_int, ctypes.c_long, dp]
+        f.restype = ctypes.c_int
+        self._run = f
+
+    def run(self, plants, nominal: dict | None = None, n: int = N, Ts: float = T,
+            substeps: int = M):
+        """plants: (n_sims, 7) float64 array in PARAM_ORDER; returns (n_sims, 4):
+        θ(end), max |e_k|, rms e_k, finite flag."""
+        import numpy as np
+
+        plants = np.ascontiguousarray(plants, dtype=np.float64)
+        if plants.ndim != 2 or plants.shape[1] != len(PARAM_ORDER):
+            raise ValueError(f"plants: shape {plants.shape}, expected (n, {len(PARAM_ORDER)})")
+        c = SET1 if nominal is None else nominal
+        nom = np.array([c[k] for k in PARAM_ORDER])
+        out = np.zeros((plants.shape[0], 4))
+        dp = ctypes.POINTER(ctypes.c_double)
+        g = GAINS
+        rc = self._run(plants.ctypes.data_as(dp), nom.ctypes.data_as(dp), g["k1"], g["alpha"],
+                       g["umax"], Ts, n, substeps, plants.shape[0], out.ctypes.data_as(dp))
+        if rc != 0:
+            raise RuntimeError(f"fl_batch_run returned {rc}")
+        return out
+
+
+def build_batch(isa: str | None = None, vector_exp: bool = True, cc: str | None = None):
+    """Compile ``batch_reference.c`` with the batch kernel's flags (same ISA level, vector
+    exp, no -ffast-math). Returns ``(CBatchReference, None)`` or ``(None, reason)``."""
+    import time
+
+    cc = cc or find_compiler()
+    if cc is None:
+        return None, "no C compiler found (tried $CC, cc, gcc, clang)"
+    flags = ["-std=c99", "-O3", "-shared", "-fPIC", "-fopenmp-simd", "-fno-math-errno",
+             "-fno-trapping-math", "-ffp-contract=off", f"-DFL_VECTOR_EXP={int(vector_exp)}"]
+    if isa and isa != "generic":
+        flags.append(f"-march={isa}")
+    tmp = tempfile.TemporaryDirectory(prefix="frictionlab-bench-")
+    lib = os.path.join(tmp.name, "batch_reference" + (".dylib" if sys.platform == "darwin"
+                                                      else ".so"))
+    cmd = [cc, *flags, "-o", lib, str(BATCH_SOURCE), "-lm"]
+    t0 = time.perf_counter()
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    except (OSError, subprocess.SubprocessError) as exc:
+        tmp.cleanup()
+        return None, f"C compiler failed to run: {exc}"
+    if proc.returncode != 0:
+        tmp.cleanup()
+        return None, f"C batch build failed ({' '.join(cmd)}): {proc.stderr.strip()[:500]}"
+    return CBatchReference(lib, " ".join(cmd), time.perf_counter() - t0, tmp), None

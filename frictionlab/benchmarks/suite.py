@@ -20,7 +20,7 @@ import statistics
 import sys
 import time
 
-from . import breakdown
+from . import batch_bench, breakdown
 from . import peers as P
 from . import workload as wl
 
@@ -191,7 +191,7 @@ def run(json_path=None, rounds: int | None = None, quick: bool = False,
     horizon = {p.name: (HORIZONS[p.name][1 if quick else 0] or wl.N) for p in peers}
     slow = [p for p in peers if p.name not in ("kernel", "c")]
     fast = [p for p in peers if p.name in ("kernel", "c")]
-    total = 2 * len(peers) + rounds * (len(slow) + inner * len(fast)) + 2
+    total = 2 * len(peers) + rounds * (len(slow) + inner * len(fast)) + 3
     bar = _progress(total, progress)
 
     # -- prepare (outside every timer) and one warm-up run each, which also gives
@@ -307,6 +307,9 @@ def run(json_path=None, rounds: int | None = None, quick: bool = False,
     kb = breakdown.kernel_breakdown(cpeer.ref if cpeer else None, rounds=breakdown_rounds,
                                     n=wl.N)
     bar.update()
+    bar.set_postfix_str("batch")
+    batch = _section(lambda: batch_bench.run(quick=quick))
+    bar.update()
     bar.close()
 
     targets = {}
@@ -344,6 +347,7 @@ def run(json_path=None, rounds: int | None = None, quick: bool = False,
         "peers": {p.name: {**p.describe(), "skipped": p.skipped, "prepare": prep.get(p.name, {})}
                   for p in peers},
         "profile": {"kernel_breakdown": kb, "import": imports},
+        "batch": batch,
         "machine": machine,
         "versions": _versions(),
         "timing": {"clock": "time.perf_counter", "gc": "disabled during each timed call",
@@ -361,6 +365,15 @@ def run(json_path=None, rounds: int | None = None, quick: bool = False,
             json.dump(result, f, indent=2, default=str)
             f.write("\n")
     return result
+
+
+def _section(fn) -> dict:
+    """One bench section; a failure is recorded as ``{"error": ...}`` (the quick-mode test
+    fails on it), so the other sections still report."""
+    try:
+        return fn()
+    except Exception as exc:
+        return {"error": f"{type(exc).__name__}: {exc}"}
 
 
 def _fmt(x, spec):
@@ -404,6 +417,17 @@ def _print_table(r: dict) -> None:
         if m.get("c_reference"):
             line += f"; C reference {m['c_reference'] * 1e3:.2f} ms"
         print(line)
+    b = r.get("batch", {})
+    if "error" in b:
+        print(f"batch: failed: {b['error']}")
+    elif b:
+        ra = b["ratios"]
+        print(f"batch ({b['build']}): {b['sims_per_s_per_core']:.0f} sims/s per core, "
+              f"{b['sims_per_s_2_threads']:.0f} on 2 threads; NumPy batch "
+              f"{b['numpy_batch_sims_per_s']:.0f} (kernel / NumPy {ra['kernel_over_numpy']:.2f}); "
+              f"C batch {_fmt(b['c_batch_sims_per_s'], '.0f')} (kernel time / C "
+              f"{_fmt(ra['kernel_over_c_time'], '.2f')}); SMC_RFNS / SMC+observer time "
+              f"{ra['rfns_over_smc_ob_time']:.2f}")
     for note in r["notes"]:
         print("note:", note)
     print()

@@ -22,7 +22,8 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["plot_lugre", "lugre_loop", "plot_smc", "smc_run", "explore_lugre", "explore_smc"]
+__all__ = ["plot_lugre", "lugre_loop", "plot_smc", "smc_run", "explore_lugre", "explore_smc",
+           "LuGreView", "SMCView", "loop_warning"]
 
 
 # -- LuGre --------------------------------------------------------------------------------
@@ -172,6 +173,146 @@ def plot_smc(k1=40.0, alpha=0.02, observer=True, law="paper", rfnn=False, scenar
     return fig
 
 
+# -- live views: one figure, artists updated in place ------------------------------------
+
+class _LiveFigure:
+    """A figure built once (no pyplot, fixed layout); ``png()`` renders it after an update.
+
+    A slider move then costs the computation, ``set_data`` on the existing artists and one
+    Agg draw + PNG encode, with no figure rebuild or layout solve (``frictionlab bench``,
+    section ``widgets``, times it).
+    """
+
+    def _figure(self, nrows, figsize, **adjust):
+        from matplotlib.figure import Figure
+
+        self.fig = Figure(figsize=figsize, dpi=72)
+        self.axes = self.fig.subplots(nrows[0], nrows[1], squeeze=False).ravel()
+        self.fig.subplots_adjust(**adjust)
+
+    def _rescale(self):
+        # new limits (and so new tick labels to lay out) only when the data leave the view
+        # or fill less than a quarter of it
+        for ax in self.axes:
+            lo, hi = ax.get_ylim()
+            ax.relim()
+            d0, d1 = ax.dataLim.intervaly
+            if not (lo <= d0 and d1 <= hi and (d1 - d0) >= 0.25 * (hi - lo)):
+                ax.autoscale_view()
+            else:
+                ax.autoscale_view(scaley=False)
+
+    def png(self) -> bytes:
+        import io
+
+        buf = io.BytesIO()
+        self.fig.savefig(buf, format="png", pil_kwargs={"compress_level": 1})
+        return buf.getvalue()
+
+
+class LuGreView(_LiveFigure):
+    """The figure of :func:`plot_lugre`, updated in place by :meth:`update`."""
+
+    def __init__(self, omegas=(1.0, 10.0, 25.0), kind="translational"):
+        self.omegas, self.kind = omegas, kind
+        self.force, vel, self.scale = (("N·m", "rad/s", 1.0) if kind == "rotary"
+                                       else ("N", "mm/s", 1e3))
+        self._figure((1, 2), (9, 3.2), left=0.08, right=0.98, bottom=0.16, top=0.88,
+                     wspace=0.28)
+        a0, a1 = self.axes
+        self.curve, = a0.plot([], [], lw=1.5)
+        self.fc_lines = (a0.axhline(0, color="k", lw=0.5, ls=":"),
+                         a0.axhline(0, color="k", lw=0.5, ls=":"))
+        a0.set_xlabel(f"velocity v [{vel}]")
+        a0.set_ylabel(f"steady-state friction F_ss [{self.force}]")
+        self.steady, = a1.plot([], [], "k--", lw=1, label="steady state")
+        self.loops = [a1.plot([], [], lw=1.2, label=f"ω = {w:g} rad/s")[0] for w in omegas]
+        a1.set_xlabel(f"velocity v [{vel}]")
+        a1.set_ylabel(f"friction F [{self.force}]")
+        a1.legend(loc="upper left", fontsize=8)            # fixed place: no "best" search
+
+    def update(self, sigma0, sigma1, sigma2, Fc, Fs, vs):
+        """New parameters: recompute the curves, set them on the artists."""
+        import numpy as np
+
+        from .friction import passivity_index, steady_state_force
+
+        p = _lugre(sigma0, sigma1, sigma2, Fc, Fs, vs)
+        a0, a1 = self.axes
+        v = np.linspace(-6 * vs, 6 * vs, 401)
+        self.curve.set_data(v * self.scale, [steady_state_force(float(x), p) for x in v])
+        self.fc_lines[0].set_ydata([Fc, Fc])
+        self.fc_lines[1].set_ydata([-Fc, -Fc])
+        a0.set_title("Stribeck curve" + (" (inverse: Fs < Fc)" if Fs < Fc else ""), fontsize=9)
+        vss = np.linspace(0.4 * vs, 2.6 * vs, 100)
+        self.steady.set_data(vss * self.scale, [steady_state_force(float(x), p) for x in vss])
+        for line, w in zip(self.loops, self.omegas):
+            vl, Fl = lugre_loop(p, w)
+            line.set_data(vl * self.scale, Fl)
+        a1.set_title(f"frictional lag, v = vs(1.5 + cos ωt); ρ = {passivity_index(p):.3g} "
+                     f"{self.force}·s/{'rad' if self.kind == 'rotary' else 'm'}", fontsize=9)
+        self._rescale()
+        return None
+
+
+def loop_warning(result, u_max: float, window=(10.0, 20.0)) -> str | None:
+    """A warning when a run's loop is unstable: the control sits at its limits and jumps.
+
+    Over the window, |u_k| ≥ 0.98 u_max on at least 10 % of the samples and the RMS of
+    u_k − u_k−1 above 0.1 u_max (the paper's k1 = 316 at T = 4 ms: 70 % and 0.76 u_max;
+    the stable k1 = 40: none and 0.0003 u_max). Returns the message, or None.
+    """
+    import numpy as np
+
+    t = result.t[:-1]
+    u = np.asarray(result.u)[(t >= window[0]) & (t <= window[1])]
+    if u.size < 2:
+        return None
+    saturated = float(np.mean(np.abs(u) >= 0.98 * u_max))
+    rms_du = float(np.sqrt(np.mean(np.diff(u) ** 2)))
+    if saturated >= 0.1 and rms_du > 0.1 * u_max:
+        return (f"unstable loop at this setting: u sits at its ±{u_max:.3g} N·m limits on "
+                f"{saturated:.0%} of the samples and jumps by {rms_du:.3g} N·m RMS per sample "
+                "(the sampled-data loop cannot follow this gain at T = 4 ms)")
+    return None
+
+
+class SMCView(_LiveFigure):
+    """The figure of :func:`plot_smc`, updated in place; ``update`` returns a warning
+    (:func:`loop_warning`) when the setting makes the loop unstable."""
+
+    def __init__(self, duration: float = 20.0):
+        self.duration = duration
+        self._figure((2, 1), (8, 4), left=0.1, right=0.98, bottom=0.12, top=0.9, hspace=0.12)
+        a0, a1 = self.axes
+        a0.sharex(a1)
+        self.err, = a0.plot([], [], lw=0.8)
+        self.du, = a1.plot([], [], lw=0.5)
+        a0.set_ylabel("error θ_d − θ [mrad]")
+        a1.set_ylabel("u_k − u_k−1 [mN·m]")
+        a1.set_xlabel("time [s]")
+        a0.tick_params(labelbottom=False)
+
+    def update(self, k1=40.0, alpha=0.02, observer=True, law="paper", rfnn=False,
+               scenario="A"):
+        """Re-simulate and set the new curves; returns the warning text or None."""
+        from .controllers import SMC
+
+        r = smc_run(k1, alpha, observer, law, rfnn, scenario, self.duration)
+        d = self.duration
+        m = r.metrics((d / 2, d))
+        t = r.t[:-1]
+        self.err.set_data(t, r.error * 1e3)
+        self.du.set_data(t[1:], (r.u[1:] - r.u[:-1]) * 1e3)
+        name = "SMC_RFNS" if rfnn else ("SMC_OB" if observer else "SMC")
+        self.axes[0].set_title(
+            f"{name} ({law if observer or rfnn else 'no observer'}), scenario {scenario}: "
+            f"RMS error {m['rms_error']:.2e} rad, rms du {m['rms_du']:.2e} N·m over the last "
+            "half", fontsize=9)
+        self._rescale()
+        return loop_warning(r, SMC().u_max, (d / 2, d))
+
+
 # -- explorers ------------------------------------------------------------------------------
 
 def _widgets():
@@ -199,6 +340,27 @@ def _fit_labels(w) -> dict:
     usable slider track beside a long label with units.
     """
     return {"style": {"description_width": "initial"}, "layout": w.Layout(width="370px")}
+
+
+def _live(w, view, controls):
+    """An Output showing ``view``'s PNG, redrawn in place on every control change, and an
+    HTML line for the view's warning. Returns ``(output, warning)``."""
+    out = w.Output()
+    warning = w.HTML("")
+
+    def redraw(_change=None):
+        text = view.update(**{name: c.value for name, c in controls.items()})
+        warning.value = (f"<b style='color:#b00'>⚠ {text}</b>" if text else "")
+        from IPython.display import Image, clear_output, display
+
+        with out:
+            clear_output(wait=True)
+            display(Image(view.png()))
+
+    for c in controls.values():
+        c.observe(redraw, names="value")
+    redraw()
+    return out, warning
 
 
 def _display(widget):
@@ -255,10 +417,7 @@ def explore_lugre(preset: str = "canudas1995"):
         "Fs": lin_slider(p.Fs, "Fs (τs)", force, lo=p.Fs / 100),
         "vs": log_slider(p.vs, "vs (ωs)", f"{length}/s", 1e-1, 1e1),
     }
-    import functools
-
-    out = w.interactive_output(_show(functools.partial(plot_lugre, kind=get_preset(preset).kind)),
-                               controls)
+    out, _ = _live(w, LuGreView(kind=get_preset(preset).kind), controls)
     box = w.VBox([w.HBox([w.VBox(list(controls.values())[:3]),
                           w.VBox(list(controls.values())[3:])]), out])
     _display(box)
@@ -290,10 +449,8 @@ def explore_smc(scenario: str = "A", duration: float = 20.0):
         "scenario": w.Dropdown(options=list("ABCDEFGH"), value=scenario,
                                description="scenario", **_fit_labels(w)),
     }
-    import functools
-
-    out = w.interactive_output(_show(functools.partial(plot_smc, duration=duration)), controls)
+    out, warning = _live(w, SMCView(duration), controls)
     shown = list(controls.values())
-    box = w.VBox([w.HBox([w.VBox(shown[:3]), w.VBox(shown[3:])]), out])
+    box = w.VBox([w.HBox([w.VBox(shown[:3]), w.VBox(shown[3:])]), warning, out])
     _display(box)
     return box

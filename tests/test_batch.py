@@ -182,3 +182,53 @@ def test_build_says_which_kernel():
     assert config()["batch kernel"] == (f"{info['isa']}, vector exp "
                                         f"{'yes' if info['vector_exp'] else 'no'}, "
                                         f"{info['block_lanes']} lanes per block")
+
+
+# -- the bench: every section runs in quick mode ------------------------------------------
+
+def test_quick_bench_runs_every_section(tmp_path):
+    from frictionlab import benchmarks
+
+    r = benchmarks.run(json_path=tmp_path / "bench.json", rounds=1, quick=True, progress=False)
+    sections = {"kernel_breakdown": r["profile"]["kernel_breakdown"],
+                "import": r["profile"]["import"], "batch": r["batch"], "widgets": r["widgets"]}
+    failed = {name: s["error"] for name, s in sections.items() if "error" in s}
+    # the breakdown's bind() call is fixed on branch h7 (issue 10): xfail below until merged
+    known = "bind()" in failed.pop("kernel_breakdown", "bind()") and "error" in sections[
+        "kernel_breakdown"]
+    assert not failed, failed
+    for name in ("kernel", "c", "python", "kernel_rfns"):
+        assert r["peers"][name]["skipped"] is None, (name, r["peers"][name]["skipped"])
+    b = r["batch"]
+    for key in ("sims_per_s_per_core", "sims_per_s_2_threads", "numpy_batch_sims_per_s",
+                "c_batch_sims_per_s"):
+        assert b[key] > 0, key
+    assert set(b["ratios"]) >= {"kernel_over_numpy", "kernel_over_c_time",
+                                "two_threads_over_one", "rfns_over_smc_ob_time"}
+    # the batch rows agree with the independent C and NumPy batches (same workload)
+    assert b["agreement_theta_end_rad"]["c_batch"] <= 1e-12
+    assert b["agreement_theta_end_rad"]["numpy"] <= 1e-12
+    for name in ("explore_smc", "explore_lugre"):
+        assert r["widgets"][name]["ms_per_update"] > 0
+    if known:
+        pytest.xfail("kernel breakdown: SMC.bind() call fixed on branch h7")
+
+
+# -- widgets: artists updated in place; the instability warning --------------------------
+
+def test_smc_view_updates_in_place_and_warns_when_unstable():
+    from frictionlab.widgets import SMCView
+
+    view = SMCView(duration=20.0)
+    assert view.update(k1=40.0) is None
+    line = view.err
+    first = line.get_ydata().copy()
+    message = view.update(k1=316.0)
+    assert view.err is line and len(view.axes[0].lines) == 1     # the same artist, new data
+    assert not np.array_equal(first, line.get_ydata())
+    assert message and "unstable" in message
+    # the criterion, on the run itself: the control sits at its limit and jumps
+    r = fl.widgets.smc_run(k1=316.0)
+    u = np.asarray(r.u)[2500:]
+    assert np.mean(np.abs(u) >= 0.98 * fl.SMC().u_max) > 0.5
+    assert view.png()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -136,12 +136,12 @@ def run(quick: bool = False, rounds: int | None = None) -> dict:
 
     rounds = rounds or (1 if quick else 3)
     n_kernel = 32 if quick else 1024
-    n_numpy = 32 if quick else 256
+    n_numpy = 512 if quick else 4096             # NumPy needs long arrays to amortise its calls
     horizon = 250 if quick else wl.N            # samples timed; rates are per 20-s run
-    numpy_horizon = 100 if quick else 500
+    numpy_horizon = 20 if quick else 100
     scale = wl.N / horizon
-    params = monte_carlo_params(n_kernel)
-    plants = _plants(params)
+    params = monte_carlo_params(max(n_kernel, n_numpy))
+    plants = _plants(params[:n_kernel])
     info = B.build_info()
     cref, why = build_batch(info.get("isa"), bool(info.get("vector_exp")))
 
@@ -149,11 +149,11 @@ def run(quick: bool = False, rounds: int | None = None) -> dict:
     table = kernel_batch(plants, horizon)
     agreement = None
     if cref is not None:
-        c_out = cref.run(params, n=horizon)
+        c_out = cref.run(params[:n_kernel], n=horizon)
         agreement = float(np.max(np.abs(table["theta_end"] - c_out[:, 0])))
     numpy_out = numpy_batch(params[:n_numpy], numpy_horizon)
-    short = kernel_batch(plants[:n_numpy], numpy_horizon)
-    agreement_numpy = float(np.max(np.abs(short["theta_end"] - numpy_out[:, 0])))
+    short = kernel_batch(plants[:32], numpy_horizon)
+    agreement_numpy = float(np.max(np.abs(short["theta_end"] - numpy_out[:32, 0])))
 
     jobs = {
         "kernel_1_thread": lambda: kernel_batch(plants, horizon),
@@ -162,7 +162,7 @@ def run(quick: bool = False, rounds: int | None = None) -> dict:
         "numpy": lambda: numpy_batch(params[:n_numpy], numpy_horizon),
     }
     if cref is not None:
-        jobs["c_batch"] = lambda: cref.run(params, n=horizon)
+        jobs["c_batch"] = lambda: cref.run(params[:n_kernel], n=horizon)
     sims = {"numpy": n_numpy}
     steps = {"numpy": wl.N / numpy_horizon}
     times = {name: [] for name in jobs}

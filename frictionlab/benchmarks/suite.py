@@ -20,7 +20,7 @@ import statistics
 import sys
 import time
 
-from . import batch_bench, breakdown
+from . import batch_bench, breakdown, widgets_bench
 from . import peers as P
 from . import workload as wl
 
@@ -191,7 +191,7 @@ def run(json_path=None, rounds: int | None = None, quick: bool = False,
     horizon = {p.name: (HORIZONS[p.name][1 if quick else 0] or wl.N) for p in peers}
     slow = [p for p in peers if p.name not in ("kernel", "c")]
     fast = [p for p in peers if p.name in ("kernel", "c")]
-    total = 2 * len(peers) + rounds * (len(slow) + inner * len(fast)) + 3
+    total = 2 * len(peers) + rounds * (len(slow) + inner * len(fast)) + 4
     bar = _progress(total, progress)
 
     # -- prepare (outside every timer) and one warm-up run each, which also gives
@@ -310,6 +310,9 @@ def run(json_path=None, rounds: int | None = None, quick: bool = False,
     bar.set_postfix_str("batch")
     batch = _section(lambda: batch_bench.run(quick=quick))
     bar.update()
+    bar.set_postfix_str("widgets")
+    widgets = _section(lambda: widgets_bench.run(quick=quick))
+    bar.update()
     bar.close()
 
     targets = {}
@@ -348,6 +351,7 @@ def run(json_path=None, rounds: int | None = None, quick: bool = False,
                   for p in peers},
         "profile": {"kernel_breakdown": kb, "import": imports},
         "batch": batch,
+        "widgets": widgets,
         "machine": machine,
         "versions": _versions(),
         "timing": {"clock": "time.perf_counter", "gc": "disabled during each timed call",
@@ -428,6 +432,12 @@ def _print_table(r: dict) -> None:
               f"C batch {_fmt(b['c_batch_sims_per_s'], '.0f')} (kernel time / C "
               f"{_fmt(ra['kernel_over_c_time'], '.2f')}); SMC_RFNS / SMC+observer time "
               f"{ra['rfns_over_smc_ob_time']:.2f}")
+    wd = r.get("widgets", {})
+    if "error" in wd:
+        print(f"widgets: failed: {wd['error']}")
+    elif wd:
+        print("widgets: " + "; ".join(f"{k} {v['ms_per_update']:.0f} ms per update"
+                                      for k, v in wd.items()) + " (target <= 100 ms)")
     for note in r["notes"]:
         print("note:", note)
     print()

@@ -6,6 +6,7 @@
     frictionlab reproduce paper --out DIR [--quick]     # the seed paper, scenarios A-H
     frictionlab reproduce canudas1995 --out DIR         # the classic LuGre experiments
     frictionlab bench [--json FILE] [--quick]           # the benchmark suite
+    frictionlab montecarlo --config FILE.toml --n N --out DIR   # a Monte-Carlo study
     frictionlab info                                    # backend and versions
     frictionlab course DIR [--force]                    # the notebooks and student labs
 
@@ -114,6 +115,18 @@ def _parser() -> _Parser:
                    help="timing rounds per benchmark (default: the suite's)")
     p.add_argument("--quick", action="store_true", help="a short smoke run")
     p.set_defaults(run=_bench)
+
+    p = commands.add_parser("montecarlo", parents=[progress], help="run a Monte-Carlo study "
+                            "from a TOML config", description="Run every controller of the "
+                            "study on N sampled plants (frictionlab.montecarlo.run_config) and "
+                            "write table.csv, summary.json and rms_distribution.png.")
+    p.add_argument("--config", required=True, type=pathlib.Path, metavar="FILE.toml",
+                   help="the study: plant, seed, controllers, [factors]")
+    p.add_argument("--n", required=True, type=_positive_int, metavar="N",
+                   help="sampled plants per controller")
+    p.add_argument("--out", required=True, type=pathlib.Path, metavar="DIR",
+                   help="output directory (created if needed)")
+    p.set_defaults(run=_montecarlo)
 
     p = commands.add_parser("course", help="write the course notebooks and labs to a folder",
                             description="Write the course notebooks and the student copies of "
@@ -236,6 +249,18 @@ def _simulate(args) -> int:
     print(f"  over {span}: rms error {metrics['rms_error']:.4g} {unit}, "
           f"max error {metrics['max_error']:.4g} {unit}, rms du {metrics['rms_du']:.4g} {force}")
     print(f"  wrote {', '.join(str(args.out / name) for name in files)}")
+    return 0
+
+
+def _montecarlo(args) -> int:
+    from . import montecarlo
+
+    _check_writable_dir(args.out, "--out")
+    report = montecarlo.run_config(args.config, args.n, args.out, progress=args.progress)
+    for name, s in report["summary"].items():
+        print(f"{name}: {s['ok']}/{s['rows']} ok, rms error median {s['rms_error_median']:.4g} "
+              f"rad, 95 % {s['rms_error_p95']:.4g} rad")
+    print(f"  wrote {args.out / 'table.csv'}, summary.json, rms_distribution.png")
     return 0
 
 

@@ -1,0 +1,353 @@
+"""Monte-Carlo studies and parameter sweeps on :func:`frictionlab.simulate_batch`.
+
+Seeded factor distributions per plant parameter (:class:`Uniform`, :class:`Normal`) or
+a grid over two parameters give the rows; the controllers keep their nominal models
+(the robustness question of the paper: how much friction uncertainty each controller
+tolerates). The result is one tidy table (a numpy structured array; ``as_dataframe``
+when pandas is installed), with plots of the RMS-error distribution per controller and
+a heat map over two parameters. ``frictionlab montecarlo --config FILE.toml --n N
+--out DIR`` runs :func:`run_config`.
+
+Examples
+--------
+>>> import frictionlab as fl
+>>> from frictionlab import montecarlo as mc
+>>> t = mc.monte_carlo(fl.TABLE1_CORRECTED, {"SMC": fl.SMC()}, {"J": mc.Uniform(0.8, 1.2)},
+...                    n=4, duration=0.5)
+>>> len(t), t["J"][0]          # row 0 is the nominal plant
+(4, 1.0)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+from .batch import simulate_batch
+from .params import PlantParams
+
+__all__ = ["Uniform", "Normal", "PlantSampler", "monte_carlo", "sweep", "summary",
+           "as_dataframe", "to_csv", "plot_rms_distribution", "plot_heatmap", "run_config",
+           "PARAMETERS"]
+
+#: the plant parameters a study may vary: J on the plant, the rest on its friction
+PARAMETERS = ("J", "sigma0", "sigma1", "sigma2", "Fc", "Fs", "vs")
+
+
+@dataclasses.dataclass(frozen=True)
+class Uniform:
+    """A factor uniform in [lo, hi]."""
+
+    lo: float
+    hi: float
+
+    def __post_init__(self):
+        if not (math.isfinite(self.lo) and math.isfinite(self.hi) and 0 < self.lo <= self.hi):
+            raise ValueError(f"Uniform({self.lo!r}, {self.hi!r}): need 0 < lo <= hi, finite")
+
+    def draw(self, rng) -> float:
+        return float(rng.uniform(self.lo, self.hi))
+
+
+@dataclasses.dataclass(frozen=True)
+class Normal:
+    """A factor normal with mean ``mean`` and standard deviation ``std``."""
+
+    mean: float = 1.0
+    std: float = 0.1
+
+    def __post_init__(self):
+        if not (math.isfinite(self.mean) and math.isfinite(self.std) and self.std >= 0):
+            raise ValueError(f"Normal({self.mean!r}, {self.std!r}): need finite mean, std >= 0")
+
+    def draw(self, rng) -> float:
+        return float(rng.normal(self.mean, self.std))
+
+
+def _apply(base: PlantParams, factors: dict) -> PlantParams:
+    """``base`` with parameters multiplied by ``factors`` (ValueError if one is out of range)."""
+    friction = {k: v for k, v in factors.items() if k != "J"}
+    plant = base.scaled(J=factors["J"]) if "J" in factors else base
+    return plant.replace(friction=plant.friction.scaled(**friction)) if friction else plant
+
+
+@dataclasses.dataclass(frozen=True)
+class PlantSampler:
+    """Row i → the base plant with seeded random factors (row 0 nominal if asked).
+
+    Each row draws from its own generator ``default_rng([seed, i])``, so a row is the
+    same however the batch is split into chunks or machines. Picklable (Dask, processes).
+    """
+
+    base: PlantParams
+    factors: dict
+    seed: int = 0
+    nominal_first: bool = True
+
+    def __post_init__(self):
+        for name, dist in self.factors.items():
+            if name not in PARAMETERS:
+                raise ValueError(f"factor {name!r}: choose from {', '.join(PARAMETERS)}")
+            if not isinstance(dist, (Uniform, Normal)):
+                raise ValueError(f"factor {name!r}: {dist!r} is not a Uniform or Normal")
+
+    def factors_of(self, i: int) -> dict:
+        import numpy as np
+
+        if i == 0 and self.nominal_first:
+            return {name: 1.0 for name in self.factors}
+        rng = np.random.default_rng([self.seed, i])
+        return {name: dist.draw(rng) for name, dist in self.factors.items()}
+
+    def __call__(self, i: int) -> PlantParams:
+        return _apply(self.base, self.factors_of(i))
+
+
+@dataclasses.dataclass(frozen=True)
+class _GridPlants:
+    base: PlantParams
+    points: tuple           # per row: ((name, factor), ...)
+
+    def __call__(self, i: int) -> PlantParams:
+        return _apply(self.base, dict(self.points[i]))
+
+
+def _table(columns: list, rows_by_controller: dict, factor_rows: list):
+    """Stack the batch tables of each controller with the factor columns."""
+    import numpy as np
+
+    from .batch import TABLE_DTYPE
+
+    dtype = [("controller", "U32")] + [(c, "f8") for c in columns] + TABLE_DTYPE
+    parts = []
+    for name, table in rows_by_controller.items():
+        t = np.zeros(len(table), dtype=dtype)
+        t["controller"] = name
+        for j, c in enumerate(columns):
+            t[c] = [row[j] for row in factor_rows]
+        for field, _ in TABLE_DTYPE:
+            t[field] = table[field]
+        parts.append(t)
+    return np.concatenate(parts)
+
+
+def _check_controllers(controllers):
+    if not isinstance(controllers, dict) or not controllers:
+        raise ValueError("controllers must be a non-empty dict name -> controller")
+
+
+def monte_carlo(base: PlantParams, controllers: dict, factors: dict, n: int, *, seed: int = 0,
+                nominal_first: bool = True, **batch_kwargs):
+    """Every controller on the same N sampled plants; returns the tidy table.
+
+    Parameters
+    ----------
+    base : PlantParams
+        The nominal plant; controllers keep nominal values from it (or their own).
+    controllers : dict
+        Name → controller (e.g. ``{"SMC": fl.SMC(), "SMC_OB": fl.SMC_OB()}``).
+    factors : dict
+        Parameter name (:data:`PARAMETERS`) → :class:`Uniform` or :class:`Normal` factor.
+    n : int
+        Rows per controller.
+    seed : int
+        The study's seed (row i uses ``default_rng([seed, i])``).
+    nominal_first : bool
+        Row 0 is the nominal plant.
+    **batch_kwargs
+        Passed to :func:`frictionlab.simulate_batch` (duration, threads, executor, …).
+
+    Returns
+    -------
+    numpy structured array
+        Columns ``controller``, one factor column per parameter, and the batch table's
+        (``rms_error``, ``max_error``, ``theta_end``, ``status``, …).
+    """
+    _check_controllers(controllers)
+    sampler = PlantSampler(base, dict(factors), seed, nominal_first)
+    columns = list(factors)
+    factor_rows = [[sampler.factors_of(i)[c] for c in columns] for i in range(n)]
+    tables = {}
+    for name, ctrl in controllers.items():
+        ctrl = _keep_nominal(ctrl, base)
+        tables[name] = simulate_batch(sampler, ctrl, n=n, **batch_kwargs).table
+    return _table(columns, tables, factor_rows)
+
+
+def _keep_nominal(ctrl, base: PlantParams):
+    """The controller bound to the *nominal* plant, so sampled rows do not re-fill it."""
+    from .signals import PAPER_REFERENCE
+
+    if hasattr(ctrl, "bind"):
+        return ctrl.bind(base, PAPER_REFERENCE)
+    return ctrl
+
+
+def sweep(base: PlantParams, controllers: dict, grid: dict, **batch_kwargs):
+    """Every controller over the grid of factors (e.g. two parameters); the tidy table.
+
+    ``grid``: parameter name → sequence of factors; all combinations are run.
+    """
+    import itertools
+
+    _check_controllers(controllers)
+    names = list(grid)
+    for name in names:
+        if name not in PARAMETERS:
+            raise ValueError(f"grid parameter {name!r}: choose from {', '.join(PARAMETERS)}")
+    points = [tuple(zip(names, map(float, combo)))
+              for combo in itertools.product(*(grid[k] for k in names))]
+    plants = _GridPlants(base, tuple(points))
+    tables = {name: simulate_batch(plants, _keep_nominal(c, base), n=len(points),
+                                   **batch_kwargs).table for name, c in controllers.items()}
+    return _table(names, tables, [[f for _, f in p] for p in points])
+
+
+def summary(table) -> dict:
+    """Per controller: rows, ok / invalid / diverged counts and RMS-error statistics (rad)."""
+    import numpy as np
+
+    out = {}
+    for name in dict.fromkeys(table["controller"].tolist()):
+        t = table[table["controller"] == name]
+        ok = t["rms_error"][t["status"] == "ok"]
+        out[name] = {
+            "rows": int(len(t)),
+            "ok": int((t["status"] == "ok").sum()),
+            "invalid": int((t["status"] == "invalid").sum()),
+            "diverged": int((t["status"] == "diverged").sum()),
+            "rms_error_median": float(np.median(ok)) if ok.size else None,
+            "rms_error_p95": float(np.percentile(ok, 95)) if ok.size else None,
+            "rms_error_max": float(ok.max()) if ok.size else None,
+        }
+    return out
+
+
+def as_dataframe(table):
+    """The table as a pandas DataFrame (pandas must be installed)."""
+    import pandas as pd
+
+    return pd.DataFrame(table)
+
+
+def to_csv(table, path) -> None:
+    """Write the table as CSV with a header row."""
+    import csv
+
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(table.dtype.names)
+        for row in table.tolist():
+            w.writerow(row)
+
+
+def plot_rms_distribution(table, ax=None):
+    """Box plot of the RMS tracking error per controller (ok rows), log scale."""
+    from .plotting import new_figure
+
+    if ax is None:
+        fig, axes = new_figure(1, 1, figsize=(6, 3.2))
+        ax = axes[0, 0]
+    names = list(dict.fromkeys(table["controller"].tolist()))
+    data = [table["rms_error"][(table["controller"] == n) & (table["status"] == "ok")]
+            for n in names]
+    ax.boxplot(data)
+    ax.set_xticks(range(1, len(names) + 1), names)
+    ax.set_yscale("log")
+    ax.set_ylabel("RMS error θ_d − θ [rad]")
+    ax.set_title(f"RMS error over {len(table) // max(len(names), 1)} sampled plants",
+                 fontsize=9)
+    return ax.figure
+
+
+def plot_heatmap(table, x: str, y: str, controller: str | None = None, value="rms_error",
+                 ax=None):
+    """Heat map of ``value`` over the grid of two factor columns (one controller)."""
+    import numpy as np
+
+    from .plotting import new_figure
+
+    if controller is not None:
+        table = table[table["controller"] == controller]
+    xs, ys = np.unique(table[x]), np.unique(table[y])
+    grid = np.full((len(ys), len(xs)), np.nan)
+    for row in table:
+        grid[np.searchsorted(ys, row[y]), np.searchsorted(xs, row[x])] = row[value]
+    if ax is None:
+        fig, axes = new_figure(1, 1, figsize=(5, 4))
+        ax = axes[0, 0]
+    mesh = ax.pcolormesh(xs, ys, grid, shading="nearest", cmap="viridis")
+    ax.figure.colorbar(mesh, ax=ax, label=f"{value} [rad]")
+    ax.set_xlabel(f"{x} factor")
+    ax.set_ylabel(f"{y} factor")
+    ax.set_title(controller or "", fontsize=9)
+    return ax.figure
+
+
+def _config_controllers(cfg: dict) -> dict:
+    from .controllers import variant
+
+    names = cfg.get("controllers", ["SMC", "SMC_OB_paper", "SMC_RFNS_paper"])
+    if not isinstance(names, list) or not names:
+        raise ValueError("controllers: give a list of variant names, e.g. [\"SMC\"]")
+    return {name: variant(name) for name in names}
+
+
+def _config_factors(cfg: dict) -> dict:
+    out = {}
+    factors = cfg.get("factors")
+    if not isinstance(factors, dict) or not factors:
+        raise ValueError("[factors]: give at least one, e.g. J = {uniform = [0.8, 1.2]}")
+    for name, spec in factors.items():
+        if not isinstance(spec, dict) or len(spec) != 1:
+            raise ValueError(f"factors.{name}: give one of uniform = [lo, hi] or "
+                             "normal = [mean, std]")
+        (kind, args), = spec.items()
+        if kind not in ("uniform", "normal") or not (
+                isinstance(args, list) and len(args) == 2
+                and all(isinstance(a, (int, float)) for a in args)):
+            raise ValueError(f"factors.{name}: give uniform = [lo, hi] or normal = [mean, std]")
+        out[name] = (Uniform if kind == "uniform" else Normal)(*map(float, args))
+    return out
+
+
+def run_config(path, n: int, out_dir, progress: bool = True) -> dict:
+    """The ``frictionlab montecarlo`` command: read the TOML study, run it, write
+    ``table.csv``, ``summary.json`` and ``rms_distribution.png`` into ``out_dir``.
+
+    Config keys: ``plant`` (a preset name), ``seed``, ``duration``, ``threads``,
+    ``controllers`` (variant names, :func:`frictionlab.variant`) and a ``[factors]``
+    table, e.g. ``J = {uniform = [0.8, 1.2]}``, ``Fc = {normal = [1.0, 0.1]}``.
+    """
+    import pathlib
+
+    from .config import _toml
+    from .params import preset
+
+    path, out_dir = pathlib.Path(path), pathlib.Path(out_dir)
+    with open(path, "rb") as f:
+        try:
+            cfg = _toml().load(f)
+        except Exception as exc:
+            raise ValueError(f"{path}: not valid TOML: {exc}") from None
+    known = {"plant", "seed", "duration", "threads", "controllers", "factors", "title"}
+    unknown = set(cfg) - known
+    if unknown:
+        raise ValueError(f"{path}: unknown key(s) {sorted(unknown)}; known: {sorted(known)}")
+    base = preset(cfg.get("plant", "table1_corrected"))
+    seed, duration, threads = cfg.get("seed", 0), cfg.get("duration", 20.0), cfg.get("threads", 1)
+    if not isinstance(seed, int) or isinstance(seed, bool):
+        raise ValueError(f"seed = {seed!r}: must be an integer")
+    if not (isinstance(threads, int) and threads >= 1):
+        raise ValueError(f"threads = {threads!r}: must be an integer >= 1")
+    table = monte_carlo(base, _config_controllers(cfg), _config_factors(cfg), n, seed=seed,
+                        duration=duration, threads=threads, progress=progress)
+    report = {"config_file": str(path), "n": n, "seed": seed, "summary": summary(table),
+              "config": cfg}
+    out_dir.mkdir(parents=True, exist_ok=True)
+    to_csv(table, out_dir / "table.csv")
+    (out_dir / "summary.json").write_text(json.dumps(report, indent=2, default=str) + "\n")
+    fig = plot_rms_distribution(table)
+    fig.savefig(out_dir / "rms_distribution.png", dpi=100)
+    return report

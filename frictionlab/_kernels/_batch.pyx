@@ -226,7 +226,7 @@ cdef void _plant_substeps(const PlantLanes* S, Plant* P, double* x, double* tria
                 w0[j] = exogenous(ua[j], &_NO_DRIVE, &lanes[j].load, t)
                 wm[j] = exogenous(ua[j], &_NO_DRIVE, &lanes[j].load, t + 0.5 * h)
                 w1[j] = exogenous(ua[j], &_NO_DRIVE, &lanes[j].load, t + h)
-        _rk4_lanes(S, x, trial, w0, wm, w1, h, n)
+        _rk4_lanes(S, x, trial, w0, wm, w1, h, LANES)   # every lane: see Block.run
         for j in range(n):
             if rk4_allowed(&P[j], x[LANES + j], h) and rk4_allowed(&P[j], trial[LANES + j], h):
                 x[j] = trial[j]
@@ -348,11 +348,24 @@ cdef class Block:
         cdef double ua[LANES]
         cdef bint keep = theta.shape[0] > 0
         cdef Lane* L
+        cdef double* field
+        cdef int f
         if metrics.shape[0] < n or metrics.shape[1] < 3 or status.shape[0] < n or (
                 status.shape[1] < 2):
             raise ValueError("Block.run: metrics or status buffer too small")
         if keep and (theta.shape[0] < n or theta.shape[1] < n_samples + 1):
             raise ValueError("Block.run: theta buffer too small")
+        if n == 0:
+            return
+        # the vectorised RK4 runs on all LANES lanes, unused ones holding copies of lane 0:
+        # a row then always takes the same vector code (and vector exp), whatever its block
+        # neighbours, so a batch's table does not depend on how it was split into chunks
+        for j in range(n, LANES):
+            ua[j] = 0.0
+            self.x[j] = self.x[LANES + j] = self.x[2 * LANES + j] = 0.0
+            for f in range(sizeof(PlantLanes) // sizeof(double) // LANES):
+                field = <double*> &self.soa + f * LANES
+                field[j] = field[0]
         with nogil:
             for k in range(n_samples):
                 t = k * T

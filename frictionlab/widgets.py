@@ -178,43 +178,67 @@ def plot_smc(k1=40.0, alpha=0.02, observer=True, law="paper", rfnn=False, scenar
 class _LiveFigure:
     """A figure built once (no pyplot, fixed layout); ``png()`` renders it after an update.
 
-    A slider move then costs the computation, ``set_data`` on the existing artists and one
-    Agg draw + PNG encode, with no figure rebuild or layout solve (``frictionlab bench``,
-    section ``widgets``, times it).
+    A slider move costs the computation, ``set_data`` on the existing artists and, while
+    the axes limits stay, a blit: the static background (axes, ticks, labels, legend)
+    drawn once is restored and only the changed artists are drawn before the PNG encode.
+    ``frictionlab bench`` (section ``widgets``) times it.
     """
 
     def _figure(self, nrows, figsize, **adjust):
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
         self.fig = Figure(figsize=figsize, dpi=72)
+        FigureCanvasAgg(self.fig)
         self.axes = self.fig.subplots(nrows[0], nrows[1], squeeze=False).ravel()
         self.fig.subplots_adjust(**adjust)
+        self._background = None
+        self._moving = []           # the artists an update changes
 
     def _rescale(self):
-        # new limits (and so new tick labels to lay out) only when the data leave the view
-        # or fill less than a quarter of it
+        # new limits (and so a full redraw) only when the data leave the view or fill
+        # less than a quarter of it
         for ax in self.axes:
+            before = (ax.get_xlim(), ax.get_ylim())
             lo, hi = ax.get_ylim()
             ax.relim()
             d0, d1 = ax.dataLim.intervaly
-            if not (lo <= d0 and d1 <= hi and (d1 - d0) >= 0.25 * (hi - lo)):
-                ax.autoscale_view()
-            else:
-                ax.autoscale_view(scaley=False)
+            keep_y = lo <= d0 and d1 <= hi and (d1 - d0) >= 0.25 * (hi - lo)
+            ax.autoscale_view(scaley=not keep_y)
+            if (ax.get_xlim(), ax.get_ylim()) != before:
+                self._background = None
 
     def png(self) -> bytes:
         import io
 
+        from PIL import Image
+
+        canvas = self.fig.canvas
+        if self._background is None:
+            for a in self._moving:
+                a.set_visible(False)
+            canvas.draw()
+            self._background = canvas.copy_from_bbox(self.fig.bbox)
+            for a in self._moving:
+                a.set_visible(True)
+        else:
+            canvas.restore_region(self._background)
+        for a in self._moving:
+            self.fig.draw_artist(a)
+        w, h = canvas.get_width_height()
         buf = io.BytesIO()
-        self.fig.savefig(buf, format="png", pil_kwargs={"compress_level": 1})
+        Image.frombuffer("RGBA", (w, h), canvas.buffer_rgba(), "raw", "RGBA", 0, 1).save(
+            buf, format="png", compress_level=1)
         return buf.getvalue()
 
 
 class LuGreView(_LiveFigure):
     """The figure of :func:`plot_lugre`, updated in place by :meth:`update`."""
 
-    def __init__(self, omegas=(1.0, 10.0, 25.0), kind="translational"):
-        self.omegas, self.kind = omegas, kind
+    def __init__(self, omegas=(1.0, 10.0, 25.0), kind="translational",
+                 steps_per_period: int = 600):
+        # 600 exact-z steps per period (plot_lugre: 2000) draw the same loop to the eye
+        self.omegas, self.kind, self.steps_per_period = omegas, kind, steps_per_period
         self.force, vel, self.scale = (("N·m", "rad/s", 1.0) if kind == "rotary"
                                        else ("N", "mm/s", 1e3))
         self._figure((1, 2), (9, 3.2), left=0.08, right=0.98, bottom=0.16, top=0.88,
@@ -229,7 +253,10 @@ class LuGreView(_LiveFigure):
         self.loops = [a1.plot([], [], lw=1.2, label=f"ω = {w:g} rad/s")[0] for w in omegas]
         a1.set_xlabel(f"velocity v [{vel}]")
         a1.set_ylabel(f"friction F [{self.force}]")
-        a1.legend(loc="upper left", fontsize=8)            # fixed place: no "best" search
+        a1.legend(loc="upper right", fontsize=8)           # fixed place: no "best" search
+        self.titles = (a0.set_title(" ", fontsize=9, y=1.0),
+                       a1.set_title(" ", fontsize=9, y=1.0))
+        self._moving = [self.curve, *self.fc_lines, self.steady, *self.loops, *self.titles]
 
     def update(self, sigma0, sigma1, sigma2, Fc, Fs, vs):
         """New parameters: recompute the curves, set them on the artists."""
@@ -243,14 +270,15 @@ class LuGreView(_LiveFigure):
         self.curve.set_data(v * self.scale, [steady_state_force(float(x), p) for x in v])
         self.fc_lines[0].set_ydata([Fc, Fc])
         self.fc_lines[1].set_ydata([-Fc, -Fc])
-        a0.set_title("Stribeck curve" + (" (inverse: Fs < Fc)" if Fs < Fc else ""), fontsize=9)
+        self.titles[0].set_text("Stribeck curve" + (" (inverse: Fs < Fc)" if Fs < Fc else ""))
         vss = np.linspace(0.4 * vs, 2.6 * vs, 100)
         self.steady.set_data(vss * self.scale, [steady_state_force(float(x), p) for x in vss])
         for line, w in zip(self.loops, self.omegas):
-            vl, Fl = lugre_loop(p, w)
+            vl, Fl = lugre_loop(p, w, steps_per_period=self.steps_per_period)
             line.set_data(vl * self.scale, Fl)
-        a1.set_title(f"frictional lag, v = vs(1.5 + cos ωt); ρ = {passivity_index(p):.3g} "
-                     f"{self.force}·s/{'rad' if self.kind == 'rotary' else 'm'}", fontsize=9)
+        self.titles[1].set_text(f"frictional lag, v = vs(1.5 + cos ωt); ρ = "
+                                f"{passivity_index(p):.3g} {self.force}·s/"
+                                f"{'rad' if self.kind == 'rotary' else 'm'}")
         self._rescale()
         return None
 
@@ -292,6 +320,8 @@ class SMCView(_LiveFigure):
         a1.set_ylabel("u_k − u_k−1 [mN·m]")
         a1.set_xlabel("time [s]")
         a0.tick_params(labelbottom=False)
+        self.title = a0.set_title(" ", fontsize=9, y=1.0)     # y fixed: no re-placement
+        self._moving = [self.err, self.du, self.title]
 
     def update(self, k1=40.0, alpha=0.02, observer=True, law="paper", rfnn=False,
                scenario="A"):
@@ -305,10 +335,10 @@ class SMCView(_LiveFigure):
         self.err.set_data(t, r.error * 1e3)
         self.du.set_data(t[1:], (r.u[1:] - r.u[:-1]) * 1e3)
         name = "SMC_RFNS" if rfnn else ("SMC_OB" if observer else "SMC")
-        self.axes[0].set_title(
+        self.title.set_text(
             f"{name} ({law if observer or rfnn else 'no observer'}), scenario {scenario}: "
             f"RMS error {m['rms_error']:.2e} rad, rms du {m['rms_du']:.2e} N·m over the last "
-            "half", fontsize=9)
+            "half")
         self._rescale()
         return loop_warning(r, SMC().u_max, (d / 2, d))
 

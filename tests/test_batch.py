@@ -232,3 +232,17 @@ def test_smc_view_updates_in_place_and_warns_when_unstable():
     u = np.asarray(r.u)[2500:]
     assert np.mean(np.abs(u) >= 0.98 * fl.SMC().u_max) > 0.5
     assert view.png()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_explorer_warning_follows_the_k1_slider():
+    pytest.importorskip("ipywidgets")
+    from frictionlab.widgets import explore_smc
+
+    box = explore_smc(duration=20.0)
+    controls, warning, _ = box.children
+    k1 = controls.children[0].children[0]
+    assert k1.description.startswith("k1") and warning.value == ""
+    k1.value = 316.0                 # the paper's k1: chatters between the limits
+    assert "unstable" in warning.value
+    k1.value = 40.0
+    assert warning.value == ""

@@ -295,6 +295,10 @@ cdef class Block:
             raise ValueError(f"Block: reference kind {rkind!r} is not in the batch kernel")
         L.ref_kind = {"sine": REF_SINE, "step": REF_STEP, "ramp": REF_RAMP}[rkind]
         L.ref_w = 2.0 * 3.141592653589793 * f
+        if j > 0 and (L.ref_kind, L.ref_a, L.ref_w, L.ref_t0) != (
+                self.lanes[0].ref_kind, self.lanes[0].ref_a, self.lanes[0].ref_w,
+                self.lanes[0].ref_t0):
+            raise ValueError("Block: the lanes of a block share one reference")
         L.load.offset, L.load.slope, L.load.amplitude, L.load.omega, L.load.phase = load[:5]
         L.load.times = L.load.values = NULL
         if load[5] is not None and len(load[5]) > 0:
@@ -369,6 +373,7 @@ cdef class Block:
         with nogil:
             for k in range(n_samples):
                 t = k * T
+                _reference(&self.lanes[0], t, &thd, &wd, &wdd)     # one reference per block
                 for j in range(n):
                     L = &self.lanes[j]
                     if L.status != OK:
@@ -376,7 +381,6 @@ cdef class Block:
                         continue
                     if keep:
                         theta[j, k] = self.x[j]
-                    _reference(L, t, &thd, &wd, &wdd)
                     e = thd - self.x[j]
                     if not (isfinite(self.x[j]) and isfinite(self.x[LANES + j])
                             and isfinite(self.x[2 * LANES + j])):

@@ -93,7 +93,7 @@ cdef struct Lane:
 
 cdef inline void _reference(const Lane* L, double t, double* thd, double* wd,
                             double* wdd) noexcept nogil:
-    # the Loop's reference, sine / step / ramp (docs/models.md §b.5)
+    # the Loop's reference, sine / step / ramp (docs/models.md §b.4)
     cdef double wt
     if L.ref_kind == REF_SINE:
         wt = L.ref_w * t

@@ -14,7 +14,7 @@ Examples
 >>> from frictionlab import montecarlo as mc
 >>> t = mc.monte_carlo(fl.TABLE1_CORRECTED, {"SMC": fl.SMC()}, {"J": mc.Uniform(0.8, 1.2)},
 ...                    n=4, duration=0.5)
->>> len(t), t["J"][0]          # row 0 is the nominal plant
+>>> len(t), float(t["J"][0])          # row 0 is the nominal plant
 (4, 1.0)
 """
 

@@ -124,3 +124,12 @@ def test_dask_local_cluster_runs_the_chunks_and_merges_one_table():
     for field in table.dtype.names:            # bit for bit (invalid rows hold NaN)
         assert np.array_equal(serial.table[field], table[field],
                               equal_nan=table[field].dtype.kind == "f"), field
+
+
+@pytest.mark.parametrize("name", ["frictionlab.batch", "frictionlab.montecarlo"])
+def test_docstring_examples(name):
+    import doctest
+    import importlib
+
+    result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS)
+    assert result.failed == 0 and result.attempted > 0

@@ -4,9 +4,10 @@ The Monte-Carlo batch of docs/benchmarks.md: the workload (SMC + fixed LuGre obs
 set 1, ideal sensor) with each of the 7 plant parameters multiplied by an independent
 factor uniform in [0.8, 1.2] (row 0 nominal), the controller keeping the nominal
 values. Timed in interleaved rounds: ``frictionlab.simulate_batch`` on one thread and
-on two, a NumPy implementation vectorised across simulations, and the plain-C SIMD
-batch reference (``batch_reference.c``, built here with the batch kernel's flags);
-plus SMC_RFNS in the batch against the same rows.
+on two, the same rows through ``frictionlab.simulate`` in a loop, a NumPy implementation
+vectorised across simulations, and the plain-C SIMD batch reference
+(``batch_reference.c``, built here with the batch kernel's flags); plus SMC_RFNS in the
+batch against the same rows.
 """
 
 from __future__ import annotations
@@ -18,7 +19,8 @@ import time
 
 from . import workload as wl
 
-__all__ = ["monte_carlo_params", "numpy_batch", "kernel_batch", "run", "TARGETS"]
+__all__ = ["monte_carlo_params", "numpy_batch", "kernel_batch", "simulate_loop", "run",
+           "TARGETS"]
 
 #: key -> (comparison, bound)
 TARGETS = {
@@ -74,6 +76,17 @@ def kernel_batch(plants, n_samples: int, threads: int = 1, rfns: bool = False):
                           actuator=fl.ActuatorParams(gain=1.0, v_max=wl.GAINS["umax"]),
                           threads=threads, chunk_size=64)
     return b.table
+
+
+def simulate_loop(plants, n_samples: int):
+    """The same rows one by one through ``frictionlab.simulate`` (the public API in a loop)."""
+    import frictionlab as fl
+
+    ctrl = _controller()
+    kw = dict(duration=n_samples * wl.T, T=wl.T, substeps=wl.M,
+              sensor=fl.SensorParams(ideal=True),
+              actuator=fl.ActuatorParams(gain=1.0, v_max=wl.GAINS["umax"]))
+    return [fl.simulate(p, ctrl, **kw).metrics()["rms_error"] for p in plants]
 
 
 def numpy_batch(params, n_samples: int):
@@ -136,6 +149,7 @@ def run(quick: bool = False, rounds: int | None = None) -> dict:
 
     rounds = rounds or (1 if quick else 3)
     n_kernel = 32 if quick else 1024
+    n_loop = 8 if quick else 64
     n_numpy = 512 if quick else 4096             # NumPy needs long arrays to amortise its calls
     horizon = 250 if quick else wl.N            # samples timed; rates are per 20-s run
     numpy_horizon = 20 if quick else 100
@@ -160,10 +174,11 @@ def run(quick: bool = False, rounds: int | None = None) -> dict:
         "kernel_2_threads": lambda: kernel_batch(plants, horizon, threads=2),
         "kernel_rfns": lambda: kernel_batch(plants, horizon, rfns=True),
         "numpy": lambda: numpy_batch(params[:n_numpy], numpy_horizon),
+        "simulate_loop": lambda: simulate_loop(plants[:n_loop], horizon),
     }
     if cref is not None:
         jobs["c_batch"] = lambda: cref.run(params[:n_kernel], n=horizon)
-    sims = {"numpy": n_numpy}
+    sims = {"numpy": n_numpy, "simulate_loop": n_loop}
     steps = {"numpy": wl.N / numpy_horizon}
     times = {name: [] for name in jobs}
     rng = random.Random(20260510)
@@ -183,14 +198,16 @@ def run(quick: bool = False, rounds: int | None = None) -> dict:
         "numpy_batch_sims_per_s": rate["numpy"],
         "c_batch_sims_per_s": rate.get("c_batch"),
         "rfns_sims_per_s": rate["kernel_rfns"],
+        "simulate_loop_sims_per_s": rate["simulate_loop"],
         "ratios": {
+            "kernel_over_simulate_loop": one / rate["simulate_loop"],
             "kernel_over_numpy": one / rate["numpy"],
             "kernel_over_c_time": (rate["c_batch"] / one) if "c_batch" in rate else None,
             "two_threads_over_one": rate["kernel_2_threads"] / one,
             "rfns_over_smc_ob_time": one / rate["kernel_rfns"],
         },
         "agreement_theta_end_rad": {"c_batch": agreement, "numpy": agreement_numpy},
-        "simulations": {"kernel_and_c": n_kernel, "numpy": n_numpy},
+        "simulations": {"kernel_and_c": n_kernel, "numpy": n_numpy, "simulate_loop": n_loop},
         "timed_samples": {"kernel_and_c": horizon, "numpy": numpy_horizon,
                           "rates_scaled_to": wl.N},
         "rounds": rounds,

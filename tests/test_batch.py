@@ -204,7 +204,8 @@ def test_quick_bench_runs_every_section(tmp_path):
                 "c_batch_sims_per_s"):
         assert b[key] > 0, key
     assert set(b["ratios"]) >= {"kernel_over_numpy", "kernel_over_c_time",
-                                "two_threads_over_one", "rfns_over_smc_ob_time"}
+                                "kernel_over_simulate_loop", "two_threads_over_one",
+                                "rfns_over_smc_ob_time"}
     # the batch rows agree with the independent C and NumPy batches (same workload)
     assert b["agreement_theta_end_rad"]["c_batch"] <= 1e-12
     assert b["agreement_theta_end_rad"]["numpy"] <= 1e-12

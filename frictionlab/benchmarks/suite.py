@@ -427,7 +427,9 @@ def _print_table(r: dict) -> None:
     elif b:
         ra = b["ratios"]
         print(f"batch ({b['build']}): {b['sims_per_s_per_core']:.0f} sims/s per core, "
-              f"{b['sims_per_s_2_threads']:.0f} on 2 threads; NumPy batch "
+              f"{b['sims_per_s_2_threads']:.0f} on 2 threads; simulate loop "
+              f"{b['simulate_loop_sims_per_s']:.0f} (batch / loop "
+              f"{ra['kernel_over_simulate_loop']:.2f}); NumPy batch "
               f"{b['numpy_batch_sims_per_s']:.0f} (kernel / NumPy {ra['kernel_over_numpy']:.2f}); "
               f"C batch {_fmt(b['c_batch_sims_per_s'], '.0f')} (kernel time / C "
               f"{_fmt(ra['kernel_over_c_time'], '.2f')}); SMC_RFNS / SMC+observer time "

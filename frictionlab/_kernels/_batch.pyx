@@ -46,7 +46,7 @@ cdef extern from *:
     const int FL_LANES
 
 cdef enum:
-    LANES = 16          # lanes per block: two 8-wide registers in flight, to hide latency
+    LANES = 32          # lanes per block: four 8-wide registers in flight, to hide latency
     CTRL_SMC = 0
     CTRL_PID = 1
     REF_SINE = 0

@@ -157,7 +157,8 @@ def run(quick: bool = False, rounds: int | None = None) -> dict:
     params = monte_carlo_params(max(n_kernel, n_numpy))
     plants = _plants(params[:n_kernel])
     info = B.build_info()
-    cref, why = build_batch(info.get("isa"), bool(info.get("vector_exp")))
+    cref, why = build_batch(info.get("isa"), bool(info.get("vector_exp")),
+                            block=info.get("block_lanes", 16))
 
     # agreement of every row with the C batch reference, on the timed horizon
     table = kernel_batch(plants, horizon)

@@ -183,16 +183,19 @@ class CBatchReference:
         return out
 
 
-def build_batch(isa: str | None = None, vector_exp: bool = True, cc: str | None = None):
+def build_batch(isa: str | None = None, vector_exp: bool = True, cc: str | None = None,
+                block: int = 16):
     """Compile ``batch_reference.c`` with the batch kernel's flags (same ISA level, vector
-    exp, no -ffast-math). Returns ``(CBatchReference, None)`` or ``(None, reason)``."""
+    exp, no -ffast-math, ``block`` simulations per block). Returns ``(CBatchReference,
+    None)`` or ``(None, reason)``."""
     import time
 
     cc = cc or find_compiler()
     if cc is None:
         return None, "no C compiler found (tried $CC, cc, gcc, clang)"
     flags = ["-std=c99", "-O3", "-shared", "-fPIC", "-fopenmp-simd", "-fno-math-errno",
-             "-fno-trapping-math", "-ffp-contract=off", f"-DFL_VECTOR_EXP={int(vector_exp)}"]
+             "-fno-trapping-math", "-ffp-contract=off", f"-DFL_VECTOR_EXP={int(vector_exp)}",
+             f"-DFL_BLOCK={int(block)}"]
     if isa and isa != "generic":
         flags.append(f"-march={isa}")
     tmp = tempfile.TemporaryDirectory(prefix="frictionlab-bench-")

@@ -21,9 +21,7 @@ Examples
 from __future__ import annotations
 
 import array
-import concurrent.futures as cf
 import dataclasses
-import threading
 from collections.abc import Sequence
 
 from . import _backend
@@ -177,6 +175,9 @@ def simulate_batch(plants, controllers, reference: Reference = PAPER_REFERENCE, 
     -----
     Ctrl-C cancels the chunks not yet started and raises ``KeyboardInterrupt``.
     """
+    import concurrent.futures as cf     # here, not at import: `import frictionlab` stays lean
+    import threading
+
     import numpy as np
 
     sensors = SensorParams() if sensors is None else sensors
@@ -298,8 +299,9 @@ def _check_row(plant, sensor, load):
         raise ValueError(f"disturbance {load!r} is not a Signal")
 
 
-def _run_chunk(spec: _Spec, i0: int, i1: int, stop: threading.Event | None = None):
-    """Rows i0..i1−1: (table part, messages, θ records or None). Runs in a worker."""
+def _run_chunk(spec: _Spec, i0: int, i1: int, stop=None):
+    """Rows i0..i1−1: (table part, messages, θ records or None). Runs in a worker;
+    ``stop`` (a threading.Event) ends it early between rows."""
     import numpy as np
 
     part = np.zeros(i1 - i0, dtype=TABLE_DTYPE)

@@ -261,23 +261,52 @@ def simulate_batch(plants, controllers, reference: Reference = PAPER_REFERENCE, 
     return BatchResult(table, messages, theta)
 
 
-def _kernel_row(spec: _Spec, plant, controller, sensor, load):
-    """The Block.set_lane arguments of one row, or None when the kernel does not cover it."""
-    if _kernel is None or spec.reference.kind == "callable":
-        return None
+def _controller_args(spec: _Spec, plant, controller):
+    """(kind, gains, observer, rfnn, bound) of Block.set_lane, or None outside the kernel."""
     c, builtin = prepare(controller, plant, spec.reference, caller="simulate_batch")
     if not builtin:
         return None
     if isinstance(c, SMC):
-        kind, gains = "smc", (c.J, c.k1, c.alpha, c.K_sw, c.phi, c.u_max)
-        obs = c.observer.kernel_config() if c.observer else None
-        net = c.rfnn.kernel_config(spec.T) if c.rfnn else None
-        bound = c.bound.kernel_config(spec.T, c.phi) if c.bound else None
-    elif isinstance(c, PID):
-        kind, gains = "pid", (c.kp, c.ki, c.kd, c.u_max)
-        obs, net, bound = (c.observer.kernel_config() if c.observer else None), None, None
-    else:
+        return ("smc", (c.J, c.k1, c.alpha, c.K_sw, c.phi, c.u_max),
+                c.observer.kernel_config() if c.observer else None,
+                c.rfnn.kernel_config(spec.T) if c.rfnn else None,
+                c.bound.kernel_config(spec.T, c.phi) if c.bound else None)
+    if isinstance(c, PID):
+        return ("pid", (c.kp, c.ki, c.kd, c.u_max),
+                c.observer.kernel_config() if c.observer else None, None, None)
+    return None
+
+
+class _ControllerCache:
+    """Controller arguments per controller object, reused across rows when binding does not
+    depend on the plant (all nominal values given): then binding to the row's plant and
+    to a plant differing in every parameter give the same result."""
+
+    def __init__(self, spec: _Spec):
+        self.spec, self.known = spec, {}
+
+    def __call__(self, plant, controller):
+        hit = self.known.get(id(controller))
+        if hit is not None and hit[0] is controller:
+            shared, args = hit[1], hit[2]
+            return args if shared else _controller_args(self.spec, plant, controller)
+        args = _controller_args(self.spec, plant, controller)
+        if args is not None:
+            other = plant.scaled(J=1.1).replace(friction=plant.friction.scaled(
+                sigma0=1.1, sigma1=1.1, sigma2=1.1, Fc=1.1, Fs=1.1, vs=1.1))
+            shared = _controller_args(self.spec, other, controller) == args
+            self.known[id(controller)] = (controller, shared, args)
+        return args
+
+
+def _kernel_row(spec: _Spec, plant, controller, sensor, load, controller_args):
+    """The Block.set_lane arguments of one row, or None when the kernel does not cover it."""
+    if _kernel is None or spec.reference.kind == "callable":
         return None
+    args = controller_args(plant, controller)
+    if args is None:
+        return None
+    kind, gains, obs, net, bound = args
     n_samples = int(round(spec.duration / spec.T))
     noise = _noise(sensor, n_samples)
     a = spec.actuator
@@ -311,6 +340,7 @@ def _run_chunk(spec: _Spec, i0: int, i1: int, stop=None):
     theta = np.zeros((i1 - i0, n_samples + 1)) if spec.record == "theta" else None
     messages = {}
     block, lanes = None, []
+    controllers = _ControllerCache(spec)
 
     def flush():
         nonlocal block, lanes
@@ -332,7 +362,7 @@ def _run_chunk(spec: _Spec, i0: int, i1: int, stop=None):
         try:
             plant, controller, sensor, load = spec.row(i)
             _check_row(plant, sensor, load)
-            args = _kernel_row(spec, plant, controller, sensor, load)
+            args = _kernel_row(spec, plant, controller, sensor, load, controllers)
         except ValueError as exc:
             part[i - i0]["status"] = "invalid"
             part[i - i0]["theta_end"] = part[i - i0]["max_error"] = np.nan

@@ -247,3 +247,14 @@ def test_explorer_warning_follows_the_k1_slider():
     assert "unstable" in warning.value
     k1.value = 40.0
     assert warning.value == ""
+
+
+def test_one_controller_object_binds_to_each_rows_plant():
+    # SMC_OB() takes J and the friction model from each row's plant (nominal None), while
+    # a fully nominal controller is the same on every row: both must match single runs
+    plants = [P.scaled(J=0.8), P.with_friction(Fc=1.2, Fs=1.2), P.scaled(J=1.2)]
+    for ctrl in (fl.SMC_OB(), fl.SMC_OB(nominal=P.friction, J=P.J)):
+        b = fl.simulate_batch(plants, ctrl, duration=1.0, record="theta")
+        for i, plant in enumerate(plants):
+            r = fl.simulate(plant, ctrl, duration=1.0)
+            assert np.max(np.abs(b.theta[i] - np.asarray(r.theta))) <= 1e-12

@@ -190,8 +190,11 @@ def run(quick: bool = False, rounds: int | None = None) -> dict:
             t0 = time.perf_counter()
             jobs[name]()
             times[name].append(time.perf_counter() - t0)
-    rate = {name: sims.get(name, n_kernel) / (statistics.median(ts) * steps.get(name, scale))
-            for name, ts in times.items()}
+    def rates(stat):
+        return {name: sims.get(name, n_kernel) / (stat(ts) * steps.get(name, scale))
+                for name, ts in times.items()}
+
+    rate, fastest = rates(statistics.median), rates(min)
     one = rate["kernel_1_thread"]
     out = {
         "sims_per_s_per_core": one,
@@ -207,6 +210,16 @@ def run(quick: bool = False, rounds: int | None = None) -> dict:
             "two_threads_over_one": rate["kernel_2_threads"] / one,
             "rfns_over_smc_ob_time": one / rate["kernel_rfns"],
         },
+        # the fastest call of each: on a shared machine the least disturbed by other load
+        "ratios_from_minima": {
+            "kernel_over_simulate_loop": fastest["kernel_1_thread"] / fastest["simulate_loop"],
+            "kernel_over_numpy": fastest["kernel_1_thread"] / fastest["numpy"],
+            "kernel_over_c_time": (fastest["c_batch"] / fastest["kernel_1_thread"]
+                                   if "c_batch" in fastest else None),
+            "two_threads_over_one": fastest["kernel_2_threads"] / fastest["kernel_1_thread"],
+            "rfns_over_smc_ob_time": fastest["kernel_1_thread"] / fastest["kernel_rfns"],
+        },
+        "sims_per_s_from_minima": fastest,
         "agreement_theta_end_rad": {"c_batch": agreement, "numpy": agreement_numpy},
         "simulations": {"kernel_and_c": n_kernel, "numpy": n_numpy, "simulate_loop": n_loop},
         "timed_samples": {"kernel_and_c": horizon, "numpy": numpy_horizon,

@@ -19,12 +19,14 @@ from .results import Result, load
 from .signals import PAPER_REFERENCE, Reference, Signal, paper_disturbance
 from .signals import ramp, sine, step
 from .simulate import SimulationDiverged, simulate
+from .batch import BatchResult, simulate_batch
 from . import identify as identify  # friction identification (numpy only when it runs)
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "simulate", "SimulationDiverged", "Result", "load", "show_config", "HAVE_EXTENSION",
+    "simulate", "SimulationDiverged", "simulate_batch", "BatchResult", "Result", "load",
+    "show_config", "HAVE_EXTENSION",
     "PlantParams", "LuGreParams", "SensorParams", "ActuatorParams", "preset",
     "TABLE1_PRINTED", "TABLE1_CORRECTED", "CANUDAS1995",
     "Signal", "Reference", "sine", "step", "ramp", "PAPER_REFERENCE", "paper_disturbance",

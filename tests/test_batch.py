@@ -193,9 +193,6 @@ def test_quick_bench_runs_every_section(tmp_path):
     sections = {"kernel_breakdown": r["profile"]["kernel_breakdown"],
                 "import": r["profile"]["import"], "batch": r["batch"], "widgets": r["widgets"]}
     failed = {name: s["error"] for name, s in sections.items() if "error" in s}
-    # the breakdown's bind() call is fixed on branch h7 (issue 10): xfail below until merged
-    known = "bind()" in failed.pop("kernel_breakdown", "bind()") and "error" in sections[
-        "kernel_breakdown"]
     assert not failed, failed
     for name in ("kernel", "c", "python", "kernel_rfns"):
         assert r["peers"][name]["skipped"] is None, (name, r["peers"][name]["skipped"])
@@ -211,8 +208,6 @@ def test_quick_bench_runs_every_section(tmp_path):
     assert b["agreement_theta_end_rad"]["numpy"] <= 1e-12
     for name in ("explore_smc", "explore_lugre"):
         assert r["widgets"][name]["ms_per_update"] > 0
-    if known:
-        pytest.xfail("kernel breakdown: SMC.bind() call fixed on branch h7")
 
 
 # -- widgets: artists updated in place; the instability warning --------------------------

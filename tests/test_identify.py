@@ -295,3 +295,37 @@ def test_refinement_intervals_are_log_symmetric_and_cover_the_truth():
     # and a coverage of 95 % nominal no worse than 80 %
     assert 0.6 < np.std(z) < 1.6, np.std(z)
     assert np.mean(np.abs(z) <= 1.96) >= 0.8, np.mean(np.abs(z) <= 1.96)
+
+
+def test_rel_error_leaves_out_a_parameter_whose_truth_is_zero():
+    ident = _tiny_identification()
+    ident.truth = {**TRUTH, "sigma2": 0.0}          # a plant without viscous friction
+    ident.estimates = {**TRUTH, "Fc": 1.1 * TRUTH["Fc"], "sigma2": 1e-6}
+    errors = ident.rel_error
+    assert "sigma2" not in errors and set(errors) == set(TRUTH) - {"sigma2"}
+    assert errors["Fc"] == pytest.approx(0.1, rel=1e-12) and errors["J"] == 0.0
+
+
+@pytest.mark.parametrize("dead_zone, words", [
+    (True, "not a boolean"), (float("nan"), "NaN"), (-0.001, ">= 0"), ("0.005", "real number")])
+def test_identify_refuses_a_bad_dead_zone_before_any_run(dead_zone, words):
+    from frictionlab.lab import setup
+
+    with setup() as rig:
+        with pytest.raises(ValueError, match="dead_zone") as info:
+            identify.identify(rig, dead_zone=dead_zone, quick=True)
+    assert words in str(info.value)
+
+
+def test_identify_accepts_a_numpy_dead_zone(monkeypatch):
+    from frictionlab.identify import experiments
+    from frictionlab.lab import setup
+
+    class Reached(Exception):
+        pass
+
+    def stop(*args):
+        raise Reached                       # validation passed: the first run was reached
+    monkeypatch.setattr(experiments, "velocity_runs", stop)
+    with setup() as rig, pytest.raises(Reached):
+        identify.identify(rig, dead_zone=np.float64(0.005), quick=True)

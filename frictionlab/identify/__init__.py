@@ -29,6 +29,7 @@ import dataclasses
 import math
 import time
 
+from .._validate import real, require
 from ..controllers import SMC_OB
 from ..signals import PAPER_REFERENCE
 
@@ -76,10 +77,15 @@ class Identification:
 
     @property
     def rel_error(self) -> dict | None:
-        """(estimate − truth)/truth per parameter, or None without a truth."""
+        """(estimate − truth)/truth per parameter, or None without a truth.
+
+        A parameter whose truth is 0 (e.g. a plant without viscous friction, σ2 = 0)
+        has no relative error and is left out.
+        """
         if self.truth is None:
             return None
-        return {k: (self.estimates[k] - self.truth[k]) / self.truth[k] for k in NAMES}
+        return {k: (self.estimates[k] - self.truth[k]) / self.truth[k] for k in NAMES
+                if self.truth[k] != 0}
 
 
 def _truth(rig) -> dict | None:
@@ -119,8 +125,8 @@ def identify(rig, *, quick: bool = False, dead_zone: float = 0.005, compare: boo
 
     if not isinstance(rig, Rig):
         raise ValueError(f"identify: rig = {rig!r} must be a frictionlab.lab.Rig")
-    if not (isinstance(dead_zone, (int, float)) and math.isfinite(dead_zone) and dead_zone >= 0):
-        raise ValueError(f"identify: dead_zone = {dead_zone!r}: must be >= 0 rad/s")
+    dead_zone = real("identify", "dead_zone", dead_zone)
+    require(dead_zone >= 0, "identify", "dead_zone", "must be >= 0 rad/s", dead_zone)
     cfg = SETTINGS[bool(quick)]
     timing, stages, clock = {}, {}, time.perf_counter
 

@@ -55,14 +55,29 @@ def test_steady_state_fit_accepts_least_squares_and_rejects_a_coulomb_only_fit()
     _rejects(l03.check_fit_steady_state, lambda v, tau: 1.0, "four numbers")
 
 
-def test_the_steady_state_curve_is_the_lugre_fixed_point():
-    """F_ss(v) equals σ0 z_ss + σ2 v with ż = 0 solved here (paper eq. (2))."""
+def test_the_steady_state_reference_is_the_lugre_fixed_point():
+    """The grader's data come from friction.steady_state_force; it equals σ0 z_ss + σ2 v
+    with ż = 0 solved here (paper eq. (2))."""
     p = l03.true_friction()
-    for v in (0.005, 0.02, 0.3):
+    for v in (0.005, 0.02, 0.3, -0.02):
         S = p.Fc + (p.Fs - p.Fc) * math.exp(-(v / p.vs) ** 2)
         z_ss = v * S / (p.sigma0 * abs(v))                 # v − σ0|v| z/S = 0
-        assert l03.steady_state_torque(v, p) == pytest.approx(p.sigma0 * z_ss + p.sigma2 * v,
-                                                               rel=1e-12)
+        assert fl.friction.steady_state_force(v, p) == pytest.approx(
+            p.sigma0 * z_ss + p.sigma2 * v, rel=1e-12)
+
+
+def test_the_steady_state_check_synthesises_its_data_with_the_package_map(monkeypatch):
+    # a map 20 % too high: the check's data follow it, so a correct fit of the data
+    # misses the true Fc by 20 % and is rejected (a private copy of the map would pass)
+    real_map = fl.friction.steady_state_force
+    monkeypatch.setattr(fl.friction, "steady_state_force", lambda v, p: 1.2 * real_map(v, p))
+    _rejects(l03.check_fit_steady_state, good_fit, "off by more than")
+
+
+def test_the_graders_keep_no_copy_of_the_friction_maps():
+    from frictionlab.grading import l01
+
+    assert not hasattr(l03, "steady_state_torque") and not hasattr(l01, "_stribeck")
 
 
 def test_presliding_fit_accepts_the_extrapolated_slope_and_rejects_the_compliance():

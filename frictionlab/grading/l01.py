@@ -108,12 +108,6 @@ def _euler(z, omega, T, p):
     return z + T * lugre_z_dot(omega, z, p)
 
 
-def _stribeck(v, p):
-    from ..friction import stribeck_level
-
-    return stribeck_level(v, p)
-
-
 # -- exercise 1 ---------------------------------------------------------------------------
 
 @LEDGER.check("observer_step")
@@ -128,6 +122,7 @@ def check_observer_step(observer_step):
     ex = "observer_step"
     require_callable(ex, observer_step, "a function observer_step(zhat, omega, T, p)")
     from .. import params
+    from ..friction import bristle_rate
 
     rng = rng_for(ex)
     p = params.TABLE1_CORRECTED.friction
@@ -153,12 +148,12 @@ def check_observer_step(observer_step):
                 euler = _euler(zs[k], w, T, p)
                 if close(z, euler, tol, 1e-9) or not math.isfinite(z):
                     msg += (". That is what explicit Euler ẑ + T(ω − λẑ) gives (λT = "
-                            f"{p.sigma0 * abs(w) / _stribeck(w, p) * T:.3g} here): use the exact "
+                            f"{bristle_rate(w, p) * T:.3g} here): use the exact "
                             "ẑ_{k+1} = e^{−λT} ẑ_k + ωT φ1(λT)")
                 raise GradingError(msg)
         bound = p.F_max / p.sigma0
         peak = max(abs(v) for v in zs)
-        lam_T = max(p.sigma0 * abs(w) / _stribeck(w, p) * T for w in omegas)
+        lam_T = max(bristle_rate(w, p) * T for w in omegas)
         lines.append(f"{label}: {len(omegas)} steps agree (max λT = {lam_T:.3g}), "
                      f"|ẑ| ≤ {fmt(peak, unit)} ≤ F_max/σ0 = {fmt(bound, unit)}")
     return LEDGER.passed(ex, lines)

@@ -35,7 +35,7 @@ from . import GradingError, Ledger, close, expected_text, fmt, number, own_code,
 from ._feedback import rng_for
 
 __all__ = ["check_fit_steady_state", "check_fit_presliding", "check_identified", "rig",
-           "true_friction", "steady_state_torque", "summary", "reset", "require", "LEDGER",
+           "true_friction", "summary", "reset", "require", "LEDGER",
            "GRADED", "RIG_SETUP", "TOLERANCES"]
 
 #: The checks of this lab and their points.
@@ -68,13 +68,6 @@ def true_friction():
     return paper.scenario(RIG_SETUP["scenario"]).plant.friction
 
 
-def steady_state_torque(v, p) -> float:
-    """The LuGre steady-state friction S(v) sgn(v) + σ2 v at constant velocity v (N·m)."""
-    from ..friction import stribeck_level
-
-    return math.copysign(stribeck_level(v, p), v) + p.sigma2 * v
-
-
 def _random_friction(rng):
     from ..params import TABLE1_CORRECTED
 
@@ -90,9 +83,11 @@ def check_fit_steady_state(fit_steady_state):
     """Exercise 1: least squares of the steady-state curve on data synthesised here.
 
     Three random friction sets; velocities log-spaced from vs/3 to 15 vs (positive),
-    torques from :func:`steady_state_torque` plus noise of 1e-4 Fc. The fit must
-    return (Fc, Fs, vs, σ2) within 1 %, 1 %, 3 %, 10 %.
+    torques from :func:`frictionlab.friction.steady_state_force` plus noise of 1e-4 Fc.
+    The fit must return (Fc, Fs, vs, σ2) within 1 %, 1 %, 3 %, 10 %.
     """
+    from ..friction import steady_state_force
+
     ex = "fit_steady_state"
     require_callable(ex, fit_steady_state, "a function fit_steady_state(v, tau)")
     rng = rng_for(ex)
@@ -101,7 +96,7 @@ def check_fit_steady_state(fit_steady_state):
         p = _random_friction(rng)
         n = rng.randrange(10, 16)
         v = [p.vs / 3 * (45.0 ** (i / (n - 1))) for i in range(n)]
-        tau = [steady_state_torque(x, p) + rng.gauss(0.0, 1e-4 * p.Fc) for x in v]
+        tau = [steady_state_force(x, p) + rng.gauss(0.0, 1e-4 * p.Fc) for x in v]
         cases.append((p, v, tau))
     answers = student_map(ex, fit_steady_state, [(v, tau) for _, v, tau in cases])
     own_code(ex, fit_steady_state, _PIECES)

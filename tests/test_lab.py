@@ -318,7 +318,7 @@ def test_log_writes_plain_decimals_for_numpy_scalars(tmp_path):
 def test_wrong_channels_stop_the_run_and_keep_the_rows(make_rig, bad, tmp_path):
     rig, dev = make_rig()
     log = tmp_path / "bad.csv"
-    with pytest.raises(RigControllerError, match="at sample 20"):
+    with pytest.raises(RigControllerError, match="at sample k = 20"):
         rig.run(NumpyChannels(bad_at=20, bad=bad), duration=1.0, log=log)
     assert_safe(rig, dev)
     data = read_log(log)
@@ -406,3 +406,44 @@ def test_pyserial_is_optional(monkeypatch):
     monkeypatch.setitem(sys.modules, "serial", None)
     with pytest.raises(ImportError, match=r"frictionlab\[hardware\]"):
         SerialRig("/dev/null")
+
+
+@pytest.mark.parametrize("bad, words", [((1.0, math.nan, 2.0), "'n' = nan is not finite"),
+                                        ((math.inf, 1.0, 2.0), "'e' = inf is not finite")],
+                         ids=["nan", "inf"])
+def test_non_finite_channels_stop_the_run_like_simulate(bad, words, tmp_path):
+    # simulate raises SimulationDiverged for the same controller; the rig must not record it
+    with pytest.raises(fl.SimulationDiverged):
+        fl.simulate(fl.TABLE1_CORRECTED, NumpyChannels(bad_at=20, bad=bad), duration=1.0,
+                    backend="python")
+    rig = SimRig()
+    log = tmp_path / "nan.csv"
+    with pytest.raises(RigControllerError, match="at sample k = 20") as info:
+        rig.run(NumpyChannels(bad_at=20, bad=bad), duration=1.0, log=log)
+    assert words in str(info.value) and "output zeroed" in str(info.value)
+    assert_safe(rig, None)
+    assert list(read_log(log)["k"]) == list(range(20))       # the bad sample is not a row
+
+
+def test_a_command_that_is_no_number_is_a_controller_error():
+    class Text:
+        def step(self, t, m):
+            return "0.1"                 # float("0.1") would accept it
+    rig = SimRig()
+    with pytest.raises(RigControllerError, match="Text.step.*real number"):
+        rig.run(Text(), duration=0.1)
+    assert_safe(rig, None)
+
+
+@pytest.mark.parametrize("duration", [np.int64(1), np.float64(0.5), np.float32(0.25)])
+def test_run_accepts_numpy_durations(duration):
+    r = SimRig().run(fl.SMC(), duration=duration)
+    assert r.n_samples == round(float(duration) / r.T)
+
+
+@pytest.mark.parametrize("duration, words", [(True, "not a boolean"), ("1", "real number"),
+                                             (np.float64("nan"), "NaN"), (np.int64(0), "> 0")])
+def test_run_refuses_bad_durations_by_name(duration, words):
+    with pytest.raises(RigConfigError, match="duration") as info:
+        SimRig().run(fl.SMC(), duration=duration)
+    assert words in str(info.value)

@@ -60,7 +60,7 @@ PATHS = {
                           "sample 20 .*RuntimeError: boom"),
     "ctrl-c": (dict(controller=Fails(20, KeyboardInterrupt())), KeyboardInterrupt, None),
     "nan-command": (dict(controller=Fails(20, math.nan)), RigSafetyError, "non-finite"),
-    "string-command": (dict(controller=Fails(20, "0.1")), RigSafetyError, "not a number"),
+    "string-command": (dict(controller=Fails(20, "0.1")), RigControllerError, "real number"),
     "channels-wrong-length": (dict(controller=NumpyChannels(bad_at=20, bad=(1.0,))),
                               RigControllerError, "1 values for 3 channel_names"),
     "position-limit": (dict(safety=SafetyLimits(theta_max=0.05)), RigSafetyError, "theta_max"),

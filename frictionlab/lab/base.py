@@ -30,6 +30,7 @@ import os
 import time
 
 from .._progress import chunks
+from .._validate import controller_channels, controller_output, real, require
 from ..params import ActuatorParams, PlantParams, SensorParams
 from ..plant import Actuator, Sensor
 from ..results import Result
@@ -294,9 +295,11 @@ class Rig(abc.ABC):
 
     def _prepare_run(self, controller, reference, duration):
         """Check run's arguments: (N, the stepper) or RigConfigError."""
-        if isinstance(duration, bool) or not isinstance(duration, (int, float)) or not (
-                math.isfinite(duration) and duration > 0):
-            raise RigConfigError(f"rig.run: duration = {duration!r}: must be > 0 s")
+        try:
+            duration = real("rig.run", "duration", duration)
+            require(duration > 0, "rig.run", "duration", "must be > 0 s", duration)
+        except ValueError as exc:
+            raise RigConfigError(str(exc)) from None
         n = int(round(duration / self.T))
         if n < 1:
             raise RigConfigError(f"rig.run: duration = {duration!r} is less than half a "
@@ -310,7 +313,8 @@ class Rig(abc.ABC):
         return n, ctrl
 
     def _loop(self, ctrl, reference, n, progress, logger):
-        T, nch = self.T, len(ctrl.channel_names)
+        T, names = self.T, ctrl.channel_names
+        nch, shown = len(names), ctrl.controller
         states, samples, channels = _ZERO_D * (3 * (n + 1)), _ZERO_D * (6 * n), _ZERO_D * (nch * n)
         velocity = Sensor(self.sensor, T)      # the package's estimate: difference + low-pass
         step, check_velocity, check_time = ctrl.step, self._safety.velocity, self._safety.step_time
@@ -329,17 +333,13 @@ class Rig(abc.ABC):
                 start = clock()
                 try:
                     u, ch = step(t, theta_m, omega_m, thd, wd, wdd)
-                    ch = array.array("d", ch)
                 except RigError:
                     raise
                 except Exception as exc:
                     raise RigControllerError(
                         f"controller failed at sample {k} (t = {t:.6g} s): "
                         f"{type(exc).__name__}: {str(exc)[:80]}") from exc
-                if len(ch) != nch:
-                    raise RigControllerError(
-                        f"controller channels() gave {len(ch)} values for {nch} "
-                        f"channel_names at sample {k} (t = {t:.6g} s)")
+                ch = self._checked(shown, k, t, names, u, ch)
                 check_time(clock() - start, k, t)
                 ua = self.write(u)
                 row = (theta_m, omega_m, thd, wd, float(u), ua)
@@ -353,6 +353,24 @@ class Rig(abc.ABC):
                         raise RigLogError(f"rig.run: writing the log failed at sample {k}: "
                                           f"{exc.strerror or exc}") from exc
         return states, samples, channels
+
+    @staticmethod
+    def _checked(controller, k, t, names, u, ch):
+        """The channels as an array; what ``simulate`` refuses (a non-number u, wrong or
+        non-finite channels) raises RigControllerError before u reaches the output. A
+        non-finite u itself is the safety monitor's (RigSafetyError, output zeroed)."""
+        try:
+            controller_output(controller, k, t, u)
+            values = controller_channels(controller, k, t, names, ch) if names else ()
+        except ValueError as exc:
+            raise RigControllerError(f"{exc}; output zeroed") from None
+        for name, value in zip(names, values):
+            if not math.isfinite(value):
+                raise RigControllerError(
+                    f"controller {type(controller).__name__}.channels() at sample k = {k} "
+                    f"(t = {t:g} s): channel {name!r} = {value!r} is not finite (the "
+                    "controller diverged); output zeroed")
+        return array.array("d", values)
 
     def _run_meta(self, ctrl, reference, n):
         def meta():

@@ -94,10 +94,11 @@ def test_committed_without_outputs(path):
 
 @pytest.mark.parametrize("path", COURSE, ids=lambda p: p.name)
 def test_course_notebook_structure(path):
-    assert re.fullmatch(r"\d\d\.\d\d-[A-Za-z0-9-]+\.ipynb", path.name), "NN.MM-Title.ipynb"
+    # NN.MM for the arc, A.MM for the appendices
+    assert re.fullmatch(r"(\d\d|[A-Z])\.\d\d-[A-Za-z0-9-]+\.ipynb", path.name), "NN.MM-Title.ipynb"
     nb = _load(path)
     first = "".join(nb["cells"][0]["source"])
-    assert first.startswith(f"# {path.name[:5]} — "), "title cell: '# NN.MM — Title'"
+    assert first.startswith(f"# {path.name.split('-')[0]} — "), "title cell: '# NN.MM — Title'"
     text = _markdown(nb)
     headings = [h for h in ("## Learning goals", "## Nomenclature", "## Exercises",
                             "## References") if h in text]

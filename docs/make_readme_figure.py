@@ -2,7 +2,7 @@
 
     python docs/make_readme_figure.py
 
-Scenario A of the paper reproduction (spec §f.2), encoder offset 0: the
+Scenario A of the paper reproduction (docs/scenarios.md §f.2), encoder offset 0: the
 tracking errors of SMC, SMC_OB and SMC_RFNS with the paper's laws, and the
 friction estimate of SMC_OB against the true friction torque.
 """

@@ -115,7 +115,7 @@ def _parser() -> _Parser:
     p.set_defaults(run=_reproduce)
 
     p = commands.add_parser("bench", parents=[progress], help="run the benchmark suite",
-                            description="Run the benchmark suite (spec/bench-workload.md) "
+                            description="Run the benchmark suite (docs/benchmarks.md) "
                             "and print its table.")
     p.add_argument("--json", type=pathlib.Path, metavar="FILE",
                    help="also write the full results as JSON")

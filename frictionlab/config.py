@@ -37,7 +37,7 @@ units (``examples/*.toml`` are documented examples)::
 ``"plant"`` (the default) gives it the simulated plant's J and friction, an
 exact model, as :func:`frictionlab.simulate` does for ``None``; a preset name
 gives it that preset's values, so ``[plant]`` overrides and scale factors
-become a model mismatch (the spec's scenarios). An explicit ``[controller] J``
+become a model mismatch (the scenarios of docs/scenarios.md §f.2). An explicit ``[controller] J``
 wins over either. ``open_loop`` takes the :class:`~frictionlab.Signal` fields
 and ``sampled`` of :class:`~frictionlab.controllers.OpenLoop` instead of gains.
 

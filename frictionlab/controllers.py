@@ -222,15 +222,15 @@ _BOUND_CHANNELS = ("tau_us_hat", "E_hat")
 
 @dataclasses.dataclass(frozen=True)
 class SMC:
-    """Sliding-mode control (paper eq. (9)), spec §c.1–c.4, with optional estimates.
+    """Sliding-mode control (paper eq. (9)), docs/algorithms.md §c.1–c.4, with optional estimates.
 
     ``s = ė + k1 e`` and
     ``u = Π(J_n(ω̇_d + k1 ė) + α s + K_sw sat(s/φ) + τ̂_f + τ̂_d + τ̂_us)``
     where τ̂_f comes from a LuGre ``observer`` (SMC_OB), τ̂_d = ŴᵀU from an
     ``rfnn`` and τ̂_us = Ê sat(s/φ) from an adaptive ``bound`` (SMC_RFNS); each
-    is left out when None. Defaults are spec §f.1. Per sample: u_k from the
+    is left out when None. Defaults are docs/scenarios.md §f.1. Per sample: u_k from the
     current states, then Ŵ and Ê with s_k, then the observer's adaptation with
-    the old ẑ_k, then ẑ_{k+1} is stored (spec §f.2a item 7).
+    the old ẑ_k, then ẑ_{k+1} is stored (docs/scenarios.md §f.2a item 7).
 
     Parameters
     ----------
@@ -315,7 +315,7 @@ class SMC:
 def SMC_OB(law: str = "paper", *, nominal: LuGreParams | None = None,
            eta=(10.0, 0.1, 10.0), sigma_mu: float = 0.05, kz: float = 3.0,
            observer: LuGreObserver | None = None, **gains) -> SMC:
-    """SMC with the adaptive LuGre friction observer (spec §c.3).
+    """SMC with the adaptive LuGre friction observer (docs/algorithms.md §c.3).
 
     Parameters
     ----------
@@ -344,7 +344,7 @@ def SMC_RFNS(law: str = "paper", *, rules: str = "full",
              inputs=("omega_d", "omega_d_dot"), nominal: LuGreParams | None = None,
              rfnn: RFNN | None = None, bound: AdaptiveBound | None = None, **observer_and_gains
              ) -> SMC:
-    """SMC_OB plus the RFNN estimate τ̂_d and the adaptive-bound robust term (spec §c.4).
+    """SMC_OB plus the RFNN estimate τ̂_d and the adaptive-bound robust term (docs/algorithms.md §c.4).
 
     Parameters
     ----------
@@ -370,7 +370,7 @@ def variant(name: str, nominal: LuGreParams | None = None) -> SMC:
     """The controller variants the paper reproduction compares, by name.
 
     ``SMC``, ``SMC_OB_paper``, ``SMC_RFNS_paper``, ``SMC_RFNS_paper_diag``,
-    ``SMC_OB_psv``, ``SMC_RFNS_psv``, with the defaults of spec §f.1.
+    ``SMC_OB_psv``, ``SMC_RFNS_psv``, with the defaults of docs/scenarios.md §f.1.
     """
     builders = {
         "SMC": lambda: SMC(),

@@ -4,7 +4,7 @@ Scalar functions on plain floats, one equation each, mirrored line by line by
 the Cython kernel ``frictionlab/_kernels/lugre.pxd``; the tests hold the two
 together to 1e-12.
 
-Convention (stated once; spec ``lugre-experiments.md``): the Stribeck function
+Convention (stated once; docs/models.md §b.1 and docs/canudas1995.md): the Stribeck function
 is the *force level*
 
     S(v) = Fc + (Fs − Fc) exp(−(v/vs)²)                 [N·m]
@@ -122,7 +122,7 @@ def z_exact_step(z: float, v: float, h: float, p: LuGreParams) -> float:
     """Advance z over h with v frozen, exactly: ``z ← e^{−λh} z + v h φ1(λh)``.
 
     Equals ``z_ss + (z − z_ss) e^{−λh}`` and leaves z unchanged at v = 0
-    (spec §e.1 step 1). Unconditionally stable: a convex combination of z and
+    (docs/integrator.md §e.1 step 1). Unconditionally stable: a convex combination of z and
     z_ss, so |z| ≤ F_max/σ0 is kept for any h.
     """
     x = bristle_rate(v, p) * h

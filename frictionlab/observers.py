@@ -1,6 +1,6 @@
 """LuGre friction-state observers: fixed, with output injection, and adaptive.
 
-One observer covers the three uses of the package (spec §c.3, §d.4–d.5):
+One observer covers the three uses of the package (docs/algorithms.md §c.3, docs/lyapunov.md §d.4–d.5):
 
 * **fixed** (η = 0): ``ẑ' = ω − λ_n(ω) ẑ``, ``τ̂_f = σ0n ẑ + σ1n ẑ' + σ2n ω``;
 * **with output injection** k on the feedback error (Canudas de Wit et al. 1995,
@@ -10,24 +10,24 @@ One observer covers the three uses of the package (spec §c.3, §d.4–d.5):
   ``law="paper"`` — the paper's (12), (16)–(18) with errata 4, 10–12 fixed:
       λ = μ̂0 f(ω),  τ̂_f = μ̂0 ẑ + μ̂1 ẑ' + μ̂2 ω,
       μ̂0' = η0 ẑ s,  μ̂1' = η1 ẑ' s,  μ̂2' = η2 ω s.
-  No Lyapunov proof exists for it (spec §d.3: the paper's M is indefinite,
+  No Lyapunov proof exists for it (docs/lyapunov.md §d.3: the paper's M is indefinite,
   erratum 13), and the steady sliding state gives μ̂0 ẑ_ss = sgn(ω)/g(ω)
   whatever μ̂0 is (erratum 28): it cannot correct a wrong Coulomb level.
 
-  ``law="psv"`` — the provably stable variant (spec §d.5): the observer rate is
+  ``law="psv"`` — the provably stable variant (docs/lyapunov.md §d.5): the observer rate is
   the fixed nominal λ = σ0n f(ω), the injection kz·s is added to ẑ' (but kept
-  out of the ẑ' used in τ̂_f and the μ1 regressor, spec §c.3 step 8, §d.7), and
+  out of the ẑ' used in τ̂_f and the μ1 regressor, docs/algorithms.md §c.3 step 8, docs/lyapunov.md §d.7), and
   the adapted gain θ̂0 is the *output* stiffness:
       τ̂_f = θ̂0 ẑ + μ̂1 ẑ'_m + μ̂2 ω,  θ̂0' = η0 ẑ s,  μ̂1' = η1 ẑ'_m s,  μ̂2' = η2 ω s.
   With V = ½Js² + θ0/(2kz) z̃² + Σ μ̃²/(2η) the cross terms cancel exactly
   (see :func:`lyapunov_function`).
 
-Per sample (spec §c.3 steps 5–11): with ω and err held over the period the
+Per sample (docs/algorithms.md §c.3 steps 5–11): with ω and err held over the period the
 observer is advanced *exactly*,
 ``ẑ_{k+1} = e^{−λT} ẑ_k + (ω_k + k·err_k) T φ1(λT)`` clipped to ±z_max —
 unconditionally stable, a convex combination that keeps |ẑ| bounded (§e.3).
 The adaptation is Euler with σ-modification toward nominal and projection onto
-boxes (spec §c.3 step 11, §d.6–d.7). The compiled mirror is
+boxes (docs/algorithms.md §c.3 step 11, docs/lyapunov.md §d.6–d.7). The compiled mirror is
 ``_kernels/observer.pxd``.
 """
 
@@ -70,26 +70,26 @@ class LuGreObserver:
         Adaptation law set (see the module docstring).
     eta : (η0, η1, η2)
         Adaptation gains, N·m/rad³, N·m·s²/rad³, N·m·s²/rad³; (0, 0, 0) = fixed.
-        Spec §f.1 default for the adaptive controllers: (10, 0.1, 10).
+        docs/scenarios.md §f.1 default for the adaptive controllers: (10, 0.1, 10).
     sigma_mu : float
-        Leakage rate toward nominal, 1/s (spec default 0.05). It bounds the estimates
-        under noise (spec §d.7) at the price of a bias: when the true parameters differ
+        Leakage rate toward nominal, 1/s (default 0.05, docs/scenarios.md §f.1). It bounds the estimates
+        under noise (docs/lyapunov.md §d.7) at the price of a bias: when the true parameters differ
         from the nominal ones (even inside the PSV's model class (A1)) the leak pulls
         the estimates toward the wrong values, and the Lyapunov candidate of
         :func:`lyapunov_function` is no longer non-increasing. Set it to 0 to see the
         proof's case.
     leakage : {"sigma", "e"}
         σ-modification ``−σ(μ̂ − μn)`` (default) or e-modification
-        ``−σ|s|(μ̂ − μn)`` (Narendra–Annaswamy; the leak vanishes as s → 0, spec §d.6).
+        ``−σ|s|(μ̂ − μn)`` (Narendra–Annaswamy; the leak vanishes as s → 0, docs/lyapunov.md §d.6).
     k : float
         Output injection on the feedback error (PSV kz, dimensionless on s;
         1/s on e for PID). The PSV default is 3; the paper's (12) has none.
     mu0_box, mu1_box, mu2_box : (low, high)
-        Projection boxes as multiples of the nominal σ0, σ1, σ2. Spec §c.3:
+        Projection boxes as multiples of the nominal σ0, σ1, σ2. docs/algorithms.md §c.3:
         [0.2, 5]·μ0n, [0, 5]·μ1n and [0, 0.0033] N·m·s/rad = [0, 14.35]·μ2n for
         Table 1. Projection away from 0 for μ̂0 keeps the observer rate positive.
     rate : {"interval", "instantaneous"}
-        ẑ' in τ̂_f: the exact interval mean ``(ẑ^m − ẑ_k)/T`` (spec default) or
+        ẑ' in τ̂_f: the exact interval mean ``(ẑ^m − ẑ_k)/T`` (the default, docs/algorithms.md §c.3 step 8) or
         ``ω − λ ẑ`` (the benchmark workload).
     rate_includes_injection : bool
         Add the injection to that ẑ' (Canudas 1995, E8). Off by default (§c.3 step 8).
@@ -133,7 +133,7 @@ class LuGreObserver:
             object.__setattr__(self, name, _box(owner, name, getattr(self, name)))
         if self.mu0_box[0] <= 0 and self.adaptive:
             raise ValueError(f"{owner}.mu0_box = {self.mu0_box!r}: the lower bound must be > 0 "
-                             "(projection away from 0 keeps ẑ bounded, spec §d.6)")
+                             "(projection away from 0 keeps ẑ bounded, docs/lyapunov.md §d.6)")
         object.__setattr__(self, "rate_includes_injection", flag(
             owner, "rate_includes_injection", self.rate_includes_injection))
         if self.rate not in ("interval", "instantaneous"):
@@ -184,7 +184,7 @@ class ObserverState:
         self.reset()
 
     def reset(self) -> None:
-        """ẑ = 0 and the estimates at nominal (spec §c.3 initial values)."""
+        """ẑ = 0 and the estimates at nominal (docs/algorithms.md §c.3 initial values)."""
         n = self.settings.nominal
         self.mu0, self.mu1, self.mu2 = n.sigma0, n.sigma1, n.sigma2
         self.zhat = self.zhat_next = self.zhat_dot = self.tau_f = 0.0
@@ -233,7 +233,7 @@ class ObserverState:
 def lyapunov_function(result, plant, observer: LuGreObserver, J: float):
     """The Lyapunov candidate of the observer's law set along a run (a simulation diagnostic).
 
-    * ``law="psv"`` (spec §d.5, without the W̃ and Ẽ terms):
+    * ``law="psv"`` (docs/lyapunov.md §d.5, without the W̃ and Ẽ terms):
       ``V = ½ J s² + θ0/(2 kz) z̃² + θ̃0²/(2η0) + μ̃1²/(2η1) + μ̃2²/(2η2)``. It is a
       Lyapunov function inside the model class (A1) (uniform friction variation,
       ωs known, τ_d = 0) and the validity region |ω| < c f* τ_min.

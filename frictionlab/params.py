@@ -103,7 +103,7 @@ class LuGreParams(_Validated):
         Stribeck velocity (paper ωs), rad/s, > 0.
     allow_inverse_stribeck : bool
         Accept Fs < Fc (an inverse Stribeck curve, as in the paper's Table 1
-        as printed; see spec erratum 24).
+        as printed; see erratum 24).
     """
 
     sigma0: float
@@ -142,7 +142,7 @@ class LuGreParams(_Validated):
 
     @property
     def F_max(self) -> float:
-        """max(Fc, Fs): σ0·|z| never exceeds it (invariant set of spec §b.1)."""
+        """max(Fc, Fs): σ0·|z| never exceeds it (invariant set of docs/models.md §b.1)."""
         return max(self.Fc, self.Fs)
 
 
@@ -197,7 +197,7 @@ class ActuatorParams(_Validated):
 
     The controller's torque request u is converted to a voltage ``u/gain``,
     clipped to ±``v_max`` and optionally quantised by a ``dac_bits`` DAC over
-    ±``v_max``; the applied torque is ``gain`` times that voltage (spec §b.4).
+    ±``v_max``; the applied torque is ``gain`` times that voltage (docs/models.md §b.4).
 
     Parameters
     ----------
@@ -241,7 +241,7 @@ IDEAL_ACTUATOR = ActuatorParams(gain=1.0, v_max=math.inf)
 
 @dataclasses.dataclass(frozen=True)
 class SensorParams(_Validated):
-    """Encoder and velocity estimate (spec §b.4, §f.2a items 1–3).
+    """Encoder and velocity estimate (docs/models.md §b.4, docs/scenarios.md §f.2a items 1–3).
 
     Measured position ``θ_m = q (round(θ/q + δ) − round(δ))`` with
     ``q = 2π / counts_per_rev``; velocity by backward difference
@@ -308,7 +308,7 @@ TABLE1_PRINTED = PlantParams(
     friction=LuGreParams(sigma0=0.225, sigma1=0.0055, sigma2=0.00023, Fc=0.0088, Fs=0.0011,
                          vs=0.025, allow_inverse_stribeck=True),
 )
-#: Table 1 with the dropped zero restored: τs = 0.011 N·m (spec errata 24–25). The default.
+#: Table 1 with the dropped zero restored: τs = 0.011 N·m (errata 24–25). The default.
 TABLE1_CORRECTED = TABLE1_PRINTED.replace(
     friction=LuGreParams(sigma0=0.225, sigma1=0.0055, sigma2=0.00023, Fc=0.0088, Fs=0.011,
                          vs=0.025)

@@ -16,7 +16,7 @@ u          applied motor torque (ZOH)        N·m          accelerates +
 ``J ω' = u − τ_f(ω, z) − τ_d(t) − k θ``, ``z' = ω − σ0 |ω| z / S(ω)``,
 ``τ_f = σ0 z + σ1 z' + σ2 ω`` (k = 0 for the servo; a spring for E6).
 
-Integrator (spec §e.1): per sub-step h, a classical RK4 step when the bristle
+Integrator (docs/integrator.md §e.1): per sub-step h, a classical RK4 step when the bristle
 rate λ(ω)h < 0.5 before and after; otherwise a Strang split — exact z half-step,
 RK4 on (θ, ω) with z frozen, exact z half-step. Stable and accurate on the stiff
 CANUDAS1995 set at 1 ms / 10 sub-steps, where plain RK4 blows up.
@@ -100,7 +100,7 @@ def rk4_step(P: PlantParams, x, w0: float, wm: float, w1: float, h: float) -> tu
 
 
 def strang_step(P: PlantParams, x, w0: float, wm: float, w1: float, h: float) -> tuple:
-    """Exact z half-step, RK4 on (θ, ω) with z frozen, exact z half-step (spec §e.1)."""
+    """Exact z half-step, RK4 on (θ, ω) with z frozen, exact z half-step (docs/integrator.md §e.1)."""
     th, om, z0 = x
     hh = 0.5 * h
     z = z_exact_step(z0, om, hh, P.friction)
@@ -137,7 +137,7 @@ def advance(P: PlantParams, x, u: float, t0: float, T: float, substeps: int = 10
     t0, T : float
         Sample start and period, s.
     substeps : int
-        Hybrid sub-steps per sample (spec default 10).
+        Hybrid sub-steps per sample (default 10, docs/scenarios.md §f.1).
     drive, load : Signal
         Exogenous torques evaluated at every RK4 stage time: ``+drive(t)`` and
         ``−τ_d(t)`` are added to u.
@@ -187,7 +187,7 @@ class Sensor:
         self.reset()
 
     def reset(self) -> None:
-        """Forget the previous sample: θ_−1 = θ_0, filtered velocity 0 (spec §f.2a item 2)."""
+        """Forget the previous sample: θ_−1 = θ_0, filtered velocity 0 (docs/scenarios.md §f.2a item 2)."""
         self.theta_prev = None
         self.omega_f = 0.0
 

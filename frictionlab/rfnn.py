@@ -1,4 +1,4 @@
-"""The recurrent fuzzy neural network (RFNN) of the paper, corrected (spec §c.4).
+"""The recurrent fuzzy neural network (RFNN) of the paper, corrected (docs/algorithms.md §c.4).
 
 Four layers, two inputs (paper Fig. 1, eqs. (27)–(38) with errata 18–22):
 
@@ -15,12 +15,12 @@ Four layers, two inputs (paper Fig. 1, eqs. (27)–(38) with errata 18–22):
 4. **output layer** ``τ̂_d = Ŵᵀ U``.
 
 Only Ŵ is adapted by the Lyapunov-derived law (19) (erratum 22), with
-σ-modification and norm projection (spec §c.4 step 18, §d.6):
+σ-modification and norm projection (docs/algorithms.md §c.4 step 18, docs/lyapunov.md §d.6):
 ``Ŵ ← Ŵ + T(η_w U s − σ_w Ŵ)``, then ``‖Ŵ‖ ≤ W_max``.
 
 The online back-propagation of means, widths and recurrent weights that the
 paper omits ("we omit the online learning algorithm") is available, **off by
-default and outside the Lyapunov proof** (spec §d.8): ``θ ← θ + η_θ δ ∂τ̂_d/∂θ``
+default and outside the Lyapunov proof** (docs/lyapunov.md §d.8): ``θ ← θ + η_θ δ ∂τ̂_d/∂θ``
 with δ = T·s in the loop (δ = target − output when fitting offline, see
 :meth:`RFNNState.fit`), in the style of Lee & Teng (2000) and Lin et al. Their
 convergence analysis (discrete Lyapunov) bounds the rates, roughly
@@ -40,7 +40,7 @@ from ._validate import real
 
 __all__ = ["RFNN", "RFNNState", "INPUTS"]
 
-#: Selectable input pairs and what they mean (spec §c.4 step 12).
+#: Selectable input pairs and what they mean (docs/algorithms.md §c.4 step 12).
 INPUTS = {
     ("omega_d", "omega_d_dot"): "desired velocity and acceleration (noise-free; the default)",
     ("s", "s_dot"): "sliding variable and its difference quotient (noisy with an encoder)",
@@ -52,7 +52,7 @@ _MAX_MF = 9
 
 @dataclasses.dataclass(frozen=True)
 class RFNN:
-    """RFNN structure and learning settings (defaults: spec §f.1).
+    """RFNN structure and learning settings (defaults: docs/scenarios.md §f.1).
 
     Parameters
     ----------
@@ -60,9 +60,9 @@ class RFNN:
         One of the keys of :data:`INPUTS`.
     input_scale : (float, float) or None
         Divides the raw inputs so they span about ±1. ``None``: for
-        ("omega_d", "omega_d_dot") the reference's peaks AΩ and AΩ² (spec §f.2a
+        ("omega_d", "omega_d_dot") the reference's peaks AΩ and AΩ² (docs/scenarios.md §f.2a
         item 6); for ("s", "s_dot") (φ, k1·φ); for ("e", "e_dot") (φ/k1, φ)
-        — frictionlab's choice, the spec gives none.
+        — frictionlab's choice, the docs give none.
     means : tuple of float
         Membership means, the same for both inputs (at most 9).
     width : float
@@ -75,7 +75,7 @@ class RFNN:
         The recurrent node: corrected (27) or as printed (degenerate; warns).
     eta_w : float or None
         Weight gain η_w, N·m/rad; ``None``: 0.3 with the paper law set, 0.1 with
-        the PSV (spec §f.2a item 8).
+        the PSV (docs/scenarios.md §f.2a item 8).
     sigma_w : float
         σ-modification of Ŵ, 1/s.
     W_max : float
@@ -127,7 +127,7 @@ class RFNN:
         if self.form == "product":
             warnings.warn("RFNN(form='product') is the paper's (27) as printed: with O(0) = 0 the "
                           "recurrent node stays 0 forever and the network is degenerate "
-                          "(spec erratum 18)", UserWarning, stacklevel=3)
+                          "(erratum 18)", UserWarning, stacklevel=3)
         if self.eta_w is not None and not self.eta_w >= 0:
             raise ValueError(f"{owner}.eta_w = {self.eta_w!r}: must be finite and >= 0")
         for name in ("sigma_w", "W_max", "learn_means", "learn_widths", "learn_recurrent"):
@@ -232,7 +232,7 @@ class RFNNState:
         return y
 
     def adapt_weights(self, s: float) -> None:
-        """(19) with σ-modification, then ‖Ŵ‖ ≤ W_max (spec §c.4 step 18)."""
+        """(19) with σ-modification, then ‖Ŵ‖ ≤ W_max (docs/algorithms.md §c.4 step 18)."""
         st, T = self.settings, self.T
         self.W = [w + T * (st.eta_w * u * s - st.sigma_w * w) for w, u in zip(self.W, self.U)]
         norm2 = 0.0

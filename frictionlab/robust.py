@@ -1,8 +1,8 @@
-"""The robust term τ̂_us = Ê sat(s/φ) with an adaptive bound Ê (spec §c.4, §d.6).
+"""The robust term τ̂_us = Ê sat(s/φ) with an adaptive bound Ê (docs/algorithms.md §c.4, docs/lyapunov.md §d.6).
 
 The paper's (20)/(22) use ``Ê sgn(s)`` and its (25) integrates ``Ê' = η_E |s|``
 for ever (errata 14, 16). frictionlab uses a boundary layer φ (sat), and for the
-bound a dead-zone, leakage and projection (spec §c.4 step 19):
+bound a dead-zone, leakage and projection (docs/algorithms.md §c.4 step 19):
 
     Ê ← Π_[0, E_max]( Ê + T [η_E max(|s| − d_E, 0) − σ_E (Ê − Ê0)] )
 
@@ -23,7 +23,7 @@ __all__ = ["AdaptiveBound", "BoundState"]
 
 @dataclasses.dataclass(frozen=True)
 class AdaptiveBound:
-    """Settings of the adaptive bound Ê (defaults: spec §f.1).
+    """Settings of the adaptive bound Ê (defaults: docs/scenarios.md §f.1).
 
     Parameters
     ----------

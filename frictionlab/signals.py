@@ -5,7 +5,7 @@ cost no Python per sample:
 
 * :class:`Signal` — ``offset + slope·t + amplitude·sin(2π·frequency·t + phase)``
   plus an optional piecewise-linear table (held flat outside its range). Used for
-  the load torque τ_d(t) (evaluated at every integrator stage, spec §f.2a item 4)
+  the load torque τ_d(t) (evaluated at every integrator stage, docs/scenarios.md §f.2a item 4)
   and for open-loop drives. :meth:`Signal.from_callable` turns any function into
   a table on the integrator's stage grid, which is exact at the stage times.
 * :class:`Reference` — the desired trajectory with its first two derivatives,
@@ -229,5 +229,5 @@ PAPER_REFERENCE = sine(0.1, 0.2)
 
 
 def paper_disturbance(offset: float = 0.002) -> Signal:
-    """The scenario load ``τ_d = offset + 0.0015 sin(2π·0.5 t)`` N·m (spec §f.2; M2: offset −0.002)."""
+    """The scenario load ``τ_d = offset + 0.0015 sin(2π·0.5 t)`` N·m (docs/scenarios.md §f.2; M2: offset −0.002)."""
     return Signal(offset=offset, amplitude=0.0015, frequency=0.5)

@@ -1,6 +1,6 @@
 """The sampled-data closed loop: plant + actuator + sensor + controller + reference.
 
-Per sample k, at t_k = kT (spec §c, §f.2a):
+Per sample k, at t_k = kT (docs/algorithms.md, docs/scenarios.md §f.2a):
 
 1. the sensor reads the true state (encoder quantisation, backward-difference
    velocity through a low-pass, optional seeded noise; or the true θ, ω);
@@ -15,7 +15,7 @@ Why a fixed-step sampled-data runner rather than an adaptive ODE solver for the
 closed loop: the controller is discrete (4 ms, like the rig), so the input is
 piecewise constant and every adaptive step would have to restart at each sample
 kink — 5000 solver restarts for a 20-s run. Fixed sub-steps between samples
-give the same accuracy (spec §e.2: ≤ 3.5e-10 rad against Radau) at a
+give the same accuracy (docs/integrator.md §e.2: ≤ 1.0e-10 rad against Radau) at a
 small fraction of the cost, and make the kernel and its Python twin agree to
 rounding. ``frictionlab.control_compat`` shows python-control's
 ``input_output_response`` agreeing with it on an open-loop input.
@@ -197,7 +197,7 @@ def simulate(plant: PlantParams, controller, reference: Reference = PAPER_REFERE
     substeps : int
         Integrator sub-steps per sample (default 10).
     sensor : SensorParams, optional
-        Default: 8000-count encoder, 20 Hz velocity filter (spec §b.4).
+        Default: 8000-count encoder, 20 Hz velocity filter (docs/models.md §b.4).
     actuator : ActuatorParams, optional
         Default: ±10 V at 0.5208 N·m/V, no DAC.
     disturbance : Signal

@@ -261,7 +261,7 @@ def test_e5_breakaway(experiments):
         # measured: A ≤ 5.3e-11 relative, B ≤ 4.5e-10 relative (r = 40)
         assert A == pytest.approx(A_ref, rel=5e-9), r
         assert B == pytest.approx(B_ref, rel=5e-9), r
-        if r >= 20.0:       # spec note: v passes vs before F peaks
+        if r >= 20.0:       # docs/canudas1995.md: v passes vs before F peaks
             assert t_A > t_B
 
 
@@ -318,7 +318,7 @@ def _closed_loop_reference(duration, observer, method="Radau"):
         integral += T * e
         if observer:
             lam = S0 * abs(v) / S(v)
-            zhat_rate = v - lam * zhat + k_obs * e    # ẑ' of the spec, injection included
+            zhat_rate = v - lam * zhat + k_obs * e    # ẑ' of docs/algorithms.md §c.5, injection included
             u += S0 * zhat + S1 * zhat_rate + S2 * v
             # ẑ over the sample, exact for v and e held; clipped to ±2 Fs/σ0
             a = lam * T

@@ -237,7 +237,6 @@ def test_docs_pages_exist_with_their_sections():
         assert (DOCS / page).is_file()
 
 
-@pytest.mark.xfail(strict=False, reason="replaced at merge")
 def test_nothing_cites_documents_outside_the_repository():
     forbidden = re.compile(r"\.\./shared|spec §|controllers\.md|lugre-experiments\.md|"
                            r"bench-workload\.md")

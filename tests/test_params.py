@@ -92,7 +92,7 @@ def test_derived_quantities():
     assert P.ActuatorParams(dac_bits=12).dac_step == pytest.approx(20 / 4096)
     s = P.SensorParams()
     assert s.resolution == pytest.approx(2 * math.pi / 8000)
-    assert s.filter_pole(0.004) == pytest.approx(0.6049, abs=1e-4)   # spec §b.4
+    assert s.filter_pole(0.004) == pytest.approx(0.6049, abs=1e-4)   # docs/models.md §b.4
 
 
 @pytest.mark.parametrize("build, message", [

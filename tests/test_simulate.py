@@ -117,7 +117,7 @@ def test_encoder_quantisation_and_velocity_filter():
     T = 0.004
     s = PL.Sensor(fl.SensorParams(phase_offset=0.4), T)
     q = 2 * math.pi / 8000
-    # θ = 0 reads 0 whatever δ is (zeroed at power-up, spec §f.2a item 1)
+    # θ = 0 reads 0 whatever δ is (zeroed at power-up, docs/scenarios.md §f.2a item 1)
     assert s.measure(0.0, 0.0) == (0.0, 0.0)
     # just past the count edge at (0.5 − δ) q the reading steps by one count
     th, om = s.measure(0.1001 * q + 1e-12, 0.0)
@@ -135,7 +135,7 @@ def test_actuator_saturation_and_dac():
     assert act.apply(100.0) == pytest.approx(umax) and act.apply(-100.0) == pytest.approx(-umax)
     assert act.apply(0.01) == 0.01
     dac = PL.Actuator(fl.ActuatorParams(dac_bits=12))
-    lsb = 0.5208 * 20 / 4096                                 # 2.54 mN·m (spec §b.3)
+    lsb = 0.5208 * 20 / 4096                                 # 2.54 mN·m (docs/models.md §b.3)
     assert dac.apply(0.6 * lsb) == pytest.approx(lsb)
     assert dac.apply(0.4 * lsb) == 0.0
     assert dac.apply(100.0) == pytest.approx(0.5208 * (2047 * 20 / 4096))

@@ -5,7 +5,7 @@ and one ``ControllerKernel``; ``Loop.run(k0, k1)`` advances samples k0..k1−1
 without touching Python (for built-in controllers). The readable twins of every
 equation are in frictionlab/*.py; tests hold the two together.
 
-Per sample k (spec §c, §f.2a item 7): measure → reference → controller step
+Per sample k (docs/algorithms.md; docs/scenarios.md §f.2a item 7): measure → reference → controller step
 (u_k from the current states, then state updates) → actuator → plant over T.
 The Cython directives (no bounds checks, C division, ...) are set once, in meson.build.
 
@@ -294,7 +294,7 @@ cdef class PIDKernel(ControllerKernel):
 
 
 cdef class SMCKernel(ControllerKernel):
-    """Sliding-mode control with optional observer, RFNN and adaptive bound (spec §c.1-c.4)."""
+    """Sliding-mode control with optional observer, RFNN and adaptive bound (docs/algorithms.md §c.1-c.4)."""
 
     cdef double J, k1, alpha, K_sw, phi, u_max, T
     cdef bint has_observer, has_rfnn, has_bound

@@ -1,4 +1,4 @@
-# Sensor (encoder + velocity estimate) and actuator (saturation + DAC), spec §b.4, §f.2a:
+# Sensor (encoder + velocity estimate) and actuator (saturation + DAC), docs/models.md §b.4, docs/scenarios.md §f.2a:
 # the C mirror of frictionlab/plant.py's Encoder and Actuator.
 from libc.math cimport floor
 

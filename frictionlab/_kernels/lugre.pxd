@@ -34,13 +34,13 @@ cdef inline double lugre_force(const LuGre* p, double v, double z) noexcept nogi
 
 
 cdef inline double phi1(double x) noexcept nogil:
-    # φ1(x) = (1 - e^-x)/x, φ1(0) = 1 (spec §c helpers), via expm1
+    # φ1(x) = (1 - e^-x)/x, φ1(0) = 1 (docs/algorithms.md, Helpers and conventions), via expm1
     if x == 0.0:
         return 1.0
     return -expm1(-x) / x
 
 
 cdef inline double z_exact_step(const LuGre* p, double z, double v, double h) noexcept nogil:
-    # z over h with v frozen, exactly (spec §e.1 step 1)
+    # z over h with v frozen, exactly (docs/integrator.md §e.1 step 1)
     cdef double x = bristle_rate(p, v) * h
     return exp(-x) * z + v * h * phi1(x)

@@ -1,4 +1,4 @@
-# LuGre friction-state observer, fixed or adaptive (spec §c.3 steps 5-11, §d.5):
+# LuGre friction-state observer, fixed or adaptive (docs/algorithms.md §c.3 steps 5-11, docs/lyapunov.md §d.5):
 # the C mirror of frictionlab/observers.py:ObserverState.
 from libc.math cimport exp, fabs
 from frictionlab._kernels.lugre cimport LuGre, stribeck_level, phi1
@@ -31,7 +31,7 @@ cdef struct Observer:
 
 
 cdef inline double observe(Observer* O, double omega, double err) noexcept nogil:
-    # τ̂_f from the current ẑ and estimates; prepares ẑ_k+1 (spec §c.3 steps 5-9)
+    # τ̂_f from the current ẑ and estimates; prepares ẑ_k+1 (docs/algorithms.md §c.3 steps 5-9)
     cdef double rate0 = O.nom.sigma0 if O.psv else O.mu0                  # step 6
     cdef double lam = rate0 * fabs(omega) / stribeck_level(&O.nom, omega)
     cdef double x = lam * O.T
@@ -52,7 +52,7 @@ cdef inline double observe(Observer* O, double omega, double err) noexcept nogil
 
 
 cdef inline void adapt(Observer* O, double omega, double s) noexcept nogil:
-    # step 11: Euler, leakage toward nominal (σ- or e-modification, spec §d.6), projection;
+    # step 11: Euler, leakage toward nominal (σ- or e-modification, docs/lyapunov.md §d.6), projection;
     # with the old ẑ_k and ẑ'_k
     cdef double leak
     if not O.adaptive:
@@ -67,5 +67,5 @@ cdef inline void adapt(Observer* O, double omega, double s) noexcept nogil:
 
 
 cdef inline void observer_commit(Observer* O) noexcept nogil:
-    # ẑ_k ← clip(ẑ_k+1): the clip acts on the stored value only (spec §f.2a item 7)
+    # ẑ_k ← clip(ẑ_k+1): the clip acts on the stored value only (docs/scenarios.md §f.2a item 7)
     O.zhat = clip(O.zhat_next, -O.z_max, O.z_max)

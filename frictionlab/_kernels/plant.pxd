@@ -1,4 +1,4 @@
-# Plant, exogenous signals and the hybrid exp-z/RK4 integrator (spec §e.1):
+# Plant, exogenous signals and the hybrid exp-z/RK4 integrator (docs/integrator.md §e.1):
 # the C mirror of frictionlab/plant.py and frictionlab/signals.py.
 from libc.math cimport fabs, sin, floor
 from frictionlab._kernels.lugre cimport LuGre, z_dot, bristle_rate, z_exact_step
@@ -65,7 +65,7 @@ cdef inline double omega_dot(const Plant* P, double theta, double omega, double 
 
 
 cdef inline bint rk4_allowed(const Plant* P, double omega, double h) noexcept nogil:
-    # λ(ω) h < 0.5 (spec §e.1); the cheap bound first, exp only near the limit
+    # λ(ω) h < 0.5 (docs/integrator.md §e.1); the cheap bound first, exp only near the limit
     if fabs(omega) * P.rate_bound * h < 0.5:
         return True
     return bristle_rate(&P.fr, omega) * h < 0.5
@@ -95,7 +95,7 @@ cdef inline double omega_dot_frozen(const Plant* P, double theta, double omega, 
 
 cdef inline void strang_step(const Plant* P, double* x, double w0, double wm, double w1,
                              double h) noexcept nogil:
-    # exact z half-step, RK4 on (θ, ω) with z frozen, exact z half-step (spec §e.1)
+    # exact z half-step, RK4 on (θ, ω) with z frozen, exact z half-step (docs/integrator.md §e.1)
     cdef double th = x[0], om = x[1], hh = 0.5 * h
     cdef double z = z_exact_step(&P.fr, x[2], om, hh)
     cdef double k1o = omega_dot_frozen(P, th, om, z, w0)

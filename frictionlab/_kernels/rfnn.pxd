@@ -1,4 +1,4 @@
-# The 4-layer recurrent fuzzy neural network (spec §c.4 steps 13-18, paper (27)-(38) corrected):
+# The 4-layer recurrent fuzzy neural network (docs/algorithms.md §c.4 steps 13-18, paper (27)-(38) corrected):
 # the C mirror of frictionlab/rfnn.py:RFNNState. Two inputs; arrays are flat, row i = input i.
 from libc.math cimport exp, sqrt
 from frictionlab._kernels.io cimport clip
@@ -31,7 +31,7 @@ cdef struct RFNN:
 
 
 cdef inline double rfnn_forward(RFNN* R, double x1, double x2) noexcept nogil:
-    # layers 1-4: recurrent input node first (spec §f.2a item 6), then U from O_k; returns Ŵᵀ U
+    # layers 1-4: recurrent input node first (docs/scenarios.md §f.2a item 6), then U from O_k; returns Ŵᵀ U
     cdef int i, j, l, n = R.n_mf
     cdef double d, y = 0.0
     cdef double x[2]
@@ -59,7 +59,7 @@ cdef inline double rfnn_forward(RFNN* R, double x1, double x2) noexcept nogil:
 
 
 cdef inline void rfnn_adapt_weights(RFNN* R, double s) noexcept nogil:
-    # (19) with σ-modification, then norm projection (spec §c.4 step 18)
+    # (19) with σ-modification, then norm projection (docs/algorithms.md §c.4 step 18)
     cdef int l
     cdef double norm2 = 0.0, scale
     for l in range(R.n_rules):

@@ -1,4 +1,4 @@
-# Robust term τ̂_us = Ê sat(s/φ) with the adaptive bound Ê (spec §c.4 steps 16, 19, §d.6):
+# Robust term τ̂_us = Ê sat(s/φ) with the adaptive bound Ê (docs/algorithms.md §c.4 steps 16, 19, docs/lyapunov.md §d.6):
 # the C mirror of frictionlab/robust.py:BoundState.
 from libc.math cimport fabs, tanh
 from frictionlab._kernels.io cimport clip

@@ -1,7 +1,7 @@
 """frictionlab's benchmark suite: the bench-workload across implementations.
 
 ``frictionlab bench --json FILE`` calls :func:`run`. The workload is
-``shared/spec/bench-workload.md`` set 1 (sampled-data SMC + fixed LuGre observer,
+set 1 of ``docs/benchmarks.md`` (sampled-data SMC + fixed LuGre observer,
 Table 1 corrected, ideal sensor, T = 4 ms, 10 RK4 sub-steps, 20 s), timed in one
 process in interleaved rounds for
 
@@ -12,7 +12,7 @@ process in interleaved rounds for
    function, interconnected with the discrete controller),
 5. a plain-C reference (``reference_loop.c``, compiled at run time),
 
-plus the spec's loop in plain Python for context. Results: medians, ratios to the
+plus the workload's loop (docs/benchmarks.md) in plain Python for context. Results: medians, ratios to the
 kernel against the targets, trajectory agreement with the Python twin, the
 whole-process import + run time, and where the kernel's time goes.
 

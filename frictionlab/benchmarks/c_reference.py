@@ -3,7 +3,7 @@
 The C file is compiled at benchmark time with the system C compiler into a
 temporary directory (``cc -O2 -shared -fPIC -ffp-contract=off``; the last flag
 keeps the compiler from fusing a*b+c into an FMA, so the C loop does the same
-IEEE operations as the spec, the kernel and the Python twin). When no compiler
+IEEE operations as docs/benchmarks.md, the kernel and the Python twin). When no compiler
 is found, :func:`build` returns ``None`` and says why.
 """
 

@@ -10,7 +10,7 @@ peer               what is timed
 =================  ============================================================
 ``kernel``         ``frictionlab.simulate(..., backend="kernel")``, the public call
 ``python``         ``frictionlab.simulate(..., backend="python")`` (the twin)
-``python_spec``    the spec's loop in plain Python floats (informational)
+``python_spec``    the workload's loop (docs/benchmarks.md) in plain Python floats (informational)
 ``solve_ivp``      one ``scipy.integrate.solve_ivp`` call per sample (ZOH)
 ``control``        python-control: discrete plant (10 RK4 sub-steps in its
                    update function) interconnected with the discrete SMC +
@@ -116,7 +116,7 @@ class PythonTwinPeer(_FrictionlabPeer):
 
 class SpecPythonPeer(Peer):
     name = "python_spec"
-    label = "the spec's loop in plain Python (informational)"
+    label = "the workload's loop (docs/benchmarks.md) in plain Python (informational)"
 
     def prepare(self) -> dict:
         self._spec = wl.make_spec()

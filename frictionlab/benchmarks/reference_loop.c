@@ -1,10 +1,10 @@
 /*
- * Plain-C reference of the benchmark workload (shared/spec/bench-workload.md):
+ * Plain-C reference of the benchmark workload (docs/benchmarks.md):
  * sampled-data sliding-mode control + fixed LuGre friction observer, servo plant
  * with LuGre friction integrated by classical RK4 with M sub-steps per sample.
  *
- * Written straight from the spec, independently of frictionlab's kernels, in
- * the spec's order of operations.  Compiled at benchmark time with the system C
+ * Written straight from docs/benchmarks.md, independently of frictionlab's kernels, in
+ * the workload's order of operations.  Compiled at benchmark time with the system C
  * compiler (cc -O2 -shared -fPIC -ffp-contract=off) and called through ctypes
  * by frictionlab/benchmarks/c_reference.py.  No global state; no allocation.
  */
@@ -14,7 +14,7 @@
 #define M_PI 3.14159265358979323846
 #endif
 
-/* Parameter vector layout (7 doubles), the spec's table columns J..sigma2. */
+/* Parameter vector layout (7 doubles), the table columns of docs/benchmarks.md J..sigma2. */
 enum { P_J = 0, P_FC, P_FS, P_VS, P_SIGMA0, P_SIGMA1, P_SIGMA2, P_COUNT };
 
 typedef struct {

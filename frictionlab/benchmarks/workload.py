@@ -1,4 +1,4 @@
-"""The benchmark workload (``shared/spec/bench-workload.md``, set 1), written once.
+"""The benchmark workload (``docs/benchmarks.md``, set 1), written once.
 
 Sampled-data sliding-mode control with a fixed LuGre friction observer on the
 Table 1 (corrected) servo, ideal sensor, T = 4 ms, 10 RK4 sub-steps per
@@ -9,9 +9,9 @@ This module holds
 * the workload's constants (:data:`SET1`, :data:`GAINS`, ``T``, ``N``, ``M``);
 * :func:`frictionlab_call`: the workload as one public ``frictionlab.simulate``
   call (the kernel and the Python twin differ only in ``backend``);
-* plain-Python versions of the spec's equations (:func:`make_spec`), written
-  straight from the spec and independent of frictionlab's code. The peers
-  (solve_ivp, python-control, the pure-Python spec loop) are built from them.
+* plain-Python versions of the workload's equations (docs/benchmarks.md) (:func:`make_spec`), written
+  straight from docs/benchmarks.md and independent of frictionlab's code. The peers
+  (solve_ivp, python-control, the pure-Python workload loop) are built from them.
 
 Everything here imports only the standard library and frictionlab; numpy,
 scipy and control are imported by the peers that need them.
@@ -24,7 +24,7 @@ import math
 __all__ = ["SET1", "GAINS", "T", "N", "M", "DURATION", "frictionlab_call", "check_presets",
            "make_spec", "spec_loop", "theta_of"]
 
-#: Spec table, set 1 (Table 1 with the corrected stiction level), SI units.
+#: The workload table of docs/benchmarks.md, set 1 (Table 1 with the corrected stiction level), SI units.
 SET1 = {"J": 0.000246, "Fc": 0.0088, "Fs": 0.011, "vs": 0.025, "sigma0": 0.225,
         "sigma1": 0.0055, "sigma2": 0.00023}
 #: Controller gains and torque limit of set 1.
@@ -63,7 +63,7 @@ FRICTIONLAB_CALL_SOURCE = (
 
 
 def check_presets() -> dict:
-    """Check that frictionlab's preset and defaults are the spec's set 1 (returns a report)."""
+    """Check that frictionlab's preset and defaults are set 1 of docs/benchmarks.md (returns a report)."""
     import frictionlab as fl
 
     p = fl.TABLE1_CORRECTED
@@ -84,7 +84,7 @@ def theta_of(result) -> list:
 
 def make_spec(params: dict | None = None, nominal: dict | None = None,
               gains: dict | None = None, Ts: float = T, substeps: int = M):
-    """Plain-Python closures of the spec's equations (bench-workload.md), nothing shared.
+    """Plain-Python closures of the workload's equations (docs/benchmarks.md), nothing shared.
 
     Returns a namespace with
 
@@ -163,7 +163,7 @@ def make_spec(params: dict | None = None, nominal: dict | None = None,
 
 
 def spec_loop(n: int = N, spec=None) -> tuple[list, list]:
-    """The whole workload in plain Python from the spec: returns (θ_0..θ_n, u_0..u_{n-1})."""
+    """The whole workload in plain Python from docs/benchmarks.md: returns (θ_0..θ_n, u_0..u_{n-1})."""
     spec = make_spec() if spec is None else spec
     control, advance, Ts = spec.control, spec.advance, spec.T
     x = (0.0, 0.0, 0.0)

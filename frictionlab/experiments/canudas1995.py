@@ -2,7 +2,7 @@
 
 C. Canudas de Wit, H. Olsson, K. J. Åström, P. Lischinsky, "A new model for
 control of systems with friction", IEEE Trans. Automatic Control 40(3):419–425,
-1995 (§IV–§V); contract: ``spec/lugre-experiments.md``. All experiments use the
+1995 (§IV–§V); described in ``docs/canudas1995.md``. All experiments use the
 stiff parameter set :data:`frictionlab.params.CANUDAS1995` (unit mass, SI units:
 σ0 = 1e5 N/m, σ1 = √1e5 N·s/m, σ2 = 0.4 N·s/m, Fc = 1 N, Fs = 1.5 N,
 vs = 1 mm/s) and start from x = v = z = 0.
@@ -103,12 +103,12 @@ __all__ = [
     "EXPERIMENTS", "run_all", "reproduce",
 ]
 
-#: Sample period of every experiment, s (spec: "run at dt = 1 ms").
+#: Sample period of every experiment, s (Canudas de Wit et al. 1995: "run at dt = 1 ms").
 DT = 1e-3
 #: Integrator sub-steps per sample (the package default).
 SUBSTEPS = 10
 
-#: E1 velocities, m/s (spec table).
+#: E1 velocities, m/s (docs/canudas1995.md, E1).
 E1_VELOCITIES = (1e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2, 0.1)
 #: E3 angular frequencies of the velocity input, rad/s.
 E3_OMEGAS = (1.0, 10.0, 25.0)
@@ -382,7 +382,7 @@ def e2_step_velocity(plant: PlantParams = CANUDAS1995, velocity: float = 2e-3, *
     plant : PlantParams
         Only its friction is used.
     velocity : float
-        Velocity after the step, m/s (spec: 2 mm/s).
+        Velocity after the step, m/s (Canudas de Wit et al. 1995: 2 mm/s).
     duration : float
         Length of the run, s; its end gives the settled value (0.2 s ≈ 40
         time constants).
@@ -423,11 +423,11 @@ def e3_frictional_lag(plant: PlantParams = CANUDAS1995, omegas=E3_OMEGAS, *,
     omegas : sequence of float
         Angular frequencies of the velocity input, rad/s.
     amplitude, offset : float
-        v(t) = offset + amplitude·cos ωt, m/s (spec: 1e-3 (cos ωt + 1.5)).
+        v(t) = offset + amplitude·cos ωt, m/s (Canudas de Wit et al. 1995: 1e-3 (cos ωt + 1.5)).
     v_gap : float
-        Velocity at which the loop's width is read, m/s (spec: 1 mm/s).
+        Velocity at which the loop's width is read, m/s (Canudas de Wit et al. 1995: 1 mm/s).
     periods_discarded : int
-        Periods integrated before the one that is reported (spec: ≥ 5).
+        Periods integrated before the one that is reported (Canudas de Wit et al. 1995: ≥ 5).
     dt, substeps : float, int
         z step h = dt/substeps with v frozen at the step midpoint (second
         order). The default h = 25 µs gives F to ~5e-8 N and the gap to
@@ -486,7 +486,7 @@ def e4_presliding(plant: PlantParams = CANUDAS1995, *, times=E4_TIMES, forces=E4
     plant : PlantParams
     times, forces : sequence of float
         Breakpoints (s) and applied force (N) of the piecewise-linear drive
-        (spec: 0 → 1.425 N over 10 s, hold, → −1.425 N by 35 s, hold, → +1.425 N
+        (Canudas de Wit et al. 1995: 0 → 1.425 N over 10 s, hold, → −1.425 N by 35 s, hold, → +1.425 N
         by 60 s, hold to 65 s); the run lasts until the last breakpoint.
     report_times : sequence of float
         Times at which x is reported, s (multiples of dt: sample instants).
@@ -574,13 +574,13 @@ def e6_stick_slip(plant: PlantParams = CANUDAS1995, *, spring: float = 2.0,
     plant : PlantParams
         Its ``spring`` is replaced by ``spring``.
     spring : float
-        Spring stiffness k, N/m (spec: 2).
+        Spring stiffness k, N/m (Canudas de Wit et al. 1995: 2).
     pull_velocity : float
-        Speed vp of the spring's free end, m/s (spec: 0.1).
+        Speed vp of the spring's free end, m/s (Canudas de Wit et al. 1995: 0.1).
     duration : float
-        s (spec: 30).
+        s (Canudas de Wit et al. 1995: 30).
     slip_velocity : float
-        A slip starts when v crosses this level upwards, m/s (spec: 0.01).
+        A slip starts when v crosses this level upwards, m/s (Canudas de Wit et al. 1995: 0.01).
     dt, substeps : float, int
         Sample period (s) and integrator sub-steps.
 
@@ -1062,7 +1062,7 @@ def _run(progress: bool, on_result=None) -> dict:
 
 
 def run_all(progress: bool = False) -> dict:
-    """Run E1–E8 with the spec's settings and return their metrics.
+    """Run E1–E8 with the settings of docs/canudas1995.md and return their metrics.
 
     Parameters
     ----------

@@ -1,7 +1,7 @@
 """Reproduction of the seed paper's comparison: SMC vs SMC_OB vs SMC_RFNS.
 
 The paper reports experiments on a rig; this module re-runs them in simulation
-on the scenarios of spec §f.2, with the defaults of §f.1 and the conventions of
+on the scenarios of docs/scenarios.md §f.2, with the defaults of §f.1 and the conventions of
 §f.2a, for both law sets (``paper`` = the paper's laws with the typos fixed,
 ``psv`` = the provably stable variant):
 
@@ -67,7 +67,7 @@ _M2 = dict(Fc=0.8, Fs=0.8, vs=1.3, sigma0=1.3, sigma1=0.8, sigma2=0.8)
 
 @dataclasses.dataclass(frozen=True)
 class Scenario:
-    """One row of spec §f.2: the true plant, what the controllers assume, the conditions."""
+    """One row of docs/scenarios.md §f.2: the true plant, what the controllers assume, the conditions."""
 
     name: str
     description: str

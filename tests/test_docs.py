@@ -238,8 +238,11 @@ def test_docs_pages_exist_with_their_sections():
 
 
 def test_nothing_cites_documents_outside_the_repository():
-    forbidden = re.compile(r"\.\./shared|spec §|controllers\.md|lugre-experiments\.md|"
-                           r"bench-workload\.md")
+    # the names of the design documents the project was built from, which users do not have
+    # (spelled in pieces so that this file does not cite them itself)
+    names = ["controllers", "lugre-experiments", "bench-workload"]
+    forbidden = re.compile("|".join([r"\.\./" + "shared", "spec" + " §"]
+                                    + [re.escape(n + ".md") for n in names]))
     bad = [f"{name}:{i}: {line.strip()[:100]}" for name, text in _tracked_text_files()
            for i, line in enumerate(text.splitlines(), 1) if forbidden.search(line)]
     assert not bad, f"{len(bad)} lines:\n" + "\n".join(bad)

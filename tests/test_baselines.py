@@ -55,3 +55,18 @@ def test_dob_refuses_bad_settings():
         SMCDisturbanceObserver(1.0, 40.0, 0.02, 0.0, 0.004)
     with pytest.raises(ValueError, match="nominal"):
         PIDFeedForward(1.0, 0.0, 0.0, "table1", 0.004)
+
+
+def test_paper_run_is_the_same_on_one_and_two_threads():
+    # PID_FF (integral) and SMC_DOB (d̂, u_prev) keep state in the object: each run must
+    # build its own, or the threads reset and step one another's controller
+    from frictionlab.experiments import baselines, paper
+
+    tuned = {"names": ["PID_FF", "SMC_DOB"],
+             "gains": {"PID_FF": {"g": 60.0}, "SMC_DOB": {"g": 5.0}}}
+    runs = [paper.run(("A",), variants=(), offsets=(0.0, 0.25, 0.5, 0.75), workers=w,
+                      progress=False, controllers=baselines.controllers(tuned))["A"]
+            for w in (1, 2)]
+    for name in tuned["names"]:
+        one, two = (r[name]["per_offset"] for r in runs)
+        assert one == two, name

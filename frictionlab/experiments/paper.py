@@ -155,11 +155,15 @@ def run_metrics(r, win: tuple = WINDOW) -> dict:
 
 
 def evaluate(tasks, workers: int = 2, progress: bool = False, desc: str = "paper") -> list:
-    """Run ``tasks`` = [(scenario, controller, offset, sensor or None), ...] on a thread pool
-    (the compiled loop releases the GIL); returns their :func:`run_metrics`, in order."""
+    """Run ``tasks`` = [(scenario, builder, offset, sensor or None), ...] on a thread pool
+    (the compiled loop releases the GIL); returns their :func:`run_metrics`, in order.
+
+    ``builder(scenario) -> controller`` is called inside each task, so no two runs share
+    a controller: the Python-protocol baselines keep their state in the object.
+    """
     def one(task):
-        sc, ctrl, offset, sensor = task
-        return run_metrics(run_case(sc, ctrl=ctrl, offset=offset, sensor=sensor))
+        sc, build, offset, sensor = task
+        return run_metrics(run_case(sc, ctrl=build(sc), offset=offset, sensor=sensor))
 
     with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
         results = pool.map(one, tasks)
@@ -206,10 +210,9 @@ def run(scenarios=tuple(SCENARIOS), variants=VARIANTS, offsets=None, workers: in
         sc = scenario(letter)
         offs = sc.offsets if offsets is None or sc.sensor.ideal else tuple(offsets)
         for label, build in builders.items():
-            ctrl = build(sc)
             for off in offs:
                 keys.append((letter, label, off))
-                tasks.append((sc, ctrl, off, None))
+                tasks.append((sc, build, off, None))
     grouped: dict = {}
     for (letter, label, off), m in zip(keys, evaluate(tasks, workers, progress)):
         grouped.setdefault(letter, {}).setdefault(label, {})[off] = m

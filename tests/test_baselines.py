@@ -57,6 +57,25 @@ def test_dob_refuses_bad_settings():
         PIDFeedForward(1.0, 0.0, 0.0, "table1", 0.004)
 
 
+@pytest.mark.parametrize("field, kwargs", [
+    ("kp", {"kp": -1.0}), ("ki", {"ki": -0.1}), ("kd", {"kd": -1e-3}), ("T", {"T": 0.0}),
+    ("T", {"T": -0.004}), ("u_max", {"u_max": -1.0}), ("u_max", {"u_max": 0.0})])
+def test_pid_ff_refuses_negative_gains_and_limits(field, kwargs):
+    # a negative u_max used to invert the clip: max(1, min(−1, u)) = 1 for every u
+    args = {"kp": 1.0, "ki": 0.0, "kd": 0.0, "nominal": F, "T": 0.004} | kwargs
+    with pytest.raises(ValueError, match=rf"PIDFeedForward\.{field}\b"):
+        PIDFeedForward(**args)
+
+
+@pytest.mark.parametrize("field, kwargs", [
+    ("J", {"J": 0.0}), ("k1", {"k1": -40.0}), ("alpha", {"alpha": -0.02}),
+    ("f_q", {"f_q": -2.0}), ("T", {"T": 0.0}), ("u_max", {"u_max": -1.0})])
+def test_dob_refuses_negative_gains_and_limits(field, kwargs):
+    args = {"J": 2.46e-4, "k1": 40.0, "alpha": 0.02, "f_q": 2.0, "T": 0.004} | kwargs
+    with pytest.raises(ValueError, match=rf"SMCDisturbanceObserver\.{field}\b"):
+        SMCDisturbanceObserver(**args)
+
+
 def test_paper_run_is_the_same_on_one_and_two_threads():
     # PID_FF (integral) and SMC_DOB (d̂, u_prev) keep state in the object: each run must
     # build its own, or the threads reset and step one another's controller

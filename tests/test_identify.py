@@ -238,3 +238,56 @@ def test_static_map_refuses_a_stribeck_dip_resting_on_one_point():
     u = Fc + (Fs - Fc) * np.exp(-(v / vs) ** 2) + s2 * v
     with pytest.raises(ValueError, match="Stribeck dip"):
         estimate.fit_static_map(v, u, dead_zone=0.0)
+
+
+# -- step 6 on synthetic runs: the model is exact by construction (the data are the
+#    package's own replay of TRUTH plus white noise), so what is tested is the fit and its
+#    intervals, not the plant model
+
+def _synthetic(seed, sigma_theta=2e-4, sigma_u=5e-5):
+    from frictionlab.identify import refine
+
+    rng = np.random.default_rng(seed)
+    plant, T = refine.plant_from(TRUTH), 0.004
+    t = np.arange(250) * T
+    runs = []
+    for name, u in (("ramp", 0.013 * t / t[-1]), ("cosine", 0.04 * np.cos(4 * np.pi * t))):
+        theta = refine.replay(plant, u, T) + rng.normal(0.0, sigma_theta, t.size)
+        runs.append(Run(name, T, t, theta, np.gradient(theta, t), u, {}))
+    speeds = np.geomspace(0.01, 4.0, 8)
+    v = np.concatenate([speeds, -speeds])
+    u = stribeck(v, TRUTH["Fc"], TRUTH["Fs"], TRUTH["vs"], TRUTH["sigma2"])
+    steady = (v, u + rng.normal(0.0, sigma_u, v.size), np.ones(v.size, bool))
+    start = {k: 1.15 * x for k, x in TRUTH.items()}
+    return runs, steady, start, sigma_theta, sigma_u
+
+
+def test_refinement_weights_blocks_once_between_its_two_passes(monkeypatch):
+    from frictionlab.identify import refine
+
+    calls = []
+    real_weights = refine._block_weights
+    monkeypatch.setattr(refine, "_block_weights",
+                        lambda fun, sizes: calls.append(1) or real_weights(fun, sizes))
+    refine.refine(*_synthetic(0))
+    assert len(calls) == 1          # the weights of pass 1 feed pass 2; nothing after pass 2
+
+
+def test_refinement_intervals_are_log_symmetric_and_cover_the_truth():
+    from frictionlab.identify import refine
+
+    z = []
+    for seed in range(6):
+        fit = refine.refine(*_synthetic(seed))
+        for name, true in TRUTH.items():
+            lo, hi = fit["ci95"][name]
+            est = fit["estimates"][name]
+            # ±1.96 sd in log p: positive, and est is the geometric mean of the bounds
+            assert 0 < lo < hi and lo * hi == pytest.approx(est**2, rel=1e-12), name
+            z.append(math.log(true / est) / (math.log(hi / lo) / (2 * 1.96)))
+    z = np.array(z)
+    # the truth's distance from the estimate in log-sd units: ~N(0, 1) if the linearised
+    # covariance is right (measured 1.11 over 20 seeds); 42 values, so 0.6 < std < 1.6
+    # and a coverage of 95 % nominal no worse than 80 %
+    assert 0.6 < np.std(z) < 1.6, np.std(z)
+    assert np.mean(np.abs(z) <= 1.96) >= 0.8, np.mean(np.abs(z) <= 1.96)

@@ -8,8 +8,8 @@ Residuals: simulated minus measured position of each open-loop run over the
 position uncertainty, and the static map against the steady points over the
 static fit's rms. 95 % intervals come from the Jacobian at the optimum,
 cov = (JᵀJ)⁻¹ s², per residual block with its own s² and the block's residual
-correlation time (linearised; in log parameters, so the intervals are relative
-widths ±1.96·σ_log).
+correlation time (linearised; in log parameters, so the intervals are
+[p·exp(−1.96 σ_log), p·exp(1.96 σ_log)], positive and symmetric in log p).
 """
 
 from __future__ import annotations
@@ -110,17 +110,18 @@ def refine(runs, steady: tuple, start: dict, sigma_theta: float, sigma_u: float,
     x = np.log([start[k] for k in NAMES])
     try:
         # two passes: the second weights each block by 1/(s_b √τ_b) of the first (_covariance)
-        for _ in range(2):
-            fit = least_squares(weighted, x, method="trf", x_scale=1.0, diff_step=1e-4,
-                                xtol=1e-10, ftol=1e-10, max_nfev=200)
-            x = fit.x
-            weights = weights * _block_weights(fit.fun, sizes)
+        first = least_squares(weighted, x, method="trf", x_scale=1.0, diff_step=1e-4,
+                              xtol=1e-10, ftol=1e-10, max_nfev=200)
+        weights = _block_weights(first.fun, sizes)
+        fit = least_squares(weighted, first.x, method="trf", x_scale=1.0, diff_step=1e-4,
+                            xtol=1e-10, ftol=1e-10, max_nfev=200)
     finally:
         if bar is not None:
             bar.close()
     sd = np.sqrt(np.clip(np.diag(_covariance(fit.fun, fit.jac, sizes)), 0.0, None))
     estimates = values(fit.x)
-    ci95 = {k: [float(estimates[k] * (1 - 1.96 * s)), float(estimates[k] * (1 + 1.96 * s))]
+    # ±1.96 sd in log parameter: [p·e^(−1.96 s), p·e^(1.96 s)] (docs/identification.md, step 6)
+    ci95 = {k: [float(estimates[k] * math.exp(-1.96 * s)), float(estimates[k] * math.exp(1.96 * s))]
             for k, s in zip(NAMES, sd)}
     best = plant_from(estimates)
     resid = {run.name: replay(best, run.u, run.T) - run.theta_m for run in runs}
@@ -129,7 +130,7 @@ def refine(runs, steady: tuple, start: dict, sigma_theta: float, sigma_u: float,
     return {"estimates": {k: float(x) for k, x in estimates.items()}, "ci95": ci95,
             "rms": {**{k: float(np.sqrt(np.mean(r**2))) for k, r in resid.items()},
                     "static map": float(np.sqrt(np.mean(static**2)))},
-            "evaluations": int(fit.nfev), "residuals": resid,
+            "evaluations": int(first.nfev + fit.nfev), "residuals": resid,
             "status": fit.message}
 
 

@@ -112,9 +112,24 @@ def test_e8_digital_variant_differs_and_its_clip_is_unjustified(e8, e8_reference
     assert diff["peak"] == pytest.approx(d["peak"] - e8.metrics["peak"], rel=1e-12)
 
 
-def test_e8_bad_implementation_is_refused():
+def test_e8_zhat_max_is_the_continuous_systems(e8, e8_reference):
+    m = e8.metrics
+    # at the finest period (12.5 µs, a quarter of ẑ's ~50-µs time constant S(v)/(σ0|v|))
+    # the sampled max is O(T) from the continuous one: the halvings 25 → 12.5 µs moved it
+    # by 2.3e-6 m, so 1 % (5.6e-6 m) bounds the remaining error; measured 0.34 %
+    assert m["zhat_max_dt"] == min(c95.E8_CONVERGENCE_DTS)
+    assert m["zhat_max"] == pytest.approx(e8_reference["zhat_max"], rel=0.01)
+    # the 0.1-ms run's sampled max is its first sample: ω_0 = 0 held, so ẑ_1 = k·e_0·T
+    assert m["zhat_max_sampled"] == pytest.approx(K_OBS * 1.0 * c95.E8_CONTINUOUS_DT, rel=1e-12)
+
+
+def test_e8_bad_implementation_is_refused_before_any_run(monkeypatch):
+    def no_run(*args, **kwargs):
+        raise AssertionError("ran a simulation before checking implementation")
+
+    monkeypatch.setattr(c95, "_simulate", no_run)
     with pytest.raises(ValueError, match="implementation"):
-        c95.e8_observer_compensation(implementation="analog", convergence_dts=())
+        c95.e8_observer_compensation(implementation="analog")
 
 
 def test_e7_pid_is_first_order_away_from_the_continuous_pid():

@@ -752,12 +752,9 @@ def _e8_run(plant, kp, ki, kd, k, setpoint, duration, implementation):
         observer = LuGreObserver(k=k, rate="interval", rate_includes_injection=True,
                                  z_max=E8_Z_MAX)
         dt, substeps = E8_CONTINUOUS_DT, 1
-    elif implementation == "digital":
+    else:
         observer = LuGreObserver(k=k, rate="instantaneous", rate_includes_injection=True)
         dt, substeps = DT, SUBSTEPS
-    else:
-        raise ValueError(f"e8_observer_compensation: implementation = {implementation!r}: "
-                         "must be 'continuous' or 'digital'")
     r = _simulate(plant, PID(kp=kp, ki=ki, kd=kd, observer=observer), duration, dt,
                   substeps, step(setpoint))
     z_max = observer.bind(plant.friction).z_max
@@ -831,12 +828,17 @@ def e8_observer_compensation(plant: PlantParams = CANUDAS1995, *,
     Experiment
         metrics ``peak`` = max x (m), ``t_peak`` (s), ``max_error_3_5`` =
         max |x − x_d| over error_window (m), ``limit_cycle`` (bool),
-        ``zhat_max`` = max |ẑ| (m), ``implementation``; the other loop's
+        ``zhat_max`` = max |ẑ| (m; of the continuous implementation at the finest
+        convergence period ``zhat_max_dt``, its 0.1-ms run's sampled max as
+        ``zhat_max_sampled``), ``implementation``; the other loop's
         metrics under ``digital_1ms`` (or ``continuous``), ``digital_minus_continuous``,
         and ``convergence`` (peak and t_peak of the continuous implementation
         at each dt, with the observed orders). Data ``t``, ``x``, ``v``, ``u``,
         ``z``, ``zhat`` and ``other`` (the other loop's t, x, zhat).
     """
+    if implementation not in ("continuous", "digital"):       # before the 100-s runs
+        raise ValueError(f"e8_observer_compensation: implementation = {implementation!r}: "
+                         "must be 'continuous' or 'digital'")
     args = (setpoint, duration, error_window, settle_window, limit_cycle_tol)
     runs = {}
     for impl in ("continuous", "digital"):
@@ -849,16 +851,7 @@ def e8_observer_compensation(plant: PlantParams = CANUDAS1995, *,
         m["zhat_max"] = zhat_max
         m["zhat_clipped"] = bool(zhat_max >= z_max * (1.0 - 1e-12))
         runs[impl] = (m, r, traj)
-    if implementation not in runs:
-        raise ValueError(f"e8_observer_compensation: implementation = {implementation!r}: "
-                         "must be 'continuous' or 'digital'")
     other = "digital" if implementation == "continuous" else "continuous"
-    metrics, r, traj = runs[implementation]
-    metrics = dict(metrics, implementation=implementation)
-    metrics["digital_1ms" if other == "digital" else "continuous"] = runs[other][0]
-    mc, md = runs["continuous"][0], runs["digital"][0]
-    metrics["digital_minus_continuous"] = {key: md[key] - mc[key] for key in
-                                           ("peak", "t_peak", "max_error_3_5") if key in mc}
 
     def peak_at(h):
         obs = LuGreObserver(k=k, rate="interval", rate_includes_injection=True, z_max=E8_Z_MAX)
@@ -866,10 +859,27 @@ def e8_observer_compensation(plant: PlantParams = CANUDAS1995, *,
                        h, 1, step(setpoint))
         tr = _Trajectory(rh, plant, _ZERO, 1)
         t_p, p = _window_extremum(tr.position, tr.t, tr.x, (0.0, convergence_duration), 1.0)
-        return {"peak": float(p), "t_peak": float(t_p)}
+        return {"peak": float(p), "t_peak": float(t_p),
+                "zhat_max": float(np.max(np.abs(rh["zhat"])))}
 
-    if len(convergence_dts):
-        metrics["convergence"] = _convergence(convergence_dts, peak_at)
+    convergence = _convergence(convergence_dts, peak_at) if len(convergence_dts) else None
+    # ẑ's transient after the step (time constant S(v)/(σ0|v|) ~ 50 µs) is not resolved at
+    # 0.1 ms: ω_0 = 0 held over the first sample makes ẑ_1 = k·e·T = 1e-3 m, twice the true
+    # peak. max |ẑ| of the continuous system is taken from the finest period's run
+    # (docs/canudas1995.md, "E8 in continuous time").
+    mc = runs["continuous"][0]
+    mc["zhat_max_sampled"] = mc["zhat_max"]
+    mc["zhat_max_dt"] = float(convergence["dt"][-1] if convergence else E8_CONVERGENCE_DTS[-1])
+    mc["zhat_max"] = (convergence["zhat_max"][-1] if convergence
+                      else peak_at(mc["zhat_max_dt"])["zhat_max"])
+    metrics, r, traj = runs[implementation]
+    metrics = dict(metrics, implementation=implementation)
+    metrics["digital_1ms" if other == "digital" else "continuous"] = runs[other][0]
+    md = runs["digital"][0]
+    metrics["digital_minus_continuous"] = {key: md[key] - mc[key] for key in
+                                           ("peak", "t_peak", "max_error_3_5") if key in mc}
+    if convergence:
+        metrics["convergence"] = convergence
     ro, tro = runs[other][1], runs[other][2]
     title = ("E8 — PID with observer-based friction compensation "
              + ("(continuous time)" if implementation == "continuous" else "(1 ms digital loop)"))

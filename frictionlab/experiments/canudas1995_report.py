@@ -125,13 +125,21 @@ def _e7(m):
     return lines
 
 
+def _zhat_resolution(m) -> str:
+    """Where the continuous max |ẑ| comes from, and why not from the 0.1-ms run."""
+    return (f" (run at dt = {m['zhat_max_dt'] * 1e6:.3g} µs; the 0.1-ms run's sampled max, "
+            f"{m['zhat_max_sampled']:.3g} m, is its first sample k·e·T with ω = 0 held over "
+            "it, which does not resolve ẑ's ~50-µs transient)")
+
+
 def _e8(m):
     other = m.get("digital_1ms") or m.get("continuous")
     impl = m["implementation"]
     lines = [f"Metrics of the {impl} implementation. The observer removes the limit cycle: "
              + _holds(not m["limit_cycle"], "no", "a") + " limit cycle over 20–100 s, peak "
              f"{m['peak']:.6g} m at {m['t_peak']:.5g} s, max |x − x_d| over 3–5 s "
-             f"{m['max_error_3_5']:.3g} m; max |ẑ| = {m['zhat_max']:.3g} m."]
+             f"{m['max_error_3_5']:.3g} m; max |ẑ| = {m['zhat_max']:.3g} m"
+             + (_zhat_resolution(m) if impl == "continuous" else "") + "."]
     diff = m["digital_minus_continuous"]
     lines.append(f"The 1 ms digital loop (instantaneous ẑ' held over 1 ms, |ẑ| clipped at "
                  f"2 max(Fc, Fs)/σ0) differs from the continuous-time loop by "

@@ -62,9 +62,9 @@ def test_trend_words():
     flat = [(10.0 * k, 3e-6) for k in range(12)]
     falling = [(10.0 * k, 3e-6 * 0.5 ** k) for k in range(12)]
     rising = [(10.0 * k, 3e-6 * 1.1 ** k) for k in range(12)]
-    assert paper_report.trend(flat)[1] == "a flat floor"
-    assert paper_report.trend(falling)[1] == "still decreasing"
-    assert paper_report.trend(rising)[1] == "growing"
+    assert paper_report.trend(flat)[1] is paper_report.Trend.FLAT
+    assert paper_report.trend(falling)[1] is paper_report.Trend.DECREASING
+    assert paper_report.trend(rising)[1] is paper_report.Trend.GROWING
 
 
 def _conv(floors, leak_floor, windows=None):
@@ -106,6 +106,33 @@ def test_ablation_statements_follow_the_numbers():
     assert "it beats SMC_OB" in text and "at 6.0× its control increments" in text
     metrics, abl = _ablation_metrics(5e-3)
     assert "does not beat SMC_OB" in "\n".join(paper_report._ablations(metrics, abl))
+
+
+@pytest.mark.parametrize("printed, words", [(6.8e-4, "2.0× worse"), (1.7e-4, "2.0× better"),
+                                             (3.5e-4, "unchanged (ratio 1.03")])
+def test_printed_bound_verdict_follows_the_ratio(printed, words):
+    metrics, abl = _ablation_metrics(2.3e-3)
+    abl["SMC_RFNS_printed25"] = _m(printed)     # SMC_RFNS_paper: _m(3.4e-4)
+    text = "\n".join(paper_report._ablations(metrics, abl))
+    assert f"With (25) as printed SMC_RFNS's error is {words}" in text
+
+
+@pytest.mark.parametrize("r0, r05, words", [
+    (3.4e-4, 3.4e-4, "r = 0 is best; the recurrence does not help"),
+    (6.8e-4, 1e-3, "r = 0.1 is best; the recurrence helps (2.00× smaller than r = 0)"),
+    (6.8e-4, 1.7e-4, "r = 0.5 is best; the recurrence helps (4.00× smaller than r = 0)"),
+    (3.6e-4, 3.3e-4, "r = 0.5 is best; the recurrence does not help")])
+def test_recurrence_verdict_weighs_every_gain(r0, r05, words):
+    metrics, abl = _ablation_metrics(2.3e-3)
+    abl["SMC_RFNS_r0"], abl["SMC_RFNS_r0.5"] = _m(r0), _m(r05)   # r = 0.1: _m(3.4e-4)
+    assert words in "\n".join(paper_report._ablations(metrics, abl))
+
+
+def test_convergence_verdict_needs_a_flat_trend():
+    falling = [(10.0 * k, 3e-6 * 0.5 ** k) for k in range(12)]
+    text = "\n".join(paper_report._convergence(_conv((3e-6, 1.5e-6, 0.75e-6), 3.1e-6,
+                                                      windows=falling)))
+    assert "not flat in time" in text and "still decreasing" in text
 
 
 def test_interval_is_the_t_interval():

@@ -420,7 +420,7 @@ def _check_figures(out: pathlib.Path, conv: dict, bound: dict, fmt: str) -> list
     ax[0, 0].set_ylabel("|error| [rad]")
     ax[0, 0].set_xlabel("time [s]")
     ax[0, 0].legend(fontsize=6, loc="lower left", ncol=2)
-    words = {k: trend(c["rms_per_10s"])[1] for k, c in conv.items()}
+    words = {k: trend(c["rms_per_10s"])[1].value for k, c in conv.items()}
     fig.suptitle(f"Scenario C, ideal sensor: paper laws {words['SMC_OB_paper']}, "
                  f"PSV {words['SMC_OB_psv']}", fontsize=10)
     save(fig, "check_convergence_C")

@@ -7,6 +7,7 @@ claim that turns false changes the text (tests/test_paper_report.py).
 
 from __future__ import annotations
 
+import enum
 import math
 
 from ..params import TABLE1_CORRECTED
@@ -14,7 +15,7 @@ from .ablations import ABLATIONS
 from .sensitivity import statements
 from .paper import OFFSETS, SCENARIOS, VARIANTS
 
-__all__ = ["report", "ordering_holds", "trend", "ORDER_THRESHOLDS"]
+__all__ = ["report", "ordering_holds", "trend", "Trend", "ORDER_THRESHOLDS"]
 
 #: The ordering SMC ≫ SMC_OB > SMC_RFNS is said to hold when RMS(SMC)/RMS(SMC_OB),
 #: RMS(SMC_OB)/RMS(SMC_RFNS) and RMS(SMC_OB)/RMS(SMC_RFNS_diag) exceed these.
@@ -28,12 +29,20 @@ def ordering_holds(r: dict, key: str = "mean") -> bool:
     return all(p in r and r[p][key] > th for p, th in zip(_ORDER_PAIRS, ORDER_THRESHOLDS))
 
 
+class Trend(enum.Enum):
+    """The course of an RMS error in time; the value is the report's wording."""
+
+    DECREASING = "still decreasing"
+    GROWING = "growing"
+    FLAT = "a flat floor"
+
+
 def trend(rms_per_window: list) -> tuple:
-    """(ratio, word): RMS of the last 10-s window over the one 30 s before, and
-    ``"still decreasing"`` (< 0.8), ``"growing"`` (> 1.05) or ``"a flat floor"``."""
+    """(ratio, :class:`Trend`): RMS of the last 10-s window over the one 30 s before,
+    DECREASING below 0.8, GROWING above 1.05, FLAT between."""
     values = [r for _, r in rms_per_window]
     q = values[-1] / values[-4]
-    return q, ("still decreasing" if q < 0.8 else "growing" if q > 1.05 else "a flat floor")
+    return q, (Trend.DECREASING if q < 0.8 else Trend.GROWING if q > 1.05 else Trend.FLAT)
 
 
 def _yes(flag: bool) -> str:
@@ -86,10 +95,11 @@ def _ordering(metrics: dict, ratios: dict) -> list:
                   "|---|---|---|---|---|---|---|"]
         for letter in rows:
             r = ratios[letter]
-            psv = r.get("SMC_OB_psv/SMC_RFNS_psv", {}).get("mean", math.nan)
+            psv = r.get("SMC_OB_psv/SMC_RFNS_psv")
             lines.append(f"| {letter} | {r[_ORDER_PAIRS[0]]['mean']:.2f} | "
                          f"{r[_ORDER_PAIRS[1]]['mean']:.2f} | {r[_ORDER_PAIRS[2]]['mean']:.2f} | "
-                         f"{psv:.2f} | {_yes(ordering_holds(r))} | "
+                         + (f"{psv['mean']:.2f}" if psv else "(not run)")
+                         + f" | {_yes(ordering_holds(r))} | "
                          f"{_yes(ordering_holds(r, 'worst'))} |")
         held = [letter for letter in rows if ordering_holds(ratios[letter])]
         lines += ["", f"The ordering holds on {len(held)} of {len(rows)} of D–H"
@@ -112,21 +122,21 @@ def _convergence(conv: dict) -> list:
         f"* **\"Asymptotic stability of s = 0, z̃ = 0 by Barbalat\" (after (26))** — scenario C "
         f"(exact model, no load, ideal sensor, {duration} s), RMS error per 10-s window: the "
         f"paper's SMC_OB ends at {paper_law['rms_error_last_half']:.2e} rad over the last half, "
-        f"{w_pap} (last window / 30 s before = {q_pap:.2f}); μ̂2 ends at "
+        f"{w_pap.value} (last window / 30 s before = {q_pap:.2f}); μ̂2 ends at "
         f"{paper_law['mu_hat_final'][2] / TABLE1_CORRECTED.friction.sigma2:.1f}× nominal. "
         "The paper's M of (21) is indefinite and (26) has no z̃ term (docs/errata.md, errata "
         "13, 17), so no proof covers it.",
         f"* The provably stable variant with the default leak σ_μ = {psv['sigma_mu']:g} reaches "
         f"{psv['rms_error_last_half']:.2e} rad "
         f"({paper_law['rms_error_last_half'] / psv['rms_error_last_half']:.0f}× smaller than the "
-        f"paper's laws), and then {w_psv} (ratio {q_psv:.2f}). Its level is "
+        f"paper's laws), and then {w_psv.value} (ratio {q_psv:.2f}). Its level is "
         f"{floors[0]:.2e}, {floors[1]:.2e}, {floors[2]:.2e} rad at T = 4, 2, 1 ms (orders "
         f"{', '.join(f'{o:.2f}' for o in orders)}): "
         + ("an O(T) floor of the sampled loop — the error converges only as T → 0, not in "
-           "time." if o_t and w_psv == "a flat floor" else
+           "time." if o_t and w_psv is Trend.FLAT else
            "not an O(T) floor." if not o_t else "not flat in time."),
         f"* Without leak (σ_μ = 0, the proof's case) the PSV ends at "
-        f"{nl['rms_error_last_half']:.2e} rad and is {w_nl} (ratio {q_nl:.2f}): the leak is "
+        f"{nl['rms_error_last_half']:.2e} rad and is {w_nl.value} (ratio {q_nl:.2f}): the leak is "
         + ("not what sets the floor." if abs(nl["rms_error_last_half"] / floors[0] - 1) < 0.2
            else "what sets the floor.")]
 
@@ -159,6 +169,31 @@ def _bound(bound: dict) -> list:
             f"ends at Ê = {d['E_hat_final'] * 1e3:.2f} mN·m; erratum 16)."]
 
 
+#: Two RMS errors within this relative difference are reported as "about the same".
+SAME_WITHIN = 0.1
+
+
+def _factor(q: float) -> str:
+    """The verdict of an error ratio q = changed/reference: "q× worse", "1/q× better" or
+    "unchanged" (within :data:`SAME_WITHIN`)."""
+    if q > 1.0 + SAME_WITHIN:
+        return f"{q:.1f}× worse"
+    if q < 1.0 / (1.0 + SAME_WITHIN):
+        return f"{1.0 / q:.1f}× better"
+    return f"unchanged (ratio {q:.2f}, within {100 * SAME_WITHIN:.0f} %)"
+
+
+def _recurrence_verdict(rms_by_r: dict) -> str:
+    """Which recurrent gain r gives the smallest error, and whether any r > 0 beats r = 0
+    by more than :data:`SAME_WITHIN`."""
+    best = min(rms_by_r, key=rms_by_r.get)
+    helps = rms_by_r[best] < rms_by_r[0.0] / (1.0 + SAME_WITHIN)
+    return (f"r = {best:g} is best; the recurrence "
+            + (f"helps ({rms_by_r[0.0] / rms_by_r[best]:.2f}× smaller than r = 0)." if helps
+               else f"does not help (no r > 0 is more than {100 * SAME_WITHIN:.0f} % better "
+                    "than r = 0)."))
+
+
 def _ablations(metrics: dict, abl: dict) -> list:
     a = metrics["A"]
     smc, ob, rfns = a["SMC"], a["SMC_OB_paper"], a["SMC_RFNS_paper"]
@@ -180,6 +215,8 @@ def _ablations(metrics: dict, abl: dict) -> list:
     psv_vs = a["SMC_OB_psv"]["rms_error"] / rfns["rms_error"]
     sw = abl["SMC_switching"]
     pr = abl["SMC_RFNS_printed25"]
+    recurrent = {0.0: abl["SMC_RFNS_r0"]["rms_error"], 0.1: rfns["rms_error"],
+                 0.5: abl["SMC_RFNS_r0.5"]["rms_error"]}
     lines += ["", "What the ablations say about the paper's case:", "",
               f"* The nominal observer without adaptation gives {100 * share:.0f} % of SMC_OB's "
               f"gain over the SMC ({nominal['rms_error']:.3e} vs {ob['rms_error']:.3e} rad): "
@@ -193,16 +230,15 @@ def _ablations(metrics: dict, abl: dict) -> list:
               f"bound alone {abl['SMC_bound_only']['rms_error']:.3e} rad at "
               f"{abl['SMC_bound_only']['rms_du'] / smc['rms_du']:.1f}× the SMC's control "
               "increments.",
-              f"* Recurrent gain: r = 0 gives {abl['SMC_RFNS_r0']['rms_error']:.3e}, r = 0.1 "
-              f"{rfns['rms_error']:.3e}, r = 0.5 {abl['SMC_RFNS_r0.5']['rms_error']:.3e} rad: "
-              + ("the recurrence does not help." if abl["SMC_RFNS_r0"]["rms_error"]
-                 <= rfns["rms_error"] else "the recurrence helps."),
+              f"* Recurrent gain: r = 0 gives {recurrent[0.0]:.3e}, r = 0.1 "
+              f"{recurrent[0.1]:.3e}, r = 0.5 {recurrent[0.5]:.3e} rad: "
+              + _recurrence_verdict(recurrent),
               f"* A switching SMC (no estimator) has {sw['rms_error'] / ob['rms_error']:.2f}× "
               f"SMC_OB's error at {sw['rms_du'] / ob['rms_du']:.1f}× its control increments: it "
               + ("beats SMC_OB" if sw["rms_error"] < ob["rms_error"] else "does not beat SMC_OB")
               + ".",
-              f"* (25) as printed makes SMC_RFNS's error "
-              f"{pr['rms_error'] / rfns['rms_error']:.1f}× worse."]
+              "* With (25) as printed SMC_RFNS's error is "
+              f"{_factor(pr['rms_error'] / rfns['rms_error'])}."]
     if "C" in metrics:
         c = metrics["C"]
         q = c["SMC_OB_paper"]["rms_error"] / c["SMC_RFNS_paper"]["rms_error"]

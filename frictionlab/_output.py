@@ -121,7 +121,8 @@ def output_set(seeds: dict | None = None):
     """Decorate ``reproduce(out_dir, **options) -> metrics`` to write a staged output set.
 
     The function writes into a temporary folder (:func:`staged`); its options (all but
-    ``progress``) and ``seeds`` make the manifest added to ``metrics.json`` and to the
+    ``progress``) and ``seeds`` (a dict, or ``seeds(metrics) -> dict`` when the seeds
+    depend on the options) make the manifest added to ``metrics.json`` and to the
     returned metrics.
     """
     def wrap(func):
@@ -139,7 +140,8 @@ def output_set(seeds: dict | None = None):
                 metrics = func(tmp, *args, **kwargs)
                 _add_manifest(tmp, metrics, manifest(f"{func.__module__}.{func.__name__}"
                                                      f"(out_dir, {call})", parameters,
-                                                     dict(seeds or {})))
+                                                     seeds(metrics) if callable(seeds)
+                                                     else dict(seeds or {})))
             return metrics
         return run
     return wrap

@@ -143,6 +143,23 @@ def test_interval_is_the_t_interval():
     assert (lo, hi) == pytest.approx((3.0 - half, 3.0 + half), abs=1e-3)
 
 
+def test_interval_refuses_a_single_value_and_has_no_spread_for_equal_values():
+    with pytest.raises(ValueError, match="at least 2"):
+        statistics.interval([1.0])
+    assert statistics.interval([2.5, 2.5, 2.5]) == (2.5, 2.5, 2.5)
+
+
+def test_seed_study_without_noise_says_no_spread():
+    # noise_std = 0: every seed is the same run, the paired t-test is 0/0
+    st = statistics.seed_study(("SMC", "SMC_OB_paper"), seeds=2, noise_std=0.0)
+    p = st["paired"]["SMC/SMC_OB_paper"]
+    assert p["no_spread"] is True and p["p_value"] is None
+    assert p["ci95"][0] == p["ci95"][1] == p["mean_difference"] > 0
+    text = "\n".join(paper_report._statistics(st))
+    assert "nan" not in text.lower() and "| no spread |" in text
+    assert "no spread: the same difference on every seed" in text
+
+
 def test_seed_study_pairs_seeds():
     st = statistics.seed_study(("SMC", "SMC_OB_paper"), seeds=4)
     a = np.array(st["variants"]["SMC"]["rms_error"])
@@ -202,6 +219,8 @@ def test_quick_reproduce_writes_every_study_to_metrics_json(tmp_path):
     paper.reproduce(tmp_path, quick=True, progress=False, fmt="svg")
     m = json.loads((tmp_path / "metrics.json").read_text())
     assert m["manifest"]["frictionlab"] == __version__
+    # the manifest names the noise seeds the statistics drew (30 in quick mode)
+    assert m["manifest"]["seeds"] == {"statistics": list(range(statistics.SEEDS))}
     for letter in ("A", "B"):
         by = m[letter]
         assert set(baselines.NAMES) <= set(by) and set(paper.VARIANTS) <= set(by)

@@ -478,7 +478,12 @@ def setup() -> dict:
 FIGURE_OFFSET = 0.0
 
 
-@output_set()  # staged folder, manifest in metrics.json (docs/errors.md)
+def _seeds(metrics: dict) -> dict:
+    """The manifest's seeds: the sensor-noise seeds the statistics drew."""
+    return {"statistics": list(metrics["statistics"]["seeds"])}
+
+
+@output_set(seeds=_seeds)  # staged folder, manifest in metrics.json (docs/errors.md)
 def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int = 2,
               fmt: str = "png", full: bool = False) -> dict:
     """Run the reproduction and write ``metrics.json``, ``report.md`` and the figures.
@@ -551,7 +556,8 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
                    "convergence": {k: _plain(v) for k, v in conv.items()},
                    "printed_bound": {k: _plain(v) for k, v in bound.items()},
                    "baselines": _plain_tuned(tuned), "sensitivity": sens, "setup": setup()})
-    (out / "metrics.json").write_text(json.dumps(result, indent=2))
+    # strict JSON: a NaN or inf anywhere is a bug, not a value to write (docs/errors.md)
+    (out / "metrics.json").write_text(json.dumps(result, indent=2, allow_nan=False))
     (out / "report.md").write_text(report(metrics, rat, conv, bound, est, abl, st, tuned,
                                           sens, figures, quick))
     return result

@@ -258,9 +258,14 @@ def _statistics(st: dict) -> list:
               "| seeds with a worse | verdict |", "|---|---|---|---|---|---|"]
     for pair, p in st["paired"].items():
         lo, hi = p["ci95"]
-        verdict = ("a worse" if lo > 0 else "a better" if hi < 0 else "no significant difference")
+        if p["no_spread"]:
+            verdict = "no spread: the same difference on every seed"
+        else:
+            verdict = ("a worse" if lo > 0 else "a better" if hi < 0
+                       else "no significant difference")
+        p_text = "no spread" if p["p_value"] is None else f"{p['p_value']:.1e}"
         lines.append(f"| {pair} | {p['mean_difference']:.3e} | [{lo:.3e}, {hi:.3e}] | "
-                     f"{p['p_value']:.1e} | {100 * p['a_worse_fraction']:.0f} % | {verdict} |")
+                     f"{p_text} | {100 * p['a_worse_fraction']:.0f} % | {verdict} |")
     return lines + [""]
 
 

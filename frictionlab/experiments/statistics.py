@@ -26,11 +26,14 @@ SEEDS = 30
 
 
 def interval(values, level: float = 0.95) -> tuple:
-    """(mean, low, high): the mean of ``values`` and its two-sided t-interval."""
+    """(mean, low, high): the mean of ``values`` and its two-sided t-interval.
+
+    Zero spread gives low = high = mean; fewer than two values raise ValueError.
+    """
     x = np.asarray(values, float)
-    mean = float(x.mean())
     if x.size < 2:
-        return mean, math.nan, math.nan
+        raise ValueError(f"interval: {x.size} value(s): a t-interval needs at least 2")
+    mean = float(x.mean())
     half = float(_st.t.ppf(0.5 + level / 2, x.size - 1) * x.std(ddof=1) / math.sqrt(x.size))
     return mean, mean - half, mean + half
 
@@ -44,8 +47,10 @@ def seed_study(variants=paper.VARIANTS, seeds: int = SEEDS, letter: str = "A",
     dict
         ``scenario``, ``noise_std``, ``seeds`` (list), ``variants[name]`` =
         ``{"rms_error": [per seed], "mean", "ci95": [low, high]}`` and
-        ``paired["a/b"]`` = ``{"mean_difference", "ci95", "p_value",
-        "a_worse_fraction", "mean_ratio"}`` with the difference RMS(a) − RMS(b).
+        ``paired["a/b"]`` = ``{"mean_difference", "ci95", "p_value", "no_spread",
+        "a_worse_fraction", "mean_ratio"}`` with the difference RMS(a) − RMS(b);
+        ``no_spread`` is True when the difference is the same on every seed (e.g.
+        ``noise_std=0``), and then ``p_value`` is None (the t-test is undefined).
     """
     if seeds < 2:
         raise ValueError(f"seed_study: seeds = {seeds!r}: need at least 2")
@@ -66,9 +71,10 @@ def seed_study(variants=paper.VARIANTS, seeds: int = SEEDS, letter: str = "A",
         if a in index and b in index:
             d = rms[index[a]] - rms[index[b]]
             mean, lo, hi = interval(d)
-            p = float(_st.ttest_rel(rms[index[a]], rms[index[b]]).pvalue)
+            no_spread = bool(np.ptp(d) == 0.0)
+            p = None if no_spread else float(_st.ttest_rel(rms[index[a]], rms[index[b]]).pvalue)
             out["paired"][f"{a}/{b}"] = {
-                "mean_difference": mean, "ci95": [lo, hi], "p_value": p,
+                "mean_difference": mean, "ci95": [lo, hi], "p_value": p, "no_spread": no_spread,
                 "a_worse_fraction": float(np.mean(d > 0)),
                 "mean_ratio": float(rms[index[a]].mean() / rms[index[b]].mean())}
     return out

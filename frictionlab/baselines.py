@@ -18,11 +18,19 @@ from __future__ import annotations
 
 import math
 
-from ._validate import real
+from ._validate import real, require
 from .friction import steady_state_force
 from .params import LuGreParams
 
 __all__ = ["PIDFeedForward", "SMCDisturbanceObserver"]
+
+
+def _setting(owner: str, name: str, value, positive: bool, allow_inf: bool = False) -> float:
+    """``value`` as a float that is > 0 (``positive``) or ≥ 0; ValueError naming the field."""
+    x = real(owner, name, value, allow_inf=allow_inf)
+    require(x > 0 if positive else x >= 0, owner, name, "must be > 0" if positive
+            else "must be ≥ 0", value)
+    return x
 
 
 def _clip(x: float, limit: float) -> float:
@@ -39,9 +47,9 @@ class PIDFeedForward:
     nominal : LuGreParams
         The friction whose Stribeck map gives the feed-forward.
     T : float
-        Sample period, s (the integral's step).
+        Sample period, s (the integral's step; > 0).
     u_max : float
-        Output limit, N·m.
+        Output limit, N·m (> 0).
     """
 
     channel_names = ()
@@ -50,10 +58,11 @@ class PIDFeedForward:
                  u_max: float = math.inf):
         if not isinstance(nominal, LuGreParams):
             raise ValueError(f"PIDFeedForward.nominal = {nominal!r}: must be LuGreParams")
-        self.kp, self.ki, self.kd = (real("PIDFeedForward", n, v) for n, v in
+        owner = "PIDFeedForward"
+        self.kp, self.ki, self.kd = (_setting(owner, n, v, positive=False) for n, v in
                                      (("kp", kp), ("ki", ki), ("kd", kd)))
-        self.T = real("PIDFeedForward", "T", T)
-        self.u_max = real("PIDFeedForward", "u_max", u_max, allow_inf=True)
+        self.T = _setting(owner, "T", T, positive=True)
+        self.u_max = _setting(owner, "u_max", u_max, positive=True, allow_inf=True)
         self.nominal = nominal
         self.reset()
 
@@ -78,15 +87,15 @@ class SMCDisturbanceObserver:
     Parameters
     ----------
     J : float
-        Nominal inertia, kg·m².
+        Nominal inertia, kg·m² (> 0).
     k1, alpha : float
-        The SMC's sliding-surface slope (1/s) and s-gain (N·m·s/rad).
+        The SMC's sliding-surface slope (1/s) and s-gain (N·m·s/rad), ≥ 0.
     f_q : float
         Q-filter cut-off, Hz (> 0).
     T : float
-        Sample period, s.
+        Sample period, s (> 0).
     u_max : float
-        Output limit, N·m.
+        Output limit, N·m (> 0).
     """
 
     channel_names = ()
@@ -94,12 +103,11 @@ class SMCDisturbanceObserver:
     def __init__(self, J: float, k1: float, alpha: float, f_q: float, T: float,
                  u_max: float = math.inf):
         owner = "SMCDisturbanceObserver"
-        self.J, self.k1, self.alpha = (real(owner, n, v) for n, v in
-                                       (("J", J), ("k1", k1), ("alpha", alpha)))
-        self.f_q, self.T = real(owner, "f_q", f_q), real(owner, "T", T)
-        if not (self.f_q > 0 and self.T > 0 and self.J > 0):
-            raise ValueError(f"{owner}: J, f_q and T must be > 0 (got {J!r}, {f_q!r}, {T!r})")
-        self.u_max = real(owner, "u_max", u_max, allow_inf=True)
+        self.J, self.f_q, self.T = (_setting(owner, n, v, positive=True) for n, v in
+                                    (("J", J), ("f_q", f_q), ("T", T)))
+        self.k1, self.alpha = (_setting(owner, n, v, positive=False) for n, v in
+                               (("k1", k1), ("alpha", alpha)))
+        self.u_max = _setting(owner, "u_max", u_max, positive=True, allow_inf=True)
         self.a = math.exp(-2.0 * math.pi * self.f_q * self.T)
         self.reset()
 

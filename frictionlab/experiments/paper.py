@@ -154,16 +154,23 @@ def run_metrics(r, win: tuple = WINDOW) -> dict:
     return m
 
 
-def evaluate(tasks, workers: int = 2, progress: bool = False, desc: str = "paper") -> list:
-    """Run ``tasks`` = [(scenario, builder, offset, sensor or None), ...] on a thread pool
-    (the compiled loop releases the GIL); returns their :func:`run_metrics`, in order.
+def evaluate(tasks, workers: int = 2, progress: bool = False, desc: str = "paper",
+             duration: float = DURATION) -> list:
+    """Run ``tasks`` on a thread pool (the compiled loop releases the GIL); returns their
+    :func:`run_metrics` over :func:`window` of ``duration``, in order.
 
-    ``builder(scenario) -> controller`` is called inside each task, so no two runs share
-    a controller: the Python-protocol baselines keep their state in the object.
+    A task is ``(scenario, builder, offset, sensor or None)`` or the same plus a dict of
+    further :func:`run_case` keywords (``T``, ``reference``). ``builder(scenario) ->
+    controller`` is called inside each task, so no two runs share a controller: the
+    Python-protocol baselines keep their state in the object.
     """
+    win = window(duration)
+
     def one(task):
-        sc, build, offset, sensor = task
-        return run_metrics(run_case(sc, ctrl=build(sc), offset=offset, sensor=sensor))
+        sc, build, offset, sensor, *options = task
+        r = run_case(sc, ctrl=build(sc), offset=offset, sensor=sensor, duration=duration,
+                     **(options[0] if options else {}))
+        return run_metrics(r, win)
 
     with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
         results = pool.map(one, tasks)
@@ -172,6 +179,11 @@ def evaluate(tasks, workers: int = 2, progress: bool = False, desc: str = "paper
 
             results = tqdm(results, total=len(tasks), desc=desc, unit="run")
         return list(results)
+
+
+def builder(name: str):
+    """``builder(scenario) -> controller`` of variant ``name`` (for :func:`evaluate`)."""
+    return lambda sc: controller(sc, name)
 
 
 def summarise(per_offset: dict) -> dict:
@@ -203,7 +215,7 @@ def run(scenarios=tuple(SCENARIOS), variants=VARIANTS, offsets=None, workers: in
         ``metrics[scenario][label]`` = :func:`summarise` of the per-offset
         ``{"rms_error", "max_error", "rms_du", "rms_du_applied"}``.
     """
-    builders = {name: (lambda sc, name=name: controller(sc, name)) for name in variants}
+    builders = {name: builder(name) for name in variants}
     builders.update(controllers or {})
     keys, tasks = [], []
     for letter in scenarios:

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import pathlib
-from concurrent.futures import ThreadPoolExecutor
 
 from ..params import TABLE1_CORRECTED
 from ..signals import sine
@@ -52,17 +51,13 @@ def sweep_all(sweeps=SWEEPS, variants=VARIANTS, workers: int = 2) -> dict:
 
     Returns ``out[setting] = {"values": [...], "rms_error": {variant: [...]}}``.
     """
-    tasks = [(setting, value, name) for setting, values in sweeps.items() for value in values
-             for name in variants]
-
-    def one(task):
-        setting, value, name = task
-        sc, kwargs = _case(setting, value)
-        r = paper.run_case(sc, name, 0.0, **kwargs)
-        return paper.run_metrics(r)["rms_error"]
-
-    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
-        values = iter(pool.map(one, tasks))
+    tasks = []
+    for setting, swept in sweeps.items():
+        for value in swept:
+            sc, kwargs = _case(setting, value)
+            sensor = kwargs.pop("sensor", None)
+            tasks += [(sc, paper.builder(name), 0.0, sensor, kwargs) for name in variants]
+    values = iter(m["rms_error"] for m in paper.evaluate(tasks, workers, desc="sensitivity"))
     out = {}
     for setting, swept in sweeps.items():
         out[setting] = {"values": list(swept), "rms_error": {name: [] for name in variants}}

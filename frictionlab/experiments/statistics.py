@@ -56,7 +56,7 @@ def seed_study(variants=paper.VARIANTS, seeds: int = SEEDS, letter: str = "A",
         raise ValueError(f"seed_study: seeds = {seeds!r}: need at least 2")
     sc = paper.scenario(letter)
     seed_list = list(range(seeds))
-    tasks = [(sc, lambda sc, name=name: paper.controller(sc, name), 0.0,
+    tasks = [(sc, paper.builder(name), 0.0,
               sc.sensor.replace(noise_std=noise_std, seed=seed))
              for name in variants for seed in seed_list]
     rms = np.array([m["rms_error"] for m in paper.evaluate(tasks, workers, progress, "seeds")]

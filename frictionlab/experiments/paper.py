@@ -534,30 +534,42 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     scenarios = ("A", "B") if quick else tuple(SCENARIOS)
-    tuned = baselines.tune(workers=workers)
-    kernel_baselines = [n for n in tuned["names"] if n not in baselines.PYTHON_NAMES]
-    metrics = run(scenarios, workers=workers, progress=progress,
-                  controllers=baselines.controllers(tuned, kernel_baselines))
-    python_scenarios = [k for k in scenarios
-                        if full or k in baselines.DEFAULT_SCENARIOS_PYTHON]
-    extra = run(python_scenarios, variants=(), workers=workers, progress=progress,
-                controllers=baselines.controllers(tuned, baselines.PYTHON_NAMES))
-    for letter, by in extra.items():
-        metrics[letter].update(by)
-    abl = run(("A",), variants=(), workers=workers, progress=progress,
-              controllers=ablations.controllers())["A"]
-    variants = VARIANTS if full else tuple(v for v in VARIANTS if v != "SMC_RFNS_paper_diag")
-    st = statistics.seed_study(variants, seeds=100 if full else statistics.SEEDS,
-                               workers=workers, progress=progress)
-    sens = sensitivity.sweep_all(variants=sensitivity.VARIANTS + (("SMC_RFNS_psv",) if full
-                                                                  else ()), workers=workers)
-    conv = convergence_check()
+
+    def studies():
+        tuned = baselines.tune(workers=workers)
+        kernel_baselines = [n for n in tuned["names"] if n not in baselines.PYTHON_NAMES]
+        metrics = run(scenarios, workers=workers, progress=progress,
+                      controllers=baselines.controllers(tuned, kernel_baselines))
+        python_scenarios = [k for k in scenarios
+                            if full or k in baselines.DEFAULT_SCENARIOS_PYTHON]
+        extra = run(python_scenarios, variants=(), workers=workers, progress=progress,
+                    controllers=baselines.controllers(tuned, baselines.PYTHON_NAMES))
+        for letter, by in extra.items():
+            metrics[letter].update(by)
+        abl = run(("A",), variants=(), workers=workers, progress=progress,
+                  controllers=ablations.controllers())["A"]
+        variants = VARIANTS if full else tuple(v for v in VARIANTS
+                                               if v != "SMC_RFNS_paper_diag")
+        st = statistics.seed_study(variants, seeds=100 if full else statistics.SEEDS,
+                                   workers=workers, progress=progress)
+        sens = sensitivity.sweep_all(variants=sensitivity.VARIANTS
+                                     + (("SMC_RFNS_psv",) if full else ()), workers=workers)
+        return tuned, metrics, abl, st, sens
+
+    conv = convergence_check(workers=workers)
     bound = printed_bound_check()
     sc = scenario("A")
-    runs = {name: run_case(sc, name, FIGURE_OFFSET) for name in VARIANTS}
-    figures = _figures(out, runs, "paper", fmt, sc, FIGURE_OFFSET)
-    figures += _figures(out, runs, "psv", fmt, sc, FIGURE_OFFSET)
-    figures += _check_figures(out, conv, bound, fmt)
+    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
+        runs = dict(zip(VARIANTS, pool.map(lambda name: run_case(sc, name, FIGURE_OFFSET),
+                                           VARIANTS)))
+    # the studies' runs (compiled, GIL released) go on in the background while this
+    # thread draws the figures of the runs above (matplotlib stays on one thread)
+    with ThreadPoolExecutor(max_workers=1) as background:
+        pending = background.submit(studies)
+        figures = _figures(out, runs, "paper", fmt, sc, FIGURE_OFFSET)
+        figures += _figures(out, runs, "psv", fmt, sc, FIGURE_OFFSET)
+        figures += _check_figures(out, conv, bound, fmt)
+        tuned, metrics, abl, st, sens = pending.result()
     figures += baselines.figure(out, metrics, tuned, fmt)
     figures += sensitivity.figure(out, sens, fmt)
     rat = ratios(metrics)

@@ -55,3 +55,37 @@ def test_dob_refuses_bad_settings():
         SMCDisturbanceObserver(1.0, 40.0, 0.02, 0.0, 0.004)
     with pytest.raises(ValueError, match="nominal"):
         PIDFeedForward(1.0, 0.0, 0.0, "table1", 0.004)
+
+
+@pytest.mark.parametrize("field, kwargs", [
+    ("kp", {"kp": -1.0}), ("ki", {"ki": -0.1}), ("kd", {"kd": -1e-3}), ("T", {"T": 0.0}),
+    ("T", {"T": -0.004}), ("u_max", {"u_max": -1.0}), ("u_max", {"u_max": 0.0})])
+def test_pid_ff_refuses_negative_gains_and_limits(field, kwargs):
+    # a negative u_max used to invert the clip: max(1, min(−1, u)) = 1 for every u
+    args = {"kp": 1.0, "ki": 0.0, "kd": 0.0, "nominal": F, "T": 0.004} | kwargs
+    with pytest.raises(ValueError, match=rf"PIDFeedForward\.{field}\b"):
+        PIDFeedForward(**args)
+
+
+@pytest.mark.parametrize("field, kwargs", [
+    ("J", {"J": 0.0}), ("k1", {"k1": -40.0}), ("alpha", {"alpha": -0.02}),
+    ("f_q", {"f_q": -2.0}), ("T", {"T": 0.0}), ("u_max", {"u_max": -1.0})])
+def test_dob_refuses_negative_gains_and_limits(field, kwargs):
+    args = {"J": 2.46e-4, "k1": 40.0, "alpha": 0.02, "f_q": 2.0, "T": 0.004} | kwargs
+    with pytest.raises(ValueError, match=rf"SMCDisturbanceObserver\.{field}\b"):
+        SMCDisturbanceObserver(**args)
+
+
+def test_paper_run_is_the_same_on_one_and_two_threads():
+    # PID_FF (integral) and SMC_DOB (d̂, u_prev) keep state in the object: each run must
+    # build its own, or the threads reset and step one another's controller
+    from frictionlab.experiments import baselines, paper
+
+    tuned = {"names": ["PID_FF", "SMC_DOB"],
+             "gains": {"PID_FF": {"g": 60.0}, "SMC_DOB": {"g": 5.0}}}
+    runs = [paper.run(("A",), variants=(), offsets=(0.0, 0.25, 0.5, 0.75), workers=w,
+                      progress=False, controllers=baselines.controllers(tuned))["A"]
+            for w in (1, 2)]
+    for name in tuned["names"]:
+        one, two = (r[name]["per_offset"] for r in runs)
+        assert one == two, name

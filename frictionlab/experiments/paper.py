@@ -154,12 +154,23 @@ def run_metrics(r, win: tuple = WINDOW) -> dict:
     return m
 
 
-def evaluate(tasks, workers: int = 2, progress: bool = False, desc: str = "paper") -> list:
-    """Run ``tasks`` = [(scenario, controller, offset, sensor or None), ...] on a thread pool
-    (the compiled loop releases the GIL); returns their :func:`run_metrics`, in order."""
+def evaluate(tasks, workers: int = 2, progress: bool = False, desc: str = "paper",
+             duration: float = DURATION) -> list:
+    """Run ``tasks`` on a thread pool (the compiled loop releases the GIL); returns their
+    :func:`run_metrics` over :func:`window` of ``duration``, in order.
+
+    A task is ``(scenario, builder, offset, sensor or None)`` or the same plus a dict of
+    further :func:`run_case` keywords (``T``, ``reference``). ``builder(scenario) ->
+    controller`` is called inside each task, so no two runs share a controller: the
+    Python-protocol baselines keep their state in the object.
+    """
+    win = window(duration)
+
     def one(task):
-        sc, ctrl, offset, sensor = task
-        return run_metrics(run_case(sc, ctrl=ctrl, offset=offset, sensor=sensor))
+        sc, build, offset, sensor, *options = task
+        r = run_case(sc, ctrl=build(sc), offset=offset, sensor=sensor, duration=duration,
+                     **(options[0] if options else {}))
+        return run_metrics(r, win)
 
     with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
         results = pool.map(one, tasks)
@@ -168,6 +179,11 @@ def evaluate(tasks, workers: int = 2, progress: bool = False, desc: str = "paper
 
             results = tqdm(results, total=len(tasks), desc=desc, unit="run")
         return list(results)
+
+
+def builder(name: str):
+    """``builder(scenario) -> controller`` of variant ``name`` (for :func:`evaluate`)."""
+    return lambda sc: controller(sc, name)
 
 
 def summarise(per_offset: dict) -> dict:
@@ -199,17 +215,16 @@ def run(scenarios=tuple(SCENARIOS), variants=VARIANTS, offsets=None, workers: in
         ``metrics[scenario][label]`` = :func:`summarise` of the per-offset
         ``{"rms_error", "max_error", "rms_du", "rms_du_applied"}``.
     """
-    builders = {name: (lambda sc, name=name: controller(sc, name)) for name in variants}
+    builders = {name: builder(name) for name in variants}
     builders.update(controllers or {})
     keys, tasks = [], []
     for letter in scenarios:
         sc = scenario(letter)
         offs = sc.offsets if offsets is None or sc.sensor.ideal else tuple(offsets)
         for label, build in builders.items():
-            ctrl = build(sc)
             for off in offs:
                 keys.append((letter, label, off))
-                tasks.append((sc, ctrl, off, None))
+                tasks.append((sc, build, off, None))
     grouped: dict = {}
     for (letter, label, off), m in zip(keys, evaluate(tasks, workers, progress)):
         grouped.setdefault(letter, {}).setdefault(label, {})[off] = m
@@ -417,7 +432,7 @@ def _check_figures(out: pathlib.Path, conv: dict, bound: dict, fmt: str) -> list
     ax[0, 0].set_ylabel("|error| [rad]")
     ax[0, 0].set_xlabel("time [s]")
     ax[0, 0].legend(fontsize=6, loc="lower left", ncol=2)
-    words = {k: trend(c["rms_per_10s"])[1] for k, c in conv.items()}
+    words = {k: trend(c["rms_per_10s"])[1].value for k, c in conv.items()}
     fig.suptitle(f"Scenario C, ideal sensor: paper laws {words['SMC_OB_paper']}, "
                  f"PSV {words['SMC_OB_psv']}", fontsize=10)
     save(fig, "check_convergence_C")
@@ -475,7 +490,12 @@ def setup() -> dict:
 FIGURE_OFFSET = 0.0
 
 
-@output_set()  # staged folder, manifest in metrics.json (docs/errors.md)
+def _seeds(metrics: dict) -> dict:
+    """The manifest's seeds: the sensor-noise seeds the statistics drew."""
+    return {"statistics": list(metrics["statistics"]["seeds"])}
+
+
+@output_set(seeds=_seeds)  # staged folder, manifest in metrics.json (docs/errors.md)
 def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int = 2,
               fmt: str = "png", full: bool = False) -> dict:
     """Run the reproduction and write ``metrics.json``, ``report.md`` and the figures.
@@ -514,30 +534,42 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     scenarios = ("A", "B") if quick else tuple(SCENARIOS)
-    tuned = baselines.tune(workers=workers)
-    kernel_baselines = [n for n in tuned["names"] if n not in baselines.PYTHON_NAMES]
-    metrics = run(scenarios, workers=workers, progress=progress,
-                  controllers=baselines.controllers(tuned, kernel_baselines))
-    python_scenarios = [k for k in scenarios
-                        if full or k in baselines.DEFAULT_SCENARIOS_PYTHON]
-    extra = run(python_scenarios, variants=(), workers=workers, progress=progress,
-                controllers=baselines.controllers(tuned, baselines.PYTHON_NAMES))
-    for letter, by in extra.items():
-        metrics[letter].update(by)
-    abl = run(("A",), variants=(), workers=workers, progress=progress,
-              controllers=ablations.controllers())["A"]
-    variants = VARIANTS if full else tuple(v for v in VARIANTS if v != "SMC_RFNS_paper_diag")
-    st = statistics.seed_study(variants, seeds=100 if full else statistics.SEEDS,
-                               workers=workers, progress=progress)
-    sens = sensitivity.sweep_all(variants=sensitivity.VARIANTS + (("SMC_RFNS_psv",) if full
-                                                                  else ()), workers=workers)
-    conv = convergence_check()
+
+    def studies():
+        tuned = baselines.tune(workers=workers)
+        kernel_baselines = [n for n in tuned["names"] if n not in baselines.PYTHON_NAMES]
+        metrics = run(scenarios, workers=workers, progress=progress,
+                      controllers=baselines.controllers(tuned, kernel_baselines))
+        python_scenarios = [k for k in scenarios
+                            if full or k in baselines.DEFAULT_SCENARIOS_PYTHON]
+        extra = run(python_scenarios, variants=(), workers=workers, progress=progress,
+                    controllers=baselines.controllers(tuned, baselines.PYTHON_NAMES))
+        for letter, by in extra.items():
+            metrics[letter].update(by)
+        abl = run(("A",), variants=(), workers=workers, progress=progress,
+                  controllers=ablations.controllers())["A"]
+        variants = VARIANTS if full else tuple(v for v in VARIANTS
+                                               if v != "SMC_RFNS_paper_diag")
+        st = statistics.seed_study(variants, seeds=100 if full else statistics.SEEDS,
+                                   workers=workers, progress=progress)
+        sens = sensitivity.sweep_all(variants=sensitivity.VARIANTS
+                                     + (("SMC_RFNS_psv",) if full else ()), workers=workers)
+        return tuned, metrics, abl, st, sens
+
+    conv = convergence_check(workers=workers)
     bound = printed_bound_check()
     sc = scenario("A")
-    runs = {name: run_case(sc, name, FIGURE_OFFSET) for name in VARIANTS}
-    figures = _figures(out, runs, "paper", fmt, sc, FIGURE_OFFSET)
-    figures += _figures(out, runs, "psv", fmt, sc, FIGURE_OFFSET)
-    figures += _check_figures(out, conv, bound, fmt)
+    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
+        runs = dict(zip(VARIANTS, pool.map(lambda name: run_case(sc, name, FIGURE_OFFSET),
+                                           VARIANTS)))
+    # the studies' runs (compiled, GIL released) go on in the background while this
+    # thread draws the figures of the runs above (matplotlib stays on one thread)
+    with ThreadPoolExecutor(max_workers=1) as background:
+        pending = background.submit(studies)
+        figures = _figures(out, runs, "paper", fmt, sc, FIGURE_OFFSET)
+        figures += _figures(out, runs, "psv", fmt, sc, FIGURE_OFFSET)
+        figures += _check_figures(out, conv, bound, fmt)
+        tuned, metrics, abl, st, sens = pending.result()
     figures += baselines.figure(out, metrics, tuned, fmt)
     figures += sensitivity.figure(out, sens, fmt)
     rat = ratios(metrics)
@@ -548,7 +580,8 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
                    "convergence": {k: _plain(v) for k, v in conv.items()},
                    "printed_bound": {k: _plain(v) for k, v in bound.items()},
                    "baselines": _plain_tuned(tuned), "sensitivity": sens, "setup": setup()})
-    (out / "metrics.json").write_text(json.dumps(result, indent=2))
+    # strict JSON: a NaN or inf anywhere is a bug, not a value to write (docs/errors.md)
+    (out / "metrics.json").write_text(json.dumps(result, indent=2, allow_nan=False))
     (out / "report.md").write_text(report(metrics, rat, conv, bound, est, abl, st, tuned,
                                           sens, figures, quick))
     return result

@@ -3,7 +3,11 @@
 An output set is a folder of files one run writes (``metrics.json`` and figures).
 :func:`staged` lets the run write into a fresh temporary sibling folder and moves it
 into place only when the run has finished, so an interrupted or failed run leaves
-the earlier complete set untouched and no half-written one beside it.
+the earlier complete set untouched and no half-written one beside it. Each staged
+set holds a mark, :data:`MARK`, naming its kind and every file it was written with;
+only an empty folder or one holding nothing but the files of an earlier set of the same
+kind is replaced, so files a user keeps there (or that ``frictionlab simulate`` added)
+are never deleted, and a course is never replaced by a reproduction.
 :func:`publish` does the same for a few files written at the end of a run into a
 folder that may hold other files (``frictionlab simulate``). Every set's
 ``metrics.json`` carries a ``"manifest"``: package version, command, parameters,
@@ -18,13 +22,18 @@ import datetime
 import functools
 import inspect
 import json
+import math
 import os
 import pathlib
 import shutil
 import sys
 import tempfile
 
-__all__ = ["manifest", "invocation", "staged", "output_set", "publish"]
+__all__ = ["manifest", "invocation", "staged", "output_set", "publish", "check_out",
+           "jsonable", "MARK"]
+
+#: The file every staged output set holds: JSON ``{"kind": ..., "files": [...]}``.
+MARK = ".frictionlab-output-set"
 
 _COMMAND = contextvars.ContextVar("frictionlab_command", default=None)
 
@@ -60,32 +69,121 @@ def manifest(command: str, parameters: dict, seeds: dict) -> dict:
             "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
 
 
-def _check_replaceable(out: pathlib.Path, marker: str) -> None:
-    """Refuse to replace a folder that is not an earlier output set (or empty)."""
+def _files(folder: pathlib.Path) -> list:
+    """Every file below ``folder`` but the mark, as sorted relative POSIX paths."""
+    return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*")
+                  if not p.is_dir() and p.relative_to(folder).as_posix() != MARK)
+
+
+def _check_replaceable(out: pathlib.Path, kind: str) -> None:
+    """Refuse to replace a folder that is not empty or a marked ``kind`` set (:data:`MARK`)."""
     if not out.exists():
         return
     if not out.is_dir():
         raise ValueError(f"{out}: exists and is not a directory")
-    if any(out.iterdir()) and not (out / marker).is_file():
-        raise ValueError(f"{out}: a non-empty folder without {marker} is not an output set "
-                         "of frictionlab and would be replaced whole; choose a new or empty "
-                         "folder")
+    present = _files(out)
+    if not present and not (out / MARK).exists():
+        return
+    try:
+        mark = json.loads((out / MARK).read_text())
+        recorded = set(mark["files"]) if mark["kind"] == kind else None
+    except (OSError, ValueError, KeyError, TypeError):
+        recorded = None
+    foreign = [name for name in present if recorded is None or name not in recorded]
+    if recorded is None or foreign:
+        shown = f" (it holds {foreign[0]})" if foreign else ""
+        raise ValueError(f"{out}: not an earlier {kind} output set of frictionlab{shown} and "
+                         "would be replaced whole; choose a new or empty folder")
+
+
+def check_out(out_dir, *, replace: str | None = None, option: str = "") -> pathlib.Path:
+    """Fail before a run if ``out_dir`` cannot be written (or replaced whole by a set).
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike
+        The output folder (it need not exist).
+    replace : str, optional
+        The kind of a staged set (:func:`staged`) that will replace the folder: it must
+        be empty or an earlier set of that kind, and its parent writable. None: files are
+        written into the folder (:func:`publish`).
+    option : str
+        The option that named the folder, put before it in the message (``"--out"``).
+
+    Returns
+    -------
+    pathlib.Path
+        The absolute folder.
+
+    Raises
+    ------
+    ValueError
+        Naming the folder and why it cannot be written.
+    """
+    out = pathlib.Path(out_dir).absolute()
+    label = f"{option} {out}" if option else str(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"{label}: exists and is not a directory")
+    if replace is not None:
+        try:
+            _check_replaceable(out, replace)
+        except ValueError as exc:
+            raise ValueError(f"{option} {exc}" if option else str(exc)) from None
+    start = out.parent if replace is not None else out
+    existing = next(p for p in (start, *start.parents) if p.exists())
+    if not existing.is_dir():
+        raise ValueError(f"{label}: {existing} is not a directory")
+    try:                                  # a real probe: access() ignores e.g. /proc's rules
+        os.rmdir(tempfile.mkdtemp(prefix=".frictionlab-probe-", dir=existing))
+    except OSError as exc:
+        raise ValueError(f"{label}: cannot write in {existing} "
+                         f"({exc.strerror or exc})") from None
+    return out
+
+
+def jsonable(value):
+    """Nested data as strict JSON values (one sanitiser for every JSON file written).
+
+    Floats and numpy floats become ``float``, non-finite ones the strings ``"inf"``,
+    ``"-inf"``, ``"nan"``; numpy integers and booleans become ``int`` and ``bool``,
+    arrays lists, tuples lists, dict keys strings.
+    """
+    import numpy as np
+
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (float, np.floating)):
+        value = float(value)
+        return value if math.isfinite(value) else str(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    return value
 
 
 @contextlib.contextmanager
-def staged(out_dir, marker: str = "metrics.json"):
+def staged(out_dir, kind: str):
     """Yield a temporary sibling folder of ``out_dir``; move it into place on success.
 
     On any exception (Ctrl-C included) the temporary folder is removed and ``out_dir``
-    is left as it was. On success an earlier ``out_dir`` is replaced whole (it must be
-    empty or an earlier output set, i.e. hold the file ``marker``).
+    is left as it was. On success the set gets its mark (:data:`MARK`: ``kind`` and
+    the files written) and replaces an earlier ``out_dir`` whole; that folder must be
+    empty or hold nothing but the files of an earlier set of the same ``kind`` (else
+    ValueError, before anything is written).
     """
     out = pathlib.Path(out_dir).absolute()
-    _check_replaceable(out, marker)
+    _check_replaceable(out, kind)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = pathlib.Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
     try:
         yield tmp
+        (tmp / MARK).write_text(json.dumps({"kind": kind, "files": _files(tmp)}, indent=1)
+                                + "\n")
         _swap_into_place(tmp, out)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -94,6 +192,10 @@ def staged(out_dir, marker: str = "metrics.json"):
 def _swap_into_place(tmp: pathlib.Path, out: pathlib.Path) -> None:
     if not out.exists():
         os.rename(tmp, out)
+        return
+    if not any(out.iterdir()):            # keep an empty folder itself (a shell's cwd)
+        for entry in sorted(tmp.iterdir(), key=lambda e: e.name == MARK):   # mark last
+            os.rename(entry, out / entry.name)
         return
     old = pathlib.Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
     os.rename(out, old / out.name)          # two renames: the only window without a set
@@ -135,7 +237,7 @@ def output_set(seeds: dict | None = None):
             parameters = {k: v for k, v in bound.arguments.items()
                           if k not in (first, "progress")}
             call = ", ".join(f"{k}={v!r}" for k, v in parameters.items())
-            with staged(out_dir) as tmp:
+            with staged(out_dir, "reproduce") as tmp:
                 metrics = func(tmp, *args, **kwargs)
                 _add_manifest(tmp, metrics, manifest(f"{func.__module__}.{func.__name__}"
                                                      f"(out_dir, {call})", parameters,

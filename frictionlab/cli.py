@@ -26,15 +26,13 @@ import importlib
 import inspect
 import io
 import json
-import math
-import os
 import pathlib
 import shlex
 import sys
-import tempfile
 import time
 
 from . import __version__, _output
+from .experiments.figures import FORMATS
 
 __all__ = ["main", "REPRODUCE_TARGETS"]
 
@@ -107,7 +105,7 @@ def _parser() -> _Parser:
                    help="output directory (created if needed)")
     p.add_argument("--quick", action="store_true",
                    help="a shorter run (fewer scenarios), where the target has one")
-    p.add_argument("--format", dest="fmt", choices=("png", "svg", "pdf"), default="png",
+    p.add_argument("--format", dest="fmt", choices=FORMATS, default="png",
                    help="figure format (PNG at 300 dpi; default png)")
     p.add_argument("--full", action="store_true",
                    help="the heavier studies too, where the target has them")
@@ -184,28 +182,6 @@ def main(argv: list[str] | None = None) -> int:
 
 # -- output ------------------------------------------------------------------------------------
 
-def _check_writable_dir(path: pathlib.Path, option: str) -> None:
-    """Fail before a run if ``path`` cannot become a writable directory."""
-    if path.exists() and not path.is_dir():
-        raise ValueError(f"{option} {path}: exists and is not a directory")
-    existing = next(p for p in (path, *path.parents) if p.exists())
-    if not existing.is_dir():
-        raise ValueError(f"{option} {path}: {existing} is not a directory")
-    if not os.access(existing, os.W_OK | os.X_OK):
-        raise ValueError(f"{option} {path}: {existing} is not writable")
-
-
-def _jsonable(value):
-    """Nested data as strict JSON values: non-finite floats become "inf" / "nan"."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    return value
-
-
 def _png(result) -> bytes:
     """``Result.plot()`` rendered off-screen as PNG bytes."""
     import matplotlib
@@ -227,7 +203,7 @@ def _simulate(args) -> int:
     from .simulate import simulate
 
     cfg = config.load(args.config)
-    _check_writable_dir(args.out, "--out")
+    _output.check_out(args.out, option="--out")
     result = simulate(**cfg.simulate_kwargs(), progress=args.progress)
     metrics = result.metrics(cfg.window)
 
@@ -240,7 +216,7 @@ def _simulate(args) -> int:
                   f"frictionlab simulate --config {args.config} --out {args.out}",
                   {"config": cfg.source}, {"sensor": cfg.sensor.seed})}
     files = {"result.npz": npz.getvalue(), "metrics.json": json.dumps(
-        _jsonable(report), indent=2, default=str, allow_nan=False).encode() + b"\n",
+        _output.jsonable(report), indent=2, default=str, allow_nan=False).encode() + b"\n",
         "result.png": _png(result)}
     _output.publish(args.out, files)
 
@@ -256,7 +232,7 @@ def _simulate(args) -> int:
 
 def _reproduce(args) -> int:
     module_name, _ = REPRODUCE_TARGETS[args.target]
-    _check_writable_dir(args.out, "--out")
+    _output.check_out(args.out, replace="reproduce", option="--out")
     try:
         module = importlib.import_module(module_name)
     except ModuleNotFoundError as exc:
@@ -287,7 +263,7 @@ def _bench(args) -> int:
     if args.json is not None:
         if args.json.is_dir():
             raise ValueError(f"--json {args.json}: is a directory")
-        _check_writable_dir(args.json.parent, "--json")
+        _output.check_out(args.json.parent, option="--json")
     try:
         from . import benchmarks
     except ModuleNotFoundError as exc:
@@ -310,24 +286,21 @@ def _course(args) -> int:
 
 def _identify(args) -> int:
     from . import identify
-    from .identify.report import FILES
+    from .identify.report import FILES, write
     from .lab import RigError, setup
     from .params import SensorParams
 
     if (args.rig == "serial") != (args.port is not None):
         raise ValueError("--port is needed with --rig serial, and only with it")
-    _check_writable_dir(args.out, "--out")
-    parent = args.out.resolve().parent                       # DIR is replaced by a rename
-    _check_writable_dir(parent, "--out")
-    existing = next(p for p in (parent, *parent.parents) if p.exists())
-    os.rmdir(tempfile.mkdtemp(prefix=".identify-probe.", dir=existing))  # before the runs
+    _output.check_out(args.out, replace="identify", option="--out")    # before the runs
     options = {} if args.port else {"sensor": SensorParams(noise_std=2e-4, seed=1)}
     try:
         with setup(connected=args.rig == "serial", port=args.port, **options) as rig:
             ident = identify.identify(rig, quick=args.quick, progress=args.progress)
     except RigError as exc:              # a safety trip or a device fault: one line, no trace
         raise ValueError(f"identify --rig {args.rig}: {exc}") from None
-    identify.write(ident, args.out)
+    write(ident, args.out, parameters={"rig": args.rig, "port": args.port,
+                                      "quick": args.quick})
     print(f"identify --rig {args.rig}: wrote {args.out} ({', '.join(FILES)})")
     errors = ident.rel_error or {}
     for name in identify.NAMES:

@@ -17,15 +17,18 @@ import pytest
 
 import frictionlab as fl
 from frictionlab import cli
-from frictionlab._output import output_set
+from frictionlab._output import MARK, output_set
 from frictionlab.experiments import canudas1995, paper
 
 
 def _old_set(out):
+    """An earlier staged set: its files and the mark listing them."""
     out.mkdir()
     (out / "metrics.json").write_text('{"old": true}')
     (out / "fig_a.png").write_bytes(b"old a")
     (out / "fig_b.png").write_bytes(b"old b")
+    (out / MARK).write_text(json.dumps({"kind": "reproduce",
+                                        "files": ["fig_a.png", "fig_b.png", "metrics.json"]}))
 
 
 def _listing(folder):
@@ -89,7 +92,9 @@ def test_a_complete_reproduce_replaces_the_set_whole_with_a_manifest(tmp_path, c
     out = tmp_path / "runs"
     _old_set(out)
     assert cli.main(["reproduce", "fake", "--quick", "--out", str(out), "--no-progress"]) == 0
-    assert sorted(_listing(out)) == ["fig_a.png", "metrics.json"]       # fig_b was old
+    assert sorted(_listing(out)) == [MARK, "fig_a.png", "metrics.json"]     # fig_b was old
+    assert json.loads((out / MARK).read_text()) == {"kind": "reproduce",
+                                                    "files": ["fig_a.png", "metrics.json"]}
     metrics = json.loads((out / "metrics.json").read_text())
     m = metrics.pop("manifest")
     assert metrics == {"A": {"rms_error": 1e-4}}
@@ -125,8 +130,8 @@ def test_a_folder_that_is_not_an_output_set_is_not_replaced(tmp_path):
     home = tmp_path / "home"
     home.mkdir()
     (home / "thesis.tex").write_text("mine")
-    with pytest.raises(ValueError, match=r"home: a non-empty folder without metrics.json is not "
-                                         r"an output set"):
+    with pytest.raises(ValueError, match=r"home: not an earlier reproduce output set of "
+                                         r"frictionlab \(it holds thesis.tex\)"):
         reproduce(home)
     assert (home / "thesis.tex").read_text() == "mine"
 

@@ -14,6 +14,7 @@ import pytest
 
 import frictionlab as fl
 from frictionlab import cli, config, identify
+from frictionlab._output import MARK
 from frictionlab.identify import estimate
 from frictionlab.identify.experiments import Run
 
@@ -195,6 +196,7 @@ def test_write_is_all_or_nothing(tmp_path, monkeypatch):
     out = tmp_path / "ident"
     out.mkdir()
     (out / "identification.json").write_text("{}")                # an earlier output set
+    (out / MARK).write_text(json.dumps({"kind": "identify", "files": ["identification.json"]}))
     ident = _tiny_identification()
     monkeypatch.setattr(report, "_figures", lambda ident: {"a.png": b"png"})
     real_write = type(out).write_bytes
@@ -208,11 +210,11 @@ def test_write_is_all_or_nothing(tmp_path, monkeypatch):
     with pytest.raises(OSError):
         identify.write(ident, out)
     assert [p.name for p in tmp_path.iterdir()] == ["ident"]        # no temporary left
-    assert [p.name for p in out.iterdir()] == ["identification.json"]   # the old set intact
+    assert sorted(p.name for p in out.iterdir()) == [MARK, "identification.json"]   # intact
     assert (out / "identification.json").read_text() == "{}"
     monkeypatch.setattr(type(out), "write_bytes", real_write)
     identify.write(ident, out)
-    assert sorted(p.name for p in out.iterdir()) == ["a.png", "identification.json",
+    assert sorted(p.name for p in out.iterdir()) == [MARK, "a.png", "identification.json",
                                                      "identified.toml"]
     assert identify.load_identified(out / "identified.toml").friction.Fs == TRUTH["Fs"]
     assert "truth" not in json.loads((out / "identification.json").read_text())
@@ -226,7 +228,7 @@ def test_write_refuses_to_replace_a_folder_that_is_not_an_identification(tmp_pat
     out = tmp_path / "notes"
     out.mkdir()
     (out / "thesis.tex").write_text("months of work")
-    with pytest.raises(ValueError, match="identification.json"):
+    with pytest.raises(ValueError, match="not an earlier identify output set"):
         identify.write(_tiny_identification(), out)
     assert (out / "thesis.tex").read_text() == "months of work"
 

@@ -21,12 +21,14 @@ import csv
 import datetime
 import importlib
 import inspect
+import io
 import json
 import os
 import pickle
 import secrets
 import time
 
+from .. import _output
 from . import LABS, _drivers
 from ._feedback import _SETTINGS, Feedback
 from .notebooks import NotebookError, read_notebook
@@ -303,38 +305,29 @@ def grade_submissions(paths, lab: str, seed: int | None = None, timeout: float =
 
 
 def prepare_out(out_dir) -> None:
-    """Create ``out_dir`` and make sure it can be written (before any grading starts)."""
-    out = os.fspath(out_dir)
+    """Fail before any grading starts if the scores cannot be written into ``out_dir``."""
     try:
-        os.makedirs(out, exist_ok=True)
-        probe = os.path.join(out, ".frictionlab-write-test")
-        with open(probe, "w", encoding="utf-8"):
-            pass
-        os.unlink(probe)
-    except OSError as exc:
-        raise NotebookError(f"{out}: cannot write the scores there ({exc.strerror or exc})") \
-            from None
+        _output.check_out(out_dir)
+    except ValueError as exc:
+        raise NotebookError(f"cannot write the scores: {exc}") from None
 
 
 def write_scores(report: dict, out_dir) -> list:
     """Write ``scores.csv`` (one row per student and check) and ``scores.json``."""
-    out = os.fspath(out_dir)
+    table = io.StringIO(newline="")
+    w = csv.writer(table)
+    w.writerow(["student", "check", "points", "max_points", "passed", "message"])
+    for s in report["students"]:
+        for c in s["checks"]:
+            w.writerow([s["student"], c["check"], f"{c['points']:g}",
+                        f"{c['max_points']:g}", int(c["passed"]), c["message"]])
+        w.writerow([s["student"], "TOTAL", f"{s['score']:g}", f"{s['max_score']:g}",
+                    "", s["reason"]])
+    files = {"scores.csv": table.getvalue().encode(),
+             "scores.json": json.dumps(report, indent=1, ensure_ascii=False).encode()}
     try:
-        os.makedirs(out, exist_ok=True)
-        csv_path, json_path = os.path.join(out, "scores.csv"), os.path.join(out, "scores.json")
-        with open(csv_path + ".tmp", "w", newline="", encoding="utf-8") as fh:
-            w = csv.writer(fh)
-            w.writerow(["student", "check", "points", "max_points", "passed", "message"])
-            for s in report["students"]:
-                for c in s["checks"]:
-                    w.writerow([s["student"], c["check"], f"{c['points']:g}",
-                                f"{c['max_points']:g}", int(c["passed"]), c["message"]])
-                w.writerow([s["student"], "TOTAL", f"{s['score']:g}", f"{s['max_score']:g}",
-                            "", s["reason"]])
-        with open(json_path + ".tmp", "w", encoding="utf-8") as fh:
-            json.dump(report, fh, indent=1, ensure_ascii=False)
-        os.replace(csv_path + ".tmp", csv_path)
-        os.replace(json_path + ".tmp", json_path)
+        _output.publish(out_dir, files)
     except OSError as exc:
-        raise NotebookError(f"{out}: cannot write the scores ({exc.strerror or exc})") from None
-    return [csv_path, json_path]
+        raise NotebookError(f"{os.fspath(out_dir)}: cannot write the scores "
+                            f"({exc.strerror or exc})") from None
+    return [os.path.join(os.fspath(out_dir), name) for name in files]

@@ -3,8 +3,9 @@
 ``identified.toml`` is a simulation config (:mod:`frictionlab.config`): the
 identified plant in ``[plant]``, the rig's sensor, actuator and T, and SMC_OB
 with the identified model as controller, so ``frictionlab simulate --config``
-runs it and :func:`frictionlab.identify.load_identified` reads the plant back. The folder is written
-all-or-nothing: into a temporary sibling, then renamed into place.
+runs it and :func:`frictionlab.identify.load_identified` reads the plant back.
+``identification.json`` carries a manifest (version, command, parameters, seeds,
+date). The folder is written all-or-nothing (:func:`frictionlab._output.staged`).
 """
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ def _toml(ident) -> str:
     return "\n".join(lines)
 
 
-def _report(ident) -> dict:
+def _report(ident, parameters: dict) -> dict:
     comparison = {k: ({m: v for m, v in val.items() if m not in ("t", "error")}
                       if isinstance(val, dict) else val) for k, val in ident.comparison.items()}
     report = {"estimates": ident.estimates, "ci95": ident.ci95, "stages": ident.stages,
@@ -58,19 +59,10 @@ def _report(ident) -> dict:
     if ident.truth is not None:
         report["truth"] = ident.truth
         report["rel_error"] = ident.rel_error
-    return _finite(report)
-
-
-def _finite(value):
-    """Strict JSON: non-finite floats as strings, numpy scalars as floats."""
-    if isinstance(value, (float, np.floating)):
-        value = float(value)
-        return value if math.isfinite(value) else str(value)
-    if isinstance(value, dict):
-        return {str(k): _finite(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite(v) for v in value]
-    return value
+    seed = ident.rig.get("sensor", {}).get("seed")
+    report["manifest"] = _output.manifest("frictionlab.identify.write(ident, out)", parameters,
+                                          {} if seed is None else {"sensor": seed})
+    return _output.jsonable(report)
 
 
 def _figures(ident) -> dict:
@@ -148,14 +140,17 @@ def _figures(ident) -> dict:
     return data
 
 
-def write(ident, out) -> pathlib.Path:
+def write(ident, out, parameters: dict | None = None) -> pathlib.Path:
     """Write the identification into the folder ``out``, all or nothing.
 
     Parameters
     ----------
     ident : Identification
     out : str or os.PathLike
-        The folder (replaced if it exists).
+        The folder (replaced if it exists; it must be empty or an earlier output set).
+    parameters : dict, optional
+        The options the identification ran with, for the manifest in
+        ``identification.json`` (the CLI passes its ``--rig``, ``--port``, ``--quick``).
 
     Returns
     -------
@@ -164,10 +159,10 @@ def write(ident, out) -> pathlib.Path:
     """
     out = pathlib.Path(out)
     files = {"identified.toml": _toml(ident).encode(),
-             "identification.json": json.dumps(_report(ident), indent=2,
+             "identification.json": json.dumps(_report(ident, dict(parameters or {})), indent=2,
                                                allow_nan=False).encode() + b"\n",
              **_figures(ident)}
-    with _output.staged(out, marker="identification.json") as temp:
+    with _output.staged(out, "identify") as temp:
         for name, data in files.items():
             (temp / name).write_bytes(data)
     return out

@@ -13,8 +13,10 @@ A bad argument or config, or a run that diverges, exits with status 2 and one
 line on stderr, ``frictionlab: error: ...``, naming the option or config key and
 what is wrong; Ctrl-C exits with status 130 (docs/errors.md). ``simulate`` checks
 its config and output directory before it runs and writes its files only after
-the run has succeeded; ``reproduce`` writes into a temporary sibling folder moved
-into place at the end. Every ``metrics.json`` carries a ``manifest``. Long runs
+the run has succeeded; ``reproduce`` and ``identify`` check theirs before they run,
+write into a temporary sibling folder moved into place at the end, and replace only
+an empty folder or an earlier set of their own (its files listed in the folder's
+``.frictionlab-output-set``). Every ``metrics.json`` carries a ``manifest``. Long runs
 show a tqdm progress bar on stderr; ``--no-progress`` turns it off. The config
 format is described in :mod:`frictionlab.config`.
 """

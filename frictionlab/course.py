@@ -10,7 +10,9 @@ installed package — no clone — can hand out the course::
 Every notebook is written as a student copy by
 :func:`frictionlab.grading.make_student_version`: the cells tagged ``solution`` (the
 labs' reference answers and the notebooks' exercise solutions) are removed and all
-outputs cleared. Other files (the docs, data, images) are copied as they are.
+outputs cleared. Other files (the docs, data, images) are copied as they are. A new or
+empty folder is written all or nothing (an interrupted call leaves it as it was);
+``--force`` writes into a non-empty one in place.
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ from __future__ import annotations
 import importlib.resources
 import os
 import pathlib
+
+from . import _output
 
 __all__ = ["write_course", "course_files", "describe"]
 
@@ -77,8 +81,6 @@ def write_course(directory, force: bool = False) -> dict:
     ValueError
         If ``directory`` is a file, or is not empty and ``force`` is false.
     """
-    from .grading import make_student_version
-
     out = pathlib.Path(directory)
     if out.exists() and not out.is_dir():
         raise ValueError(f"course: {out} exists and is not a directory")
@@ -89,6 +91,15 @@ def write_course(directory, force: bool = False) -> dict:
             raise ValueError(f"course: {out} is not empty (holds {shown}); choose a new "
                              f"directory or overwrite with --force (force=True)")
     root = course_files()
+    if out.is_dir() and any(out.iterdir()):          # --force into a non-empty folder
+        return _write_files(root, out)
+    with _output.staged(out, "course") as temp:       # all or nothing (docs/errors.md)
+        return _write_files(root, temp)
+
+
+def _write_files(root, out: pathlib.Path) -> dict:
+    from .grading import make_student_version
+
     written = {}
     for folder in FOLDERS:
         if not (root / folder).is_dir():

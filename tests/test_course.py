@@ -10,6 +10,7 @@ import sys
 import pytest
 
 import frictionlab.course
+from frictionlab._output import MARK
 from frictionlab.cli import main
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
@@ -56,7 +57,8 @@ def test_installed_package_writes_every_notebook_and_lab_as_student_copy(tmp_pat
                          cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
     written = sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file())
-    assert written == _source_files()
+    assert written == sorted([MARK, *_source_files()])      # staged: the set's mark
+    written.remove(MARK)
     assert any(name.startswith("labs/") for name in written)
     removed = 0
     for name in written:
@@ -148,3 +150,42 @@ def test_readme_open_the_course_commands_work(tmp_path, monkeypatch, capsys):
     assert main(course[0][1:]) == 0
     assert list((tmp_path / folder / "notebooks").glob("*.ipynb"))
     assert list((tmp_path / folder / "labs").glob("*.ipynb"))
+
+
+@pytest.mark.parametrize("existing", [False, True])
+def test_an_interrupted_course_leaves_the_folder_as_it_was(tmp_path, monkeypatch, existing):
+    from frictionlab import grading
+
+    out = tmp_path / "class"
+    if existing:
+        out.mkdir()                                  # an empty folder stays empty
+    real, calls = grading.make_student_version, []
+
+    def interrupted(path, target, *args, **kwargs):  # Ctrl-C after the second notebook
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        calls.append(target)
+        return real(path, target, *args, **kwargs)
+
+    monkeypatch.setattr(grading, "make_student_version", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        frictionlab.course.write_course(out)
+    assert len(calls) == 2 and all(not pathlib.Path(c).exists() for c in calls)
+    assert (sorted(out.iterdir()) == []) if existing else not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == (["class"] if existing else [])
+    monkeypatch.setattr(grading, "make_student_version", real)
+    written = frictionlab.course.write_course(out)           # not refused as "not empty"
+    assert sorted(written) == [n for n in _source_files() if not n.startswith(".")]
+    assert json.loads((out / MARK).read_text()) == {"kind": "course",
+                                                    "files": sorted(written)}
+
+
+def test_force_into_a_non_empty_folder_writes_in_place(tmp_path):
+    out = tmp_path / "class"
+    out.mkdir()
+    (out / "my-notes.txt").write_text("mine")
+    written = frictionlab.course.write_course(out, force=True)
+    assert (out / "my-notes.txt").read_text() == "mine"
+    assert all((out / name).is_file() for name in written)
+    assert not (out / MARK).exists()             # not a staged set: nothing may replace it
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["class"]

@@ -248,7 +248,7 @@ def _simulate(args) -> int:
 def _montecarlo(args) -> int:
     from . import montecarlo
 
-    _check_writable_dir(args.out, "--out")
+    _output.check_out(args.out, option="--out")
     report = montecarlo.run_config(args.config, args.n, args.out, progress=args.progress)
     for name, s in report["summary"].items():
         print(f"{name}: {s['ok']}/{s['rows']} ok, rms error median {s['rms_error_median']:.4g} "

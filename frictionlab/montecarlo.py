@@ -24,6 +24,7 @@ import dataclasses
 import json
 import math
 
+from . import _output
 from .batch import simulate_batch
 from .params import PlantParams
 
@@ -233,13 +234,20 @@ def as_dataframe(table):
 
 def to_csv(table, path) -> None:
     """Write the table as CSV with a header row."""
-    import csv
-
     with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(table.dtype.names)
-        for row in table.tolist():
-            w.writerow(row)
+        f.write(_csv_text(table))
+
+
+def _csv_text(table) -> str:
+    import csv
+    import io
+
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(table.dtype.names)
+    for row in table.tolist():
+        w.writerow(row)
+    return buf.getvalue()
 
 
 def plot_rms_distribution(table, ax=None):
@@ -345,9 +353,18 @@ def run_config(path, n: int, out_dir, progress: bool = True) -> dict:
                         duration=duration, threads=threads, progress=progress)
     report = {"config_file": str(path), "n": n, "seed": seed, "summary": summary(table),
               "config": cfg}
-    out_dir.mkdir(parents=True, exist_ok=True)
-    to_csv(table, out_dir / "table.csv")
-    (out_dir / "summary.json").write_text(json.dumps(report, indent=2, default=str) + "\n")
+    report["manifest"] = _output.manifest("frictionlab.montecarlo.run_config",
+                                          {"config_file": str(path), "n": n}, {"seed": seed})
+    import io
+
+    import matplotlib.pyplot as plt
+
     fig = plot_rms_distribution(table)
-    fig.savefig(out_dir / "rms_distribution.png", dpi=100)
+    png = io.BytesIO()
+    fig.savefig(png, format="png", dpi=100)
+    plt.close(fig)
+    summary_json = json.dumps(_output.jsonable(report), indent=2, allow_nan=False) + "\n"
+    _output.publish(out_dir, {"table.csv": _csv_text(table).encode(),       # all or none
+                              "summary.json": summary_json.encode(),
+                              "rms_distribution.png": png.getvalue()})
     return report

@@ -91,6 +91,8 @@ def test_cli_montecarlo_writes_table_summary_and_figure(tmp_path, capsys):
     assert lines[0].startswith("controller,J,row,") and len(lines) == 13
     report = json.loads((out / "summary.json").read_text())
     assert report["summary"]["SMC"]["ok"] == 6
+    assert report["manifest"]["seeds"] == {"seed": 5}              # docs/errors.md: manifests
+    assert not list(out.glob(".*partial"))                         # published all or nothing
     assert (out / "rms_distribution.png").read_bytes()[:4] == b"\x89PNG"
     assert "SMC_OB_paper: 6/6 ok" in capsys.readouterr().out
 

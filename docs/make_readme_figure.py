@@ -16,7 +16,10 @@ from frictionlab.friction import lugre_force
 from frictionlab.plotting import new_figure
 
 
-def main(path=pathlib.Path(__file__).with_name("readme-figure.png")):
+FIGURE_PATH = pathlib.Path(__file__).with_name("readme-figure.png")
+
+
+def main(path=FIGURE_PATH):
     sc = paper.scenario("A")
     runs = {name: paper.run_case(sc, name) for name in ("SMC", "SMC_OB_paper", "SMC_RFNS_paper")}
     fig, ax = new_figure(2, 1, sharex=True, figsize=(8, 5))

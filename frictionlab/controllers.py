@@ -344,7 +344,9 @@ def SMC_RFNS(law: str = "paper", *, rules: str = "full",
              inputs=("omega_d", "omega_d_dot"), nominal: LuGreParams | None = None,
              rfnn: RFNN | None = None, bound: AdaptiveBound | None = None, **observer_and_gains
              ) -> SMC:
-    """SMC_OB plus the RFNN estimate τ̂_d and the adaptive-bound robust term (docs/algorithms.md §c.4).
+    """SMC_OB plus the RFNN estimate τ̂_d and the adaptive-bound robust term.
+
+    See docs/algorithms.md §c.4.
 
     Parameters
     ----------

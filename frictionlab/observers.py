@@ -1,6 +1,7 @@
 """LuGre friction-state observers: fixed, with output injection, and adaptive.
 
-One observer covers the three uses of the package (docs/algorithms.md §c.3, docs/lyapunov.md §d.4–d.5):
+One observer covers the three uses of the package (docs/algorithms.md §c.3,
+docs/lyapunov.md §d.4–d.5):
 
 * **fixed** (η = 0): ``ẑ' = ω − λ_n(ω) ẑ``, ``τ̂_f = σ0n ẑ + σ1n ẑ' + σ2n ω``;
 * **with output injection** k on the feedback error (Canudas de Wit et al. 1995,
@@ -16,8 +17,8 @@ One observer covers the three uses of the package (docs/algorithms.md §c.3, doc
 
   ``law="psv"`` — the provably stable variant (docs/lyapunov.md §d.5): the observer rate is
   the fixed nominal λ = σ0n f(ω), the injection kz·s is added to ẑ' (but kept
-  out of the ẑ' used in τ̂_f and the μ1 regressor, docs/algorithms.md §c.3 step 8, docs/lyapunov.md §d.7), and
-  the adapted gain θ̂0 is the *output* stiffness:
+  out of the ẑ' used in τ̂_f and the μ1 regressor, docs/algorithms.md §c.3 step 8,
+  docs/lyapunov.md §d.7), and the adapted gain θ̂0 is the *output* stiffness:
       τ̂_f = θ̂0 ẑ + μ̂1 ẑ'_m + μ̂2 ω,  θ̂0' = η0 ẑ s,  μ̂1' = η1 ẑ'_m s,  μ̂2' = η2 ω s.
   With V = ½Js² + θ0/(2kz) z̃² + Σ μ̃²/(2η) the cross terms cancel exactly
   (see :func:`lyapunov_function`).
@@ -72,10 +73,10 @@ class LuGreObserver:
         Adaptation gains, N·m/rad³, N·m·s²/rad³, N·m·s²/rad³; (0, 0, 0) = fixed.
         docs/scenarios.md §f.1 default for the adaptive controllers: (10, 0.1, 10).
     sigma_mu : float
-        Leakage rate toward nominal, 1/s (default 0.05, docs/scenarios.md §f.1). It bounds the estimates
-        under noise (docs/lyapunov.md §d.7) at the price of a bias: when the true parameters differ
-        from the nominal ones (even inside the PSV's model class (A1)) the leak pulls
-        the estimates toward the wrong values, and the Lyapunov candidate of
+        Leakage rate toward nominal, 1/s (default 0.05, docs/scenarios.md §f.1). It bounds the
+        estimates under noise (docs/lyapunov.md §d.7) at the price of a bias: when the true
+        parameters differ from the nominal ones (even inside the PSV's model class (A1)) the
+        leak pulls the estimates toward the wrong values, and the Lyapunov candidate of
         :func:`lyapunov_function` is no longer non-increasing. Set it to 0 to see the
         proof's case.
     leakage : {"sigma", "e"}
@@ -89,8 +90,8 @@ class LuGreObserver:
         [0.2, 5]·μ0n, [0, 5]·μ1n and [0, 0.0033] N·m·s/rad = [0, 14.35]·μ2n for
         Table 1. Projection away from 0 for μ̂0 keeps the observer rate positive.
     rate : {"interval", "instantaneous"}
-        ẑ' in τ̂_f: the exact interval mean ``(ẑ^m − ẑ_k)/T`` (the default, docs/algorithms.md §c.3 step 8) or
-        ``ω − λ ẑ`` (the benchmark workload).
+        ẑ' in τ̂_f: the exact interval mean ``(ẑ^m − ẑ_k)/T`` (the default, docs/algorithms.md
+        §c.3 step 8) or ``ω − λ ẑ`` (the benchmark workload).
     rate_includes_injection : bool
         Add the injection to that ẑ' (Canudas 1995, E8). Off by default (§c.3 step 8).
     z_max : float or None
@@ -119,7 +120,8 @@ class LuGreObserver:
         try:
             eta = tuple(real(owner, "eta", e) for e in self.eta)
         except (TypeError, ValueError):
-            raise ValueError(f"{owner}.eta = {self.eta!r}: must be three finite gains >= 0") from None
+            raise ValueError(f"{owner}.eta = {self.eta!r}: must be three finite gains >= 0"
+                             ) from None
         if len(eta) != 3 or not all(e >= 0 for e in eta):
             raise ValueError(f"{owner}.eta = {self.eta!r}: must be three finite gains >= 0")
         object.__setattr__(self, "eta", eta)
@@ -158,7 +160,8 @@ class LuGreObserver:
         """Absolute projection boxes ((lo0, hi0), (lo1, hi1), (lo2, hi2)) of a bound observer."""
         n = self.nominal
         return tuple((lo * ref, hi * ref) for (lo, hi), ref in
-                     zip((self.mu0_box, self.mu1_box, self.mu2_box), (n.sigma0, n.sigma1, n.sigma2)))
+                     zip((self.mu0_box, self.mu1_box, self.mu2_box),
+                         (n.sigma0, n.sigma1, n.sigma2)))
 
     def kernel_config(self) -> dict:
         """The plain values the compiled observer is built from (bound settings only)."""
@@ -219,7 +222,8 @@ class ObserverState:
         n, T = st.nominal, self.T
         (lo0, hi0), (lo1, hi1), (lo2, hi2) = self.boxes
         eta0, eta1, eta2 = st.eta
-        self.mu0 = _clip(self.mu0 + T * (eta0 * self.zhat * s - sm * (self.mu0 - n.sigma0)), lo0, hi0)
+        self.mu0 = _clip(self.mu0 + T * (eta0 * self.zhat * s - sm * (self.mu0 - n.sigma0)),
+                         lo0, hi0)
         self.mu1 = _clip(self.mu1 + T * (eta1 * self.zhat_dot * s - sm * (self.mu1 - n.sigma1)),
                          lo1, hi1)
         self.mu2 = _clip(self.mu2 + T * (eta2 * omega * s - sm * (self.mu2 - n.sigma2)), lo2, hi2)

@@ -333,4 +333,5 @@ def preset(name: str) -> PlantParams:
     try:
         return PRESETS[name.lower()]
     except (KeyError, AttributeError):
-        raise ValueError(f"unknown plant preset {name!r}; choose one of {sorted(PRESETS)}") from None
+        raise ValueError(f"unknown plant preset {name!r}; choose one of {sorted(PRESETS)}"
+                         ) from None

@@ -100,7 +100,10 @@ def rk4_step(P: PlantParams, x, w0: float, wm: float, w1: float, h: float) -> tu
 
 
 def strang_step(P: PlantParams, x, w0: float, wm: float, w1: float, h: float) -> tuple:
-    """Exact z half-step, RK4 on (θ, ω) with z frozen, exact z half-step (docs/integrator.md §e.1)."""
+    """Exact z half-step, RK4 on (θ, ω) with z frozen, exact z half-step.
+
+    See docs/integrator.md §e.1.
+    """
     th, om, z0 = x
     hh = 0.5 * h
     z = z_exact_step(z0, om, hh, P.friction)
@@ -187,7 +190,10 @@ class Sensor:
         self.reset()
 
     def reset(self) -> None:
-        """Forget the previous sample: θ_−1 = θ_0, filtered velocity 0 (docs/scenarios.md §f.2a item 2)."""
+        """Forget the previous sample: θ_−1 = θ_0, filtered velocity 0.
+
+        See docs/scenarios.md §f.2a item 2.
+        """
         self.theta_prev = None
         self.omega_f = 0.0
 

@@ -119,7 +119,8 @@ class RFNN:
         if not self.width > 0:
             raise ValueError(f"{owner}.width = {self.width!r}: must be > 0")
         if not abs(self.recurrent) < 1:
-            raise ValueError(f"{owner}.recurrent = {self.recurrent!r}: |r| must be < 1 (stable node)")
+            raise ValueError(f"{owner}.recurrent = {self.recurrent!r}: "
+                             "|r| must be < 1 (stable node)")
         if self.rules not in ("full", "diag"):
             raise ValueError(f"{owner}.rules = {self.rules!r}: must be 'full' or 'diag'")
         if self.form not in ("additive", "product"):
@@ -223,7 +224,7 @@ class RFNNState:
                 self.mu[i][j] = math.exp(-d * d)
         mu1, mu2 = self.mu
         if st.rules == "full":
-            self.U = [mu1[j] * mu2[l] for j in range(n) for l in range(n)]
+            self.U = [mu1[j] * mu2[k] for j in range(n) for k in range(n)]
         else:
             self.U = [mu1[j] * mu2[j] for j in range(n)]
         y = 0.0
@@ -251,11 +252,11 @@ class RFNNState:
             for j in range(n):
                 if st.rules == "full":
                     dy_dmu = 0.0
-                    for l in range(n):
+                    for k in range(n):
                         if i == 0:
-                            dy_dmu += self.W[j * n + l] * self.mu[1][l]
+                            dy_dmu += self.W[j * n + k] * self.mu[1][k]
                         else:
-                            dy_dmu += self.W[l * n + j] * self.mu[0][l]
+                            dy_dmu += self.W[k * n + j] * self.mu[0][k]
                 else:
                     dy_dmu = self.W[j] * self.mu[1 - i][j]
                 mu = self.mu[i][j]

@@ -1,4 +1,6 @@
-"""The robust term τ̂_us = Ê sat(s/φ) with an adaptive bound Ê (docs/algorithms.md §c.4, docs/lyapunov.md §d.6).
+"""The robust term τ̂_us = Ê sat(s/φ) with an adaptive bound Ê.
+
+See docs/algorithms.md §c.4 and docs/lyapunov.md §d.6.
 
 The paper's (20)/(22) use ``Ê sgn(s)`` and its (25) integrates ``Ê' = η_E |s|``
 for ever (errata 14, 16). frictionlab uses a boundary layer φ (sat), and for the
@@ -100,5 +102,6 @@ class BoundState:
         if st.law == "printed":
             E = self.E + self.T * st.eta * a
         else:
-            E = self.E + self.T * (st.eta * max(a - st.dead_zone, 0.0) - st.sigma * (self.E - st.E0))
+            E = self.E + self.T * (st.eta * max(a - st.dead_zone, 0.0)
+                                   - st.sigma * (self.E - st.E0))
         self.E = 0.0 if E < 0.0 else (st.E_max if E > st.E_max else E)

@@ -229,5 +229,8 @@ PAPER_REFERENCE = sine(0.1, 0.2)
 
 
 def paper_disturbance(offset: float = 0.002) -> Signal:
-    """The scenario load ``τ_d = offset + 0.0015 sin(2π·0.5 t)`` N·m (docs/scenarios.md §f.2; M2: offset −0.002)."""
+    """The scenario load ``τ_d = offset + 0.0015 sin(2π·0.5 t)`` N·m.
+
+    See docs/scenarios.md §f.2; M2: offset −0.002.
+    """
     return Signal(offset=offset, amplitude=0.0015, frequency=0.5)

@@ -318,7 +318,8 @@ def _closed_loop_reference(duration, observer, method="Radau"):
         integral += T * e
         if observer:
             lam = S0 * abs(v) / S(v)
-            zhat_rate = v - lam * zhat + k_obs * e    # ẑ' of docs/algorithms.md §c.5, injection included
+            # ẑ' of docs/algorithms.md §c.5, injection included
+            zhat_rate = v - lam * zhat + k_obs * e
             u += S0 * zhat + S1 * zhat_rate + S2 * v
             # ẑ over the sample, exact for v and e held; clipped to ±2 Fs/σ0
             a = lam * T

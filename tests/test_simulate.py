@@ -68,7 +68,8 @@ def test_kernel_and_python_twin_agree(name):
 def test_python_protocol_controller_gives_the_built_in_trajectory():
     ctrl = fl.SMC_OB()
     builtin = fl.simulate(M1, ctrl, duration=3.0, disturbance=fl.paper_disturbance())
-    stepper = ctrl.bind(M1, fl.PAPER_REFERENCE).stepper(0.004)     # a plain Python object with step/reset
+    # a plain Python object with step/reset
+    stepper = ctrl.bind(M1, fl.PAPER_REFERENCE).stepper(0.004)
     via_protocol = fl.simulate(M1, stepper, duration=3.0, disturbance=fl.paper_disturbance())
     # the built-in run adds the derived Lyapunov channel V after the run
     assert via_protocol.channel_names + ("V",) == builtin.channel_names
@@ -234,7 +235,8 @@ def test_require_extension_turns_fallback_into_import_error():
 def test_import_does_not_load_numpy_or_matplotlib():
     code = ("import sys, frictionlab as fl\n"
             "fl.simulate(fl.TABLE1_CORRECTED, fl.SMC(observer=fl.LuGreObserver()), duration=0.5)\n"
-            "print(sorted(m for m in ('numpy', 'matplotlib', 'scipy', 'control') if m in sys.modules))")
+            "print(sorted(m for m in ('numpy', 'matplotlib', 'scipy', 'control')"
+            " if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=_OUTSIDE)
     expected = "[]" if HAVE_EXTENSION else out.stdout.strip()

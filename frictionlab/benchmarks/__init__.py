@@ -12,8 +12,8 @@ process in interleaved rounds for
    function, interconnected with the discrete controller),
 5. a plain-C reference (``reference_loop.c``, compiled at run time),
 
-plus the workload's loop (docs/benchmarks.md) in plain Python for context. Results: medians, ratios to the
-kernel against the targets, trajectory agreement with the Python twin, the
+plus the workload's loop (docs/benchmarks.md) in plain Python for context. Results: medians,
+ratios to the kernel against the targets, trajectory agreement with the Python twin, the
 whole-process import + run time, and where the kernel's time goes.
 
 Speed is measured here, never asserted by unit tests

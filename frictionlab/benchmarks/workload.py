@@ -9,8 +9,8 @@ This module holds
 * the workload's constants (:data:`SET1`, :data:`GAINS`, ``T``, ``N``, ``M``);
 * :func:`frictionlab_call`: the workload as one public ``frictionlab.simulate``
   call (the kernel and the Python twin differ only in ``backend``);
-* plain-Python versions of the workload's equations (docs/benchmarks.md) (:func:`make_spec`), written
-  straight from docs/benchmarks.md and independent of frictionlab's code. The peers
+* plain-Python versions of the workload's equations (docs/benchmarks.md) (:func:`make_spec`),
+  written straight from docs/benchmarks.md and independent of frictionlab's code. The peers
   (solve_ivp, python-control, the pure-Python workload loop) are built from them.
 
 Everything here imports only the standard library and frictionlab; numpy,
@@ -24,7 +24,8 @@ import math
 __all__ = ["SET1", "GAINS", "T", "N", "M", "DURATION", "frictionlab_call", "check_presets",
            "make_spec", "spec_loop", "theta_of"]
 
-#: The workload table of docs/benchmarks.md, set 1 (Table 1 with the corrected stiction level), SI units.
+#: The workload table of docs/benchmarks.md, set 1 (Table 1 with the corrected stiction level),
+#: SI units.
 SET1 = {"J": 0.000246, "Fc": 0.0088, "Fs": 0.011, "vs": 0.025, "sigma0": 0.225,
         "sigma1": 0.0055, "sigma2": 0.00023}
 #: Controller gains and torque limit of set 1.
@@ -63,7 +64,10 @@ FRICTIONLAB_CALL_SOURCE = (
 
 
 def check_presets() -> dict:
-    """Check that frictionlab's preset and defaults are set 1 of docs/benchmarks.md (returns a report)."""
+    """Check that frictionlab's preset and defaults are set 1 of docs/benchmarks.md.
+
+    Returns a report.
+    """
     import frictionlab as fl
 
     p = fl.TABLE1_CORRECTED
@@ -163,7 +167,10 @@ def make_spec(params: dict | None = None, nominal: dict | None = None,
 
 
 def spec_loop(n: int = N, spec=None) -> tuple[list, list]:
-    """The whole workload in plain Python from docs/benchmarks.md: returns (θ_0..θ_n, u_0..u_{n-1})."""
+    """The whole workload in plain Python from docs/benchmarks.md.
+
+    Returns (θ_0..θ_n, u_0..u_{n-1}).
+    """
     spec = make_spec() if spec is None else spec
     control, advance, Ts = spec.control, spec.advance, spec.T
     x = (0.0, 0.0, 0.0)

@@ -486,8 +486,8 @@ def e4_presliding(plant: PlantParams = CANUDAS1995, *, times=E4_TIMES, forces=E4
     plant : PlantParams
     times, forces : sequence of float
         Breakpoints (s) and applied force (N) of the piecewise-linear drive
-        (Canudas de Wit et al. 1995: 0 → 1.425 N over 10 s, hold, → −1.425 N by 35 s, hold, → +1.425 N
-        by 60 s, hold to 65 s); the run lasts until the last breakpoint.
+        (Canudas de Wit et al. 1995: 0 → 1.425 N over 10 s, hold, → −1.425 N by 35 s, hold,
+        → +1.425 N by 60 s, hold to 65 s); the run lasts until the last breakpoint.
     report_times : sequence of float
         Times at which x is reported, s (multiples of dt: sample instants).
     dt, substeps : float, int

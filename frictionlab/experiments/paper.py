@@ -67,7 +67,10 @@ _M2 = dict(Fc=0.8, Fs=0.8, vs=1.3, sigma0=1.3, sigma1=0.8, sigma2=0.8)
 
 @dataclasses.dataclass(frozen=True)
 class Scenario:
-    """One row of docs/scenarios.md §f.2: the true plant, what the controllers assume, the conditions."""
+    """One row of docs/scenarios.md §f.2.
+
+    The true plant, what the controllers assume, the conditions.
+    """
 
     name: str
     description: str

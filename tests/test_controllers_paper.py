@@ -113,7 +113,11 @@ def test_psv_converges_where_the_paper_laws_stall():
     c = paper.convergence_check(120.0)
     pc, psv = c["SMC_OB_paper"]["rms_error_last_half"], c["SMC_OB_psv"]["rms_error_last_half"]
     assert psv < pc / 5
-    assert psv < 2e-5
+    # what is left is a floor of the sampled-data loop, not a model error: it is first order in
+    # the sample period T (docs/scenarios.md §f.3), so halving T twice halves it twice (a ratio
+    # of 1/2 within 20 %), where a bias of the laws would not shrink with T
+    half, quarter = (c[f"SMC_OB_psv_T{n}ms"]["rms_error_last_half"] for n in (2, 1))
+    assert 0.4 < half / psv < 0.6 and 0.4 < quarter / half < 0.6
 
 
 def test_printed_bound_drifts_to_its_cap_and_raises_increments():

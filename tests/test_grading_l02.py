@@ -222,9 +222,16 @@ def _fraction(T, sigma_mu, D):
     ctrl = fl.SMC_OB("psv", nominal=fl.TABLE1_CORRECTED.friction, sigma_mu=sigma_mu)
     r = fl.simulate(plant, ctrl, fl.PAPER_REFERENCE, duration=D, T=T,
                     sensor=fl.SensorParams(ideal=True))
-    V = fl.observers.lyapunov_function(r, plant, ctrl.bind(plant, fl.PAPER_REFERENCE).observer,
-                                       plant.J)
-    assert np.array_equal(V, r["V"])
+    # the PSV's candidate (docs/lyapunov.md §d.5) written out here from the recorded channels and
+    # the true plant, not taken from the package's lyapunov_function that made r["V"]
+    obs = ctrl.bind(plant, fl.PAPER_REFERENCE).observer
+    f, (eta0, eta1, eta2) = plant.friction, obs.eta
+    z_tilde = r.z[:-1] - r["zhat"]
+    V = (0.5 * plant.J * r["s"] ** 2 + f.sigma0 / (2 * obs.k) * z_tilde ** 2
+         + (f.sigma0 - r["mu0_hat"]) ** 2 / (2 * eta0)
+         + (f.sigma1 - r["mu1_hat"]) ** 2 / (2 * eta1)
+         + (f.sigma2 - r["mu2_hat"]) ** 2 / (2 * eta2))
+    np.testing.assert_allclose(r["V"], V, rtol=1e-12, atol=0)
     return float(np.mean(np.diff(V) > 0))
 
 

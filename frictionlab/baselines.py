@@ -72,9 +72,11 @@ class PIDFeedForward:
 
     def step(self, t: float, m) -> float:
         """u_k from the measurement (docs/algorithms.md §c.5 PID, plus the feed-forward)."""
-        e = m.theta_d - m.theta
-        u = (self.kp * e + self.ki * self.integral + self.kd * (m.omega_d - m.omega)
-             + steady_state_force(m.omega_d, self.nominal))
+        # called from the compiled loop every sample: the measurement unpacked once
+        theta, omega, theta_d, omega_d, _ = m
+        e = theta_d - theta
+        u = (self.kp * e + self.ki * self.integral + self.kd * (omega_d - omega)
+             + steady_state_force(omega_d, self.nominal))
         clipped = _clip(u, self.u_max)
         if clipped == u or (u > 0) != (e > 0):     # conditional integration
             self.integral += self.T * e
@@ -119,12 +121,14 @@ class SMCDisturbanceObserver:
 
     def step(self, t: float, m) -> float:
         """u_k: the nominal SMC law plus d̂_k, clipped."""
+        theta, omega, theta_d, omega_d, omega_d_dot = m     # unpacked once per sample
+        J, T = self.J, self.T
         if self.u_prev is not None:
-            raw = self.u_prev - self.J * (m.omega - self.omega_prev) / self.T
+            raw = self.u_prev - J * (omega - self.omega_prev) / T
             self.d_hat = self.a * self.d_hat + (1.0 - self.a) * raw
-        e, ed = m.theta_d - m.theta, m.omega_d - m.omega
-        s = ed + self.k1 * e
-        u = _clip(self.J * (m.omega_d_dot + self.k1 * ed) + self.alpha * s + self.d_hat,
-                  self.u_max)
-        self.u_prev, self.omega_prev = u, m.omega
+        ed = omega_d - omega
+        k1 = self.k1
+        s = ed + k1 * (theta_d - theta)
+        u = _clip(J * (omega_d_dot + k1 * ed) + self.alpha * s + self.d_hat, self.u_max)
+        self.u_prev, self.omega_prev = u, omega
         return u

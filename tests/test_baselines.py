@@ -89,3 +89,25 @@ def test_paper_run_is_the_same_on_one_and_two_threads():
     for name in tuned["names"]:
         one, two = (r[name]["per_offset"] for r in runs)
         assert one == two, name
+
+
+@pytest.mark.parametrize("quick", [False, True])
+def test_reproduce_runs_every_baseline_on_every_scenario(quick):
+    # issue 11: all four baselines in metrics.json under every scenario of the run, the
+    # Python-protocol ones (PID_FF, SMC_DOB) included; checked on the planned runs
+    from frictionlab.experiments import baselines, paper
+
+    names = ["PID", "PID_FF", "PID_LuGre", "SMC_DOB"]
+    tuned = {"names": names, "gains": {n: {"g": 1.0} for n in names}}
+    keys, tasks = paper.plan(**paper.main_study(tuned, quick=quick))
+    assert len(keys) == len(tasks)
+    letters = ["A", "B"] if quick else list("ABCDEFGH")
+    for letter in letters:
+        labels = {label for k, label, _ in keys if k == letter}
+        assert set(names) <= labels, letter
+        assert set(paper.VARIANTS) <= labels, letter
+        offsets = paper.scenario(letter).offsets
+        for name in names:      # each baseline at every offset of the scenario
+            assert sorted(o for k, n, o in keys if k == letter and n == name) == sorted(offsets)
+    assert {k for k, _, _ in keys} == set(letters)
+    assert set(baselines.NAMES) == set(names)

@@ -21,14 +21,9 @@ from ..controllers import PID, SMC
 from ..observers import LuGreObserver
 from . import paper
 
-__all__ = ["NAMES", "PYTHON_NAMES", "DEFAULT_SCENARIOS_PYTHON", "PROCEDURE",
-           "tune", "controllers", "figure", "build"]
+__all__ = ["NAMES", "PROCEDURE", "tune", "controllers", "figure", "build"]
 
 NAMES = ("PID", "PID_FF", "PID_LuGre", "SMC_DOB")
-#: The baselines that are Python-protocol controllers (called from the C loop each
-#: sample, ~3× slower): by default run on scenarios A–C only, on all with ``full``.
-PYTHON_NAMES = ("PID_FF", "SMC_DOB")
-DEFAULT_SCENARIOS_PYTHON = ("A", "B", "C")
 PROCEDURE = ("One procedure for all baselines: one scalar gain each (PID, PID_FF, PID_LuGre: "
              "bandwidth ω_c of a triple pole, kp = 3Jω_c², ki = Jω_c³, kd = 3Jω_c; SMC_DOB: "
              "Q-filter cut-off f_q), bisected on a log scale on scenario C (offset 0, 60 s) "

@@ -67,7 +67,8 @@ _M2 = dict(Fc=0.8, Fs=0.8, vs=1.3, sigma0=1.3, sigma1=0.8, sigma2=0.8)
 
 @dataclasses.dataclass(frozen=True)
 class Scenario:
-    """One row of docs/scenarios.md §f.2: the true plant, what the controllers assume, the conditions."""
+    """One row of docs/scenarios.md §f.2: the true plant, what the controllers assume, the
+    conditions."""
 
     name: str
     description: str
@@ -202,19 +203,10 @@ def summarise(per_offset: dict) -> dict:
     return out
 
 
-def run(scenarios=tuple(SCENARIOS), variants=VARIANTS, offsets=None, workers: int = 2,
-        progress: bool = True, controllers: dict | None = None) -> dict:
-    """Metrics of every variant on every scenario: per offset and averaged over them.
-
-    ``controllers`` maps further labels to ``builder(scenario) -> controller``
-    (the baselines). Runs are spread over ``workers`` threads.
-
-    Returns
-    -------
-    dict
-        ``metrics[scenario][label]`` = :func:`summarise` of the per-offset
-        ``{"rms_error", "max_error", "rms_du", "rms_du_applied"}``.
-    """
+def plan(scenarios=tuple(SCENARIOS), variants=VARIANTS, offsets=None,
+         controllers: dict | None = None) -> tuple:
+    """The runs of :func:`run`: ``keys`` ``(scenario, label, offset)`` and the matching
+    :func:`evaluate` tasks, every label on every scenario at each of its offsets."""
     builders = {name: builder(name) for name in variants}
     builders.update(controllers or {})
     keys, tasks = [], []
@@ -225,11 +217,37 @@ def run(scenarios=tuple(SCENARIOS), variants=VARIANTS, offsets=None, workers: in
             for off in offs:
                 keys.append((letter, label, off))
                 tasks.append((sc, build, off, None))
+    return keys, tasks
+
+
+def run(scenarios=tuple(SCENARIOS), variants=VARIANTS, offsets=None, workers: int = 2,
+        progress: bool = True, controllers: dict | None = None) -> dict:
+    """Metrics of every variant on every scenario: per offset and averaged over them.
+
+    ``controllers`` maps further labels to ``builder(scenario) -> controller``
+    (the baselines). The runs are :func:`plan`'s, spread over ``workers`` threads.
+
+    Returns
+    -------
+    dict
+        ``metrics[scenario][label]`` = :func:`summarise` of the per-offset
+        ``{"rms_error", "max_error", "rms_du", "rms_du_applied"}``.
+    """
+    keys, tasks = plan(scenarios, variants, offsets, controllers)
     grouped: dict = {}
     for (letter, label, off), m in zip(keys, evaluate(tasks, workers, progress)):
         grouped.setdefault(letter, {}).setdefault(label, {})[off] = m
     return {letter: {label: summarise(per) for label, per in by.items()}
             for letter, by in grouped.items()}
+
+
+def main_study(tuned: dict, quick: bool = False) -> dict:
+    """The keywords of :func:`run` for :func:`reproduce`'s main table: the paper's variants
+    and every tuned baseline on every scenario (A and B only when ``quick``)."""
+    from . import baselines
+
+    return {"scenarios": ("A", "B") if quick else tuple(SCENARIOS), "variants": VARIANTS,
+            "controllers": baselines.controllers(tuned)}
 
 
 def ratio(metrics: dict, letter: str, a: str, b: str) -> dict:
@@ -514,9 +532,8 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
         Figure format (PNG at 300 dpi).
     full : bool
         The heavier studies too: statistics over 100 seeds of every variant (default
-        30 seeds, without SMC_RFNS_paper_diag), the Python-protocol baselines
-        (PID_FF, SMC_DOB) on every scenario (default A–C) and SMC_RFNS_psv in the
-        sensitivity sweeps.
+        30 seeds, without SMC_RFNS_paper_diag) and SMC_RFNS_psv in the sensitivity
+        sweeps. Every baseline runs on every scenario in either mode.
 
     Returns
     -------
@@ -533,19 +550,10 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
     check_format(fmt)
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    scenarios = ("A", "B") if quick else tuple(SCENARIOS)
 
     def studies():
         tuned = baselines.tune(workers=workers)
-        kernel_baselines = [n for n in tuned["names"] if n not in baselines.PYTHON_NAMES]
-        metrics = run(scenarios, workers=workers, progress=progress,
-                      controllers=baselines.controllers(tuned, kernel_baselines))
-        python_scenarios = [k for k in scenarios
-                            if full or k in baselines.DEFAULT_SCENARIOS_PYTHON]
-        extra = run(python_scenarios, variants=(), workers=workers, progress=progress,
-                    controllers=baselines.controllers(tuned, baselines.PYTHON_NAMES))
-        for letter, by in extra.items():
-            metrics[letter].update(by)
+        metrics = run(workers=workers, progress=progress, **main_study(tuned, quick))
         abl = run(("A",), variants=(), workers=workers, progress=progress,
                   controllers=ablations.controllers())["A"]
         variants = VARIANTS if full else tuple(v for v in VARIANTS

@@ -285,7 +285,7 @@ def _baselines(metrics: dict, baselines: dict) -> list:
     for letter, by in metrics.items():
         if letter in SCENARIOS:
             lines.append(f"| {letter} | " + " | ".join(
-                f"{by[n]['rms_error']:.3e}" if n in by else "(--full)"
+                f"{by[n]['rms_error']:.3e}" if n in by else "--"
                 for n in ["SMC", "SMC_OB_paper", "SMC_RFNS_paper"] + names) + " |")
     return lines + [""]
 

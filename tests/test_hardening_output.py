@@ -54,8 +54,8 @@ def test_an_interrupted_reproduce_leaves_the_old_set_untouched(module, tmp_path,
     monkeypatch.setattr(matplotlib.figure.Figure, "savefig", savefig)
     if module is paper:
         monkeypatch.setattr(paper, "run", lambda *a, **k: {"A": {}})
-        monkeypatch.setattr(paper, "convergence_check", lambda: {})
-        monkeypatch.setattr(paper, "printed_bound_check", lambda: {})
+        monkeypatch.setattr(paper, "convergence_check", lambda *a, **k: {})
+        monkeypatch.setattr(paper, "printed_bound_check", lambda *a, **k: {})
     with pytest.raises(KeyboardInterrupt):
         module.reproduce(out, progress=False)
     assert _listing(out) == before

@@ -84,7 +84,9 @@ def check_fit_steady_state(fit_steady_state):
 
     Three random friction sets; velocities log-spaced from vs/3 to 15 vs (positive),
     torques from :func:`frictionlab.friction.steady_state_force` plus noise of 1e-4 Fc.
-    The fit must return (Fc, Fs, vs, σ2) within 1 %, 1 %, 3 %, 10 %.
+    The fit must return (Fc, Fs, vs, σ2) within 1 %, 1 %, 3 %, 25 %. σ2 rests on the
+    slope of the fastest few points against that noise: over 6000 draws the reference
+    least squares stayed within 0.03 %, 0.04 %, 0.3 % and 17 %.
     """
     from ..friction import steady_state_force
 
@@ -100,7 +102,7 @@ def check_fit_steady_state(fit_steady_state):
         cases.append((p, v, tau))
     answers = student_map(ex, fit_steady_state, [(v, tau) for _, v, tau in cases])
     own_code(ex, fit_steady_state, _PIECES)
-    tol = {"Fc": 0.01, "Fs": 0.01, "vs": 0.03, "sigma2": 0.10}
+    tol = {"Fc": 0.01, "Fs": 0.01, "vs": 0.03, "sigma2": 0.25}
     for i, ((p, v, _), got) in enumerate(zip(cases, answers)):
         if not isinstance(got, tuple) or len(got) != 4:
             raise GradingError(f"{ex}: return the four numbers (Fc, Fs, vs, sigma2), got {got!r}")
@@ -115,7 +117,7 @@ def check_fit_steady_state(fit_steady_state):
                     "and σ2 once vs is fixed — start a nonlinear fit from Fc ≈ the fastest "
                     "torque, Fs ≈ the slowest, vs ≈ the velocity where the dip is half done")
     return LEDGER.passed(ex, [f"{len(cases)} synthetic friction curves recovered (Fc, Fs to 1 %, "
-                              "vs to 3 %, σ2 to 10 %)"])
+                              "vs to 3 %, σ2 to 25 %)"])
 
 
 @LEDGER.check("fit_presliding")

@@ -188,7 +188,7 @@ class _LiveFigure:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
-        self.fig = Figure(figsize=figsize, dpi=72)
+        self.fig = Figure(figsize=figsize, dpi=72, layout="none")   # the layout is fixed below
         FigureCanvasAgg(self.fig)
         self.axes = self.fig.subplots(nrows[0], nrows[1], squeeze=False).ravel()
         self.fig.subplots_adjust(**adjust)

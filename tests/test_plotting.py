@@ -50,3 +50,15 @@ def test_unknown_channel_keeps_its_name():
     r = fl.simulate(fl.TABLE1_CORRECTED, fl.SMC(), duration=0.05)
     r.add_channel("my_estimate", r.u * 2)
     assert _labels(r, ["my_estimate"]) == ["my_estimate"]
+
+
+def test_live_views_warn_nothing_under_the_notebooks_matplotlib_settings(recwarn):
+    # the notebooks turn constrained layout on (frictionlab.notebook.setup_matplotlib); the
+    # explorers' fixed-layout figures must not print matplotlib's layout-engine warning
+    import matplotlib
+
+    from frictionlab.widgets import SMCView
+
+    with matplotlib.rc_context({"figure.constrained_layout.use": True}):
+        SMCView(duration=1.0).update(k1=40.0)
+    assert [str(w.message) for w in recwarn.list] == []

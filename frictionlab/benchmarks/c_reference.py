@@ -106,13 +106,40 @@ class CReference:
         return st
 
 
+def _compile(cc: str, source: Path, flags: list, drop_on_failure=()):
+    """Compile ``source`` into a shared library in a temporary directory.
+
+    Returns ``((library, flags, command, build_s, tmpdir), None)`` or ``(None, reason)``;
+    when the build fails and some of ``drop_on_failure`` are among the flags, it is tried
+    once more without them (a compiler that lacks them).
+    """
+    import time
+
+    tmp = tempfile.TemporaryDirectory(prefix="frictionlab-bench-")
+    lib = os.path.join(tmp.name, source.stem + (".dylib" if sys.platform == "darwin" else ".so"))
+    t0 = time.perf_counter()
+    try:
+        cmd = [cc, *flags, "-o", lib, str(source), "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+        if proc.returncode != 0 and any(f in flags for f in drop_on_failure):
+            flags = [f for f in flags if f not in drop_on_failure]
+            cmd = [cc, *flags, "-o", lib, str(source), "-lm"]
+            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    except (OSError, subprocess.SubprocessError) as exc:
+        tmp.cleanup()
+        return None, f"C compiler failed to run: {exc}"
+    if proc.returncode != 0:
+        tmp.cleanup()
+        return None, f"C build failed ({' '.join(cmd)}): {proc.stderr.strip()[:500]}"
+    return (lib, flags, " ".join(cmd), time.perf_counter() - t0, tmp), None
+
+
 def build(cc: str | None = None, flags: list | None = None):
     """Compile ``reference_loop.c`` into a temporary directory.
 
     Returns ``(CReference, None)`` or ``(None, reason)`` when there is no
     compiler or the build fails.
     """
-    import time
 
     cc = cc or find_compiler()
     if cc is None:
@@ -121,28 +148,13 @@ def build(cc: str | None = None, flags: list | None = None):
         return None, f"C source not found: {SOURCE}"
     if flags is None:
         flags = BASE_FLAGS + EXTRA_FLAGS
-    tmp = tempfile.TemporaryDirectory(prefix="frictionlab-bench-")
-    suffix = ".dylib" if sys.platform == "darwin" else ".so"
-    lib = os.path.join(tmp.name, "reference_loop" + suffix)
-    cmd = [cc, *flags, "-o", lib, str(SOURCE), "-lm"]
-    t0 = time.perf_counter()
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    except (OSError, subprocess.SubprocessError) as exc:
-        tmp.cleanup()
-        return None, f"C compiler failed to run: {exc}"
-    if proc.returncode != 0 and flags is not None and EXTRA_FLAGS[0] in flags:
-        # a compiler without -ffp-contract: plain flags
-        flags = [f for f in flags if f not in EXTRA_FLAGS]
-        cmd = [cc, *flags, "-o", lib, str(SOURCE), "-lm"]
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    build_s = time.perf_counter() - t0
-    if proc.returncode != 0:
-        tmp.cleanup()
-        return None, f"C build failed ({' '.join(cmd)}): {proc.stderr.strip()[:500]}"
+    built, reason = _compile(cc, SOURCE, flags, drop_on_failure=EXTRA_FLAGS)
+    if built is None:
+        return None, reason
+    lib, flags, command, build_s, tmp = built
     ref = CReference(lib, cc, flags, build_s, tmp)
     ref.compiler_version = _compiler_version(cc)
-    ref.command = " ".join(cmd)
+    ref.command = command
     return ref, None
 
 
@@ -188,7 +200,6 @@ def build_batch(isa: str | None = None, vector_exp: bool = True, cc: str | None 
     """Compile ``batch_reference.c`` with the batch kernel's flags (same ISA level, vector
     exp, no -ffast-math, ``block`` simulations per block). Returns ``(CBatchReference,
     None)`` or ``(None, reason)``."""
-    import time
 
     cc = cc or find_compiler()
     if cc is None:
@@ -198,17 +209,8 @@ def build_batch(isa: str | None = None, vector_exp: bool = True, cc: str | None 
              f"-DFL_BLOCK={int(block)}"]
     if isa and isa != "generic":
         flags.append(f"-march={isa}")
-    tmp = tempfile.TemporaryDirectory(prefix="frictionlab-bench-")
-    lib = os.path.join(tmp.name, "batch_reference" + (".dylib" if sys.platform == "darwin"
-                                                      else ".so"))
-    cmd = [cc, *flags, "-o", lib, str(BATCH_SOURCE), "-lm"]
-    t0 = time.perf_counter()
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    except (OSError, subprocess.SubprocessError) as exc:
-        tmp.cleanup()
-        return None, f"C compiler failed to run: {exc}"
-    if proc.returncode != 0:
-        tmp.cleanup()
-        return None, f"C batch build failed ({' '.join(cmd)}): {proc.stderr.strip()[:500]}"
-    return CBatchReference(lib, " ".join(cmd), time.perf_counter() - t0, tmp), None
+    built, reason = _compile(cc, BATCH_SOURCE, flags)
+    if built is None:
+        return None, reason
+    lib, _, command, build_s, tmp = built
+    return CBatchReference(lib, command, build_s, tmp), None

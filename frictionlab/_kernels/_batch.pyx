@@ -14,8 +14,8 @@ from libc.math cimport sin, cos, floor, sqrt, fabs, isfinite, NAN
 from libc.string cimport memset
 
 from frictionlab._kernels.lugre cimport LuGre
-from frictionlab._kernels.plant cimport (Plant, Signal, exogenous, rk4_allowed, rk4_full,
-                                        strang_step)
+from frictionlab._kernels.plant cimport (Plant, Signal, exogenous, rk4_allowed, rk4_stage,
+                                        rk4_combine, strang_step)
 from frictionlab._kernels.io cimport Sensor, Actuator, measure, actuate, clip
 from frictionlab._kernels.observer cimport Observer, observe, adapt, observer_commit
 from frictionlab._kernels.rfnn cimport RFNN, rfnn_forward, rfnn_adapt_weights, rfnn_backprop
@@ -184,22 +184,55 @@ cdef struct PlantLanes:
     double inv_vs[LANES]
 
 
-cdef inline void _rk4_lanes(const PlantLanes* S, const double* x, double* trial,
-                            const double* w0, const double* wm, const double* w1, double h,
-                            int n) noexcept nogil:
-    # plant.rk4_full on every lane: a lane's Plant is assembled in registers from the arrays
-    # (the compiler dissolves the struct), so this loop vectorises across lanes
+cdef inline void _lane_plant(const PlantLanes* S, int j, Plant* P) noexcept nogil:
+    # lane j's Plant assembled from the arrays (in a vectorised loop the struct dissolves)
+    P.J, P.inv_J, P.spring, P.rate_bound = S.J[j], S.inv_J[j], S.spring[j], S.rate_bound[j]
+    P.fr.sigma0, P.fr.sigma1, P.fr.sigma2 = S.sigma0[j], S.sigma1[j], S.sigma2[j]
+    P.fr.Fc, P.fr.Fs, P.fr.vs, P.fr.inv_vs = S.Fc[j], S.Fs[j], S.vs[j], S.inv_vs[j]
+
+
+cdef inline void _stage_lanes(const PlantLanes* S, int i, const double* x, double* k,
+                              const double* w, double h) noexcept nogil:
+    # plant.rk4_stage i on every lane, one loop over the lanes that the compiler vectorises;
+    # the stages run one after the other over all lanes (not lane after lane), so the
+    # lanes' independent exp → divide chains overlap. x: (θ, ω, z) planes of LANES values;
+    # k: the 12 slope planes of rk4_stage
     cdef Plant P
     cdef double xl[3]
+    cdef double kl[12]
+    cdef int j, m
+    for j in range(LANES):
+        _lane_plant(S, j, &P)
+        for m in range(3):
+            xl[m] = x[m * LANES + j]
+        if i > 0:
+            for m in range(3 * i - 3, 3 * i):
+                kl[m] = k[m * LANES + j]
+        rk4_stage(&P, i, xl, kl, w[j], h)
+        for m in range(3 * i, 3 * i + 3):
+            k[m * LANES + j] = kl[m]
+
+
+cdef inline void _rk4_lanes(const PlantLanes* S, const double* x, double* trial, double* k,
+                            const double* w0, const double* wm, const double* w1,
+                            double h) noexcept nogil:
+    # plant.rk4_full on every lane
+    cdef double xl[3]
+    cdef double kl[12]
     cdef double out[3]
-    cdef int j
-    for j in range(n):
-        P.J, P.inv_J, P.spring, P.rate_bound = S.J[j], S.inv_J[j], S.spring[j], S.rate_bound[j]
-        P.fr.sigma0, P.fr.sigma1, P.fr.sigma2 = S.sigma0[j], S.sigma1[j], S.sigma2[j]
-        P.fr.Fc, P.fr.Fs, P.fr.vs, P.fr.inv_vs = S.Fc[j], S.Fs[j], S.vs[j], S.inv_vs[j]
-        xl[0], xl[1], xl[2] = x[j], x[LANES + j], x[2 * LANES + j]
-        rk4_full(&P, xl, out, w0[j], wm[j], w1[j], h)
-        trial[j], trial[LANES + j], trial[2 * LANES + j] = out[0], out[1], out[2]
+    cdef int j, m
+    _stage_lanes(S, 0, x, k, w0, h)
+    _stage_lanes(S, 1, x, k, wm, h)
+    _stage_lanes(S, 2, x, k, wm, h)
+    _stage_lanes(S, 3, x, k, w1, h)
+    for j in range(LANES):
+        for m in range(3):
+            xl[m] = x[m * LANES + j]
+        for m in range(12):
+            kl[m] = k[m * LANES + j]
+        rk4_combine(xl, kl, h, out)
+        for m in range(3):
+            trial[m * LANES + j] = out[m]
 
 
 cdef void _plant_substeps(const PlantLanes* S, Plant* P, double* x, double* trial,
@@ -213,6 +246,7 @@ cdef void _plant_substeps(const PlantLanes* S, Plant* P, double* x, double* tria
     cdef double w0[LANES]
     cdef double wm[LANES]
     cdef double w1[LANES]
+    cdef double k[12 * LANES]
     cdef double xl[3]
     cdef int i, j
     cdef bint loaded = False
@@ -226,7 +260,7 @@ cdef void _plant_substeps(const PlantLanes* S, Plant* P, double* x, double* tria
                 w0[j] = exogenous(ua[j], &_NO_DRIVE, &lanes[j].load, t)
                 wm[j] = exogenous(ua[j], &_NO_DRIVE, &lanes[j].load, t + 0.5 * h)
                 w1[j] = exogenous(ua[j], &_NO_DRIVE, &lanes[j].load, t + h)
-        _rk4_lanes(S, x, trial, w0, wm, w1, h, LANES)   # every lane: see Block.run
+        _rk4_lanes(S, x, trial, k, w0, wm, w1, h)   # every lane: see Block.run
         for j in range(n):
             if rk4_allowed(&P[j], x[LANES + j], h) and rk4_allowed(&P[j], trial[LANES + j], h):
                 x[j] = trial[j]

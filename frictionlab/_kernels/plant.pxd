@@ -71,20 +71,40 @@ cdef inline bint rk4_allowed(const Plant* P, double omega, double h) noexcept no
     return bristle_rate(&P.fr, omega) * h < 0.5
 
 
+cdef inline void rk4_stage(const Plant* P, int i, const double* x, double* k, double w,
+                           double h) noexcept nogil:
+    # stage i = 0..3 of classical RK4 on (θ, ω, z): the slopes (θ', ω', z') = k[3i..3i+2] at
+    # x + c_i h k_{i-1}, c = (0, ½, ½, 1); z' is evaluated once per stage (docs/integrator.md §e.1)
+    cdef double c, th, om, z
+    if i == 0:
+        th, om, z = x[0], x[1], x[2]
+    else:
+        c = h if i == 3 else 0.5 * h
+        th = x[0] + c * k[3 * i - 3]
+        om = x[1] + c * k[3 * i - 2]
+        z = x[2] + c * k[3 * i - 1]
+    k[3 * i] = om
+    k[3 * i + 2] = z_dot(&P.fr, om, z)
+    k[3 * i + 1] = omega_dot(P, th, om, z, k[3 * i + 2], w)
+
+
+cdef inline void rk4_combine(const double* x, const double* k, double h,
+                             double* out) noexcept nogil:
+    # the RK4 step from its four stages' slopes k (rk4_stage)
+    cdef int m
+    for m in range(3):
+        out[m] = x[m] + (h / 6.0) * (k[m] + 2.0 * k[3 + m] + 2.0 * k[6 + m] + k[9 + m])
+
+
 cdef inline void rk4_full(const Plant* P, const double* x, double* out, double w0, double wm,
                           double w1, double h) noexcept nogil:
-    # one classical RK4 step on (θ, ω, z); z' is evaluated once per stage
-    cdef double th = x[0], om = x[1], z = x[2], hh = 0.5 * h
-    cdef double k1t = om, k1z = z_dot(&P.fr, om, z), k1o = omega_dot(P, th, om, z, k1z, w0)
-    cdef double t2 = th + hh * k1t, o2 = om + hh * k1o, z2 = z + hh * k1z
-    cdef double k2t = o2, k2z = z_dot(&P.fr, o2, z2), k2o = omega_dot(P, t2, o2, z2, k2z, wm)
-    cdef double t3 = th + hh * k2t, o3 = om + hh * k2o, z3 = z + hh * k2z
-    cdef double k3t = o3, k3z = z_dot(&P.fr, o3, z3), k3o = omega_dot(P, t3, o3, z3, k3z, wm)
-    cdef double t4 = th + h * k3t, o4 = om + h * k3o, z4 = z + h * k3z
-    cdef double k4t = o4, k4z = z_dot(&P.fr, o4, z4), k4o = omega_dot(P, t4, o4, z4, k4z, w1)
-    out[0] = th + (h / 6.0) * (k1t + 2.0 * k2t + 2.0 * k3t + k4t)
-    out[1] = om + (h / 6.0) * (k1o + 2.0 * k2o + 2.0 * k3o + k4o)
-    out[2] = z + (h / 6.0) * (k1z + 2.0 * k2z + 2.0 * k3z + k4z)
+    # one classical RK4 step on (θ, ω, z)
+    cdef double k[12]
+    rk4_stage(P, 0, x, k, w0, h)
+    rk4_stage(P, 1, x, k, wm, h)
+    rk4_stage(P, 2, x, k, wm, h)
+    rk4_stage(P, 3, x, k, w1, h)
+    rk4_combine(x, k, h, out)
 
 
 cdef inline double omega_dot_frozen(const Plant* P, double theta, double omega, double z,

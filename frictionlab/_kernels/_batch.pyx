@@ -10,17 +10,20 @@ the sample (sensor, controller, the hybrid scheme's stiff-step fallback) is
 done lane by lane in scalar code. The whole run is free of the GIL.
 """
 
-from libc.math cimport sin, cos, floor, sqrt, fabs, isfinite, NAN
+import array
+
+from libc.math cimport exp, sqrt, fabs, isfinite, NAN
 from libc.string cimport memset
 
-from frictionlab._kernels.lugre cimport LuGre
-from frictionlab._kernels.plant cimport (Plant, Signal, exogenous, rk4_allowed, rk4_stage,
-                                        rk4_combine, strang_step)
-from frictionlab._kernels.io cimport Sensor, Actuator, measure, actuate, clip
-from frictionlab._kernels.observer cimport Observer, observe, adapt, observer_commit
-from frictionlab._kernels.rfnn cimport RFNN, rfnn_forward, rfnn_adapt_weights, rfnn_backprop
-from frictionlab._kernels.robust cimport Bound, bound_term, bound_adapt
-from frictionlab._kernels.configure cimport lugre_from, observer_from, rfnn_from, bound_from
+from frictionlab._kernels.plant cimport (Plant, Signal, Reference, REF_TABLE, exogenous,
+                                        reference_eval, rk4_allowed, rk4_stage, rk4_combine,
+                                        strang_step)
+from frictionlab._kernels.io cimport Sensor, Actuator, measure, actuate
+from frictionlab._kernels.rfnn cimport RFNN, MAX_MF
+from frictionlab._kernels.control cimport (SMC, PID, smc_begin, smc_finish, pid_step, Y_THETA,
+                                          Y_OMEGA, Y_THD, Y_WD, Y_WDD)
+from frictionlab._kernels._engine cimport (plant_from, sensor_from, actuator_from, reference_from,
+                                          fill_signal, smc_from, pid_from)
 
 cdef extern from *:
     # glibc declares its vector exp (libmvec) only under -ffast-math; the build defines
@@ -49,9 +52,6 @@ cdef enum:
     LANES = 32          # lanes per block: four 8-wide registers in flight, to hide latency
     CTRL_SMC = 0
     CTRL_PID = 1
-    REF_SINE = 0
-    REF_STEP = 1
-    REF_RAMP = 2
 
 # row status codes (frictionlab/batch.py turns them into words)
 cdef enum:
@@ -70,102 +70,15 @@ cdef struct Lane:
     Sensor sensor
     Actuator act
     Signal load
-    int ref_kind
-    double ref_a, ref_w, ref_t0
     const double* noise     # per-sample position noise, NULL: none
+    Py_ssize_t n_noise      # its length
     int ctrl                # CTRL_SMC or CTRL_PID
-    double J, k1, alpha, K_sw, phi, u_max     # SMC (k1 … u_max) / PID uses kp=k1, ki, kd
-    double ki, kd, integral
-    bint has_observer, has_rfnn, has_bound
-    int rfnn_inputs         # 0: (ω_d, ω̇_d), 1: (s, ṡ), 2: (e, ė)
-    double scale1, scale2
-    bint learn_structure
-    double s_prev
-    bint started
-    Observer obs
-    RFNN net
-    Bound bound
+    SMC smc
+    PID pid
     # metrics over k = 0..N−1 of the true error e_k = θ_d − θ_k
     double max_e, sum_e2
     int status
     long fail_sample
-
-
-cdef inline void _reference(const Lane* L, double t, double* thd, double* wd,
-                            double* wdd) noexcept nogil:
-    # the Loop's reference, sine / step / ramp (docs/models.md §b.4)
-    cdef double wt
-    if L.ref_kind == REF_SINE:
-        wt = L.ref_w * t
-        thd[0] = L.ref_a * sin(wt)
-        wd[0] = L.ref_a * L.ref_w * cos(wt)
-        wdd[0] = -L.ref_a * L.ref_w * L.ref_w * sin(wt)
-    elif L.ref_kind == REF_STEP:
-        thd[0] = L.ref_a if t >= L.ref_t0 else 0.0
-        wd[0] = wdd[0] = 0.0
-    else:
-        if t >= L.ref_t0:
-            thd[0] = L.ref_a * (t - L.ref_t0)
-            wd[0] = L.ref_a
-        else:
-            thd[0] = wd[0] = 0.0
-        wdd[0] = 0.0
-
-
-cdef inline double _smc(Lane* L, double theta, double omega, double thd, double wd,
-                        double wdd, double T) noexcept nogil:
-    # the composition of _engine.SMCKernel.step without its channel records
-    # (docs/algorithms.md §c.1–c.4); tests/test_batch.py holds the two together
-    cdef double e = thd - theta
-    cdef double ed = wd - omega
-    cdef double s = ed + L.k1 * e
-    cdef double v = L.J * (wdd + L.k1 * ed) + L.alpha * s
-    cdef double x1, x2
-    if L.K_sw != 0.0:
-        v += L.K_sw * clip(s / L.phi, -1.0, 1.0)
-    if L.has_observer:
-        v += observe(&L.obs, omega, s)
-    if L.has_rfnn:
-        if L.rfnn_inputs == 0:
-            x1, x2 = wd, wdd
-        elif L.rfnn_inputs == 1:
-            if not L.started:
-                L.s_prev = s
-            x1, x2 = s, (s - L.s_prev) / T
-            L.s_prev = s
-        else:
-            x1, x2 = e, ed
-        L.started = True
-        v += rfnn_forward(&L.net, x1 / L.scale1, x2 / L.scale2)
-    if L.has_bound:
-        v += bound_term(&L.bound, s)
-    if L.has_rfnn:
-        if L.learn_structure:
-            rfnn_backprop(&L.net, T * s)
-        rfnn_adapt_weights(&L.net, s)
-    if L.has_bound:
-        bound_adapt(&L.bound, s)
-    if L.has_observer:
-        adapt(&L.obs, omega, s)
-        observer_commit(&L.obs)
-    return clip(v, -L.u_max, L.u_max)
-
-
-cdef inline double _pid(Lane* L, double theta, double omega, double thd, double wd,
-                        double T) noexcept nogil:
-    # the composition of _engine.PIDKernel.step (kp in k1)
-    cdef double e = thd - theta
-    cdef double ed = wd - omega
-    cdef double v = L.k1 * e + L.ki * L.integral + L.kd * ed
-    cdef double u
-    if L.has_observer:
-        v += observe(&L.obs, omega, e)
-    u = clip(v, -L.u_max, L.u_max)
-    if not ((v > L.u_max and e > 0.0) or (v < -L.u_max and e < 0.0)):
-        L.integral += T * e
-    if L.has_observer:
-        observer_commit(&L.obs)
-    return u
 
 
 cdef struct PlantLanes:
@@ -272,6 +185,30 @@ cdef void _plant_substeps(const PlantLanes* S, Plant* P, double* x, double* tria
                 x[j], x[LANES + j], x[2 * LANES + j] = xl[0], xl[1], xl[2]
 
 
+cdef void _memberships(Lane* lanes, const bint* pending, int n, double* buf) noexcept nogil:
+    # rfnn_memberships for every pending SMC lane with an RFNN at once: the exponents are
+    # gathered into one buffer, so its exp loop runs on the vector exp
+    cdef int j, i, m, c = 0
+    cdef RFNN* R
+    for j in range(n):
+        if pending[j] and lanes[j].smc.has_rfnn:
+            R = &lanes[j].smc.net
+            for i in range(2):
+                for m in range(R.n_mf):
+                    buf[c] = R.mu[i * MAX_MF + m]
+                    c += 1
+    for m in range(c):
+        buf[m] = exp(buf[m])                                     # (29)-(30)
+    c = 0
+    for j in range(n):
+        if pending[j] and lanes[j].smc.has_rfnn:
+            R = &lanes[j].smc.net
+            for i in range(2):
+                for m in range(R.n_mf):
+                    R.mu[i * MAX_MF + m] = buf[c]
+                    c += 1
+
+
 cdef class Block:
     """Up to ``LANES`` simulations with their settings; ``run`` advances them all.
 
@@ -284,6 +221,7 @@ cdef class Block:
     cdef PlantLanes soa
     cdef double x[3 * LANES]
     cdef double trial[3 * LANES]
+    cdef Reference ref              # one reference per block
     cdef int n
     cdef list _keep
 
@@ -292,80 +230,55 @@ cdef class Block:
         self.n = 0
         self._keep = []
 
-    def set_lane(self, tuple plant, tuple sensor, tuple actuator, tuple reference, tuple load,
-                 str kind, tuple gains, observer, rfnn, bound, tuple x0, double T, noise):
+    def set_lane(self, plant, sensor, actuator, reference, load, str kind, tuple gains,
+                 observer, rfnn, bound, x0, double T, noise):
         """Append one simulation; ``kind`` is "smc" (gains J, k1, α, K_sw, φ, u_max)
-        or "pid" (gains kp, ki, kd, u_max). Returns the lane index."""
+        or "pid" (gains kp, ki, kd, u_max); the other arguments are those of
+        ``_engine.Loop``, checked by the same builders. Returns the lane index."""
         cdef int j = self.n
         cdef Lane* L
         cdef Plant* P
+        cdef Reference ref
         cdef double[::1] nz
-        cdef double[::1] times, values
         if j >= LANES:
             raise ValueError(f"Block: at most {LANES} lanes")
+        ref = reference_from(reference)
+        if ref.kind == REF_TABLE:
+            raise ValueError("Block: a tabulated reference is not in the batch kernel")
+        if j > 0 and (ref.kind, ref.a, ref.w, ref.t0) != (
+                self.ref.kind, self.ref.a, self.ref.w, self.ref.t0):
+            raise ValueError("Block: the lanes of a block share one reference")
         L = &self.lanes[j]
         P = &self.plants[j]
         memset(L, 0, sizeof(Lane))
-        P.J, P.spring = plant[0], plant[1]
-        P.inv_J = 1.0 / P.J
-        P.fr = lugre_from(plant[2])
-        P.rate_bound = P.fr.sigma0 / min(P.fr.Fc, P.fr.Fs)
+        P[0] = plant_from(plant)
         self.soa.J[j], self.soa.inv_J[j], self.soa.spring[j] = P.J, P.inv_J, P.spring
         self.soa.rate_bound[j] = P.rate_bound
         self.soa.sigma0[j], self.soa.sigma1[j], self.soa.sigma2[j] = (P.fr.sigma0, P.fr.sigma1,
                                                                       P.fr.sigma2)
         self.soa.Fc[j], self.soa.Fs[j], self.soa.vs[j] = P.fr.Fc, P.fr.Fs, P.fr.vs
         self.soa.inv_vs[j] = P.fr.inv_vs
-        L.sensor.ideal, L.sensor.q, L.sensor.delta, L.sensor.a = sensor
-        L.sensor.zero_count = floor(L.sensor.delta + 0.5)
-        L.sensor.T = T
-        gain, v_max, dac_step, bits = actuator
-        L.act.gain, L.act.v_max, L.act.dac_step = gain, v_max, dac_step
-        L.act.u_max = gain * v_max
-        L.act.code_min = -(2.0 ** (bits - 1)) if bits else 0.0
-        L.act.code_max = 2.0 ** (bits - 1) - 1.0 if bits else 0.0
-        rkind, L.ref_a, f, L.ref_t0, _ = reference
-        if rkind not in ("sine", "step", "ramp"):
-            raise ValueError(f"Block: reference kind {rkind!r} is not in the batch kernel")
-        L.ref_kind = {"sine": REF_SINE, "step": REF_STEP, "ramp": REF_RAMP}[rkind]
-        L.ref_w = 2.0 * 3.141592653589793 * f
-        if j > 0 and (L.ref_kind, L.ref_a, L.ref_w, L.ref_t0) != (
-                self.lanes[0].ref_kind, self.lanes[0].ref_a, self.lanes[0].ref_w,
-                self.lanes[0].ref_t0):
-            raise ValueError("Block: the lanes of a block share one reference")
-        L.load.offset, L.load.slope, L.load.amplitude, L.load.omega, L.load.phase = load[:5]
-        L.load.times = L.load.values = NULL
-        if load[5] is not None and len(load[5]) > 0:
-            times, values = load[5], load[6]
-            L.load.times, L.load.values, L.load.n = &times[0], &values[0], times.shape[0]
-            self._keep.append((times, values))
-        L.load.zero = (L.load.offset == 0.0 and L.load.slope == 0.0 and L.load.amplitude == 0.0
-                       and (L.load.n == 0 or all(v == 0.0 for v in load[6])))
-        L.noise = NULL
+        L.sensor = sensor_from(sensor, T)
+        L.act = actuator_from(actuator)
+        keep = fill_signal(&L.load, load, "load")
         if noise is not None:
-            nz = noise
-            L.noise = &nz[0]
-            self._keep.append(nz)
+            nz = array.array("d", noise)
+            keep = (keep, nz)
+            L.n_noise = nz.shape[0]
+            L.noise = &nz[0] if L.n_noise else NULL
+        self._keep.append(keep)
         if kind == "smc":
             L.ctrl = CTRL_SMC
-            L.J, L.k1, L.alpha, L.K_sw, L.phi, L.u_max = gains
+            J, k1, alpha, K_sw, phi, u_max = gains
+            L.smc = smc_from(J, k1, alpha, K_sw, phi, u_max, T, observer, rfnn, bound)
         elif kind == "pid":
             L.ctrl = CTRL_PID
-            L.k1, L.ki, L.kd, L.u_max = gains
+            kp, ki, kd, u_max = gains
+            L.pid = pid_from(kp, ki, kd, u_max, T, observer)
         else:
             raise ValueError(f"Block: controller kind {kind!r}")
-        L.has_observer, L.has_rfnn, L.has_bound = (observer is not None, rfnn is not None,
-                                                   bound is not None)
-        if L.has_observer:
-            L.obs = observer_from(observer, T)
-        if L.has_rfnn:
-            L.net = rfnn_from(rfnn)
-            L.rfnn_inputs = rfnn["inputs"]
-            L.scale1, L.scale2 = rfnn["scale"]
-            L.learn_structure = any(rate > 0 for rate in rfnn["learn"])
-        if L.has_bound:
-            L.bound = bound_from(bound)
-        self.x[j], self.x[LANES + j], self.x[2 * LANES + j] = x0
+        self.x[j], self.x[LANES + j], self.x[2 * LANES + j] = [float(v) for v in x0]
+        self.ref = ref
         L.status = OK
         L.fail_sample = -1
         self.n += 1
@@ -382,7 +295,12 @@ cdef class Block:
         """
         cdef Py_ssize_t k
         cdef int j, n = self.n
-        cdef double t, thd, wd, wdd, u, th_m, om_m, nz, e
+        cdef double t, nz, e
+        cdef double ref[3]
+        cdef double y[5 * LANES]            # each lane's (θ_m, ω_m, θ_d, ω_d, ω̇_d)
+        cdef double exps[2 * MAX_MF * LANES]
+        cdef bint pending[LANES]            # lanes between smc_begin and smc_finish
+        cdef double* yj
         cdef double ua[LANES]
         cdef bint keep = theta.shape[0] > 0
         cdef Lane* L
@@ -393,6 +311,10 @@ cdef class Block:
             raise ValueError("Block.run: metrics or status buffer too small")
         if keep and (theta.shape[0] < n or theta.shape[1] < n_samples + 1):
             raise ValueError("Block.run: theta buffer too small")
+        for j in range(n):
+            if self.lanes[j].noise != NULL and self.lanes[j].n_noise < n_samples:
+                raise ValueError(f"Block.run: lane {j} has {self.lanes[j].n_noise} noise "
+                                 f"samples for {n_samples} samples")
         if n == 0:
             return
         # the vectorised RK4 runs on all LANES lanes, unused ones holding copies of lane 0:
@@ -407,32 +329,41 @@ cdef class Block:
         with nogil:
             for k in range(n_samples):
                 t = k * T
-                _reference(&self.lanes[0], t, &thd, &wd, &wdd)     # one reference per block
-                for j in range(n):
-                    L = &self.lanes[j]
+                reference_eval(&self.ref, k, t, ref)             # one reference per block
+                for j in range(n):                               # sensor, controller up to
+                    L = &self.lanes[j]                           # the RFNN memberships
+                    pending[j] = False
+                    ua[j] = 0.0
                     if L.status != OK:
-                        ua[j] = 0.0
                         continue
                     if keep:
                         theta[j, k] = self.x[j]
-                    e = thd - self.x[j]
+                    e = ref[0] - self.x[j]
                     if not (isfinite(self.x[j]) and isfinite(self.x[LANES + j])
                             and isfinite(self.x[2 * LANES + j])):
                         L.status = DIVERGED
                         L.fail_sample = k
                         self.x[j] = self.x[LANES + j] = self.x[2 * LANES + j] = 0.0
-                        ua[j] = 0.0
                         continue
                     L.max_e = fabs(e) if fabs(e) > L.max_e else L.max_e
                     L.sum_e2 += e * e
                     nz = L.noise[k] if L.noise != NULL else 0.0
-                    measure(&L.sensor, self.x[j], self.x[LANES + j], nz, &th_m, &om_m)
+                    yj = &y[5 * j]
+                    measure(&L.sensor, self.x[j], self.x[LANES + j], nz, &yj[Y_THETA],
+                            &yj[Y_OMEGA])
+                    yj[Y_THD], yj[Y_WD], yj[Y_WDD] = ref[0], ref[1], ref[2]
                     if L.ctrl == CTRL_SMC:
-                        u = _smc(L, th_m, om_m, thd, wd, wdd, T)
+                        smc_begin(&L.smc, yj, NULL)
+                        pending[j] = True
                     else:
-                        u = _pid(L, th_m, om_m, thd, wd, T)
-                    ua[j] = actuate(&L.act, u)
-                _plant_substeps(&self.soa, self.plants, self.x, self.trial, ua, self.lanes, n, t, T, nsub)
+                        ua[j] = actuate(&L.act, pid_step(&L.pid, yj, NULL))
+                _memberships(self.lanes, pending, n, exps)
+                for j in range(n):
+                    if pending[j]:
+                        ua[j] = actuate(&self.lanes[j].act,
+                                        smc_finish(&self.lanes[j].smc, &y[5 * j], NULL))
+                _plant_substeps(&self.soa, self.plants, self.x, self.trial, ua, self.lanes, n,
+                                t, T, nsub)
             for j in range(n):
                 L = &self.lanes[j]
                 if L.status == OK and not (isfinite(self.x[j]) and isfinite(

@@ -25,27 +25,21 @@ import numbers
 from cpython.exc cimport PyErr_CheckSignals
 from libc.math cimport sin, cos, floor, sqrt, isfinite
 from libc.stdlib cimport malloc, free
+from libc.string cimport memset
 
 from frictionlab._validate import (MAX_CHANNELS, controller_channels, controller_names,
                                    controller_output)
 
 from frictionlab._kernels.lugre cimport (LuGre, stribeck_level, bristle_rate, z_dot, lugre_force,
                                          z_exact_step)
-from frictionlab._kernels.plant cimport Plant, Signal, advance, signal_eval
+from frictionlab._kernels.plant cimport (Plant, Signal, Reference, REF_SINE, REF_STEP, REF_RAMP,
+                                        REF_TABLE, advance, reference_eval, signal_eval)
 from frictionlab._kernels.io cimport Sensor, Actuator, measure, actuate, clip
-from frictionlab._kernels.observer cimport Observer, observe, adapt, observer_commit
-from frictionlab._kernels.rfnn cimport (RFNN, MAX_MF, rfnn_forward, rfnn_adapt_weights,
-                                       rfnn_backprop)
-from frictionlab._kernels.robust cimport Bound, bound_term, bound_adapt
-
-# indices into the per-sample input vector y handed to controllers
-cdef enum:
-    Y_THETA = 0      # measured position θ_m              rad
-    Y_OMEGA = 1      # measured (filtered) velocity ω_m   rad/s
-    Y_THD = 2        # reference θ_d                      rad
-    Y_WD = 3         # reference ω_d                      rad/s
-    Y_WDD = 4        # reference ω̇_d                      rad/s²
-
+from frictionlab._kernels.observer cimport Observer
+from frictionlab._kernels.rfnn cimport RFNN, MAX_MF
+from frictionlab._kernels.robust cimport Bound
+from frictionlab._kernels.control cimport (SMC, PID, smc_step, pid_step, Y_THETA, Y_OMEGA,
+                                          Y_THD, Y_WD, Y_WDD)
 
 # -- checks on what enters from Python (construction time, never per sample) --------------
 
@@ -92,7 +86,7 @@ def _entry(str what, dict d, str key):
         raise ValueError(f"{what}: missing entry {key!r}") from None
 
 
-cdef LuGre _lugre(p, str what="friction") except *:
+cdef LuGre lugre_from(p, str what="friction") except *:
     cdef LuGre f
     s0, s1, s2, fc, fs, vs = _tuple(what + " (σ0, σ1, σ2, Fc, Fs, vs)", p, 6)
     f.sigma0 = _real(what + " σ0", s0, ">0")
@@ -111,7 +105,7 @@ cdef LuGre _lugre(p, str what="friction") except *:
 cdef Observer _observer(dict o, double T) except *:
     cdef Observer obs
     w = "observer"
-    obs.nom = _lugre(_entry(w, o, "nominal"), "observer nominal")
+    obs.nom = lugre_from(_entry(w, o, "nominal"), "observer nominal")
     obs.T = T
     obs.k = _real("observer k", _entry(w, o, "k"))
     obs.z_max = _real("observer z_max", _entry(w, o, "z_max"), ">0")
@@ -185,6 +179,53 @@ cdef Bound _bound(b) except *:
     return B
 
 
+cdef SMC smc_from(J, k1, alpha, K_sw, phi, u_max, T, observer, rfnn, bound) except *:
+    # SMCKernel's and the batch's SMC struct, every value checked
+    cdef SMC C
+    memset(&C, 0, sizeof(SMC))
+    C.J = _real("SMC J", J, ">0")
+    C.k1 = _real("SMC k1", k1, ">0")
+    C.alpha = _real("SMC alpha", alpha, ">=0")
+    C.K_sw = _real("SMC K_sw", K_sw, ">=0")
+    C.phi = _real("SMC phi", phi, ">0")
+    C.u_max = _real("SMC u_max", u_max, ">0", allow_inf=True)
+    C.T = _real("SMC T", T, ">0")
+    for name, cfg in (("observer", observer), ("rfnn", rfnn)):
+        if cfg is not None and not isinstance(cfg, dict):
+            raise ValueError(f"SMC {name} = {cfg!r}: must be a kernel_config() dict")
+    C.has_observer, C.has_rfnn, C.has_bound = (observer is not None, rfnn is not None,
+                                               bound is not None)
+    if C.has_observer:
+        C.obs = _observer(observer, C.T)
+    if C.has_rfnn:
+        C.rfnn_inputs = _entry("rfnn", rfnn, "inputs")
+        if C.rfnn_inputs not in (0, 1, 2):
+            raise ValueError(f"rfnn inputs = {C.rfnn_inputs!r}: must be 0, 1 or 2")
+        C.scale1, C.scale2 = [_real("rfnn scale", v, ">0")
+                              for v in _tuple("rfnn scale", _entry("rfnn", rfnn, "scale"), 2)]
+        C.learn_structure = any(rate > 0 for rate in _entry("rfnn", rfnn, "learn"))
+        C.net = _rfnn(rfnn)
+    if C.has_bound:
+        C.bound = _bound(bound)
+    return C
+
+
+cdef PID pid_from(kp, ki, kd, u_max, T, observer) except *:
+    # PIDKernel's and the batch's PID struct, every value checked
+    cdef PID C
+    memset(&C, 0, sizeof(PID))
+    C.kp, C.ki, C.kd = [_real("PID " + n, v, ">=0")
+                        for n, v in (("kp", kp), ("ki", ki), ("kd", kd))]
+    C.u_max = _real("PID u_max", u_max, ">0", allow_inf=True)
+    C.T = _real("PID T", T, ">0")
+    if observer is not None and not isinstance(observer, dict):
+        raise ValueError(f"PID observer = {observer!r}: must be a kernel_config() dict")
+    C.has_observer = observer is not None
+    if C.has_observer:
+        C.obs = _observer(observer, C.T)
+    return C
+
+
 cdef class ControllerKernel:
     """Base of the compiled controllers: ``step`` computes u_k, then updates states."""
 
@@ -237,7 +278,7 @@ cdef class OpenLoopKernel(ControllerKernel):
 
     def __init__(self, signal):
         self._set_channels(())
-        self._keep = _fill_signal(&self.sig, signal, "open-loop signal")
+        self._keep = fill_signal(&self.sig, signal, "open-loop signal")
 
     cdef int step(self, double t, const double* y, double* u) except -1 nogil:
         u[0] = signal_eval(&self.sig, t)
@@ -250,164 +291,55 @@ cdef class OpenLoopKernel(ControllerKernel):
 cdef class PIDKernel(ControllerKernel):
     """u = kp e + ki I + kd ė (+ τ̂_f), conditional-integration anti-windup at ±u_max."""
 
-    cdef double kp, ki, kd, u_max, T
-    cdef double integral
-    cdef bint has_observer
-    cdef Observer obs
-    cdef dict _obs_cfg
+    cdef PID c
+    cdef tuple _args
 
     def __init__(self, kp, ki, kd, u_max, T, observer=None):
-        self.kp, self.ki, self.kd = [_real("PID " + n, v, ">=0")
-                                     for n, v in (("kp", kp), ("ki", ki), ("kd", kd))]
-        self.u_max = _real("PID u_max", u_max, ">0", allow_inf=True)
-        self.T = _real("PID T", T, ">0")
-        if observer is not None and not isinstance(observer, dict):
-            raise ValueError(f"PID observer = {observer!r}: must be a kernel_config() dict")
-        self.has_observer = observer is not None
-        self._obs_cfg = observer
+        self._args = (kp, ki, kd, u_max, T, observer)
+        kp, ki, kd, u_max, T, observer = self._args
+        self.c = pid_from(kp, ki, kd, u_max, T, observer)
         self._set_channels(("e", "integral") + (
-            ("zhat", "tau_f_hat") if self.has_observer else ()))
+            ("zhat", "tau_f_hat") if self.c.has_observer else ()))
         self.reset()
 
     def reset(self):
-        self.integral = 0.0
+        kp, ki, kd, u_max, T, observer = self._args
+        self.c = pid_from(kp, ki, kd, u_max, T, observer)
         self.rec[0] = self.rec[1] = self.rec[2] = self.rec[3] = 0.0
-        if self.has_observer:
-            self.obs = _observer(self._obs_cfg, self.T)
 
     cdef int step(self, double t, const double* y, double* u) except -1 nogil:
-        cdef double e = y[Y_THD] - y[Y_THETA]
-        cdef double ed = y[Y_WD] - y[Y_OMEGA]
-        cdef double v = self.kp * e + self.ki * self.integral + self.kd * ed
-        self.rec[0] = e
-        self.rec[1] = self.integral
-        if self.has_observer:
-            self.rec[2] = self.obs.zhat
-            v += observe(&self.obs, y[Y_OMEGA], e)
-            self.rec[3] = self.obs.tau_f
-        u[0] = clip(v, -self.u_max, self.u_max)
-        if not ((v > self.u_max and e > 0.0) or (v < -self.u_max and e < 0.0)):
-            self.integral += self.T * e
-        if self.has_observer:
-            observer_commit(&self.obs)
+        u[0] = pid_step(&self.c, y, self.rec)
         return 0
 
 
 cdef class SMCKernel(ControllerKernel):
     """Sliding-mode control with optional observer, RFNN and adaptive bound (docs/algorithms.md §c.1-c.4)."""
 
-    cdef double J, k1, alpha, K_sw, phi, u_max, T
-    cdef bint has_observer, has_rfnn, has_bound
-    cdef Observer obs
-    cdef RFNN net
-    cdef Bound bound
-    cdef int rfnn_inputs            # 0: (ω_d, ω̇_d), 1: (s, ṡ), 2: (e, ė)
-    cdef double scale1, scale2      # RFNN input scaling
-    cdef bint learn_structure
-    cdef double s_prev
-    cdef bint started
-    cdef dict _obs_cfg, _rfnn_cfg
-    cdef tuple _bound_cfg
+    cdef SMC c
+    cdef tuple _args
 
     def __init__(self, J, k1, alpha, K_sw, phi, u_max, T, observer=None, rfnn=None,
                  bound=None):
-        self.J = _real("SMC J", J, ">0")
-        self.k1 = _real("SMC k1", k1, ">0")
-        self.alpha = _real("SMC alpha", alpha, ">=0")
-        self.K_sw = _real("SMC K_sw", K_sw, ">=0")
-        self.phi = _real("SMC phi", phi, ">0")
-        self.u_max = _real("SMC u_max", u_max, ">0", allow_inf=True)
-        self.T = _real("SMC T", T, ">0")
-        for name, cfg in (("observer", observer), ("rfnn", rfnn)):
-            if cfg is not None and not isinstance(cfg, dict):
-                raise ValueError(f"SMC {name} = {cfg!r}: must be a kernel_config() dict")
-        self.has_observer = observer is not None
-        self.has_rfnn = rfnn is not None
-        self.has_bound = bound is not None
-        self._obs_cfg, self._rfnn_cfg = observer, rfnn
-        self._bound_cfg = tuple(bound) if bound is not None else None
-        if self.has_rfnn:
-            self.rfnn_inputs = _entry("rfnn", rfnn, "inputs")
-            if self.rfnn_inputs not in (0, 1, 2):
-                raise ValueError(f"rfnn inputs = {self.rfnn_inputs!r}: must be 0, 1 or 2")
-            self.scale1, self.scale2 = [_real("rfnn scale", v, ">0")
-                                        for v in _tuple("rfnn scale", _entry("rfnn", rfnn,
-                                                                             "scale"), 2)]
-            self.learn_structure = any(rate > 0 for rate in _entry("rfnn", rfnn, "learn"))
+        self._args = (J, k1, alpha, K_sw, phi, u_max, T, observer, rfnn,
+                      tuple(bound) if bound is not None else None)
+        J, k1, alpha, K_sw, phi, u_max, T, observer, rfnn, bound = self._args
+        self.c = smc_from(J, k1, alpha, K_sw, phi, u_max, T, observer, rfnn, bound)
         self._set_channels(("e", "s")
             + (("zhat", "zhat_dot", "tau_f_hat", "mu0_hat", "mu1_hat", "mu2_hat")
-               if self.has_observer else ())
-            + (("tau_d_hat", "W_norm") if self.has_rfnn else ())
-            + (("tau_us_hat", "E_hat") if self.has_bound else ()))
+               if self.c.has_observer else ())
+            + (("tau_d_hat", "W_norm") if self.c.has_rfnn else ())
+            + (("tau_us_hat", "E_hat") if self.c.has_bound else ()))
         self.reset()
 
     def reset(self):
         cdef int i
         for i in range(64):
             self.rec[i] = 0.0
-        self.started = False
-        self.s_prev = 0.0
-        if self.has_observer:
-            self.obs = _observer(self._obs_cfg, self.T)
-        if self.has_rfnn:
-            self.net = _rfnn(self._rfnn_cfg)
-        if self.has_bound:
-            self.bound = _bound(self._bound_cfg)
+        J, k1, alpha, K_sw, phi, u_max, T, observer, rfnn, bound = self._args
+        self.c = smc_from(J, k1, alpha, K_sw, phi, u_max, T, observer, rfnn, bound)
 
     cdef int step(self, double t, const double* y, double* u) except -1 nogil:
-        cdef double e = y[Y_THD] - y[Y_THETA]                                  # c.1 step 3
-        cdef double ed = y[Y_WD] - y[Y_OMEGA]
-        cdef double s = ed + self.k1 * e
-        cdef double v = self.J * (y[Y_WDD] + self.k1 * ed) + self.alpha * s    # c.1 step 4
-        cdef double x1, x2, value, norm2
-        cdef int i = 2, l
-        if self.K_sw != 0.0:
-            v += self.K_sw * clip(s / self.phi, -1.0, 1.0)                      # c.2 step 5
-        self.rec[0] = e
-        self.rec[1] = s
-        if self.has_observer:
-            self.rec[i] = self.obs.zhat
-            v += observe(&self.obs, y[Y_OMEGA], s)                              # c.3 steps 5-9
-            self.rec[i + 1] = self.obs.zhat_dot
-            self.rec[i + 2] = self.obs.tau_f
-            self.rec[i + 3] = self.obs.mu0
-            self.rec[i + 4] = self.obs.mu1
-            self.rec[i + 5] = self.obs.mu2
-            i += 6
-        if self.has_rfnn:                                                       # c.4 steps 12-16
-            if self.rfnn_inputs == 0:
-                x1, x2 = y[Y_WD], y[Y_WDD]
-            elif self.rfnn_inputs == 1:
-                if not self.started:
-                    self.s_prev = s
-                x1, x2 = s, (s - self.s_prev) / self.T
-                self.s_prev = s
-            else:
-                x1, x2 = e, ed
-            self.started = True
-            value = rfnn_forward(&self.net, x1 / self.scale1, x2 / self.scale2)
-            v += value
-            norm2 = 0.0
-            for l in range(self.net.n_rules):
-                norm2 += self.net.W[l] * self.net.W[l]
-            self.rec[i] = value
-            self.rec[i + 1] = sqrt(norm2)
-            i += 2
-        if self.has_bound:
-            value = bound_term(&self.bound, s)
-            v += value
-            self.rec[i] = value
-            self.rec[i + 1] = self.bound.E
-        if self.has_rfnn:                                                       # c.4 step 18
-            if self.learn_structure:
-                rfnn_backprop(&self.net, self.T * s)
-            rfnn_adapt_weights(&self.net, s)
-        if self.has_bound:                                                      # c.4 step 19
-            bound_adapt(&self.bound, s)
-        if self.has_observer:                                                   # c.3 step 11
-            adapt(&self.obs, y[Y_OMEGA], s)
-            observer_commit(&self.obs)
-        u[0] = clip(v, -self.u_max, self.u_max)                                 # c.4 step 17
+        u[0] = smc_step(&self.c, y, self.rec)
         return 0
 
 
@@ -453,7 +385,7 @@ def _double_array(str what, seq):
         raise ValueError(f"{what} = {seq!r}: must be a sequence of numbers") from None
 
 
-cdef object _fill_signal(Signal* s, spec, str what):
+cdef object fill_signal(Signal* s, spec, str what):
     # spec = (offset, slope, amplitude, omega, phase, times, values); times/values: sequences
     # of float. The breakpoints are copied into arrays owned by the returned tuple, which the
     # caller keeps alive: s points into them.
@@ -492,6 +424,67 @@ cdef object _fill_signal(Signal* s, spec, str what):
     return owned
 
 
+cdef Plant plant_from(plant) except *:
+    # plant = (J, spring, (σ0, σ1, σ2, Fc, Fs, vs)), checked
+    cdef Plant P
+    J, spring, friction = _tuple("plant (J, spring, friction)", plant, 3)
+    P.J = _real("plant J", J, ">0")
+    P.spring = _real("plant spring", spring, ">=0")
+    P.inv_J = 1.0 / P.J
+    P.fr = lugre_from(friction)
+    P.rate_bound = P.fr.sigma0 / min(P.fr.Fc, P.fr.Fs)
+    return P
+
+
+cdef Sensor sensor_from(sensor, double T) except *:
+    # sensor = (ideal, q, δ, a), checked; the state starts afresh
+    cdef Sensor S
+    memset(&S, 0, sizeof(Sensor))
+    ideal, q, delta, a = _tuple("sensor (ideal, q, delta, a)", sensor, 4)
+    S.ideal = _flag("sensor ideal", ideal)
+    S.q = _real("sensor q", q, ">=0")
+    S.delta = _real("sensor delta", delta)
+    S.a = _real("sensor a", a, ">=0")
+    if S.a > 1.0:
+        raise ValueError(f"sensor a = {a!r}: the filter pole must be in [0, 1]")
+    S.zero_count = floor(S.delta + 0.5)
+    S.T = T
+    return S
+
+
+cdef Actuator actuator_from(actuator) except *:
+    # actuator = (gain, v_max, dac_step, bits), checked
+    cdef Actuator A
+    gain, v_max, dac_step, bits = _tuple("actuator (gain, v_max, dac_step, bits)", actuator, 4)
+    A.gain = _real("actuator gain", gain, ">0")
+    A.v_max = _real("actuator v_max", v_max, ">0", allow_inf=True)
+    A.dac_step = _real("actuator dac_step", dac_step, ">=0")
+    if isinstance(bits, bool) or not isinstance(bits, numbers.Integral) or not (0 <= bits <= 32):
+        raise ValueError(f"actuator bits = {bits!r}: must be an integer in 0..32")
+    if (bits == 0) != (A.dac_step == 0.0):
+        raise ValueError(f"actuator: dac_step = {dac_step!r} and bits = {bits!r} must be "
+                         "both zero or both positive")
+    A.u_max = A.gain * A.v_max
+    A.code_min = -(2.0 ** (bits - 1)) if bits else 0.0
+    A.code_max = 2.0 ** (bits - 1) - 1.0 if bits else 0.0
+    return A
+
+
+cdef Reference reference_from(reference) except *:
+    # reference = (kind, A, f, t0, table), checked; the table pointer is the caller's to set
+    cdef Reference r
+    kind, ref_a, f, ref_t0, table = _tuple("reference (kind, A, f, t0, table)", reference, 5)
+    kinds = {"sine": REF_SINE, "step": REF_STEP, "ramp": REF_RAMP, "table": REF_TABLE}
+    if kind not in kinds:
+        raise ValueError(f"reference kind = {kind!r}: must be one of {sorted(kinds)}")
+    r.kind = kinds[kind]
+    r.a = _real("reference A", ref_a)
+    r.w = 2.0 * 3.141592653589793 * _real("reference f", f)
+    r.t0 = _real("reference t0", ref_t0)
+    r.table = NULL
+    return r
+
+
 # What ``Loop.fault`` numbers, in the order the loop checks them within a sample (a recorded
 # channel i is FAULT_CHANNEL + i); frictionlab/simulate.py names them and its Python twin
 # checks in the same order.
@@ -520,7 +513,7 @@ cdef class Loop:
     Parameters are plain tuples built by ``frictionlab.simulate`` from the
     validated dataclasses: ``plant = (J, spring, (σ0, σ1, σ2, Fc, Fs, vs))``,
     ``sensor = (ideal, q, δ, a)``, ``actuator = (gain, v_max, dac_step, bits)``,
-    ``reference = (kind, A, f, t0, table)`` and signals as in ``_fill_signal``;
+    ``reference = (kind, A, f, t0, table)`` and signals as in ``fill_signal``;
     each is checked here (ValueError naming the part).
 
     After ``run``, ``fault`` is −1, or the quantity (numbered as in the enum above) that was
@@ -535,8 +528,7 @@ cdef class Loop:
     cdef ControllerKernel ctrl
     cdef double T
     cdef int nsub
-    cdef int ref_kind
-    cdef double ref_a, ref_w, ref_t0
+    cdef Reference ref
     cdef double[::1] ref_table      # (θ_d, ω_d, ω̇_d) per sample for a tabulated reference
     cdef double[::1] noise          # position noise per sample (empty: none)
     cdef double x[3]
@@ -549,57 +541,24 @@ cdef class Loop:
                  T, nsub, x0, noise):
         if ctrl is None:
             raise ValueError("Loop: ctrl must be a ControllerKernel")
-        J, spring, friction = _tuple("plant (J, spring, friction)", plant, 3)
-        self.plant.J = _real("plant J", J, ">0")
-        self.plant.spring = _real("plant spring", spring, ">=0")
-        self.plant.inv_J = 1.0 / self.plant.J
-        self.plant.fr = _lugre(friction)
-        self.plant.rate_bound = self.plant.fr.sigma0 / min(self.plant.fr.Fc, self.plant.fr.Fs)
+        self.plant = plant_from(plant)
         self.T = _real("Loop T", T, ">0")
         if isinstance(nsub, bool) or not isinstance(nsub, numbers.Integral) or not (
                 1 <= nsub <= 2147483647):
             raise ValueError(f"Loop nsub = {nsub!r}: must be an integer in 1..2**31-1")
         self.nsub = nsub
-        ideal, q, delta, a = _tuple("sensor (ideal, q, delta, a)", sensor, 4)
-        self.sensor.ideal = _flag("sensor ideal", ideal)
-        self.sensor.q = _real("sensor q", q, ">=0")
-        self.sensor.delta = _real("sensor delta", delta)
-        self.sensor.a = _real("sensor a", a, ">=0")
-        if self.sensor.a > 1.0:
-            raise ValueError(f"sensor a = {a!r}: the filter pole must be in [0, 1]")
-        self.sensor.zero_count = floor(self.sensor.delta + 0.5)
-        self.sensor.T = self.T
-        self.sensor.theta_prev = 0.0
-        self.sensor.omega_f = 0.0
-        self.sensor.started = False
-        gain, v_max, dac_step, bits = _tuple("actuator (gain, v_max, dac_step, bits)",
-                                             actuator, 4)
-        self.act.gain = _real("actuator gain", gain, ">0")
-        self.act.v_max = _real("actuator v_max", v_max, ">0", allow_inf=True)
-        self.act.dac_step = _real("actuator dac_step", dac_step, ">=0")
-        if isinstance(bits, bool) or not isinstance(bits, numbers.Integral) or not (
-                0 <= bits <= 32):
-            raise ValueError(f"actuator bits = {bits!r}: must be an integer in 0..32")
-        if (bits == 0) != (self.act.dac_step == 0.0):
-            raise ValueError(f"actuator: dac_step = {dac_step!r} and bits = {bits!r} must be "
-                             "both zero or both positive")
-        self.act.u_max = self.act.gain * self.act.v_max
-        self.act.code_min = -(2.0 ** (bits - 1)) if bits else 0.0
-        self.act.code_max = 2.0 ** (bits - 1) - 1.0 if bits else 0.0
-        kind, ref_a, f, ref_t0, table = _tuple("reference (kind, A, f, t0, table)", reference, 5)
-        kinds = {"sine": 0, "step": 1, "ramp": 2, "table": 3}
-        if kind not in kinds:
-            raise ValueError(f"reference kind = {kind!r}: must be one of {sorted(kinds)}")
-        self.ref_kind = kinds[kind]
-        self.ref_a = _real("reference A", ref_a)
-        self.ref_w = 2.0 * 3.141592653589793 * _real("reference f", f)
-        self.ref_t0 = _real("reference t0", ref_t0)
-        if self.ref_kind == 3 and table is None:
+        self.sensor = sensor_from(sensor, self.T)
+        self.act = actuator_from(actuator)
+        self.ref = reference_from(reference)
+        table = reference[4]
+        if self.ref.kind == REF_TABLE and table is None:
             raise ValueError("reference kind 'table' needs a table")
         self.ref_table = table if table is not None else _EMPTY      # length checked in run
+        if self.ref_table.shape[0]:
+            self.ref.table = &self.ref_table[0]
         self.noise = noise if noise is not None else _EMPTY          # length checked in run
-        self._keep = (_fill_signal(&self.drive, drive, "drive"),
-                      _fill_signal(&self.load, load, "load"))
+        self._keep = (fill_signal(&self.drive, drive, "drive"),
+                      fill_signal(&self.load, load, "load"))
         self.ctrl = ctrl
         self.x[0], self.x[1], self.x[2] = [_real("x0", v) for v in _tuple("x0", x0, 3)]
         self.fault = -1
@@ -610,28 +569,6 @@ cdef class Loop:
     def state(self):
         """The plant state (θ, ω, z) now."""
         return (self.x[0], self.x[1], self.x[2])
-
-    cdef inline void _reference(self, Py_ssize_t k, double t, double* y) noexcept nogil:
-        cdef double wt
-        if self.ref_kind == 0:
-            wt = self.ref_w * t
-            y[Y_THD] = self.ref_a * sin(wt)
-            y[Y_WD] = self.ref_a * self.ref_w * cos(wt)
-            y[Y_WDD] = -self.ref_a * self.ref_w * self.ref_w * sin(wt)
-        elif self.ref_kind == 1:
-            y[Y_THD] = self.ref_a if t >= self.ref_t0 else 0.0
-            y[Y_WD] = y[Y_WDD] = 0.0
-        elif self.ref_kind == 2:
-            if t >= self.ref_t0:
-                y[Y_THD] = self.ref_a * (t - self.ref_t0)
-                y[Y_WD] = self.ref_a
-            else:
-                y[Y_THD] = y[Y_WD] = 0.0
-            y[Y_WDD] = 0.0
-        else:
-            y[Y_THD] = self.ref_table[3 * k]
-            y[Y_WD] = self.ref_table[3 * k + 1]
-            y[Y_WDD] = self.ref_table[3 * k + 2]
 
     cdef inline bint _faulty(self, Py_ssize_t k, int base, const double* v,
                              Py_ssize_t n) noexcept nogil:
@@ -667,7 +604,7 @@ cdef class Loop:
         if states.shape[0] < 3 * (k1 + 1) or samples.shape[0] < 6 * k1 or (
                 channels.shape[0] < nch * k1):
             raise ValueError("Loop.run: record buffers too small")
-        if self.ref_kind == 3 and self.ref_table.shape[0] < 3 * k1:
+        if self.ref.kind == REF_TABLE and self.ref_table.shape[0] < 3 * k1:
             raise ValueError("Loop.run: reference table shorter than the run")
         if has_noise and self.noise.shape[0] < k1:
             raise ValueError("Loop.run: noise sequence shorter than the run")
@@ -688,7 +625,7 @@ cdef class Loop:
                     break
                 n = self.noise[k] if has_noise else 0.0
                 measure(&self.sensor, self.x[0], self.x[1], n, &y[Y_THETA], &y[Y_OMEGA])
-                self._reference(k, t, y)
+                reference_eval(&self.ref, k, t, &y[Y_THD])
                 if not isfinite(y[0] + y[1] + y[2] + y[3] + y[4]) and self._faulty(
                         k, FAULT_MEASURED, y, 5):
                     stopped = True
@@ -741,12 +678,12 @@ def advance_plant(plant, x, u, t0, T, nsub, drive, load):
     P.J = _real("plant J", J, ">0")
     P.spring = _real("plant spring", spring, ">=0")
     P.inv_J = 1.0 / P.J
-    P.fr = _lugre(friction)
+    P.fr = lugre_from(friction)
     P.rate_bound = P.fr.sigma0 / min(P.fr.Fc, P.fr.Fs)
     if isinstance(nsub, bool) or not isinstance(nsub, numbers.Integral) or not (
             1 <= nsub <= 2147483647):
         raise ValueError(f"advance_plant nsub = {nsub!r}: must be an integer in 1..2**31-1")
-    keep = (_fill_signal(&d, drive, "drive"), _fill_signal(&l, load, "load"))
+    keep = (fill_signal(&d, drive, "drive"), fill_signal(&l, load, "load"))
     xs[0], xs[1], xs[2] = [_real("x", v) for v in _tuple("x", x, 3)]
     advance(&P, xs, _real("u", u), &d, &l, _real("t0", t0), _real("T", T, ">0"), nsub)
     del keep
@@ -759,7 +696,7 @@ def lugre_eval(p, v, z, h):
     Returns ``(S(v), λ(v), z', F, z after an exact step h)``; ``p`` is checked as the
     plant's friction, v, z and h must be real numbers (non-finite ones pass).
     """
-    cdef LuGre f = _lugre(p)
+    cdef LuGre f = lugre_from(p)
     cdef double cv = _real("v", v, allow_inf=True) if v == v else float("nan")
     cdef double cz = _real("z", z, allow_inf=True) if z == z else float("nan")
     cdef double ch = _real("h", h, allow_inf=True) if h == h else float("nan")

@@ -1,6 +1,6 @@
 # Plant, exogenous signals and the hybrid exp-z/RK4 integrator (docs/integrator.md §e.1):
 # the C mirror of frictionlab/plant.py and frictionlab/signals.py.
-from libc.math cimport fabs, sin, floor
+from libc.math cimport fabs, sin, cos, floor
 from frictionlab._kernels.lugre cimport LuGre, z_dot, bristle_rate, z_exact_step
 
 cdef struct Plant:
@@ -21,6 +21,45 @@ cdef struct Signal:
     const double* values  # values at the breakpoints                   unit
     Py_ssize_t n        # number of breakpoints
     Py_ssize_t cursor   # last interval used (times are visited in order)
+
+
+cdef struct Reference:
+    int kind            # REF_SINE, REF_STEP, REF_RAMP or REF_TABLE     -
+    double a            # amplitude (sine, step) or slope (ramp)        rad, rad/s
+    double w            # sine angular frequency 2πf                    rad/s
+    double t0           # step / ramp start                             s
+    const double* table # (θ_d, ω_d, ω̇_d) per sample for REF_TABLE     rad, rad/s, rad/s²
+
+cdef enum:
+    REF_SINE = 0
+    REF_STEP = 1
+    REF_RAMP = 2
+    REF_TABLE = 3
+
+
+cdef inline void reference_eval(const Reference* r, Py_ssize_t k, double t,
+                                double* y) noexcept nogil:
+    # θ_d, ω_d, ω̇_d at sample k, t = kT, into y[0..2] (docs/models.md §b.4)
+    cdef double wt
+    if r.kind == REF_SINE:
+        wt = r.w * t
+        y[0] = r.a * sin(wt)
+        y[1] = r.a * r.w * cos(wt)
+        y[2] = -r.a * r.w * r.w * sin(wt)
+    elif r.kind == REF_STEP:
+        y[0] = r.a if t >= r.t0 else 0.0
+        y[1] = y[2] = 0.0
+    elif r.kind == REF_RAMP:
+        if t >= r.t0:
+            y[0] = r.a * (t - r.t0)
+            y[1] = r.a
+        else:
+            y[0] = y[1] = 0.0
+        y[2] = 0.0
+    else:
+        y[0] = r.table[3 * k]
+        y[1] = r.table[3 * k + 1]
+        y[2] = r.table[3 * k + 2]
 
 
 cdef inline double signal_eval(Signal* s, double t) noexcept nogil:

@@ -30,10 +30,11 @@ cdef struct RFNN:
     double sig_min      # lower bound kept on learnt widths             input units
 
 
-cdef inline double rfnn_forward(RFNN* R, double x1, double x2) noexcept nogil:
-    # layers 1-4: recurrent input node first (docs/scenarios.md §f.2a item 6), then U from O_k; returns Ŵᵀ U
-    cdef int i, j, l, n = R.n_mf
-    cdef double d, y = 0.0
+cdef inline void rfnn_layer1(RFNN* R, double x1, double x2) noexcept nogil:
+    # layer 1, the recurrent input node first (docs/scenarios.md §f.2a item 6), and the
+    # Gaussian exponents −((O − m)/σ)² of layer 2, left in R.mu for rfnn_memberships
+    cdef int i, j, n = R.n_mf
+    cdef double d
     cdef double x[2]
     x[0] = x1
     x[1] = x2
@@ -45,7 +46,21 @@ cdef inline double rfnn_forward(RFNN* R, double x1, double x2) noexcept nogil:
             R.O[i] = x[i] + R.r[i] * R.O[i]                 # (27) corrected, erratum 18
         for j in range(n):
             d = (R.O[i] - R.m[i * MAX_MF + j]) / R.sig[i * MAX_MF + j]
-            R.mu[i * MAX_MF + j] = exp(-d * d)             # (29)-(30)
+            R.mu[i * MAX_MF + j] = -d * d
+
+
+cdef inline void rfnn_memberships(RFNN* R) noexcept nogil:
+    # layer 2: μ_ij = exp(−((O_i − m_ij)/σ_ij)²), (29)-(30), from rfnn_layer1's exponents
+    cdef int i, j
+    for i in range(2):
+        for j in range(R.n_mf):
+            R.mu[i * MAX_MF + j] = exp(R.mu[i * MAX_MF + j])
+
+
+cdef inline double rfnn_output(RFNN* R) noexcept nogil:
+    # layers 3-4 from the memberships: U from O_k, returns Ŵᵀ U
+    cdef int j, l, n = R.n_mf
+    cdef double y = 0.0
     if R.full:
         for j in range(n):
             for l in range(n):

@@ -24,17 +24,17 @@ Student copies: ``python -m frictionlab.grading strip LAB OUT`` (:func:`make_stu
 
 from __future__ import annotations
 
-from ._feedback import (Feedback, GradingError, Ledger, Summary, close, configure,
+from ._feedback import (Feedback, GradingError, Ledger, Summary, close, configure, duration,
                         expected_text, fmt, fmt_pair, mismatch, number, require_callable,
-                        settings)
-from ._student import own_code, student_chain, student_controller, student_map
+                        run_number, settings)
+from ._student import own_code, student_cases, student_chain, student_controller, student_map
 from .notebooks import SOLUTION_TAG, STUB_TAG, NotebookError, make_student_version
 
 __all__ = ["GradingError", "Feedback", "Ledger", "Summary", "configure", "settings", "number",
-           "require_callable", "make_student_version", "fmt", "fmt_pair", "mismatch",
-           "expected_text", "close", "student_map", "student_chain",
-           "student_controller", "own_code", "NotebookError", "SOLUTION_TAG", "STUB_TAG",
-           "LABS"]
+           "duration", "run_number", "require_callable", "make_student_version", "fmt",
+           "fmt_pair", "mismatch", "expected_text", "close", "student_map", "student_cases",
+           "student_chain", "student_controller", "own_code", "NotebookError", "SOLUTION_TAG",
+           "STUB_TAG", "LABS"]
 
 #: The labs and their grader modules (``frictionlab.grading.<module>``).
 LABS = {"L01": "l01", "L02": "l02", "L03": "l03", "L04": "l04", "L05": "l05"}

@@ -15,7 +15,7 @@ import secrets
 
 __all__ = ["GradingError", "Feedback", "Ledger", "Summary", "configure", "settings",
            "rng_for", "fmt", "fmt_pair", "mismatch", "expected_text", "close", "number",
-           "require_callable"]
+           "duration", "run_number", "require_callable"]
 
 
 def _env_flag(name: str, value: str) -> bool:
@@ -284,4 +284,34 @@ def number(exercise: str, namespace, name: str, unit: str) -> float:
                            f"({unit})") from None
     if not math.isfinite(value):
         raise GradingError(f"{exercise}: {name} = {value!r} is not finite ({unit})")
+    return value
+
+
+def duration(exercise: str, namespace, name: str, minimum: float, why: str = "") -> float:
+    """The student's run length ``namespace[name]`` (s), at least ``minimum`` s.
+
+    A shorter run raises GradingError ``{name} = 2 s is too short{why}; run at least 10 s``,
+    where ``why`` (e.g. ``" to see the drift"``) says what the run must show; a missing or
+    non-numeric value raises as in :func:`number`.
+    """
+    value = number(exercise, namespace, name, "s")
+    if not value >= minimum:
+        raise GradingError(f"{exercise}: {name} = {value:g} s is too short{why}; run at least "
+                           f"{minimum:g} s")
+    return value
+
+
+def run_number(exercise: str, namespace, name: str, reference: float, unit: str,
+               advice: str = "") -> float:
+    """The student's ``namespace[name]`` measured on a run the grader repeats with the same inputs.
+
+    Equal runs differ by rounding only, so the value must be within 1e-6 (relative) of
+    ``reference``; otherwise GradingError ``{name} = … — off by more than 1e-6 relative``
+    followed by ``advice`` (how to measure it).
+    """
+    value = number(exercise, namespace, name, unit)
+    if not close(value, reference, 0.0, 1e-6):
+        raise GradingError(f"{exercise}: {name} = {fmt(value, unit)}"
+                           f"{expected_text(value, reference, unit)} — off by more than 1e-6 "
+                           f"relative{advice}")
     return value

@@ -12,9 +12,9 @@ from __future__ import annotations
 import ast
 
 from . import _drivers
-from ._feedback import GradingError
+from ._feedback import GradingError, require_callable, rng_for
 
-__all__ = ["student_map", "student_chain", "student_controller", "own_code"]
+__all__ = ["student_map", "student_cases", "student_chain", "student_controller", "own_code"]
 
 
 def _run(exercise: str, obj, driver: str, payload):
@@ -39,6 +39,24 @@ def _tuples(value):
 def student_map(exercise: str, func, calls) -> list:
     """``[func(*args) for args in calls]`` as plain numbers (GradingError on a fault)."""
     return _run(exercise, func, "run_map", [tuple(a) for a in calls])
+
+
+def student_cases(exercise: str, func, what: str, draw, n: int, forbidden: dict) -> list:
+    """The student's ``func`` on ``n`` random cases: ``[(args, reference, answer), ...]``.
+
+    ``func`` must be callable (``what`` names the function asked for, as in
+    :func:`~frictionlab.grading.require_callable`); ``draw(rng, i) -> (args, reference)``
+    makes case ``i`` from the check's seeded random source (``rng_for(exercise)``). The
+    answers are ``func(*args)`` as plain numbers (:func:`student_map`); only then is ``func``
+    checked to be the student's own code (:func:`own_code`, names ``forbidden``), so that a
+    stub reads "not attempted yet".
+    """
+    require_callable(exercise, func, what)
+    rng = rng_for(exercise)
+    cases = [draw(rng, i) for i in range(n)]
+    answers = student_map(exercise, func, [args for args, _ in cases])
+    own_code(exercise, func, forbidden)
+    return [(args, reference, answer) for (args, reference), answer in zip(cases, answers)]
 
 
 def student_chain(exercise: str, func, state, calls) -> list:

@@ -24,8 +24,8 @@ from __future__ import annotations
 
 import math
 
-from . import (GradingError, Ledger, close, expected_text, fmt, mismatch, number, own_code,
-               require_callable, student_chain, student_map)
+from . import (GradingError, Ledger, close, duration, expected_text, fmt, mismatch, number,
+               own_code, require_callable, student_chain, student_map)
 from ._feedback import rng_for
 
 __all__ = ["check_adapt_step", "check_psv_observe", "check_bound_step", "check_printed_drift",
@@ -347,10 +347,7 @@ def check_printed_drift(namespace):
 
     from ..experiments import paper
 
-    D = number(ex, namespace, "bound_duration", "s")
-    if not D >= DRIFT_SETUP["min_duration"]:
-        raise GradingError(f"{ex}: bound_duration = {D:g} s is too short to see the drift; run at "
-                           f"least {DRIFT_SETUP['min_duration']:g} s")
+    D = duration(ex, namespace, "bound_duration", DRIFT_SETUP["min_duration"], " to see the drift")
     ref = paper.printed_bound_check(duration=D)
     dz, pr = ref["deadzone"], ref["printed"]
     E_max = pr["E_max"]
@@ -428,10 +425,7 @@ def check_lyapunov(namespace):
     tolerance is three samples' worth (a tie counted either way).
     """
     ex = "lyapunov"
-    D = number(ex, namespace, "lyap_duration", "s")
-    if not D >= LYAPUNOV_SETUP["min_duration"]:
-        raise GradingError(f"{ex}: lyap_duration = {D:g} s is too short; run at least "
-                           f"{LYAPUNOV_SETUP['min_duration']:g} s")
+    D = duration(ex, namespace, "lyap_duration", LYAPUNOV_SETUP["min_duration"])
     where = f"A1 plant (σ0, Fc, Fs ×{LYAPUNOV_SETUP['scale']:g}), ideal sensor, no load, {D:g} s"
     lines = []
     for name, T, sm in (("frac_up_4ms", 0.004, 0.0), ("frac_up_1ms", 0.001, 0.0),

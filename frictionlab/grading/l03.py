@@ -30,9 +30,7 @@ from __future__ import annotations
 
 import math
 
-from . import GradingError, Ledger, close, expected_text, fmt, number, own_code, require_callable, \
-    student_map
-from ._feedback import rng_for
+from . import GradingError, Ledger, close, expected_text, fmt, number, student_cases
 
 __all__ = ["check_fit_steady_state", "check_fit_presliding", "check_identified", "rig",
            "true_friction", "summary", "reset", "require", "LEDGER",
@@ -78,6 +76,17 @@ def _random_friction(rng):
                      sigma0=p.sigma0 * rng.uniform(0.5, 2.0))
 
 
+def _steady_state_case(rng, _i):
+    """A case of Exercise 1: (velocities, noisy steady-state torques) and the friction set."""
+    from ..friction import steady_state_force
+
+    p = _random_friction(rng)
+    n = rng.randrange(10, 16)
+    v = [p.vs / 3 * (45.0 ** (i / (n - 1))) for i in range(n)]
+    tau = [steady_state_force(x, p) + rng.gauss(0.0, 1e-4 * p.Fc) for x in v]
+    return (v, tau), p
+
+
 @LEDGER.check("fit_steady_state")
 def check_fit_steady_state(fit_steady_state):
     """Exercise 1: least squares of the steady-state curve on data synthesised here.
@@ -88,22 +97,11 @@ def check_fit_steady_state(fit_steady_state):
     slope of the fastest few points against that noise: over 6000 draws the reference
     least squares stayed within 0.03 %, 0.04 %, 0.3 % and 17 %.
     """
-    from ..friction import steady_state_force
-
     ex = "fit_steady_state"
-    require_callable(ex, fit_steady_state, "a function fit_steady_state(v, tau)")
-    rng = rng_for(ex)
-    cases = []
-    for _ in range(3):
-        p = _random_friction(rng)
-        n = rng.randrange(10, 16)
-        v = [p.vs / 3 * (45.0 ** (i / (n - 1))) for i in range(n)]
-        tau = [steady_state_force(x, p) + rng.gauss(0.0, 1e-4 * p.Fc) for x in v]
-        cases.append((p, v, tau))
-    answers = student_map(ex, fit_steady_state, [(v, tau) for _, v, tau in cases])
-    own_code(ex, fit_steady_state, _PIECES)
+    cases = student_cases(ex, fit_steady_state, "a function fit_steady_state(v, tau)",
+                          _steady_state_case, 3, _PIECES)
     tol = {"Fc": 0.01, "Fs": 0.01, "vs": 0.03, "sigma2": 0.25}
-    for i, ((p, v, _), got) in enumerate(zip(cases, answers)):
+    for i, ((v, _), p, got) in enumerate(cases):
         if not isinstance(got, tuple) or len(got) != 4:
             raise GradingError(f"{ex}: return the four numbers (Fc, Fs, vs, sigma2), got {got!r}")
         for name, value in zip(tol, got):
@@ -120,6 +118,16 @@ def check_fit_steady_state(fit_steady_state):
                               "vs to 3 %, σ2 to 25 %)"])
 
 
+def _presliding_case(rng, _i):
+    """A case of Exercise 2: (torques u, encoder-rounded rest deflections θ), the friction set."""
+    q = 2 * math.pi / RIG_SETUP["counts_per_rev"]
+    p = _random_friction(rng)
+    n = rng.randrange(5, 9)
+    u = [p.Fc / 2 * (i + 1) / n for i in range(n)]
+    theta = [q * round(x / p.sigma0 * (1 + x / (2 * p.Fc)) / q) for x in u]
+    return (u, theta), p
+
+
 @LEDGER.check("fit_presliding")
 def check_fit_presliding(fit_presliding):
     """Exercise 2: σ0 as the slope of u against the rest deflection θ for small u.
@@ -134,19 +142,9 @@ def check_fit_presliding(fit_presliding):
     reaches 4 %.
     """
     ex = "fit_presliding"
-    require_callable(ex, fit_presliding, "a function fit_presliding(u, theta)")
-    rng = rng_for(ex)
-    q = 2 * math.pi / RIG_SETUP["counts_per_rev"]
-    cases = []
-    for _ in range(3):
-        p = _random_friction(rng)
-        n = rng.randrange(5, 9)
-        u = [p.Fc / 2 * (i + 1) / n for i in range(n)]
-        theta = [q * round(x / p.sigma0 * (1 + x / (2 * p.Fc)) / q) for x in u]
-        cases.append((p, u, theta))
-    answers = student_map(ex, fit_presliding, [(u, th) for _, u, th in cases])
-    own_code(ex, fit_presliding, _PIECES)
-    for i, ((p, u, _th), got) in enumerate(zip(cases, answers)):
+    cases = student_cases(ex, fit_presliding, "a function fit_presliding(u, theta)",
+                          _presliding_case, 3, _PIECES)
+    for i, ((u, _th), p, got) in enumerate(cases):
         if not close(got, p.sigma0, 0.0, 0.05):
             hint = " — that is θ/u, the compliance: invert it" if close(
                 1.0 / got if got else math.inf, p.sigma0, 0.0, 0.3) else \

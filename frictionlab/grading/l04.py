@@ -19,9 +19,8 @@ from __future__ import annotations
 
 import math
 
-from . import GradingError, Ledger, close, expected_text, fmt, number, own_code, require_callable, \
-    student_map
-from ._feedback import rng_for
+from . import (GradingError, Ledger, close, duration, expected_text, fmt, number, run_number,
+               student_cases)
 
 __all__ = ["check_rfnn_forward", "check_weight_update", "check_rule_count", "rule_count_runs",
            "summary", "reset", "require", "LEDGER", "GRADED", "RULE_SETUP"]
@@ -50,24 +49,23 @@ def _network(rng, rules):
     return net, n
 
 
+def _forward_case(rng, i):
+    """Case i of Exercise 1: the inputs of rfnn_forward and RFNNState.forward's (O1, O2, τ̂_d)."""
+    net, _ = _network(rng, "full" if i % 2 == 0 else "diag")
+    st = net.settings
+    x = (rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0))
+    args = (tuple(net.O), x, tuple(net.W), st.means, st.width, st.recurrent, st.rules)
+    tau = net.forward(*x)
+    return args, (net.O[0], net.O[1], tau)
+
+
 @LEDGER.check("rfnn_forward")
 def check_rfnn_forward(rfnn_forward):
     """Exercise 1: layers 1–4 (corrected (27)–(38)) on 200 random states, both rule sets."""
     ex = "rfnn_forward"
-    require_callable(ex, rfnn_forward, "a function rfnn_forward(O_prev, x, W, means, width, r, "
-                                       "rules)")
-    rng = rng_for(ex)
-    cases = []
-    for i in range(200):
-        net, _ = _network(rng, "full" if i % 2 == 0 else "diag")
-        st = net.settings
-        x = (rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0))
-        args = (tuple(net.O), x, tuple(net.W), st.means, st.width, st.recurrent, st.rules)
-        tau = net.forward(*x)
-        cases.append((args, (net.O[0], net.O[1], tau)))
-    answers = student_map(ex, rfnn_forward, [a for a, _ in cases])
-    own_code(ex, rfnn_forward, _PIECES)
-    for i, ((args, ref), got) in enumerate(zip(cases, answers)):
+    cases = student_cases(ex, rfnn_forward, "a function rfnn_forward(O_prev, x, W, means, width, "
+                          "r, rules)", _forward_case, 200, _PIECES)
+    for i, (args, ref, got) in enumerate(cases):
         if not isinstance(got, tuple) or len(got) != 3:
             raise GradingError(f"{ex}: return (O1, O2, tau_d_hat), got {got!r}")
         for name, unit, g, r in zip(("O1", "O2", "τ̂_d"), ("", "", "N·m"), got, ref):
@@ -86,25 +84,24 @@ def check_rfnn_forward(rfnn_forward):
                               "(25 and 5 rules)"])
 
 
+def _update_case(rng, i):
+    """Case i of Exercise 2: the inputs of weight_update and RFNNState.adapt_weights' Ŵ."""
+    net, _ = _network(rng, "full" if i % 3 else "diag")
+    net.forward(rng.uniform(-1, 1), rng.uniform(-1, 1))
+    st = net.settings
+    s = rng.uniform(-0.2, 0.2) * (100.0 if i % 4 == 3 else 1.0)   # the projection acts
+    args = (tuple(net.W), tuple(net.U), s, net.T, st.eta_w, st.sigma_w, st.W_max)
+    net.adapt_weights(s)
+    return args, tuple(net.W)
+
+
 @LEDGER.check("weight_update")
 def check_weight_update(weight_update):
     """Exercise 2: Ŵ ← Ŵ + T(η_w U s − σ_w Ŵ), then ‖Ŵ‖ ≤ W_max (eq. (19), corrected)."""
     ex = "weight_update"
-    require_callable(ex, weight_update, "a function weight_update(W, U, s, T, eta_w, sigma_w, "
-                                        "W_max)")
-    rng = rng_for(ex)
-    cases = []
-    for i in range(200):
-        net, _ = _network(rng, "full" if i % 3 else "diag")
-        net.forward(rng.uniform(-1, 1), rng.uniform(-1, 1))
-        st = net.settings
-        s = rng.uniform(-0.2, 0.2) * (100.0 if i % 4 == 3 else 1.0)   # the projection acts
-        args = (tuple(net.W), tuple(net.U), s, net.T, st.eta_w, st.sigma_w, st.W_max)
-        net.adapt_weights(s)
-        cases.append((args, tuple(net.W)))
-    answers = student_map(ex, weight_update, [a for a, _ in cases])
-    own_code(ex, weight_update, _PIECES)
-    for i, ((args, ref), got) in enumerate(zip(cases, answers)):
+    cases = student_cases(ex, weight_update, "a function weight_update(W, U, s, T, eta_w, "
+                          "sigma_w, W_max)", _update_case, 200, _PIECES)
+    for i, (args, ref, got) in enumerate(cases):
         if not isinstance(got, tuple) or len(got) != len(ref):
             raise GradingError(f"{ex}: return the {len(ref)} new weights, got {got!r}")
         norm = math.sqrt(sum(g * g for g in got))
@@ -141,10 +138,7 @@ def rule_count_runs(duration: float) -> dict:
 def check_rule_count(namespace):
     """Exercise 3: 25 full rules against the printed 5 (erratum 21) on scenario A."""
     ex = "rule_count"
-    D = number(ex, namespace, "rfnn_duration", "s")
-    if not D >= RULE_SETUP["min_duration"]:
-        raise GradingError(f"{ex}: rfnn_duration = {D:g} s is too short; run at least "
-                           f"{RULE_SETUP['min_duration']:g} s")
+    D = duration(ex, namespace, "rfnn_duration", RULE_SETUP["min_duration"])
     for name, n in (("n_rules_full", 25), ("n_rules_diag", 5)):
         got = number(ex, namespace, name, "rules")
         if got != n:
@@ -153,11 +147,8 @@ def check_rule_count(namespace):
     ref = rule_count_runs(D)
     full, diag = ref[RULE_SETUP["variants"][0]], ref[RULE_SETUP["variants"][1]]
     for name, r in (("rms_full", full), ("rms_diag", diag)):
-        got = number(ex, namespace, name, "rad")
-        if not close(got, r, 0.0, 1e-6):
-            raise GradingError(f"{ex}: {name} = {fmt(got, 'rad')}{expected_text(got, r, 'rad')}"
-                               f" — off by more than 1e-6 relative; use paper.run_case(sc, ...) "
-                               f"and .metrics(paper.window({D:g}))['rms_error']")
+        run_number(ex, namespace, name, r, "rad", "; use paper.run_case(sc, ...) and "
+                   f".metrics(paper.window({D:g}))['rms_error']")
     return LEDGER.passed(ex, [f"25 rules: {fmt(full, 'rad')}, 5 rules: {fmt(diag, 'rad')} RMS "
                               f"over {D:g} s (×{diag / full:.3g})"])
 

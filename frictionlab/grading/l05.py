@@ -20,9 +20,8 @@ from __future__ import annotations
 
 import math
 
-from . import GradingError, Ledger, close, expected_text, fmt, number, own_code, require_callable, \
-    student_map
-from ._feedback import rng_for
+from . import (GradingError, Ledger, close, duration, expected_text, fmt, number, run_number,
+               student_cases)
 
 __all__ = ["check_rms_error", "check_figure", "check_claim", "figure_runs", "summary", "reset",
            "require", "LEDGER", "GRADED", "FIGURE_SETUP"]
@@ -37,24 +36,24 @@ FIGURE_SETUP = {"scenario": "A", "variants": ("SMC_OB_paper", "SMC_RFNS_paper"),
 _PIECES = {"metrics": "the RMS over the window yourself"}
 
 
+def _rms_case(rng, _i):
+    """A case of Exercise 1: a random error signal and window, and its RMS over the window."""
+    T, n = rng.choice((0.001, 0.004, 0.01)), rng.randrange(50, 400)
+    t = [k * T for k in range(n)]
+    e = [rng.gauss(0.0, 1e-3) + 1e-3 * math.sin(rng.uniform(1, 9) * tk) for tk in t]
+    t0 = rng.choice(t[: n // 2])
+    t1 = rng.choice(t[n // 2:])
+    inside = [x for tk, x in zip(t, e) if t0 <= tk <= t1]
+    return (t, e, (t0, t1)), math.sqrt(sum(x * x for x in inside) / len(inside))
+
+
 @LEDGER.check("rms_error")
 def check_rms_error(rms_error):
     """Exercise 1: RMS of an error over the samples with t0 ≤ t_k ≤ t1, on random signals."""
     ex = "rms_error"
-    require_callable(ex, rms_error, "a function rms_error(t, error, window)")
-    rng = rng_for(ex)
-    cases = []
-    for _ in range(20):
-        T, n = rng.choice((0.001, 0.004, 0.01)), rng.randrange(50, 400)
-        t = [k * T for k in range(n)]
-        e = [rng.gauss(0.0, 1e-3) + 1e-3 * math.sin(rng.uniform(1, 9) * tk) for tk in t]
-        t0 = rng.choice(t[: n // 2])
-        t1 = rng.choice(t[n // 2:])
-        inside = [x for tk, x in zip(t, e) if t0 <= tk <= t1]
-        cases.append(((t, e, (t0, t1)), math.sqrt(sum(x * x for x in inside) / len(inside))))
-    answers = student_map(ex, rms_error, [a for a, _ in cases])
-    own_code(ex, rms_error, _PIECES)
-    for i, ((args, ref), got) in enumerate(zip(cases, answers)):
+    cases = student_cases(ex, rms_error, "a function rms_error(t, error, window)", _rms_case, 20,
+                          _PIECES)
+    for i, (args, ref, got) in enumerate(cases):
         if not close(got, ref, 0.0, 1e-9):
             t, e, (t0, t1) = args
             hint = ""
@@ -90,17 +89,12 @@ def _reference(duration):
 def check_figure(namespace):
     """Exercise 2: Fig. 7 reproduced — the two RMS errors and the axes with both curves."""
     ex = "figure"
-    D = number(ex, namespace, "fig7_duration", "s")
-    if not D >= FIGURE_SETUP["min_duration"]:
-        raise GradingError(f"{ex}: fig7_duration = {D:g} s is too short for the adaptation to "
-                           f"show; run at least {FIGURE_SETUP['min_duration']:g} s")
+    D = duration(ex, namespace, "fig7_duration", FIGURE_SETUP["min_duration"],
+                 " for the adaptation to show")
     (ob, rfns), win = _reference(D)
     for name, ref in (("rms_ob", ob), ("rms_rfns", rfns)):
-        got = number(ex, namespace, name, "rad")
-        if not close(got, ref, 0.0, 1e-6):
-            raise GradingError(f"{ex}: {name} = {fmt(got, 'rad')}{expected_text(got, ref, 'rad')}"
-                               f" — off by more than 1e-6 relative (scenario A, window "
-                               f"{win[0]:g}–{win[1]:g} s; use paper.run_case and your rms_error)")
+        run_number(ex, namespace, name, ref, "rad", f" (scenario A, window {win[0]:g}–{win[1]:g} "
+                   "s; use paper.run_case and your rms_error)")
     if "fig7_axes" in namespace:
         lines = _axes_lines(namespace["fig7_axes"])
         if lines is not None and lines < 2:

@@ -35,6 +35,7 @@ from ..params import ActuatorParams, PlantParams, SensorParams
 from ..plant import Actuator, Sensor
 from ..results import Result
 from ..signals import PAPER_REFERENCE, Reference
+from ._closing import Closing
 from .errors import (RigConfigError, RigControllerError, RigError, RigLogError,
                      RigStateError)
 from .log import SampleLog
@@ -46,7 +47,7 @@ __all__ = ["Rig"]
 _ZERO_D = array.array("d", [0.0])
 
 
-class Rig(abc.ABC):
+class Rig(Closing, abc.ABC):
     """A servo rig: read the encoder, write a torque, run a controller on it.
 
     Subclasses supply the device side (``_reset``, ``_read``, ``_apply``,
@@ -202,12 +203,6 @@ class Rig(abc.ABC):
 
     def _release(self) -> None:  # noqa: B027 (optional hook, nothing to release by default)
         """Release the device's resources (after the output is zero)."""
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
 
     def __del__(self):
         with contextlib.suppress(Exception):

@@ -19,6 +19,7 @@ POSIX only (a pty and a C compiler).
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import hashlib
 import math
@@ -31,6 +32,7 @@ import termios
 import threading
 import time
 
+from ._closing import Closing
 from .safety import SafetyLimits
 from .sim import SimRig
 
@@ -101,7 +103,7 @@ def build(firmware_dir=None, out_dir=None, cc: str | None = None,
     return exe
 
 
-class EmulatedDevice:
+class EmulatedDevice(Closing):
     """The compiled firmware on a pty, its plant a SimRig (a context manager).
 
     Parameters
@@ -243,19 +245,9 @@ class EmulatedDevice:
         self._thread.join(timeout=2.0)
         for fd in (self._master, self._slave, self._to_dev):
             if fd is not None:
-                try:
+                with contextlib.suppress(OSError):
                     os.close(fd)
-                except OSError:
-                    pass
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
 
     def __del__(self):
-        try:
+        with contextlib.suppress(Exception):
             self.close()
-        except Exception:
-            pass

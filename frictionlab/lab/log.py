@@ -14,10 +14,13 @@ included), ``nan`` for an unknown value.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import math
 import os
+
+from ._closing import Closing
 
 __all__ = ["SampleLog", "RigLog", "read_log", "COLUMNS"]
 
@@ -30,7 +33,7 @@ def _decimal(value) -> str:
     return "nan" if math.isnan(number) else repr(number)
 
 
-class SampleLog:
+class SampleLog(Closing):
     """Write samples to ``path`` as CSV, one ``write`` + flush per row (a context manager).
 
     Parameters
@@ -77,16 +80,8 @@ class SampleLog:
 
     def close(self) -> None:
         """Close the file (idempotent; a failing final flush is not raised again)."""
-        try:
+        with contextlib.suppress(OSError):
             self._file.close()
-        except OSError:
-            pass
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
 
 
 class RigLog(dict):

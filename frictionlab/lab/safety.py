@@ -137,19 +137,11 @@ class SafetyMonitor:
 
     def position(self, theta: float, k: int, t: float) -> None:
         """Raise when \\|θ_m\\| exceeds theta_max (rad)."""
-        limit = self.limits.theta_max
-        if not abs(theta) <= limit:
-            raise RigSafetyError(f"position limit theta_max = {limit:g} rad exceeded: "
-                                 f"theta_m = {theta:.6g} rad at sample {k} (t = {t:.6g} s); "
-                                 "output zeroed")
+        _limit("position", "theta_max", self.limits.theta_max, "theta_m", theta, "rad", k, t)
 
     def velocity(self, omega: float, k: int, t: float) -> None:
         """Raise when the estimated \\|ω_m\\| exceeds omega_max (rad/s)."""
-        limit = self.limits.omega_max
-        if not abs(omega) <= limit:
-            raise RigSafetyError(f"velocity limit omega_max = {limit:g} rad/s exceeded: "
-                                 f"omega_m = {omega:.6g} rad/s at sample {k} (t = {t:.6g} s); "
-                                 "output zeroed")
+        _limit("velocity", "omega_max", self.limits.omega_max, "omega_m", omega, "rad/s", k, t)
 
     def step_time(self, elapsed: float, k: int, t: float) -> None:
         """Count a controller step of ``elapsed`` s against the budget; raise on too many."""
@@ -163,3 +155,11 @@ class SafetyMonitor:
                 f"{self.budget * 1e3:.3g} ms for {self.overruns} samples in a row "
                 f"(max_overruns = {self.limits.max_overruns}) at sample {k} (t = {t:.6g} s); "
                 "output zeroed")
+
+
+def _limit(kind: str, name: str, limit: float, channel: str, value: float, unit: str, k: int,
+           t: float) -> None:
+    """Raise RigSafetyError unless \\|value\\| ≤ limit (a NaN value trips it too)."""
+    if not abs(value) <= limit:
+        raise RigSafetyError(f"{kind} limit {name} = {limit:g} {unit} exceeded: {channel} = "
+                             f"{value:.6g} {unit} at sample {k} (t = {t:.6g} s); output zeroed")

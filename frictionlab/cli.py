@@ -75,6 +75,14 @@ _EXAMPLES = """examples:
 """
 
 
+_OUT_HELP = "output directory (created if needed)"
+
+
+def _required_path(parser, option: str, metavar: str, help: str) -> None:
+    """Add the required path option ``option`` (``--config FILE.toml``, ``--out DIR``)."""
+    parser.add_argument(option, required=True, type=pathlib.Path, metavar=metavar, help=help)
+
+
 def _formatter(prog: str) -> argparse.HelpFormatter:
     return argparse.RawDescriptionHelpFormatter(prog, max_help_position=28)
 
@@ -93,10 +101,8 @@ def _parser() -> _Parser:
                             "TOML config", description="Run one simulation from a TOML config "
                             "(see examples/*.toml) and write result.npz, metrics.json and "
                             "result.png into the output directory.")
-    p.add_argument("--config", required=True, type=pathlib.Path, metavar="FILE.toml",
-                   help="the simulation config")
-    p.add_argument("--out", required=True, type=pathlib.Path, metavar="DIR",
-                   help="output directory (created if needed)")
+    _required_path(p, "--config", "FILE.toml", "the simulation config")
+    _required_path(p, "--out", "DIR", _OUT_HELP)
     p.set_defaults(run=_simulate)
 
     targets = "; ".join(f"{name}: {desc}" for name, (_, desc) in REPRODUCE_TARGETS.items())
@@ -104,8 +110,7 @@ def _parser() -> _Parser:
                             "experiments", description=f"Reproduce a paper's experiments "
                             f"and write metrics.json and figures. Targets: {targets}.")
     p.add_argument("target", choices=sorted(REPRODUCE_TARGETS), help="what to reproduce")
-    p.add_argument("--out", required=True, type=pathlib.Path, metavar="DIR",
-                   help="output directory (created if needed)")
+    _required_path(p, "--out", "DIR", _OUT_HELP)
     p.add_argument("--quick", action="store_true",
                    help="a shorter run (fewer scenarios), where the target has one")
     p.add_argument("--format", dest="fmt", choices=FORMATS, default="png",
@@ -128,12 +133,10 @@ def _parser() -> _Parser:
                             "from a TOML config", description="Run every controller of the "
                             "study on N sampled plants (frictionlab.montecarlo.run_config) and "
                             "write table.csv, summary.json and rms_distribution.png.")
-    p.add_argument("--config", required=True, type=pathlib.Path, metavar="FILE.toml",
-                   help="the study: plant, seed, controllers, [factors]")
+    _required_path(p, "--config", "FILE.toml", "the study: plant, seed, controllers, [factors]")
     p.add_argument("--n", required=True, type=_positive_int, metavar="N",
                    help="sampled plants per controller")
-    p.add_argument("--out", required=True, type=pathlib.Path, metavar="DIR",
-                   help="output directory (created if needed)")
+    _required_path(p, "--out", "DIR", _OUT_HELP)
     p.set_defaults(run=_montecarlo)
 
     p = commands.add_parser("course", help="write the course notebooks and labs to a folder",
@@ -151,8 +154,7 @@ def _parser() -> _Parser:
     p.add_argument("--rig", required=True, choices=("sim", "serial"),
                    help="sim: the emulator (noise_std 2e-4 rad); serial: the device on --port")
     p.add_argument("--port", help="serial port of the real rig (--rig serial)")
-    p.add_argument("--out", required=True, type=pathlib.Path, metavar="DIR",
-                   help="output directory (replaced as a whole)")
+    _required_path(p, "--out", "DIR", "output directory (replaced as a whole)")
     p.add_argument("--quick", action="store_true", help="fewer and shorter runs")
     p.set_defaults(run=_identify)
 

@@ -244,6 +244,13 @@ class Wire:
         self.until("S")
         return hello
 
+    def stream_at(self, microvolts, **start):
+        """Start the stream, command ``microvolts`` at the first sample; the sample after it."""
+        self.start(**start)
+        self.until("D")
+        self.send("U", microvolts)
+        return self.until("D")
+
     def close(self):
         self.port.close()
 
@@ -277,10 +284,7 @@ def test_handshake_reports_the_board(session):
                          ids=lambda b: b.decode().replace("\t", "TAB").replace(" ", "_"))
 def test_strict_grammar_drops_and_never_acts(session, body):
     wire, dev = session()
-    wire.start()
-    wire.until("D")
-    wire.send("U", 100_000)
-    wire.until("D")
+    wire.stream_at(100_000)
     bad_before = len(dev.bad)
     wire.raw(recrc(str(wire.seq).encode() + b" " + body) + b"\n")   # a correct CRC
     wire.seq += 1
@@ -293,10 +297,7 @@ def test_strict_grammar_drops_and_never_acts(session, body):
 
 def test_sequence_numbers_repeat_and_gap(session):
     wire, dev = session()
-    wire.start()
-    wire.until("D")
-    wire.send("U", 200_000)
-    wire.until("D")
+    wire.stream_at(200_000)
     wire.send("U", 900_000, seq=wire.seq - 1)             # a repeated number: dropped
     assert wire.until("E", first=9).args[2] == 6
     dev.drain()
@@ -322,10 +323,7 @@ def test_v1_host_is_refused(session):
 def test_clamp_and_soft_limits_allow_retreat(session):
     wire, dev = session(rig=SimRig(safety=SafetyLimits(theta_max=float("inf"),
                                                        omega_max=float("inf"))))
-    wire.start(limits=(-40, 40))
-    wire.until("D")
-    wire.send("U", 20_000_000)                            # 20 V asked, the device clamps to 10
-    sample = wire.until("D")
+    sample = wire.stream_at(20_000_000, limits=(-40, 40))  # 20 V asked, the device clamps to 10
     dev.drain()
     assert [v for kind, v, _ in dev.events if kind == "V"][-2:][0] == 10_000_000
     assert sample.args[2] & 2
@@ -345,10 +343,7 @@ def test_clamp_and_soft_limits_allow_retreat(session):
 
 def test_estop_latches_until_explicit_re_enable(session):
     wire, dev = session()
-    wire.start()
-    wire.until("D")
-    wire.send("U", 500_000)
-    wire.until("D")
+    wire.stream_at(500_000)
     dev.estop = True                                      # the e-stop input goes active
     wire.send("U", 500_000)
     assert wire.until("E", first=2).args == (2,)

@@ -19,17 +19,13 @@ import frictionlab as fl
 from frictionlab import grading
 from frictionlab.experiments import paper
 from frictionlab.grading import GradingError, l01
+from grading_helpers import (assert_stubs_paired, assert_summary_after_one, notebook, rejects,
+                             strict_grading_fixture)
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 LAB = ROOT / "labs" / "L01-friction-observer.ipynb"
 
-@pytest.fixture(autouse=True)
-def strict_grading():
-    """These tests read the graders' messages from the GradingError of strict mode."""
-    saved = grading.settings()
-    grading.configure(strict=True, reveal=True)
-    yield
-    grading.configure(strict=saved["strict"], reveal=saved["reveal"])
+strict_grading = strict_grading_fixture(reveal=True)
 
 
 
@@ -74,15 +70,6 @@ class GoodController:
         return self.J * (m.omega_d_dot + self.k1 * ed) + self.alpha * s + tau
 
 
-def _rejects(check, answer, *words):
-    with pytest.raises(GradingError) as info:
-        check(answer)
-    msg = str(info.value)
-    for w in words:
-        assert w in msg, f"{w!r} not in the grader's message: {msg}"
-    return msg
-
-
 # -- exercise 1 ----------------------------------------------------------------------------
 
 def test_observer_step_accepts_the_exact_step():
@@ -93,7 +80,7 @@ def test_observer_step_accepts_the_exact_step():
 def test_observer_step_rejects_explicit_euler_with_units_and_a_hint():
     def euler(zhat, omega, T, p):
         return zhat + T * (omega - _lam(omega, p) * zhat)
-    msg = _rejects(l01.check_observer_step, euler, "ẑ after", "rad", "expected", "tolerance",
+    msg = rejects(l01.check_observer_step, euler, "ẑ after", "rad", "expected", "tolerance",
                    "explicit Euler")
     assert "Table 1" in msg
 
@@ -101,14 +88,14 @@ def test_observer_step_rejects_explicit_euler_with_units_and_a_hint():
 def test_observer_step_rejects_moving_at_rest():
     def leaky(zhat, omega, T, p):
         return 0.9 * good_step(zhat, omega, T, p)
-    _rejects(l01.check_observer_step, leaky, "ω = 0 rad/s", "rad")
+    rejects(l01.check_observer_step, leaky, "ω = 0 rad/s", "rad")
 
 
 def test_observer_step_rejects_a_blow_up_on_the_stiff_set():
     def table1_only(zhat, omega, T, p):     # Euler where it is unstable (λT > 2), exact elsewhere
         x = _lam(omega, p) * T
         return zhat + T * (omega - _lam(omega, p) * zhat) if x > 2 else good_step(zhat, omega, T, p)
-    _rejects(l01.check_observer_step, table1_only, "CANUDAS1995", "m")
+    rejects(l01.check_observer_step, table1_only, "CANUDAS1995", "m")
 
 
 def test_stubs_and_crashes_are_reported_not_raised_raw():
@@ -117,14 +104,14 @@ def test_stubs_and_crashes_are_reported_not_raised_raw():
 
     def crash(zhat, omega, T, p):
         return zhat / omega
-    _rejects(l01.check_observer_step, stub, "not attempted")
-    _rejects(l01.check_observer_step, crash, "ZeroDivisionError")
-    _rejects(l01.check_observer_step, 3.0, "expected a function")
+    rejects(l01.check_observer_step, stub, "not attempted")
+    rejects(l01.check_observer_step, crash, "ZeroDivisionError")
+    rejects(l01.check_observer_step, 3.0, "expected a function")
 
 
 # -- exercise 2 ----------------------------------------------------------------------------
 
-def test_friction_estimate_accepts_and_rejects():
+def test_friction_estimate_accepts_andrejects():
     assert l01.check_friction_estimate(good_estimate).passed
 
     def instantaneous(zhat, zhat_next, omega, T, p):
@@ -132,8 +119,8 @@ def test_friction_estimate_accepts_and_rejects():
 
     def no_viscous(zhat, zhat_next, omega, T, p):
         return good_estimate(zhat, zhat_next, omega, T, p) - p.sigma2 * omega
-    _rejects(l01.check_friction_estimate, instantaneous, "τ̂_f", "N·m", "instantaneous")
-    _rejects(l01.check_friction_estimate, no_viscous, "τ̂_f at t =", "N·m", "tolerance")
+    rejects(l01.check_friction_estimate, instantaneous, "τ̂_f", "N·m", "instantaneous")
+    rejects(l01.check_friction_estimate, no_viscous, "τ̂_f at t =", "N·m", "tolerance")
 
 
 # -- exercise 3 ----------------------------------------------------------------------------
@@ -148,7 +135,7 @@ def test_controller_rejects_plain_smc_naming_torque():
         def step(self, t, m):
             e, ed = m.theta_d - m.theta, m.omega_d - m.omega
             return self.J * (m.omega_d_dot + self.k1 * ed) + self.alpha * (ed + self.k1 * e)
-    _rejects(l01.check_controller, NoObserver, "torque u", "N·m", "without friction compensation")
+    rejects(l01.check_controller, NoObserver, "torque u", "N·m", "without friction compensation")
 
 
 def test_controller_rejects_wrong_sign_and_missing_reset():
@@ -167,9 +154,9 @@ def test_controller_rejects_wrong_sign_and_missing_reset():
 
         def reset(self):
             pass
-    _rejects(l01.check_controller, WrongSign, "torque u", "N·m")
-    _rejects(l01.check_controller, NoReset, "reset()")
-    _rejects(l01.check_controller, GoodController(0.1, 1, 1, None, 0.004), "the class itself")
+    rejects(l01.check_controller, WrongSign, "torque u", "N·m")
+    rejects(l01.check_controller, NoReset, "reset()")
+    rejects(l01.check_controller, GoodController(0.1, 1, 1, None, 0.004), "the class itself")
 
 
 # -- exercises 4 and 5 ---------------------------------------------------------------------
@@ -185,17 +172,17 @@ def _improvement_namespace():
     return {"rms_smc": smc, "rms_ob": ob, "improvement": smc / ob}
 
 
-def test_improvement_accepts_and_rejects():
+def test_improvement_accepts_andrejects():
     ns = _improvement_namespace()
     assert l01.check_improvement(ns).passed
-    _rejects(l01.check_improvement, {**ns, "rms_ob": ns["rms_ob"] * 1.5}, "rms_ob", "rad", "5 %")
-    _rejects(l01.check_improvement, {**ns, "rms_smc": None}, "not attempted", "rms_smc", "rad")
-    _rejects(l01.check_improvement, {k: v for k, v in ns.items() if k != "improvement"},
+    rejects(l01.check_improvement, {**ns, "rms_ob": ns["rms_ob"] * 1.5}, "rms_ob", "rad", "5 %")
+    rejects(l01.check_improvement, {**ns, "rms_smc": None}, "not attempted", "rms_smc", "rad")
+    rejects(l01.check_improvement, {k: v for k, v in ns.items() if k != "improvement"},
              "improvement")
-    _rejects(l01.check_improvement, {**ns, "improvement": 1.0}, "rms_smc/rms_ob")
+    rejects(l01.check_improvement, {**ns, "improvement": 1.0}, "rms_smc/rms_ob")
 
 
-def test_psv_step_accepts_and_rejects():
+def test_psv_step_accepts_andrejects():
     assert l01.check_observer_step_psv(good_psv_step).passed
 
     def wrong_sign(zhat, omega, s, T, p, kz):
@@ -203,11 +190,11 @@ def test_psv_step_accepts_and_rejects():
 
     def injection_forgotten(zhat, omega, s, T, p, kz):
         return good_step(zhat, omega, T, p)
-    _rejects(l01.check_observer_step_psv, wrong_sign, "rad")
-    _rejects(l01.check_observer_step_psv, injection_forgotten, "kz·s", "rad")
+    rejects(l01.check_observer_step_psv, wrong_sign, "rad")
+    rejects(l01.check_observer_step_psv, injection_forgotten, "kz·s", "rad")
 
 
-def test_integral_action_accepts_and_rejects():
+def test_integral_action_accepts_andrejects():
     cfg = l01.INTEGRAL_SETUP
     kw = dict(duration=cfg["duration"], sensor=fl.SensorParams(ideal=True),
               disturbance=fl.Signal.constant(cfg["load"]))
@@ -217,17 +204,14 @@ def test_integral_action_accepts_and_rejects():
     ns = {"e_pred_fixed": cfg["load"] / (0.02 * 40.0), "e_final_fixed": fixed, "e_final_psv": psv}
     assert abs(psv) < 1e-9 < abs(fixed)            # the physics the exercise is about
     assert l01.check_integral_action(ns).passed
-    _rejects(l01.check_integral_action, {**ns, "e_pred_fixed": cfg["load"] / 0.02},
+    rejects(l01.check_integral_action, {**ns, "e_pred_fixed": cfg["load"] / 0.02},
              "e_pred_fixed", "rad", "N·m")
-    _rejects(l01.check_integral_action, {**ns, "e_final_psv": fixed}, "e_final_psv", "rad")
+    rejects(l01.check_integral_action, {**ns, "e_final_psv": fixed}, "e_final_psv", "rad")
 
 
 def test_summary_lists_the_checks():
-    l01.reset()
-    assert l01.summary().passed == ()
-    l01.check_friction_estimate(good_estimate)
-    s = l01.summary()
-    assert s.passed == ("friction_estimate",) and "1/6 checks passed" in repr(s)
+    assert_summary_after_one(l01, l01.check_friction_estimate, good_estimate, "friction_estimate",
+                             6)
 
 
 # -- formatting and the student version -------------------------------------------------------
@@ -240,25 +224,15 @@ def test_messages_show_enough_digits_to_see_the_difference():
     assert grading.fmt(float("nan"), "N·m") == "nan N·m"
 
 
-def _lab_cells():
-    return json.loads(LAB.read_text(encoding="utf-8"))["cells"]
-
-
 def test_committed_lab_pairs_every_stub_with_a_solution_and_a_grader():
-    cells = _lab_cells()
-    tags = [c.get("metadata", {}).get("tags", []) for c in cells]
-    stubs = [i for i, t in enumerate(tags) if "stub" in t]
-    assert len(stubs) == 6
-    for i in stubs:
-        assert "solution" in tags[i + 1], f"cell {i + 1} should be the solution of stub {i}"
-        assert "l01.check_" in "".join(cells[i + 2]["source"]), f"cell {i + 2} should grade"
+    assert_stubs_paired(notebook(LAB)["cells"], "l01", 6)
 
 
 def test_make_student_version_strips_solutions_and_outputs(tmp_path):
     out = tmp_path / "student" / "L01.ipynb"
     removed = grading.make_student_version(LAB, out)
-    nb = json.loads(out.read_text(encoding="utf-8"))
-    original = _lab_cells()
+    nb = notebook(out)
+    original = notebook(LAB)["cells"]
     assert removed == sum("solution" in c.get("metadata", {}).get("tags", []) for c in original)
     assert removed == 6 and len(nb["cells"]) == len(original) - removed
     assert not any("solution" in c.get("metadata", {}).get("tags", []) for c in nb["cells"])

@@ -8,7 +8,6 @@ package code that the graders compare with shows up as a failure here.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import pathlib
 
@@ -18,18 +17,14 @@ import pytest
 import frictionlab as fl
 from frictionlab import grading
 from frictionlab.experiments import paper
-from frictionlab.grading import GradingError, l02
+from frictionlab.grading import l02
+from grading_helpers import (assert_stubs_paired, assert_summary_after_one, notebook, rejects,
+                             strict_grading_fixture)
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 LAB = ROOT / "labs" / "L02-adaptive-laws.ipynb"
 
-@pytest.fixture(autouse=True)
-def strict_grading():
-    """These tests read the graders' messages from the GradingError of strict mode."""
-    saved = grading.settings()
-    grading.configure(strict=True, reveal=True)
-    yield
-    grading.configure(strict=saved["strict"], reveal=saved["reveal"])
+strict_grading = strict_grading_fixture(reveal=True)
 
 
 
@@ -69,15 +64,6 @@ def good_bound(E, s, T, b):
                  0.0, b.E_max)
 
 
-def _rejects(check, answer, *words):
-    with pytest.raises(GradingError) as info:
-        check(answer)
-    msg = str(info.value)
-    for w in words:
-        assert w in msg, f"{w!r} not in the grader's message: {msg}"
-    return msg
-
-
 def _stub(*args):
     raise NotImplementedError("an exercise")
 
@@ -103,18 +89,18 @@ def test_adapt_step_rejects_missing_leakage_projection_and_printed_regressors():
     def next_state(mu, zhat, zhat_dot, omega, s, T, p, eta, sigma_mu, boxes):   # μ̂2 with ẑ
         m0, m1, _ = good_adapt(mu, zhat, zhat_dot, omega, s, T, p, eta, sigma_mu, boxes)
         return m0, m1, good_adapt(mu, zhat, zhat_dot, zhat, s, T, p, eta, sigma_mu, boxes)[2]
-    _rejects(l02.check_adapt_step, no_leak, "after one step", "N·m", "tolerance", "σ-modification")
-    _rejects(l02.check_adapt_step, no_projection, "after one step", "projection")
-    _rejects(l02.check_adapt_step, wrong_leak_sign, "toward")
-    _rejects(l02.check_adapt_step, next_state, "μ̂2", "N·m·s/rad")
+    rejects(l02.check_adapt_step, no_leak, "after one step", "N·m", "tolerance", "σ-modification")
+    rejects(l02.check_adapt_step, no_projection, "after one step", "projection")
+    rejects(l02.check_adapt_step, wrong_leak_sign, "toward")
+    rejects(l02.check_adapt_step, next_state, "μ̂2", "N·m·s/rad")
 
 
 def test_adapt_step_reports_stubs_crashes_and_bad_returns():
-    _rejects(l02.check_adapt_step, _stub, "not attempted")
-    _rejects(l02.check_adapt_step, lambda *a: 1.0, "a triple")
-    _rejects(l02.check_adapt_step, lambda *a: (1.0, 2.0), "2 values")
-    _rejects(l02.check_adapt_step, lambda *a: 1 / 0, "ZeroDivisionError")
-    _rejects(l02.check_adapt_step, 3.0, "expected a function")
+    rejects(l02.check_adapt_step, _stub, "not attempted")
+    rejects(l02.check_adapt_step, lambda *a: 1.0, "a triple")
+    rejects(l02.check_adapt_step, lambda *a: (1.0, 2.0), "2 values")
+    rejects(l02.check_adapt_step, lambda *a: 1 / 0, "ZeroDivisionError")
+    rejects(l02.check_adapt_step, 3.0, "expected a function")
 
 
 # -- exercise 2 ----------------------------------------------------------------------------
@@ -146,12 +132,12 @@ def test_psv_observe_rejects_the_common_slips_with_hints():
 
     def no_injection(zhat, omega, s, theta0, mu1, mu2, T, p, kz):
         return good_psv(zhat, omega, 0.0, theta0, mu1, mu2, T, p, kz)
-    _rejects(l02.check_psv_observe, pc_rate, "rad", "nominal")
-    _rejects(l02.check_psv_observe, injected_rate, "ẑ'_m", "rad/s", "kept out")
-    _rejects(l02.check_psv_observe, nominal_gain, "τ̂_f", "N·m", "θ̂0")
-    _rejects(l02.check_psv_observe, no_clip, "ẑ_{k+1}", "rad", "z_max")
-    _rejects(l02.check_psv_observe, no_injection, "ẑ_{k+1}", "rad", "kz = 3")
-    _rejects(l02.check_psv_observe, _stub, "not attempted")
+    rejects(l02.check_psv_observe, pc_rate, "rad", "nominal")
+    rejects(l02.check_psv_observe, injected_rate, "ẑ'_m", "rad/s", "kept out")
+    rejects(l02.check_psv_observe, nominal_gain, "τ̂_f", "N·m", "θ̂0")
+    rejects(l02.check_psv_observe, no_clip, "ẑ_{k+1}", "rad", "z_max")
+    rejects(l02.check_psv_observe, no_injection, "ẑ_{k+1}", "rad", "kz = 3")
+    rejects(l02.check_psv_observe, _stub, "not attempted")
 
 
 # -- exercise 3 ----------------------------------------------------------------------------
@@ -173,10 +159,10 @@ def test_bound_step_rejects_printed_for_deadzone_and_missing_projection():
         if b.law == "printed":
             return _clip(E + T * (b.eta * abs(s) - b.sigma * (E - b.E0)), 0.0, b.E_max)
         return good_bound(E, s, T, b)
-    _rejects(l02.check_bound_step, always_printed, "Ê after", "N·m", "(25) as printed")
-    _rejects(l02.check_bound_step, no_cap, "Ê after", "E_max")
-    _rejects(l02.check_bound_step, leaky_printed, "no leakage")
-    _rejects(l02.check_bound_step, _stub, "not attempted")
+    rejects(l02.check_bound_step, always_printed, "Ê after", "N·m", "(25) as printed")
+    rejects(l02.check_bound_step, no_cap, "Ê after", "E_max")
+    rejects(l02.check_bound_step, leaky_printed, "no leakage")
+    rejects(l02.check_bound_step, _stub, "not attempted")
 
 
 @pytest.fixture(scope="module")
@@ -198,20 +184,20 @@ def drift_namespace():
             "du_ratio": pr["rms_du"] / dz["rms_du"]}
 
 
-def test_printed_drift_accepts_and_rejects(drift_namespace):
+def test_printed_drift_accepts_andrejects(drift_namespace):
     ns = drift_namespace
     assert ns["du_ratio"] > 5.0                  # the physics the exercise is about
     assert l02.check_printed_drift(ns).passed
-    _rejects(l02.check_printed_drift, {**ns, "bound_duration": 10.0}, "too short", "s")
-    _rejects(l02.check_printed_drift, {**ns, "E_final_printed": 0.0137}, "E_final_printed",
+    rejects(l02.check_printed_drift, {**ns, "bound_duration": 10.0}, "too short", "s")
+    rejects(l02.check_printed_drift, {**ns, "E_final_printed": 0.0137}, "E_final_printed",
              "N·m")
-    _rejects(l02.check_printed_drift, {**ns, "t_cap_printed": ns["t_cap_printed"] + 0.1},
+    rejects(l02.check_printed_drift, {**ns, "t_cap_printed": ns["t_cap_printed"] + 0.1},
              "t_cap_printed", " s", "half a sample")
-    _rejects(l02.check_printed_drift, {**ns, "du_ratio": 1.0 / ns["du_ratio"]}, "du_ratio",
+    rejects(l02.check_printed_drift, {**ns, "du_ratio": 1.0 / ns["du_ratio"]}, "du_ratio",
              "dimensionless")
-    _rejects(l02.check_printed_drift, {**ns, "E_final_deadzone": None}, "not attempted",
+    rejects(l02.check_printed_drift, {**ns, "E_final_deadzone": None}, "not attempted",
              "E_final_deadzone", "N·m")
-    _rejects(l02.check_printed_drift, {k: v for k, v in ns.items() if k != "du_ratio"},
+    rejects(l02.check_printed_drift, {k: v for k, v in ns.items() if k != "du_ratio"},
              "no variable 'du_ratio'")
 
 
@@ -242,37 +228,29 @@ def lyapunov_namespace():
             "frac_up_1ms": _fraction(0.001, 0.0, D), "frac_up_leak": _fraction(0.004, 0.05, D)}
 
 
-def test_lyapunov_accepts_and_rejects(lyapunov_namespace):
+def test_lyapunov_accepts_andrejects(lyapunov_namespace):
     ns = lyapunov_namespace
     assert ns["frac_up_1ms"] < ns["frac_up_4ms"] < ns["frac_up_leak"]   # the physics
     assert l02.check_lyapunov(ns).passed
-    _rejects(l02.check_lyapunov, {**ns, "frac_up_4ms": 1.0 - ns["frac_up_4ms"]}, "frac_up_4ms",
+    rejects(l02.check_lyapunov, {**ns, "frac_up_4ms": 1.0 - ns["frac_up_4ms"]}, "frac_up_4ms",
              "dimensionless", "decreasing")
-    _rejects(l02.check_lyapunov, {**ns, "frac_up_1ms": ns["frac_up_4ms"]}, "frac_up_1ms",
+    rejects(l02.check_lyapunov, {**ns, "frac_up_1ms": ns["frac_up_4ms"]}, "frac_up_1ms",
              "T = 1 ms", "other sample period")
-    _rejects(l02.check_lyapunov, {**ns, "frac_up_leak": ns["frac_up_4ms"]}, "frac_up_leak",
+    rejects(l02.check_lyapunov, {**ns, "frac_up_leak": ns["frac_up_4ms"]}, "frac_up_leak",
              "σ_μ = 0 1/s")
-    _rejects(l02.check_lyapunov, {**ns, "frac_up_leak": 100 * ns["frac_up_leak"]}, "percentage")
-    _rejects(l02.check_lyapunov, {**ns, "lyap_duration": 1.0}, "too short")
-    _rejects(l02.check_lyapunov, {**ns, "frac_up_1ms": None}, "not attempted")
+    rejects(l02.check_lyapunov, {**ns, "frac_up_leak": 100 * ns["frac_up_leak"]}, "percentage")
+    rejects(l02.check_lyapunov, {**ns, "lyap_duration": 1.0}, "too short")
+    rejects(l02.check_lyapunov, {**ns, "frac_up_1ms": None}, "not attempted")
 
 
 def test_summary_lists_the_checks():
-    l02.reset()
-    assert l02.summary().passed == ()
-    l02.check_bound_step(good_bound)
-    s = l02.summary()
-    assert s.passed == ("bound_step",) and "1/5 checks passed" in repr(s)
+    assert_summary_after_one(l02, l02.check_bound_step, good_bound, "bound_step", 5)
 
 
 # -- the committed lab and its student version --------------------------------------------------
 
-def _lab():
-    return json.loads(LAB.read_text(encoding="utf-8"))
-
-
 def test_committed_lab_is_clean_and_pairs_every_stub_with_a_solution_and_a_grader():
-    nb = _lab()
+    nb = notebook(LAB)
     cells = nb["cells"]
     assert "".join(cells[0]["source"]).startswith("# L02 — ")
     text = "\n".join("".join(c["source"]) for c in cells if c["cell_type"] == "markdown")
@@ -282,19 +260,14 @@ def test_committed_lab_is_clean_and_pairs_every_stub_with_a_solution_and_a_grade
     for c in cells:
         if c["cell_type"] == "code":
             assert c["outputs"] == [] and c["execution_count"] is None
-    tags = [c.get("metadata", {}).get("tags", []) for c in cells]
-    stubs = [i for i, t in enumerate(tags) if "stub" in t]
-    assert len(stubs) == 5
-    for i in stubs:
-        assert "solution" in tags[i + 1], f"cell {i + 1} should be the solution of stub {i}"
-        assert "l02.check_" in "".join(cells[i + 2]["source"]), f"cell {i + 2} should grade"
+    assert_stubs_paired(cells, "l02", 5)
     assert nb["metadata"]["kernelspec"]["name"] == "python3"
 
 
 def test_student_version_reports_not_attempted(tmp_path):
     out = tmp_path / "L02-student.ipynb"
     removed = grading.make_student_version(LAB, out)
-    nb = json.loads(out.read_text(encoding="utf-8"))
+    nb = notebook(out)
     assert removed == 5 and not any("solution" in c.get("metadata", {}).get("tags", [])
                                     for c in nb["cells"])
     ns = {"math": math, "np": np, "fl": fl, "quick": lambda full, short: short}
@@ -304,6 +277,6 @@ def test_student_version_reports_not_attempted(tmp_path):
     for check, arg in ((l02.check_adapt_step, ns["adapt_step"]),
                        (l02.check_psv_observe, ns["psv_observe"]),
                        (l02.check_bound_step, ns["bound_step"])):
-        _rejects(check, arg, "not attempted")
-    _rejects(l02.check_printed_drift, ns, "not attempted", "N·m")
-    _rejects(l02.check_lyapunov, ns, "not attempted", "dimensionless")
+        rejects(check, arg, "not attempted")
+    rejects(l02.check_printed_drift, ns, "not attempted", "N·m")
+    rejects(l02.check_lyapunov, ns, "not attempted", "dimensionless")

@@ -14,24 +14,11 @@ import pytest
 from scipy.optimize import curve_fit
 
 import frictionlab as fl
-from frictionlab import grading
-from frictionlab.grading import GradingError, l03, l04, l05
+from frictionlab.grading import l03, l04, l05
+from grading_helpers import rejects, strict_grading_fixture
 
 
-@pytest.fixture(autouse=True)
-def strict_grading():
-    saved = grading.settings()
-    grading.configure(strict=True, reveal=False)
-    yield
-    grading.configure(strict=saved["strict"], reveal=saved["reveal"])
-
-
-def _rejects(check, answer, *words):
-    with pytest.raises(GradingError) as info:
-        check(answer)
-    for w in words:
-        assert w in str(info.value), str(info.value)
-    return str(info.value)
+strict_grading = strict_grading_fixture(reveal=False)
 
 
 # -- L03 ------------------------------------------------------------------------------------
@@ -51,8 +38,8 @@ def test_steady_state_fit_accepts_least_squares_and_rejects_a_coulomb_only_fit()
     def no_stribeck(v, tau):
         Fc = float(np.mean(tau))
         return Fc, Fc, 0.02, 0.0
-    _rejects(l03.check_fit_steady_state, no_stribeck, "N·m", "off by more than", "Hint")
-    _rejects(l03.check_fit_steady_state, lambda v, tau: 1.0, "four numbers")
+    rejects(l03.check_fit_steady_state, no_stribeck, "N·m", "off by more than", "Hint")
+    rejects(l03.check_fit_steady_state, lambda v, tau: 1.0, "four numbers")
 
 
 def test_the_steady_state_reference_is_the_lugre_fixed_point():
@@ -71,7 +58,7 @@ def test_the_steady_state_check_synthesises_its_data_with_the_package_map(monkey
     # misses the true Fc by 20 % and is rejected (a private copy of the map would pass)
     real_map = fl.friction.steady_state_force
     monkeypatch.setattr(fl.friction, "steady_state_force", lambda v, p: 1.2 * real_map(v, p))
-    _rejects(l03.check_fit_steady_state, good_fit, "off by more than")
+    rejects(l03.check_fit_steady_state, good_fit, "off by more than")
 
 
 def test_the_graders_keep_no_copy_of_the_friction_maps():
@@ -87,7 +74,7 @@ def test_presliding_fit_accepts_the_extrapolated_slope_and_rejects_the_complianc
         return 1.0 / a
 
     assert l03.check_fit_presliding(good).passed
-    _rejects(l03.check_fit_presliding, lambda u, th: float(np.mean(np.asarray(th) /
+    rejects(l03.check_fit_presliding, lambda u, th: float(np.mean(np.asarray(th) /
                                                                    np.asarray(u))),
              "N·m/rad", "compliance")
 
@@ -96,10 +83,10 @@ def test_identified_parameters_are_judged_against_the_emulator():
     p = l03.true_friction()
     ns = {f"{k}_hat": getattr(p, k) * 1.01 for k in l03.TOLERANCES}
     assert l03.check_identified(ns).passed
-    msg = _rejects(l03.check_identified, {**ns, "Fs_hat": p.Fs * 1.2}, "Fs_hat", "N·m",
+    msg = rejects(l03.check_identified, {**ns, "Fs_hat": p.Fs * 1.2}, "Fs_hat", "N·m",
                    "too large", "hint")
     assert f"{p.Fs:.2e}" not in msg                          # the true value stays hidden
-    _rejects(l03.check_identified, {**ns, "sigma0_hat": None}, "not attempted")
+    rejects(l03.check_identified, {**ns, "sigma0_hat": None}, "not attempted")
 
 
 def test_the_lab_rig_is_the_emulator_with_the_true_plant():
@@ -129,12 +116,12 @@ def test_rfnn_forward_accepts_the_layers_and_names_the_printed_product():
     def printed(O_prev, x, W, means, width, r, rules):
         o = [x[i] * r * O_prev[i] for i in range(2)]
         return (*o, good_forward([0, 0], o, W, means, width, 0.0, rules)[2])
-    _rejects(l04.check_rfnn_forward, printed, "erratum 18")
+    rejects(l04.check_rfnn_forward, printed, "erratum 18")
 
     def first_rules(O_prev, x, W, means, width, r, rules):     # diag: the first 5 full rules
         padded = list(W) + [0.0] * (25 - len(W))
         return good_forward(O_prev, x, padded, means, width, r, "full")
-    _rejects(l04.check_rfnn_forward, first_rules, "rules='diag'", "5 rules")
+    rejects(l04.check_rfnn_forward, first_rules, "rules='diag'", "5 rules")
 
 
 def test_weight_update_accepts_19_and_names_missing_projection_and_leakage():
@@ -145,8 +132,8 @@ def test_weight_update_accepts_19_and_names_missing_projection_and_leakage():
 
     def no_leak(W, U, s, T, eta, sig, W_max):
         return good_update(W, U, s, T, eta, 0.0, W_max)
-    _rejects(l04.check_weight_update, no_projection, "exceeds W_max")
-    _rejects(l04.check_weight_update, no_leak, "N·m")
+    rejects(l04.check_weight_update, no_projection, "exceeds W_max")
+    rejects(l04.check_weight_update, no_leak, "N·m")
 
 
 def test_rule_count_compares_25_with_5_rules():
@@ -154,9 +141,9 @@ def test_rule_count_compares_25_with_5_rules():
     ns = {"rfnn_duration": 10.0, "rms_full": ref["SMC_RFNS_paper"],
           "rms_diag": ref["SMC_RFNS_paper_diag"], "n_rules_full": 25, "n_rules_diag": 5}
     assert l04.check_rule_count(ns).passed
-    _rejects(l04.check_rule_count, {**ns, "n_rules_diag": 25}, "n_rules_diag")
-    _rejects(l04.check_rule_count, {**ns, "rms_full": ns["rms_diag"]}, "rms_full", "rad")
-    _rejects(l04.check_rule_count, {**ns, "rfnn_duration": 2.0}, "too short")
+    rejects(l04.check_rule_count, {**ns, "n_rules_diag": 25}, "n_rules_diag")
+    rejects(l04.check_rule_count, {**ns, "rms_full": ns["rms_diag"]}, "rms_full", "rad")
+    rejects(l04.check_rule_count, {**ns, "rfnn_duration": 2.0}, "too short")
 
 
 # -- L05 ------------------------------------------------------------------------------------
@@ -168,9 +155,9 @@ def test_rms_error_accepts_the_window_and_names_the_slips():
         return float(np.sqrt(np.mean(e[k] ** 2)))
 
     assert l05.check_rms_error(good).passed
-    _rejects(l05.check_rms_error, lambda t, e, w: float(np.sqrt(np.mean(np.square(e)))),
+    rejects(l05.check_rms_error, lambda t, e, w: float(np.sqrt(np.mean(np.square(e)))),
              "all samples")
-    _rejects(l05.check_rms_error, lambda t, e, w: good(t, e, w) ** 2, "mean square")
+    rejects(l05.check_rms_error, lambda t, e, w: good(t, e, w) ** 2, "mean square")
 
 
 def test_figure_and_claim():
@@ -182,6 +169,6 @@ def test_figure_and_claim():
           "improvement_ratio": ob / rfns}
     assert rfns < ob                       # the claim holds on scenario A in simulation
     assert l05.check_figure(ns).passed and l05.check_claim(ns).passed
-    _rejects(l05.check_claim, {**ns, "claim_holds": not ns["claim_holds"]}, "does not follow")
-    _rejects(l05.check_claim, {**ns, "claim_holds": "yes"}, "True or False")
-    _rejects(l05.check_figure, {**ns, "rms_ob": rfns}, "rms_ob", "rad")
+    rejects(l05.check_claim, {**ns, "claim_holds": not ns["claim_holds"]}, "does not follow")
+    rejects(l05.check_claim, {**ns, "claim_holds": "yes"}, "True or False")
+    rejects(l05.check_figure, {**ns, "rms_ob": rfns}, "rms_ob", "rad")

@@ -170,8 +170,7 @@ MUTATIONS = (
         "z = z_exact_step(z0, om, h, P.friction)")),
     _m("plant.rk4_stage_time", "RK4's third stage reads the input at t + h, not t + h/2",
        [T_INTEGRATOR],
-       (PLANT_K, "k3o = omega_dot(P, t3, o3, z3, k3z, wm)",
-        "k3o = omega_dot(P, t3, o3, z3, k3z, w1)"),
+       (PLANT_K, "rk4_stage(P, 2, x, k, wm, h)", "rk4_stage(P, 2, x, k, w1, h)"),
        (PLANT, "omega_dot(P, t3, o3, z3, wm)", "omega_dot(P, t3, o3, z3, w1)")),
     # --- exogenous signals and references --------------------------------------------------
     _m("signal.load_sign", "the load τ_d accelerates instead of decelerating",

@@ -26,13 +26,13 @@ from __future__ import annotations
 
 from ._feedback import (Feedback, GradingError, Ledger, Summary, close, configure, duration,
                         expected_text, fmt, fmt_pair, mismatch, number, require_callable,
-                        run_number, settings)
+                        require_tuple, run_number, settings)
 from ._student import own_code, student_cases, student_chain, student_controller, student_map
 from .notebooks import SOLUTION_TAG, STUB_TAG, NotebookError, make_student_version
 
 __all__ = ["GradingError", "Feedback", "Ledger", "Summary", "configure", "settings", "number",
-           "duration", "run_number", "require_callable", "make_student_version", "fmt",
-           "fmt_pair", "mismatch", "expected_text", "close", "student_map", "student_cases",
+           "duration", "run_number", "require_callable", "require_tuple", "make_student_version",
+           "fmt", "fmt_pair", "mismatch", "expected_text", "close", "student_map", "student_cases",
            "student_chain", "student_controller", "own_code", "NotebookError", "SOLUTION_TAG",
            "STUB_TAG", "LABS"]
 

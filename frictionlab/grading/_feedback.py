@@ -15,7 +15,7 @@ import secrets
 
 __all__ = ["GradingError", "Feedback", "Ledger", "Summary", "configure", "settings",
            "rng_for", "fmt", "fmt_pair", "mismatch", "expected_text", "close", "number",
-           "duration", "run_number", "require_callable"]
+           "duration", "run_number", "require_callable", "require_tuple"]
 
 
 def _env_flag(name: str, value: str) -> bool:
@@ -267,6 +267,12 @@ def require_callable(exercise: str, obj, what: str) -> None:
         raise GradingError(f"{exercise}: expected {what}, got {obj.remote_repr}")
     if not callable(obj):
         raise GradingError(f"{exercise}: expected {what}, got {obj!r}")
+
+
+def require_tuple(exercise: str, answer, n: int, what: str) -> None:
+    """Raise GradingError ``return {what}, got …`` unless ``answer`` is a tuple of ``n`` values."""
+    if not isinstance(answer, tuple) or len(answer) != n:
+        raise GradingError(f"{exercise}: return {what}, got {answer!r}")
 
 
 def number(exercise: str, namespace, name: str, unit: str) -> float:

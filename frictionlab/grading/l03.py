@@ -30,7 +30,8 @@ from __future__ import annotations
 
 import math
 
-from . import GradingError, Ledger, close, expected_text, fmt, number, student_cases
+from . import GradingError, Ledger, close, expected_text, fmt, number, require_tuple, \
+    student_cases
 
 __all__ = ["check_fit_steady_state", "check_fit_presliding", "check_identified", "rig",
            "true_friction", "summary", "reset", "require", "LEDGER",
@@ -102,8 +103,7 @@ def check_fit_steady_state(fit_steady_state):
                           _steady_state_case, 3, _PIECES)
     tol = {"Fc": 0.01, "Fs": 0.01, "vs": 0.03, "sigma2": 0.25}
     for i, ((v, _), p, got) in enumerate(cases):
-        if not isinstance(got, tuple) or len(got) != 4:
-            raise GradingError(f"{ex}: return the four numbers (Fc, Fs, vs, sigma2), got {got!r}")
+        require_tuple(ex, got, 4, "the four numbers (Fc, Fs, vs, sigma2)")
         for name, value in zip(tol, got):
             true = getattr(p, name)
             if not close(value, true, 0.0, tol[name]):

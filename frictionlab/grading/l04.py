@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import math
 
-from . import (GradingError, Ledger, close, duration, expected_text, fmt, number, run_number,
-               student_cases)
+from . import (GradingError, Ledger, close, duration, expected_text, fmt, number, require_tuple,
+               run_number, student_cases)
 
 __all__ = ["check_rfnn_forward", "check_weight_update", "check_rule_count", "rule_count_runs",
            "summary", "reset", "require", "LEDGER", "GRADED", "RULE_SETUP"]
@@ -39,19 +39,18 @@ _PIECES = {n: "the layers by hand" for n in ("RFNN", "RFNNState", "forward", "ad
 def _network(rng, rules):
     from ..rfnn import RFNN
 
-    n = 5
     net = RFNN(rules=rules, eta_w=rng.uniform(0.1, 0.5), width=rng.uniform(0.3, 0.8),
                recurrent=rng.uniform(-0.3, 0.5), sigma_w=rng.uniform(0.0, 0.1),
                W_max=rng.uniform(0.01, 0.08)).stepper(0.004)
     net.O = [rng.uniform(-1.2, 1.2), rng.uniform(-1.2, 1.2)]
     net.W = [rng.uniform(-1, 1) * net.settings.W_max / math.sqrt(net.settings.n_rules)
              for _ in range(net.settings.n_rules)]
-    return net, n
+    return net
 
 
 def _forward_case(rng, i):
     """Case i of Exercise 1: the inputs of rfnn_forward and RFNNState.forward's (O1, O2, τ̂_d)."""
-    net, _ = _network(rng, "full" if i % 2 == 0 else "diag")
+    net = _network(rng, "full" if i % 2 == 0 else "diag")
     st = net.settings
     x = (rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0))
     args = (tuple(net.O), x, tuple(net.W), st.means, st.width, st.recurrent, st.rules)
@@ -66,8 +65,7 @@ def check_rfnn_forward(rfnn_forward):
     cases = student_cases(ex, rfnn_forward, "a function rfnn_forward(O_prev, x, W, means, width, "
                           "r, rules)", _forward_case, 200, _PIECES)
     for i, (args, ref, got) in enumerate(cases):
-        if not isinstance(got, tuple) or len(got) != 3:
-            raise GradingError(f"{ex}: return (O1, O2, tau_d_hat), got {got!r}")
+        require_tuple(ex, got, 3, "(O1, O2, tau_d_hat)")
         for name, unit, g, r in zip(("O1", "O2", "τ̂_d"), ("", "", "N·m"), got, ref):
             if not close(g, r, 1e-12, 1e-9):
                 hint = ""
@@ -86,7 +84,7 @@ def check_rfnn_forward(rfnn_forward):
 
 def _update_case(rng, i):
     """Case i of Exercise 2: the inputs of weight_update and RFNNState.adapt_weights' Ŵ."""
-    net, _ = _network(rng, "full" if i % 3 else "diag")
+    net = _network(rng, "full" if i % 3 else "diag")
     net.forward(rng.uniform(-1, 1), rng.uniform(-1, 1))
     st = net.settings
     s = rng.uniform(-0.2, 0.2) * (100.0 if i % 4 == 3 else 1.0)   # the projection acts
@@ -102,8 +100,7 @@ def check_weight_update(weight_update):
     cases = student_cases(ex, weight_update, "a function weight_update(W, U, s, T, eta_w, "
                           "sigma_w, W_max)", _update_case, 200, _PIECES)
     for i, (args, ref, got) in enumerate(cases):
-        if not isinstance(got, tuple) or len(got) != len(ref):
-            raise GradingError(f"{ex}: return the {len(ref)} new weights, got {got!r}")
+        require_tuple(ex, got, len(ref), f"the {len(ref)} new weights")
         norm = math.sqrt(sum(g * g for g in got))
         for j, (g, r) in enumerate(zip(got, ref)):
             if not close(g, r, 1e-15, 1e-9):

@@ -236,29 +236,65 @@ def simulate_batch(plants, controllers, reference: Reference = PAPER_REFERENCE, 
                 if bar is not None:
                     bar.update(i1 - i0)
         else:
-            futures = {pool.submit(_run_chunk, spec, i0, i1, stop if own else None): (i0, i1)
-                       for i0, i1 in bounds}
-            try:
-                pending = set(futures)
-                while pending:
-                    done, pending = cf.wait(pending, timeout=0.2,
-                                            return_when=cf.FIRST_COMPLETED)
-                    for fut in done:
-                        i0, i1 = futures[fut]
-                        store(i0, fut.result())
-                        if bar is not None:
-                            bar.update(i1 - i0)
-            except BaseException:
-                stop.set()
-                for fut in futures:
-                    fut.cancel()
-                raise
+            with _InterruptFlag(stop) as interrupted:
+                futures = {pool.submit(_run_chunk, spec, i0, i1, stop if own else None):
+                           (i0, i1) for i0, i1 in bounds}
+                try:
+                    pending = set(futures)
+                    while pending and not interrupted.is_set():
+                        done, pending = cf.wait(pending, timeout=0.2,
+                                                return_when=cf.FIRST_COMPLETED)
+                        for fut in done:
+                            i0, i1 = futures[fut]
+                            store(i0, fut.result())
+                            if bar is not None:
+                                bar.update(i1 - i0)
+                    if interrupted.is_set():
+                        raise KeyboardInterrupt
+                except BaseException:
+                    stop.set()
+                    for fut in futures:
+                        fut.cancel()
+                    raise
     finally:
         if own:
             pool.shutdown(wait=True, cancel_futures=True)
         if bar is not None:
             bar.close()
     return BatchResult(table, messages, theta)
+
+
+class _InterruptFlag:
+    """While waiting on workers, Ctrl-C sets ``stop`` and a flag instead of raising inside
+    the wait: a KeyboardInterrupt raised within ``concurrent.futures``' locking can leave
+    a lock held and hang the shutdown that follows. Python's default handler only, in the
+    main thread; otherwise nothing changes."""
+
+    def __init__(self, stop):
+        self.stop = stop
+        self.flag = None
+        self.previous = None
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        self.flag = threading.Event()
+        if (threading.current_thread() is threading.main_thread()
+                and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
+            self.previous = signal.signal(signal.SIGINT, self._handler)
+        return self.flag
+
+    def _handler(self, signum, frame):
+        self.flag.set()
+        self.stop.set()
+
+    def __exit__(self, *exc):
+        import signal
+
+        if self.previous is not None:
+            signal.signal(signal.SIGINT, self.previous)
+        return False
 
 
 def _controller_args(spec: _Spec, plant, controller):

@@ -78,6 +78,7 @@ OBS_K, OBS = "frictionlab/_kernels/observer.pxd", "frictionlab/observers.py"
 RFNN_K, RFNN = "frictionlab/_kernels/rfnn.pxd", "frictionlab/rfnn.py"
 BOUND_K, BOUND = "frictionlab/_kernels/robust.pxd", "frictionlab/robust.py"
 ENGINE, CTRL = "frictionlab/_kernels/_engine.pyx", "frictionlab/controllers.py"
+CONTROL_K = "frictionlab/_kernels/control.pxd"
 PAPER, C95 = "frictionlab/experiments/paper.py", "frictionlab/experiments/canudas1995.py"
 
 T_FRICTION = "tests/test_friction.py"
@@ -191,8 +192,7 @@ MUTATIONS = (
        (SIGNALS, "return values[i] + w * (values[i + 1] - values[i])", "return values[i]")),
     _m("reference.acceleration_sign", "the sine reference's ω̇_d with the wrong sign",
        [T_CONTROL],
-       (ENGINE, "y[Y_WDD] = -self.ref_a * self.ref_w * self.ref_w * sin(wt)",
-        "y[Y_WDD] = self.ref_a * self.ref_w * self.ref_w * sin(wt)"),
+       (PLANT_K, "y[2] = -r.a * r.w * r.w * sin(wt)", "y[2] = r.a * r.w * r.w * sin(wt)"),
        (SIGNALS, "-self.amplitude * w * w * sin_wt)", "self.amplitude * w * w * sin_wt)")),
     _m("reference.callable_derivative", "from_callable's default ω_d by a one-sided difference",
        [T_CONTROL],
@@ -283,7 +283,7 @@ MUTATIONS = (
        (RFNN, "self.O[i] = x + self.r[i] * self.O[i]", "self.O[i] = x - self.r[i] * self.O[i]")),
     _m("rfnn.membership_width", "Gaussian exp(−d²/2) (σ read as a standard deviation)",
        [T_RFNN],
-       (RFNN_K, "R.mu[i * MAX_MF + j] = exp(-d * d)", "R.mu[i * MAX_MF + j] = exp(-0.5 * d * d)"),
+       (RFNN_K, "R.mu[i * MAX_MF + j] = -d * d", "R.mu[i * MAX_MF + j] = -0.5 * d * d"),
        (RFNN, "self.mu[i][j] = math.exp(-d * d)", "self.mu[i][j] = math.exp(-0.5 * d * d)")),
     _m("rfnn.rule_pairing", "full rule layer U_(j,l) = μ1j μ2j (second index ignored)",
        [T_RFNN],
@@ -344,18 +344,17 @@ MUTATIONS = (
     # --- controllers (docs/algorithms.md §c.1-c.2, PID) -------------------------------------
     _m("smc.boundary_layer", "K_sw sat(s) instead of K_sw sat(s/φ)",
        [T_CONTROL],
-       (ENGINE, "v += self.K_sw * clip(s / self.phi, -1.0, 1.0)",
-        "v += self.K_sw * clip(s, -1.0, 1.0)"),
+       (CONTROL_K, "v += C.K_sw * clip(s / C.phi, -1.0, 1.0)", "v += C.K_sw * clip(s, -1.0, 1.0)"),
        (CTRL, "v += c.K_sw * _clip(s / c.phi, 1.0)", "v += c.K_sw * _clip(s, 1.0)")),
     _m("smc.feedforward", "u_fb = J(ω̇_d + k1 e) + α s (e for ė)",
        [T_CONTROL],
-       (ENGINE, "cdef double v = self.J * (y[Y_WDD] + self.k1 * ed) + self.alpha * s",
-        "cdef double v = self.J * (y[Y_WDD] + self.k1 * e) + self.alpha * s"),
+       (CONTROL_K, "cdef double v = C.J * (y[Y_WDD] + C.k1 * ed) + C.alpha * s",
+        "cdef double v = C.J * (y[Y_WDD] + C.k1 * e) + C.alpha * s"),
        (CTRL, "v = c.J * (m.omega_d_dot + c.k1 * ed) + c.alpha * s",
         "v = c.J * (m.omega_d_dot + c.k1 * e) + c.alpha * s")),
     _m("pid.anti_windup", "PID integrates through saturation (no anti-windup)",
        [T_CONTROL],
-       (ENGINE, "if not ((v > self.u_max and e > 0.0) or (v < -self.u_max and e < 0.0)):",
+       (CONTROL_K, "if not ((v > C.u_max and e > 0.0) or (v < -C.u_max and e < 0.0)):",
         "if True:"),
        (CTRL, "if not ((v > c.u_max and e > 0.0) or (v < -c.u_max and e < 0.0)):", "if True:")),
     # --- experiments ------------------------------------------------------------------------

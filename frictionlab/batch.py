@@ -28,7 +28,7 @@ from . import _backend
 from .controllers import PID, SMC, prepare
 from .params import TABLE1_CORRECTED, ActuatorParams, PlantParams, SensorParams
 from .signals import PAPER_REFERENCE, Reference, Signal
-from .simulate import _check_settings, _friction_tuple, _noise, simulate
+from .simulate import _check_parts, _check_settings, _friction_tuple, _noise, simulate
 
 __all__ = ["simulate_batch", "BatchResult", "memory_estimate", "TABLE_DTYPE", "build_info"]
 
@@ -355,15 +355,6 @@ def _kernel_row(spec: _Spec, plant, controller, sensor, load, controller_args):
             array.array("d", noise) if noise is not None else None)
 
 
-def _check_row(plant, sensor, load):
-    if not isinstance(plant, PlantParams):
-        raise ValueError(f"plant {plant!r} is not a PlantParams")
-    if not isinstance(sensor, SensorParams):
-        raise ValueError(f"sensor {sensor!r} is not a SensorParams")
-    if not isinstance(load, Signal):
-        raise ValueError(f"disturbance {load!r} is not a Signal")
-
-
 def _run_chunk(spec: _Spec, i0: int, i1: int, stop=None):
     """Rows i0..i1−1: (table part, messages, θ records or None). Runs in a worker;
     ``stop`` (a threading.Event) ends it early between rows."""
@@ -397,7 +388,7 @@ def _run_chunk(spec: _Spec, i0: int, i1: int, stop=None):
             break
         try:
             plant, controller, sensor, load = spec.row(i)
-            _check_row(plant, sensor, load)
+            _check_parts(f"simulate_batch row {i}", plant, load, sensor, spec.actuator)
             args = _kernel_row(spec, plant, controller, sensor, load, controllers)
         except ValueError as exc:
             part[i - i0]["status"] = "invalid"

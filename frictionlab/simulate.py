@@ -131,11 +131,22 @@ def run_length(duration: float, T: float, substeps: int) -> int:
     return n
 
 
+def _check_parts(caller: str, plant, disturbance, sensor, actuator) -> None:
+    """ValueError naming the first part that is not of its type."""
+    if not isinstance(plant, PlantParams):
+        raise ValueError(f"{caller}: plant = {plant!r} must be a PlantParams (e.g. "
+                         "frictionlab.TABLE1_CORRECTED)")
+    if not isinstance(disturbance, Signal):
+        raise ValueError(f"{caller}: disturbance = {disturbance!r} must be a Signal")
+    if not isinstance(sensor, SensorParams):
+        raise ValueError(f"{caller}: sensor = {sensor!r} must be a SensorParams")
+    if not isinstance(actuator, ActuatorParams):
+        raise ValueError(f"{caller}: actuator = {actuator!r} must be an ActuatorParams")
+
+
 def _check_settings(plant, duration, T, substeps, x0, reference, disturbance, sensor, actuator):
     """The settings, checked and normalised: ``(duration, T, substeps, x0)``."""
-    if not isinstance(plant, PlantParams):
-        raise ValueError(f"simulate: plant = {plant!r} must be a PlantParams (e.g. "
-                         "frictionlab.TABLE1_CORRECTED)")
+    _check_parts("simulate", plant, disturbance, sensor, actuator)
     T = real("simulate", "T", T)
     if not T > 0:
         raise ValueError(f"simulate: T = {T!r}: sample period must be > 0 s")
@@ -151,12 +162,6 @@ def _check_settings(plant, duration, T, substeps, x0, reference, disturbance, se
     if not isinstance(reference, Reference):
         raise ValueError(f"simulate: reference = {reference!r} must be a Reference "
                          "(frictionlab.signals.sine/step/ramp/from_callable)")
-    if not isinstance(disturbance, Signal):
-        raise ValueError(f"simulate: disturbance = {disturbance!r} must be a Signal")
-    if not isinstance(sensor, SensorParams):
-        raise ValueError(f"simulate: sensor = {sensor!r} must be a SensorParams")
-    if not isinstance(actuator, ActuatorParams):
-        raise ValueError(f"simulate: actuator = {actuator!r} must be an ActuatorParams")
     try:
         n = run_length(duration, T, substeps)
     except ValueError as exc:

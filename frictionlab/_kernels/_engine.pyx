@@ -183,13 +183,11 @@ cdef SMC smc_from(J, k1, alpha, K_sw, phi, u_max, T, observer, rfnn, bound) exce
     # SMCKernel's and the batch's SMC struct, every value checked
     cdef SMC C
     memset(&C, 0, sizeof(SMC))
-    C.J = _real("SMC J", J, ">0")
-    C.k1 = _real("SMC k1", k1, ">0")
-    C.alpha = _real("SMC alpha", alpha, ">=0")
-    C.K_sw = _real("SMC K_sw", K_sw, ">=0")
-    C.phi = _real("SMC phi", phi, ">0")
+    C.J, C.k1, C.alpha, C.K_sw, C.phi, C.T = [
+        _real("SMC " + name, value, rule) for name, value, rule in (
+            ("J", J, ">0"), ("k1", k1, ">0"), ("alpha", alpha, ">=0"), ("K_sw", K_sw, ">=0"),
+            ("phi", phi, ">0"), ("T", T, ">0"))]
     C.u_max = _real("SMC u_max", u_max, ">0", allow_inf=True)
-    C.T = _real("SMC T", T, ">0")
     for name, cfg in (("observer", observer), ("rfnn", rfnn)):
         if cfg is not None and not isinstance(cfg, dict):
             raise ValueError(f"SMC {name} = {cfg!r}: must be a kernel_config() dict")
@@ -296,11 +294,9 @@ cdef class PIDKernel(ControllerKernel):
 
     def __init__(self, kp, ki, kd, u_max, T, observer=None):
         self._args = (kp, ki, kd, u_max, T, observer)
-        kp, ki, kd, u_max, T, observer = self._args
-        self.c = pid_from(kp, ki, kd, u_max, T, observer)
+        self.reset()
         self._set_channels(("e", "integral") + (
             ("zhat", "tau_f_hat") if self.c.has_observer else ()))
-        self.reset()
 
     def reset(self):
         kp, ki, kd, u_max, T, observer = self._args
@@ -322,14 +318,12 @@ cdef class SMCKernel(ControllerKernel):
                  bound=None):
         self._args = (J, k1, alpha, K_sw, phi, u_max, T, observer, rfnn,
                       tuple(bound) if bound is not None else None)
-        J, k1, alpha, K_sw, phi, u_max, T, observer, rfnn, bound = self._args
-        self.c = smc_from(J, k1, alpha, K_sw, phi, u_max, T, observer, rfnn, bound)
+        self.reset()
         self._set_channels(("e", "s")
             + (("zhat", "zhat_dot", "tau_f_hat", "mu0_hat", "mu1_hat", "mu2_hat")
                if self.c.has_observer else ())
             + (("tau_d_hat", "W_norm") if self.c.has_rfnn else ())
             + (("tau_us_hat", "E_hat") if self.c.has_bound else ()))
-        self.reset()
 
     def reset(self):
         cdef int i
@@ -671,15 +665,9 @@ def advance_plant(plant, x, u, t0, T, nsub, drive, load):
 
     The arguments are checked as ``Loop``'s; ``u`` and ``x`` must be finite.
     """
-    cdef Plant P
+    cdef Plant P = plant_from(plant)
     cdef Signal d, l
     cdef double xs[3]
-    J, spring, friction = _tuple("plant (J, spring, friction)", plant, 3)
-    P.J = _real("plant J", J, ">0")
-    P.spring = _real("plant spring", spring, ">=0")
-    P.inv_J = 1.0 / P.J
-    P.fr = lugre_from(friction)
-    P.rate_bound = P.fr.sigma0 / min(P.fr.Fc, P.fr.Fs)
     if isinstance(nsub, bool) or not isinstance(nsub, numbers.Integral) or not (
             1 <= nsub <= 2147483647):
         raise ValueError(f"advance_plant nsub = {nsub!r}: must be an integer in 1..2**31-1")

@@ -179,6 +179,18 @@ class RFNN:
         return RFNNState(self, T)
 
 
+def _dot(a, b) -> float:
+    """Σ a_l b_l summed as the kernel sums it (four interleaved partial sums, then pairwise),
+    so that twin and kernel agree to the last bit."""
+    p = [0.0, 0.0, 0.0, 0.0]
+    full = len(a) - len(a) % 4
+    for l in range(full):
+        p[l % 4] += a[l] * b[l]
+    for l in range(full, len(a)):
+        p[0] += a[l] * b[l]
+    return (p[0] + p[1]) + (p[2] + p[3])
+
+
 class RFNNState:
     """The network's state and its per-sample steps (Python twin of ``rfnn.pxd``).
 
@@ -227,18 +239,13 @@ class RFNNState:
             self.U = [mu1[j] * mu2[k] for j in range(n) for k in range(n)]
         else:
             self.U = [mu1[j] * mu2[j] for j in range(n)]
-        y = 0.0
-        for w, u in zip(self.W, self.U):
-            y += w * u
-        return y
+        return _dot(self.W, self.U)
 
     def adapt_weights(self, s: float) -> None:
         """(19) with σ-modification, then ‖Ŵ‖ ≤ W_max (docs/algorithms.md §c.4 step 18)."""
         st, T = self.settings, self.T
         self.W = [w + T * (st.eta_w * u * s - st.sigma_w * w) for w, u in zip(self.W, self.U)]
-        norm2 = 0.0
-        for w in self.W:
-            norm2 += w * w
+        norm2 = _dot(self.W, self.W)
         if norm2 > st.W_max * st.W_max:
             scale = st.W_max / math.sqrt(norm2)
             self.W = [w * scale for w in self.W]
@@ -274,7 +281,7 @@ class RFNNState:
     @property
     def weight_norm(self) -> float:
         """‖Ŵ‖, N·m."""
-        return math.sqrt(sum(w * w for w in self.W))
+        return math.sqrt(_dot(self.W, self.W))
 
     def fit(self, samples, targets, epochs: int = 20, rate: float = 0.5) -> list:
         """Offline supervised fitting (a teaching aid): LMS on Ŵ plus back-propagation.

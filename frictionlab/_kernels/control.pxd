@@ -7,7 +7,7 @@ from libc.math cimport sqrt
 from frictionlab._kernels.io cimport clip
 from frictionlab._kernels.observer cimport Observer, observe, adapt, observer_commit
 from frictionlab._kernels.rfnn cimport (RFNN, rfnn_layer1, rfnn_memberships, rfnn_output,
-                                       rfnn_adapt_weights, rfnn_backprop)
+                                       rfnn_adapt_weights, rfnn_backprop, rfnn_dot)
 from frictionlab._kernels.robust cimport Bound, bound_term, bound_adapt
 
 cdef enum:
@@ -86,17 +86,14 @@ cdef inline void smc_begin(SMC* C, const double* y, double* rec) noexcept nogil:
 
 cdef inline double smc_finish(SMC* C, const double* y, double* rec) noexcept nogil:
     # from the memberships (rfnn_memberships) to u_k, then the state updates; returns u_k
-    cdef double s = C.s, v = C.v, value, norm2
-    cdef int i = 8 if C.has_observer else 2, l
+    cdef double s = C.s, v = C.v, value
+    cdef int i = 8 if C.has_observer else 2
     if C.has_rfnn:                                                           # c.4 steps 15-16
         value = rfnn_output(&C.net)
         v += value
         if rec != NULL:
-            norm2 = 0.0
-            for l in range(C.net.n_rules):
-                norm2 += C.net.W[l] * C.net.W[l]
             rec[i] = value
-            rec[i + 1] = sqrt(norm2)
+            rec[i + 1] = sqrt(rfnn_dot(C.net.W, C.net.W, C.net.n_rules))
         i += 2
     if C.has_bound:
         value = bound_term(&C.bound, s)

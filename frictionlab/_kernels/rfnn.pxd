@@ -30,6 +30,24 @@ cdef struct RFNN:
     double sig_min      # lower bound kept on learnt widths             input units
 
 
+cdef inline double rfnn_dot(const double* a, const double* b, int n) noexcept nogil:
+    # Σ a_l b_l in four interleaved partial sums, added pairwise at the end: four independent
+    # chains of additions instead of one (a quarter of the latency); the Python twin's plain
+    # running sum may differ from it in the last bits
+    cdef double p0 = 0.0, p1 = 0.0, p2 = 0.0, p3 = 0.0
+    cdef int l = 0
+    while l + 4 <= n:
+        p0 += a[l] * b[l]
+        p1 += a[l + 1] * b[l + 1]
+        p2 += a[l + 2] * b[l + 2]
+        p3 += a[l + 3] * b[l + 3]
+        l += 4
+    while l < n:
+        p0 += a[l] * b[l]
+        l += 1
+    return (p0 + p1) + (p2 + p3)
+
+
 cdef inline void rfnn_layer1(RFNN* R, double x1, double x2) noexcept nogil:
     # layer 1, the recurrent input node first (docs/scenarios.md §f.2a item 6), and the
     # Gaussian exponents −((O − m)/σ)² of layer 2, left in R.mu for rfnn_memberships
@@ -60,7 +78,6 @@ cdef inline void rfnn_memberships(RFNN* R) noexcept nogil:
 cdef inline double rfnn_output(RFNN* R) noexcept nogil:
     # layers 3-4 from the memberships: U from O_k, returns Ŵᵀ U
     cdef int j, l, n = R.n_mf
-    cdef double y = 0.0
     if R.full:
         for j in range(n):
             for l in range(n):
@@ -68,18 +85,16 @@ cdef inline double rfnn_output(RFNN* R) noexcept nogil:
     else:
         for j in range(n):
             R.U[j] = R.mu[j] * R.mu[MAX_MF + j]
-    for l in range(R.n_rules):
-        y += R.W[l] * R.U[l]                                # (35)-(36)
-    return y
+    return rfnn_dot(R.W, R.U, R.n_rules)                  # (35)-(36)
 
 
 cdef inline void rfnn_adapt_weights(RFNN* R, double s) noexcept nogil:
     # (19) with σ-modification, then norm projection (docs/algorithms.md §c.4 step 18)
     cdef int l
-    cdef double norm2 = 0.0, scale
+    cdef double norm2, scale
     for l in range(R.n_rules):
         R.W[l] += R.T * (R.eta_w * R.U[l] * s - R.sigma_w * R.W[l])
-        norm2 += R.W[l] * R.W[l]
+    norm2 = rfnn_dot(R.W, R.W, R.n_rules)
     if norm2 > R.W_max * R.W_max:
         scale = R.W_max / sqrt(norm2)
         for l in range(R.n_rules):

@@ -40,7 +40,8 @@ def lugre_loop(p, omega: float, v_mean: float | None = None, v_amp: float | None
     """Friction along a velocity input ``v(t) = v_mean + v_amp cos(ω t)`` (experiment E3).
 
     The bristle state is advanced with the exact exponential step
-    (:func:`frictionlab.friction.z_exact_step`), v held per step; the first
+    (:func:`frictionlab.friction.z_exact_step`), v held per step, in the compiled engine
+    (:func:`frictionlab.experiments.velocity_path.velocity_path`); the first
     ``periods − 1`` periods are discarded so the loop has settled.
 
     Parameters
@@ -57,21 +58,16 @@ def lugre_loop(p, omega: float, v_mean: float | None = None, v_amp: float | None
     """
     import numpy as np
 
-    from .friction import lugre_force, z_exact_step
+    from .experiments.velocity_path import velocity_path
 
     v_mean = 1.5 * p.vs if v_mean is None else v_mean
     v_amp = p.vs if v_amp is None else v_amp
     n = periods * steps_per_period
     h = 2.0 * math.pi / omega / steps_per_period
-    z = 0.0
-    vs_out, F_out = np.empty(steps_per_period), np.empty(steps_per_period)
-    for i in range(n):
-        v = v_mean + v_amp * math.cos(omega * i * h)
-        if i >= n - steps_per_period:
-            j = i - (n - steps_per_period)
-            vs_out[j], F_out[j] = v, lugre_force(v, z, p)
-        z = z_exact_step(z, v, h, p)
-    return vs_out, F_out
+    v = v_mean + v_amp * np.cos(omega * np.arange(n + 1) * h)    # at the grid points t_i
+    _, F = velocity_path(p, v[:-1], h, 0.0, v)
+    last = slice(n - steps_per_period, n)
+    return v[last], F[last]
 
 
 #: σ1 = √σ0 of the CANUDAS1995 set, N·s/m (the default of :func:`plot_lugre`).

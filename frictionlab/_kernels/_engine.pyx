@@ -765,3 +765,75 @@ def lugre_eval(p, v, z, h):
     cdef double ch = _real("h", h, allow_inf=True) if h == h else float("nan")
     return (stribeck_level(&f, cv), bristle_rate(&f, cv), z_dot(&f, cv, cz),
             lugre_force(&f, cv, cz), z_exact_step(&f, cz, cv, ch))
+
+
+# -- LuGre z along a prescribed velocity (experiments E1–E3, the LuGre explorer) -----------
+
+cdef const double[::1] _velocities(str what, seq) except *:
+    """``seq`` as a contiguous buffer of doubles: numpy float64 or array('d') without a
+    copy, any other sequence of reals copied; ValueError for anything else."""
+    if seq is None:
+        raise ValueError(f"{what} = None: must be a sequence of velocities")
+    try:
+        return seq
+    except (TypeError, ValueError, BufferError):
+        return _double_array(what, seq)
+
+
+cdef int _check_finite(str what, const double[::1] v) except -1:
+    cdef Py_ssize_t bad = _first_nonfinite(&v[0], v.shape[0]) if v.shape[0] else -1
+    if bad >= 0:
+        raise ValueError(f"{what}[{bad}] = {v[bad]!r}: must be finite")
+    return 0
+
+
+def lugre_velocity_path(p, v_step, h, z0=0.0, v_force=None):
+    """z (and F) of LuGre under a prescribed velocity, by exact steps with v frozen.
+
+    ``z[0] = z0`` and ``z[j+1] = z_exact_step(z[j], v_step[j], h)`` for j < n = len(v_step):
+    each step exact for its frozen velocity (docs/integrator.md §e.1 step 1). With
+    ``v_force`` (the n + 1 velocities at the grid points t_j = j·h) also
+    ``F[j] = lugre_force(v_force[j], z[j])`` (paper eq. (5)).
+
+    ``p`` is checked as the plant's friction (σ0, σ1, σ2, Fc, Fs, vs); h > 0, z0 and every
+    velocity must be finite (ValueError naming the first that is not). Returns ``z``, an
+    array('d') of n + 1 values, or ``(z, F)`` with ``v_force``.
+    """
+    cdef LuGre f = _lugre(p)
+    cdef double ch = _real("h", h, ">0")
+    cdef double cz = _real("z0", z0)
+    cdef const double[::1] vs = _velocities("v_step", v_step)
+    cdef const double[::1] vf = vs
+    cdef double[::1] z, F
+    cdef Py_ssize_t n = vs.shape[0], j, bad = -1
+    cdef bint forces = v_force is not None
+    if forces:
+        vf = _velocities("v_force", v_force)
+        if vf.shape[0] != n + 1:
+            raise ValueError(f"v_force: {vf.shape[0]} velocities, must be len(v_step) + 1 = "
+                             f"{n + 1} (one per grid point)")
+    _check_finite("v_step", vs)
+    if forces:
+        _check_finite("v_force", vf)
+    z_out = array.array("d", bytes(8 * (n + 1)))
+    F_out = array.array("d", bytes(8 * (n + 1))) if forces else None
+    z = z_out
+    with nogil:
+        z[0] = cz
+        for j in range(n):
+            z[j + 1] = z_exact_step(&f, z[j], vs[j], ch)
+        bad = _first_nonfinite(&z[0], n + 1)
+    if bad >= 0:
+        raise ValueError(f"lugre_velocity_path: z is not finite after step {bad} "
+                         f"(v = {vs[bad - 1]!r}, h = {ch!r}): the velocity or h is too large")
+    if not forces:
+        return z_out
+    F = F_out
+    with nogil:
+        for j in range(n + 1):
+            F[j] = lugre_force(&f, vf[j], z[j])
+        bad = _first_nonfinite(&F[0], n + 1)
+    if bad >= 0:
+        raise ValueError(f"lugre_velocity_path: F is not finite at grid point {bad} "
+                         f"(v = {vf[bad]!r})")
+    return z_out, F_out

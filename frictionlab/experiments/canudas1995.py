@@ -93,6 +93,7 @@ from ..plant import advance
 from ..plotting import new_figure
 from ..signals import Signal, step
 from ..simulate import simulate
+from .velocity_path import velocity_path
 
 __all__ = [
     "Experiment",
@@ -161,21 +162,22 @@ class Experiment:
 class _VelocityRun:
     """z along a prescribed velocity v(t) by exact steps with v frozen at the midpoint.
 
-    The grid is ``t_j = j·h``; between grid points :meth:`z_at` advances z from
-    the grid point before t by one (shorter) exact step of the same scheme.
+    ``velocity(t)`` takes a float or an array of times. The grid is ``t_j = j·h``, z and
+    F on it come from :func:`.velocity_path.velocity_path` (the compiled engine); between
+    grid points :meth:`z_at` advances z from the grid point before t by one (shorter)
+    exact step of the same scheme.
     """
 
     def __init__(self, velocity, duration: float, h: float, friction, z0: float = 0.0):
         self.velocity, self.h, self.p = velocity, h, friction
-        n = int(math.ceil(duration / h - 1e-9))
-        zs = [z0]
-        z = z0
-        for j in range(n):
-            z = z_exact_step(z, velocity((j + 0.5) * h), h, friction)
-            zs.append(z)
-        self.n = n
-        self.t = h * np.arange(n + 1)
-        self.z = np.array(zs)
+        self.n = int(math.ceil(duration / h - 1e-9))
+        self.t = h * np.arange(self.n + 1)
+        self.z, self.F = velocity_path(friction, self._on((np.arange(self.n) + 0.5) * h), h,
+                                       z0, self._on(self.t))
+
+    def _on(self, t: np.ndarray) -> np.ndarray:
+        """The velocity at the times t (a constant velocity broadcast)."""
+        return np.broadcast_to(np.asarray(self.velocity(t), dtype=float), t.shape)
 
     def z_at(self, t: float) -> float:
         """z(t), m, from the grid point before t."""
@@ -183,17 +185,16 @@ class _VelocityRun:
         s = t - j * self.h
         if s <= 0.0:
             return float(self.z[j])
-        return z_exact_step(float(self.z[j]), self.velocity(j * self.h + 0.5 * s), s, self.p)
+        return z_exact_step(float(self.z[j]), float(self.velocity(j * self.h + 0.5 * s)), s,
+                            self.p)
 
     def force_at(self, t: float) -> float:
         """Friction force F(t), N."""
-        return lugre_force(self.velocity(t), self.z_at(t), self.p)
+        return lugre_force(float(self.velocity(t)), self.z_at(t), self.p)
 
     def forces(self, j0: int = 0) -> np.ndarray:
         """F on the grid points from j0 to the end, N."""
-        t = self.t[j0:]
-        return np.fromiter((lugre_force(self.velocity(tj), zj, self.p)
-                            for tj, zj in zip(t, self.z[j0:])), float, len(t))
+        return self.F[j0:]
 
 
 class _Trajectory:
@@ -453,7 +454,7 @@ def e3_frictional_lag(plant: PlantParams = CANUDAS1995, omegas=E3_OMEGAS, *,
         t0 = periods_discarded * period
 
         def v_of_t(t, w=w):
-            return offset + amplitude * math.cos(w * t)
+            return offset + amplitude * np.cos(w * t)
 
         run = _VelocityRun(v_of_t, t0 + period, dt / substeps, p)
         j0 = int(math.ceil(t0 / run.h - 1e-9))
@@ -463,7 +464,7 @@ def e3_frictional_lag(plant: PlantParams = CANUDAS1995, omegas=E3_OMEGAS, *,
                     - run.force_at(t0 + phase / w))
         F_min.append(_refine_extremum(run.force_at, t, int(np.argmin(F)), -1.0)[1])
         F_max.append(_refine_extremum(run.force_at, t, int(np.argmax(F)), 1.0)[1])
-        loops.append({"omega": w, "v": np.array([v_of_t(tj) for tj in t]), "F": F})
+        loops.append({"omega": w, "v": v_of_t(t), "F": F})
         zs.append(run.z)
     return Experiment("E3", "E3 — frictional lag: friction vs oscillating velocity",
                       {"omega": [float(w) for w in omegas],

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-__all__ = ["plot_result", "new_figure", "CHANNEL_UNITS", "channel_unit"]
+__all__ = ["plot_result", "new_figure", "report_figure", "envelope", "CHANNEL_UNITS",
+           "channel_unit"]
 
 #: Units of the channels the built-in controllers record (``frictionlab.controllers``), for a
 #: rotary plant; on a translational one, N·m reads N and rad reads m (``docs/models.md``).
@@ -27,6 +28,87 @@ def new_figure(nrows: int = 1, ncols: int = 1, **kwargs):
     kwargs.setdefault("figsize", (7.5, 2.4 * nrows + 0.6))
     kwargs.setdefault("constrained_layout", True)
     return plt.subplots(nrows, ncols, squeeze=False, **kwargs)
+
+
+#: Fixed margins of :func:`report_figure`, inches: room for tick labels and axis labels.
+_LEFT, _RIGHT, _BOTTOM, _TOP = 1.0, 0.2, 0.55, 0.15
+#: One line of a (sup)title or a one-row legend above the axes, inches.
+_LINE = 0.25
+
+
+def report_figure(nrows: int = 1, ncols: int = 1, *, figsize=None, sharex: bool = False,
+                  title_lines: int = 0, above: int = 0, right: float = _RIGHT,
+                  bottom: float = _BOTTOM, col_gap: float = 0.9):
+    """A figure for the reproductions' files: a fixed layout and no pyplot state.
+
+    A ``matplotlib.figure.Figure`` with its own Agg canvas (never registered with pyplot,
+    so it can be drawn in a worker thread or process) and the axes placed once, by fixed
+    margins in inches: no layout engine is solved when it is drawn.
+
+    Parameters
+    ----------
+    nrows, ncols : int
+    figsize : (float, float), optional
+        Inches; default 7.5 wide, 2.4 per row + 0.6.
+    sharex : bool
+        Share x between rows; only the bottom row shows its tick labels.
+    title_lines : int
+        Lines of text above the top row: the suptitle's, and a title or a legend placed
+        just above the top row's axes.
+    above : int
+        Lines above the axes of each further row (their titles or legends above them).
+    right, bottom : float
+        Right margin (wider for a twin y axis) and bottom margin (wider for a legend below
+        the axes), inches.
+    col_gap : float
+        Space between columns, inches (room for the right column's y labels).
+
+    Returns
+    -------
+    (Figure, ndarray of Axes) with shape (nrows, ncols).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    figsize = figsize or (7.5, 2.4 * nrows + 0.6)
+    fig = Figure(figsize=figsize, layout="none")
+    FigureCanvasAgg(fig)
+    width, height = figsize
+    top = _TOP + _LINE * title_lines
+    row_gap = _LINE * above + (0.2 if sharex else 0.6)
+    axes_h = (height - top - bottom - (nrows - 1) * row_gap) / nrows
+    axes_w = (width - _LEFT - right - (ncols - 1) * col_gap) / ncols
+    ax = fig.subplots(nrows, ncols, squeeze=False, sharex=sharex, gridspec_kw=dict(
+        left=_LEFT / width, right=1.0 - right / width, bottom=bottom / height,
+        top=1.0 - top / height, hspace=row_gap / axes_h, wspace=col_gap / axes_w))
+    if sharex:
+        for a in ax[:-1].ravel():
+            a.tick_params(labelbottom=False)
+    return fig, ax
+
+
+def envelope(x, y, bins: int = 2000):
+    """``(x, y)`` reduced, for drawing, to the first, lowest, highest and last sample of
+    each of ``bins`` runs of consecutive samples, in their order.
+
+    For a line over a monotonic x drawn ``bins`` or fewer pixels wide this covers the
+    same pixels as the whole line: every peak and trough stays. A series of at most
+    ``4 bins`` samples is returned as it is.
+    """
+    import numpy as np
+
+    x, y = np.asarray(x), np.asarray(y)
+    n = len(y)
+    if n <= 4 * bins:
+        return x, y
+    k = -(-n // bins)                       # samples per run
+    m = n // k
+    runs = y[:m * k].reshape(m, k)
+    start = k * np.arange(m)
+    keep = np.concatenate([start, start + k - 1, start + np.argmin(runs, axis=1),
+                           start + np.argmax(runs, axis=1), np.arange(m * k, n)])
+    keep = np.unique(keep)
+    return x[keep], y[keep]
 
 
 def _has_display() -> bool:

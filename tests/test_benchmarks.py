@@ -126,6 +126,18 @@ def test_quick_run_writes_json(tmp_path):
     assert data["agreement_rad"]["kernel_rfns"] is None     # another controller: no agreement
     assert data["quick"] is True and data["scaled"]        # quick runs say they are scaled
     assert result["agreement_rad"] == data["agreement_rad"]
+    for section in ("batch", "widgets", "reproductions"):  # every section ran to the end
+        assert data[section] and "error" not in data[section], (section, data[section])
+    rp = data["reproductions"]
+    for key in ("paper_original_s", "canudas1995_original_s", "canudas1995_full_s",
+                "startup_s"):
+        assert rp[key] > 0, key
+        assert rp["ratios_to_reference"][key] == pytest.approx(rp[key] / rp["reference_s"])
+    assert rp["paper_full_s"] is None and rp["quick"] is True      # no paper command in quick
+    assert 0 < rp["reference_s"] < 1.0                    # one 20-s run, in seconds
+    assert set(rp["targets"]) == {"paper_original_s", "canudas1995_original_s"}
+    for t in rp["targets"].values():
+        assert t["met"] == (t["value_s"] <= t["target_s"])
 
 
 def test_rfns_peer_runs_the_full_controller_on_the_workload_loop():

@@ -20,7 +20,7 @@ import statistics
 import sys
 import time
 
-from . import batch_bench, breakdown, widgets_bench
+from . import batch_bench, breakdown, reproductions_bench, widgets_bench
 from . import peers as P
 from . import workload as wl
 
@@ -191,7 +191,7 @@ def run(json_path=None, rounds: int | None = None, quick: bool = False,
     horizon = {p.name: (HORIZONS[p.name][1 if quick else 0] or wl.N) for p in peers}
     slow = [p for p in peers if p.name not in ("kernel", "c")]
     fast = [p for p in peers if p.name in ("kernel", "c")]
-    total = 2 * len(peers) + rounds * (len(slow) + inner * len(fast)) + 4
+    total = 2 * len(peers) + rounds * (len(slow) + inner * len(fast)) + 5
     bar = _progress(total, progress)
 
     # -- prepare (outside every timer) and one warm-up run each, which also gives
@@ -313,6 +313,9 @@ def run(json_path=None, rounds: int | None = None, quick: bool = False,
     bar.set_postfix_str("widgets")
     widgets = _section(lambda: widgets_bench.run(quick=quick))
     bar.update()
+    bar.set_postfix_str("reproductions")
+    reproductions = _section(lambda: reproductions_bench.run(quick=quick))
+    bar.update()
     bar.close()
 
     targets = {}
@@ -352,6 +355,7 @@ def run(json_path=None, rounds: int | None = None, quick: bool = False,
         "profile": {"kernel_breakdown": kb, "import": imports},
         "batch": batch,
         "widgets": widgets,
+        "reproductions": reproductions,
         "machine": machine,
         "versions": _versions(),
         "timing": {"clock": "time.perf_counter", "gc": "disabled during each timed call",
@@ -440,6 +444,17 @@ def _print_table(r: dict) -> None:
     elif wd:
         print("widgets: " + "; ".join(f"{k} {v['ms_per_update']:.0f} ms per update"
                                       for k, v in wd.items()) + " (target <= 100 ms)")
+    rp = r.get("reproductions", {})
+    if "error" in rp:
+        print(f"reproductions: failed: {rp['error']}")
+    elif rp:
+        ratio = rp["ratios_to_reference"]
+        print("reproductions: " + "; ".join(
+            f"{k[:-2]} {rp[k]:.2f} s ({ratio[k]:.0f}x the single run"
+            + (f", target <= {rp['targets'][k]['target_s']:g} s" if k in rp["targets"] else "")
+            + ")" for k in ("paper_original_s", "canudas1995_original_s", "paper_full_s",
+                            "canudas1995_full_s") if rp[k] is not None)
+            + f"; single run {rp['reference_s'] * 1e3:.2f} ms")
     for note in r["notes"]:
         print("note:", note)
     print()

@@ -94,17 +94,17 @@ def controllers(tuned: dict, names=None) -> dict:
             for name in (tuned["names"] if names is None else names)}
 
 
-def figure(out, metrics: dict, tuned: dict, fmt: str) -> list:
+def figure(out, metrics: dict, tuned: dict, fmt: str, writer=None) -> list:
     """Bar chart of the RMS error per scenario: the paper's variants beside the baselines."""
     import numpy as np
 
-    from ..plotting import new_figure
-    from .figures import save_figure
+    from ..plotting import report_figure
+    from .figures import write
 
     names = ["SMC", "SMC_OB_paper", "SMC_RFNS_paper", "SMC_OB_psv"] + tuned["names"]
     letters = [k for k in metrics if k in paper.SCENARIOS
                and all(n in metrics[k] for n in names)]
-    fig, ax = new_figure(1, 1, figsize=(10.0, 4.2))
+    fig, ax = report_figure(1, 1, figsize=(10.0, 4.2), title_lines=1, bottom=1.3)
     width = 0.8 / len(names)
     for i, name in enumerate(names):
         ax[0, 0].bar(np.arange(len(letters)) + i * width,
@@ -116,5 +116,5 @@ def figure(out, metrics: dict, tuned: dict, fmt: str) -> list:
     ax[0, 0].legend(fontsize=7, ncol=4, loc="upper center", bbox_to_anchor=(0.5, -0.15))
     ax[0, 0].set_title(f"Baselines tuned on scenario C to the SMC's control budget "
                        f"(rms du {tuned['budget']:.2e} N·m ±10 %)", fontsize=10)
-    save_figure(fig, out / f"baselines.{fmt}")
+    write(fig, out / f"baselines.{fmt}", writer)
     return [f"baselines.{fmt}"]

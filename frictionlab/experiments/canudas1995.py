@@ -90,7 +90,7 @@ from ..friction import bristle_rate, lugre_force, steady_state_force, z_exact_st
 from ..observers import LuGreObserver
 from ..params import CANUDAS1995, ActuatorParams, PlantParams, SensorParams
 from ..plant import advance
-from ..plotting import new_figure
+from ..plotting import envelope, report_figure
 from ..signals import Signal, step
 from ..simulate import simulate
 from .velocity_path import velocity_path
@@ -101,7 +101,7 @@ __all__ = [
     "e5_breakaway", "e6_stick_slip", "e7_pid_hunting", "e8_observer_compensation",
     "figure_e1", "figure_e2", "figure_e3", "figure_e4", "figure_e5", "figure_e6",
     "figure_e7", "figure_e8",
-    "EXPERIMENTS", "run_all", "reproduce",
+    "EXPERIMENTS", "run_all", "reproduce", "write_experiments", "WITHOUT_CONVERGENCE",
 ]
 
 #: Sample period of every experiment, s (Canudas de Wit et al. 1995: "run at dt = 1 ms").
@@ -896,61 +896,60 @@ def e8_observer_compensation(plant: PlantParams = CANUDAS1995, *,
 # Figures
 # ---------------------------------------------------------------------------
 
+def _one_axes_figure(e: Experiment, draw, xlabel: str, ylabel: str, legend_loc: str):
+    """One axes titled with the experiment: ``draw(axes)`` plots, then labels and a legend
+    at the fixed place ``legend_loc`` (no "best" search over the lines)."""
+    fig, ax = report_figure(1, 1, title_lines=1)
+    a = ax[0, 0]
+    draw(a)
+    a.set_xlabel(xlabel)
+    a.set_ylabel(ylabel)
+    a.set_title(e.title)
+    a.legend(fontsize=8, loc=legend_loc)
+    return fig
+
+
 def figure_e1(e: Experiment):
     """E1: Stribeck curve (formula) with the settled dynamic model's points."""
-    fig, ax = new_figure(1, 1)
-    a = ax[0, 0]
-    a.semilogx(e.data["v_curve"], e.data["F_curve"], lw=1.5, label="Fss(v) = S(v) + σ2 v")
-    a.semilogx(e.metrics["v"], e.metrics["F_dynamic"], "o", mfc="none",
-               label="dynamic model, settled")
-    a.set_xlabel("velocity v [m/s]")
-    a.set_ylabel("friction force F [N]")
-    a.set_title(e.title)
-    a.legend(fontsize=8)
-    return fig
+    def draw(a):
+        a.semilogx(e.data["v_curve"], e.data["F_curve"], lw=1.5, label="Fss(v) = S(v) + σ2 v")
+        a.semilogx(e.metrics["v"], e.metrics["F_dynamic"], "o", mfc="none",
+                   label="dynamic model, settled")
+    return _one_axes_figure(e, draw, "velocity v [m/s]", "friction force F [N]", "upper right")
 
 
 def figure_e2(e: Experiment):
     """E2: F(t) after the velocity step, with F(0⁺), the time constant and the settled value."""
-    fig, ax = new_figure(1, 1)
-    a = ax[0, 0]
     m = e.metrics
-    show = e.data["t"] <= 8 * m["tau_s"]
-    a.plot(e.data["t"][show] * 1e3, e.data["F"][show], lw=1.5, label="F(t)")
-    a.axhline(m["F_final"], color="k", ls="--", lw=0.8, label="settled value")
-    a.axvline(m["tau_s"] * 1e3, color="C1", ls=":", lw=1, label="time constant")
-    a.plot([0.0], [m["F0"]], "o", color="C3", label="F(0⁺)")
-    a.set_xlabel("time t [ms]")
-    a.set_ylabel("friction force F [N]")
-    a.set_title(e.title)
-    a.legend(fontsize=8)
-    return fig
+
+    def draw(a):
+        show = e.data["t"] <= 8 * m["tau_s"]
+        a.plot(e.data["t"][show] * 1e3, e.data["F"][show], lw=1.5, label="F(t)")
+        a.axhline(m["F_final"], color="k", ls="--", lw=0.8, label="settled value")
+        a.axvline(m["tau_s"] * 1e3, color="C1", ls=":", lw=1, label="time constant")
+        a.plot([0.0], [m["F0"]], "o", color="C3", label="F(0⁺)")
+    return _one_axes_figure(e, draw, "time t [ms]", "friction force F [N]", "lower right")
 
 
 def figure_e3(e: Experiment):
     """E3: the (v, F) hysteresis loops for each ω."""
-    fig, ax = new_figure(1, 1)
-    a = ax[0, 0]
-    for loop in e.data["loops"]:
-        a.plot(loop["v"] * 1e3, loop["F"], lw=1.2, label=f"ω = {loop['omega']:g} rad/s")
-    a.set_xlabel("velocity v [mm/s]")
-    a.set_ylabel("friction force F [N]")
-    a.set_title(e.title)
-    a.legend(fontsize=8)
-    return fig
+    def draw(a):
+        for loop in e.data["loops"]:
+            a.plot(loop["v"] * 1e3, loop["F"], lw=1.2, label=f"ω = {loop['omega']:g} rad/s")
+    return _one_axes_figure(e, draw, "velocity v [mm/s]", "friction force F [N]", "upper right")
 
 
 def figure_e4(e: Experiment):
     """E4: the force and displacement over time, and the force–displacement loop."""
-    fig, ax = new_figure(1, 2, figsize=(9.0, 3.4))
+    fig, ax = report_figure(1, 2, figsize=(9.0, 3.4), title_lines=1, col_gap=1.7)
     d = e.data
-    ax[0, 0].plot(d["t"], d["x"] * 1e6, lw=1.2, label="x")
+    ax[0, 0].plot(*envelope(d["t"], d["x"] * 1e6), lw=1.2, label="x")
     ax[0, 0].set_xlabel("time t [s]")
     ax[0, 0].set_ylabel("position x [µm]")
     twin = ax[0, 0].twinx()
-    twin.plot(d["t"], d["u"], color="C1", lw=0.8)
+    twin.plot(*envelope(d["t"], d["u"]), color="C1", lw=0.8)
     twin.set_ylabel("applied force u [N]", color="C1")
-    ax[0, 1].plot(d["x"] * 1e6, d["u"], lw=1.2)
+    ax[0, 1].plot(d["x"] * 1e6, d["u"], lw=1.2)     # a loop (x not monotonic): every sample
     ax[0, 1].set_xlabel("position x [µm]")
     ax[0, 1].set_ylabel("applied force u [N]")
     fig.suptitle(e.title)
@@ -959,35 +958,36 @@ def figure_e4(e: Experiment):
 
 def figure_e5(e: Experiment):
     """E5: break-away force (definitions A and B) vs rate; F against the applied force."""
-    fig, ax = new_figure(1, 2, figsize=(9.0, 3.4))
+    fig, ax = report_figure(1, 2, figsize=(9.0, 3.4), title_lines=1)
     m = e.metrics
     ax[0, 0].plot(m["rate"], m["breakaway_A"], "o-", label="A: first local max of F")
     ax[0, 0].plot(m["rate"], m["breakaway_B"], "s--", label="B: u when v first exceeds vs")
     ax[0, 0].set_xlabel("rate of force application r [N/s]")
     ax[0, 0].set_ylabel("break-away force [N]")
-    ax[0, 0].legend(fontsize=8)
+    ax[0, 0].legend(fontsize=8, loc="upper right")
     for run in e.data["runs"]:
         ax[0, 1].plot(run["u"], run["F"], lw=1, label=f"r = {run['rate']:g} N/s")
     ax[0, 1].set_xlabel("applied force u = r·t [N]")
     ax[0, 1].set_ylabel("friction force F [N]")
-    ax[0, 1].legend(fontsize=6, ncol=2)
+    ax[0, 1].legend(fontsize=6, ncol=2, loc="upper right")
     fig.suptitle(e.title)
     return fig
 
 
 def figure_e6(e: Experiment):
     """E6: position (with the spring's end), velocity and friction over time."""
-    fig, ax = new_figure(3, 1, sharex=True)
+    fig, ax = report_figure(3, 1, sharex=True, title_lines=1)
     d = e.data
-    ax[0, 0].plot(d["t"], d["x"], lw=1.2, label="mass x")
-    ax[0, 0].plot(d["t"], d["spring_end"], "k--", lw=0.8, label="spring end vp·t")
+    ax[0, 0].plot(*envelope(d["t"], d["x"]), lw=1.2, label="mass x")
+    ax[0, 0].plot(d["t"][[0, -1]], d["spring_end"][[0, -1]], "k--", lw=0.8,
+                  label="spring end vp·t")                   # a straight line
     ax[0, 0].set_ylabel("position [m]")
-    ax[0, 0].legend(fontsize=8)
-    ax[1, 0].plot(d["t"], d["v"], lw=1)
+    ax[0, 0].legend(fontsize=8, loc="upper left")
+    ax[1, 0].plot(*envelope(d["t"], d["v"]), lw=1)
     for t_on in e.metrics["slip_onsets"]:
         ax[1, 0].axvline(t_on, color="C3", ls=":", lw=0.8)
     ax[1, 0].set_ylabel("velocity v [m/s]")
-    ax[2, 0].plot(d["t"], d["F"], lw=1)
+    ax[2, 0].plot(*envelope(d["t"], d["F"]), lw=1)
     ax[2, 0].set_ylabel("friction F [N]")
     ax[2, 0].set_xlabel("time t [s]")
     ax[0, 0].set_title(e.title)
@@ -996,15 +996,15 @@ def figure_e6(e: Experiment):
 
 def figure_e7(e: Experiment):
     """E7: position under PID control, with the limit cycle's band."""
-    fig, ax = new_figure(2, 1, sharex=True)
+    fig, ax = report_figure(2, 1, sharex=True, title_lines=1)
     d, m = e.data, e.metrics
-    ax[0, 0].plot(d["t"], d["x"], lw=1)
+    ax[0, 0].plot(*envelope(d["t"], d["x"]), lw=1)
     ax[0, 0].axhline(d["setpoint"], color="k", ls="--", lw=0.8)
     ax[0, 0].axhspan(m["cycle_min"], m["cycle_max"], color="C1", alpha=0.15,
                      label="limit cycle (min–max)")
     ax[0, 0].set_ylabel("position x [m]")
-    ax[0, 0].legend(fontsize=8)
-    ax[1, 0].plot(d["t"][:-1], d["u"], lw=0.8)
+    ax[0, 0].legend(fontsize=8, loc="upper right")
+    ax[1, 0].plot(*envelope(d["t"][:-1], d["u"]), lw=0.8)
     ax[1, 0].set_ylabel("control force u [N]")
     ax[1, 0].set_xlabel("time t [s]")
     ax[0, 0].set_title(e.title)
@@ -1018,7 +1018,7 @@ def figure_e8(e: Experiment):
     the other (1 ms digital); the dotted lines in the ẑ panel are the default clip
     ±2 max(Fc, Fs)/σ0.
     """
-    fig, ax = new_figure(3, 2, figsize=(10.0, 7.6))
+    fig, ax = report_figure(3, 2, figsize=(10.0, 7.6), title_lines=2, col_gap=0.8)
     d, o = e.data, e.data["other"]
     label = {"continuous": "continuous time (0.1 ms, no clip)",
              "digital": "1 ms digital (clipped ẑ)"}
@@ -1027,13 +1027,15 @@ def figure_e8(e: Experiment):
         for t, x, zhat, impl, style in ((d["t"], d["x"], d["zhat"], d["implementation"], "-"),
                                         (o["t"], o["x"], o["zhat"], o["implementation"], "--")):
             shown = t <= t_end
-            ax[0, col].plot(t[shown], x[shown], style, lw=1, label=label[impl])
-            ax[1, col].semilogy(t[shown], np.maximum(np.abs(x[shown] - xd), 1e-16), style,
-                                lw=0.8, label=label[impl])
+            ax[0, col].plot(*envelope(t[shown], x[shown]), style, lw=1, label=label[impl])
+            ax[1, col].semilogy(*envelope(t[shown], np.maximum(np.abs(x[shown] - xd), 1e-16)),
+                                style, lw=0.8, label=label[impl])
             zs = t[:-1] <= t_end
-            ax[2, col].plot(t[:-1][zs], zhat[zs] * 1e6, style, lw=1, label=f"ẑ, {impl}")
+            ax[2, col].plot(*envelope(t[:-1][zs], zhat[zs] * 1e6), style, lw=1,
+                            label=f"ẑ, {impl}")
         shown = d["t"] <= t_end
-        ax[2, col].plot(d["t"][shown], d["z"][shown] * 1e6, color="k", lw=0.8, label="z (plant)")
+        ax[2, col].plot(*envelope(d["t"][shown], d["z"][shown] * 1e6), color="k", lw=0.8,
+                        label="z (plant)")
         for sign in (1.0, -1.0):
             ax[2, col].axhline(sign * d["z_max_default"] * 1e6, color="C3", ls=":", lw=0.8)
         ax[0, col].axhline(xd, color="k", ls=":", lw=0.8)
@@ -1059,11 +1061,16 @@ EXPERIMENTS = {"E1": e1_stribeck, "E2": e2_step_velocity, "E3": e3_frictional_la
                "E7": e7_pid_hunting, "E8": e8_observer_compensation}
 
 
-def _run(progress: bool, on_result=None) -> dict:
+#: Settings that leave out the studies added after the first reproduction, the E7 and E8
+#: convergence with the sample period (``frictionlab bench``, section ``reproductions``).
+WITHOUT_CONVERGENCE = {"E7": {"convergence_dts": ()}, "E8": {"convergence_dts": ()}}
+
+
+def _run(progress: bool, on_result=None, settings=None) -> dict:
     metrics = {}
     for name, func in EXPERIMENTS.items():
         start = time.perf_counter()
-        e = func()
+        e = func(**(settings or {}).get(name, {}))
         metrics[name] = e.metrics
         if on_result is not None:
             on_result(e)
@@ -1107,19 +1114,36 @@ def reproduce(out_dir, progress: bool = True, fmt: str = "png") -> dict:
     dict
         The metrics, as written to ``metrics.json`` (see :func:`run_all`).
     """
-    from .figures import check_format, save_figure
     from .canudas1995_report import report
+    from .figures import check_format
 
     check_format(fmt)
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    experiments = {}
-
-    def save(e: Experiment):
-        save_figure(e.figure(), out / f"{e.name}.{fmt}")
-        experiments[e.name] = e
-
-    metrics = _run(progress, save)
+    experiments = write_experiments(out, fmt, progress)
+    metrics = {name: e.metrics for name, e in experiments.items()}
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     (out / "report.md").write_text(report(experiments, fmt))
     return metrics
+
+
+def write_experiments(out_dir, fmt: str = "png", progress: bool = False,
+                      settings: dict | None = None) -> dict:
+    """Run E1–E8 and write their figures ``E1.fmt`` … ``E8.fmt`` into ``out_dir`` (existing).
+
+    Each figure is drawn on a thread (:class:`.figures.FigureWriter`) while the next
+    experiment runs. ``settings`` maps an experiment's name to keywords of its function
+    (e.g. :data:`WITHOUT_CONVERGENCE`). Returns the :class:`Experiment` objects by name.
+    """
+    from .figures import FigureWriter
+
+    out = pathlib.Path(out_dir)
+    experiments = {}
+    with FigureWriter() as writer:
+
+        def save(e: Experiment):
+            writer.save(e.figure, out / f"{e.name}.{fmt}")
+            experiments[e.name] = e
+
+        _run(progress, save, settings)
+    return experiments

@@ -51,7 +51,7 @@ from ..simulate import simulate
 __all__ = ["Scenario", "SCENARIOS", "VARIANTS", "OFFSETS", "scenario", "run_case", "run",
            "convergence_check", "printed_bound_check", "reproduce", "WINDOW", "DURATION",
            "window", "controller", "run_metrics", "evaluate", "summarise", "ratio", "ratios",
-           "RATIOS", "PAPER_T", "CONVERGENCE_CASES"]
+           "RATIOS", "PAPER_T", "CONVERGENCE_CASES", "table_and_figures", "main_scenarios"]
 
 VARIANTS = ("SMC", "SMC_OB_paper", "SMC_RFNS_paper", "SMC_RFNS_paper_diag", "SMC_OB_psv",
             "SMC_RFNS_psv")
@@ -243,12 +243,19 @@ def run(scenarios=tuple(SCENARIOS), variants=VARIANTS, offsets=None, workers: in
             for letter, by in grouped.items()}
 
 
+def main_scenarios(quick: bool = False) -> tuple:
+    """The scenarios of :func:`reproduce`'s main table: all, or A and B when ``quick``."""
+    return ("A", "B") if quick else tuple(SCENARIOS)
+
+
 def main_study(tuned: dict, quick: bool = False) -> dict:
     """The keywords of :func:`run` for :func:`reproduce`'s main table: the paper's variants
-    and every tuned baseline on every scenario (A and B only when ``quick``)."""
+    and every tuned baseline on every scenario (A and B only when ``quick``).
+    :func:`reproduce` runs it in two parts: the paper's variants with Figs 3–7
+    (:func:`table_and_figures`), the baselines with the later studies."""
     from . import baselines
 
-    return {"scenarios": ("A", "B") if quick else tuple(SCENARIOS), "variants": VARIANTS,
+    return {"scenarios": main_scenarios(quick), "variants": VARIANTS,
             "controllers": baselines.controllers(tuned)}
 
 
@@ -337,12 +344,13 @@ def printed_bound_check(duration: float = DURATION) -> dict:
 
 # -- figures ------------------------------------------------------------------------------
 
-def _saver(out: pathlib.Path, files: list, fmt: str):
-    """A function that writes a figure into ``out`` as ``name.fmt`` and notes its file name."""
-    from .figures import save_figure
+def _saver(out: pathlib.Path, files: list, fmt: str, writer=None):
+    """A function that writes a figure into ``out`` as ``name.fmt`` (through ``writer``, a
+    :class:`.figures.FigureWriter`, when given) and notes its file name."""
+    from .figures import write
 
     def save(fig, name):
-        save_figure(fig, out / f"{name}.{fmt}")
+        write(fig, out / f"{name}.{fmt}", writer)
         files.append(f"{name}.{fmt}")
     return save
 
@@ -355,13 +363,15 @@ def _legend_above(a) -> None:
 
 def _estimate_panels(axes, r, law: str, sc: Scenario) -> None:
     """Fig. 4's estimates with their nominal (dashed) and true (dotted) values."""
+    from ..plotting import envelope
+
     t = r.t[:-1]
     nominal, true = sc.nominal.friction, sc.plant.friction
     for a, ch, sym, unit, key in zip(axes, ("mu0_hat", "mu1_hat", "mu2_hat"),
                                      ("θ̂0" if law == "psv" else "μ̂0", "μ̂1", "μ̂2"),
                                      ("N·m/rad", "N·m·s/rad", "N·m·s/rad"),
                                      ("sigma0", "sigma1", "sigma2")):
-        a.plot(t, r[ch], lw=1, label=sym)
+        a.plot(*envelope(t, r[ch]), lw=1, label=sym)
         a.axhline(getattr(nominal, key), color="k", ls="--", lw=0.8, label="nominal")
         a.axhline(getattr(true, key), color="C3", ls=":", lw=1.2, label="true")
         a.set_ylabel(f"{sym} [{unit}]", fontsize=8)
@@ -369,32 +379,32 @@ def _estimate_panels(axes, r, law: str, sc: Scenario) -> None:
 
 
 def _figures(out: pathlib.Path, runs: dict, law: str, fmt: str, sc: Scenario,
-             offset: float) -> list:
-    from ..plotting import new_figure
+             offset: float, writer=None) -> list:
+    from ..plotting import envelope, report_figure
 
     files = []
-    save = _saver(out, files, fmt)
+    save = _saver(out, files, fmt, writer)
     t_of = lambda r: r.t[:-1]          # noqa: E731 - sample instants
     smc, ob, rfns = runs["SMC"], runs[f"SMC_OB_{law}"], runs[f"SMC_RFNS_{law}"]
     where = f"scenario {sc.name}, encoder offset δ = {offset:g}"
     sets = f"{law} laws"
 
     if law == "paper":
-        fig, ax = new_figure(3, 1, sharex=True)
-        ax[0, 0].plot(t_of(smc), smc.theta_d, "k--", lw=1, label="θ_d")
-        ax[0, 0].plot(t_of(smc), smc.theta[:-1], lw=1, label="θ (SMC)")
+        fig, ax = report_figure(3, 1, sharex=True, title_lines=3)
+        ax[0, 0].plot(*envelope(t_of(smc), smc.theta_d), "k--", lw=1, label="θ_d")
+        ax[0, 0].plot(*envelope(t_of(smc), smc.theta[:-1]), lw=1, label="θ (SMC)")
         ax[0, 0].set_ylabel("position [rad]")
         _legend_above(ax[0, 0])
-        ax[1, 0].plot(t_of(smc), smc.error, lw=0.8)
+        ax[1, 0].plot(*envelope(t_of(smc), smc.error), lw=0.8)
         ax[1, 0].set_ylabel("error θ_d − θ [rad]")
-        ax[2, 0].plot(t_of(smc), smc.u, lw=0.7)
+        ax[2, 0].plot(*envelope(t_of(smc), smc.u), lw=0.7)
         ax[2, 0].set_ylabel("u [N·m]")
         ax[2, 0].set_xlabel("time [s]")
         fig.suptitle(f"Fig. 3 — position tracking of the SMC\n{where}", fontsize=10)
         save(fig, "fig3_smc_tracking")
 
-    fig, ax = new_figure(4, 1, sharex=True, figsize=(7.5, 9.0))
-    ax[0, 0].plot(t_of(ob), ob.error, lw=0.8, label="θ_d − θ (SMC_OB)")
+    fig, ax = report_figure(4, 1, sharex=True, figsize=(7.5, 9.0), title_lines=3, above=1)
+    ax[0, 0].plot(*envelope(t_of(ob), ob.error), lw=0.8, label="θ_d − θ (SMC_OB)")
     ax[0, 0].set_ylabel("error [rad]")
     _legend_above(ax[0, 0])
     _estimate_panels(ax[1:, 0], ob, law, sc)
@@ -403,10 +413,10 @@ def _figures(out: pathlib.Path, runs: dict, law: str, fmt: str, sc: Scenario,
                  fontsize=10)
     save(fig, f"fig4_smc_ob_{law}")
 
-    fig, ax = new_figure(2, 1, sharex=True)
+    fig, ax = report_figure(2, 1, sharex=True, title_lines=3)
     for r, label in ((smc, "SMC"), (ob, "SMC_OB")):
-        ax[0, 0].plot(t_of(r), r.error, lw=0.8, label=label)
-        ax[1, 0].plot(t_of(r), r.u, lw=0.6, label=label)
+        ax[0, 0].plot(*envelope(t_of(r), r.error), lw=0.8, label=label)
+        ax[1, 0].plot(*envelope(t_of(r), r.u), lw=0.6, label=label)
     ax[0, 0].set_ylabel("error [rad]")
     ax[1, 0].set_ylabel("u [N·m]")
     _legend_above(ax[0, 0])
@@ -415,20 +425,20 @@ def _figures(out: pathlib.Path, runs: dict, law: str, fmt: str, sc: Scenario,
                  fontsize=10)
     save(fig, f"fig5_smc_vs_smc_ob_{law}")
 
-    fig, ax = new_figure(2, 1, sharex=True)
-    ax[0, 0].plot(t_of(rfns), rfns.error, lw=0.8, label="θ_d − θ (SMC_RFNS)")
+    fig, ax = report_figure(2, 1, sharex=True, title_lines=3)
+    ax[0, 0].plot(*envelope(t_of(rfns), rfns.error), lw=0.8, label="θ_d − θ (SMC_RFNS)")
     ax[0, 0].set_ylabel("error [rad]")
     _legend_above(ax[0, 0])
-    ax[1, 0].plot(t_of(rfns), rfns["tau_d_hat"] + rfns["tau_us_hat"], lw=0.8)
+    ax[1, 0].plot(*envelope(t_of(rfns), rfns["tau_d_hat"] + rfns["tau_us_hat"]), lw=0.8)
     ax[1, 0].set_ylabel("τ̂_d + τ̂_us [N·m]")
     ax[1, 0].set_xlabel("time [s]")
     fig.suptitle(f"Fig. 6 — SMC_RFNS ({sets}): error and τ̂_d + τ̂_us\n{where}", fontsize=10)
     save(fig, f"fig6_smc_rfns_{law}")
 
-    fig, ax = new_figure(2, 1, sharex=True)
+    fig, ax = report_figure(2, 1, sharex=True, title_lines=3)
     for r, label in ((ob, "SMC_OB"), (rfns, "SMC_RFNS")):
-        ax[0, 0].plot(t_of(r), r.error, lw=0.8, label=label)
-    ax[1, 0].plot(t_of(rfns), rfns.error - ob.error, lw=0.8, color="C2")
+        ax[0, 0].plot(*envelope(t_of(r), r.error), lw=0.8, label=label)
+    ax[1, 0].plot(*envelope(t_of(rfns), rfns.error - ob.error), lw=0.8, color="C2")
     ax[0, 0].set_ylabel("error [rad]")
     ax[1, 0].set_ylabel("e(SMC_RFNS) − e(SMC_OB) [rad]")
     ax[1, 0].set_xlabel("time [s]")
@@ -438,16 +448,17 @@ def _figures(out: pathlib.Path, runs: dict, law: str, fmt: str, sc: Scenario,
     return files
 
 
-def _check_figures(out: pathlib.Path, conv: dict, bound: dict, fmt: str) -> list:
-    from ..plotting import new_figure
+def _check_figures(out: pathlib.Path, conv: dict, bound: dict, fmt: str,
+                   writer=None) -> list:
+    from ..plotting import envelope, report_figure
     from .paper_report import trend
 
     files = []
-    save = _saver(out, files, fmt)
-    fig, ax = new_figure(1, 1)
+    save = _saver(out, files, fmt, writer)
+    fig, ax = report_figure(1, 1, title_lines=1)
     for c in conv.values():
         r = c["result"]
-        ax[0, 0].semilogy(r.t[:-1], abs(r.error) + 1e-12, lw=0.6,
+        ax[0, 0].semilogy(*envelope(r.t[:-1], abs(r.error) + 1e-12), lw=0.6,
                           label=f"{c['variant']}, σ_μ = {c['sigma_mu']:g}, T = {c['T'] * 1e3:g} ms")
     ax[0, 0].set_ylabel("|error| [rad]")
     ax[0, 0].set_xlabel("time [s]")
@@ -456,11 +467,11 @@ def _check_figures(out: pathlib.Path, conv: dict, bound: dict, fmt: str) -> list
     fig.suptitle(f"Scenario C, ideal sensor: paper laws {words['SMC_OB_paper']}, "
                  f"PSV {words['SMC_OB_psv']}", fontsize=10)
     save(fig, "check_convergence_C")
-    fig, ax = new_figure(2, 1, sharex=True)
+    fig, ax = report_figure(2, 1, sharex=True, title_lines=1)
     for law, c in bound.items():
         r = c["result"]
-        ax[0, 0].plot(r.t[:-1], r["E_hat"], lw=1, label=f"Ê, {law}")
-        ax[1, 0].plot(r.t[1:-1], abs(r.u[1:] - r.u[:-1]), lw=0.5, label=law)
+        ax[0, 0].plot(*envelope(r.t[:-1], r["E_hat"]), lw=1, label=f"Ê, {law}")
+        ax[1, 0].plot(*envelope(r.t[1:-1], abs(r.u[1:] - r.u[:-1])), lw=0.5, label=law)
     ax[0, 0].set_ylabel("Ê [N·m]")
     ax[1, 0].set_ylabel("|u_k − u_k−1| [N·m]")
     ax[1, 0].set_xlabel("time [s]")
@@ -515,6 +526,33 @@ def _seeds(metrics: dict) -> dict:
     return {"statistics": list(metrics["statistics"]["seeds"])}
 
 
+def table_and_figures(out_dir, fmt: str = "png", scenarios=tuple(SCENARIOS), workers: int = 2,
+                      progress: bool = False, writer=None) -> tuple:
+    """The comparison as first published: the table and Figs 3–7.
+
+    The paper's variants (:data:`VARIANTS`) on ``scenarios`` (:func:`run`) and Figs 3–7 of
+    both law sets from the runs on scenario A at :data:`FIGURE_OFFSET`, written into
+    ``out_dir`` (existing). The table's runs go on in a background thread while the
+    figures are built; ``writer`` (a :class:`.figures.FigureWriter`, else one of its own)
+    draws them. Returns ``(metrics, runs, files)``.
+    """
+    from .figures import FigureWriter
+
+    if writer is None:
+        with FigureWriter() as own:
+            return table_and_figures(out_dir, fmt, scenarios, workers, progress, own)
+    out = pathlib.Path(out_dir)
+    sc = scenario("A")
+    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
+        runs = dict(zip(VARIANTS, pool.map(lambda name: run_case(sc, name, FIGURE_OFFSET),
+                                           VARIANTS)))
+    with ThreadPoolExecutor(max_workers=1) as background:
+        table = background.submit(run, scenarios, VARIANTS, workers=workers, progress=progress)
+        files = _figures(out, runs, "paper", fmt, sc, FIGURE_OFFSET, writer)
+        files += _figures(out, runs, "psv", fmt, sc, FIGURE_OFFSET, writer)
+        return table.result(), runs, files
+
+
 @output_set(seeds=_seeds)  # staged folder, manifest in metrics.json (docs/errors.md)
 def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int = 2,
               fmt: str = "png", full: bool = False) -> dict:
@@ -546,7 +584,7 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
         (the tuning), ``sensitivity``, ``setup``.
     """
     from . import ablations, baselines, sensitivity, statistics
-    from .figures import check_format
+    from .figures import FigureWriter, check_format
     from .paper_report import report
 
     check_format(fmt)
@@ -555,7 +593,8 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
 
     def studies():
         tuned = baselines.tune(workers=workers)
-        metrics = run(workers=workers, progress=progress, **main_study(tuned, quick))
+        base = run(workers=workers, progress=progress,
+                   **dict(main_study(tuned, quick), variants=()))
         abl = run(("A",), variants=(), workers=workers, progress=progress,
                   controllers=ablations.controllers())["A"]
         variants = VARIANTS if full else tuple(v for v in VARIANTS
@@ -564,24 +603,24 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
                                    workers=workers, progress=progress)
         sens = sensitivity.sweep_all(variants=sensitivity.VARIANTS
                                      + (("SMC_RFNS_psv",) if full else ()), workers=workers)
-        return tuned, metrics, abl, st, sens
+        return tuned, base, abl, st, sens
 
-    conv = convergence_check(workers=workers)
-    bound = printed_bound_check()
+    with FigureWriter() as writer:
+        conv = convergence_check(workers=workers)
+        bound = printed_bound_check()
+        # the studies' runs (compiled, GIL released) go on in the background while the
+        # comparison as first published runs and its figures are drawn
+        with ThreadPoolExecutor(max_workers=1) as background:
+            pending = background.submit(studies)
+            metrics, runs, figures = table_and_figures(out, fmt, main_scenarios(quick),
+                                                       workers, progress, writer)
+            figures += _check_figures(out, conv, bound, fmt, writer)
+            tuned, base, abl, st, sens = pending.result()
+        for letter, by in base.items():          # the baselines beside the paper's variants
+            metrics[letter].update(by)
+        figures += baselines.figure(out, metrics, tuned, fmt, writer)
+        figures += sensitivity.figure(out, sens, fmt, writer)
     sc = scenario("A")
-    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
-        runs = dict(zip(VARIANTS, pool.map(lambda name: run_case(sc, name, FIGURE_OFFSET),
-                                           VARIANTS)))
-    # the studies' runs (compiled, GIL released) go on in the background while this
-    # thread draws the figures of the runs above (matplotlib stays on one thread)
-    with ThreadPoolExecutor(max_workers=1) as background:
-        pending = background.submit(studies)
-        figures = _figures(out, runs, "paper", fmt, sc, FIGURE_OFFSET)
-        figures += _figures(out, runs, "psv", fmt, sc, FIGURE_OFFSET)
-        figures += _check_figures(out, conv, bound, fmt)
-        tuned, metrics, abl, st, sens = pending.result()
-    figures += baselines.figure(out, metrics, tuned, fmt)
-    figures += sensitivity.figure(out, sens, fmt)
     rat = ratios(metrics)
     observer = controller(sc, "SMC_OB_paper").observer.bind(sc.nominal.friction)
     est = _estimates(runs["SMC_OB_paper"], observer)

@@ -67,12 +67,12 @@ def sweep_all(sweeps=SWEEPS, variants=VARIANTS, workers: int = 2) -> dict:
     return out
 
 
-def figure(out_dir, sens: dict, fmt: str) -> list:
+def figure(out_dir, sens: dict, fmt: str, writer=None) -> list:
     """One 2×2 figure of the sweeps (log RMS error); returns its file name."""
-    from ..plotting import new_figure
-    from .figures import save_figure
+    from ..plotting import report_figure
+    from .figures import write
 
-    fig, ax = new_figure(2, 2, figsize=(10.0, 7.0))
+    fig, ax = report_figure(2, 2, figsize=(10.0, 7.0), title_lines=2)
     for a, (setting, data) in zip(ax.flat, sens.items()):
         for name, rms in data["rms_error"].items():
             a.plot(data["values"], rms, "o-", lw=1, ms=3, label=name)
@@ -81,10 +81,11 @@ def figure(out_dir, sens: dict, fmt: str) -> list:
             a.set_xscale("log")
         a.set_xlabel(_UNITS[setting])
         a.set_ylabel("rms error [rad]")
-    ax[0, 0].legend(fontsize=7, loc="best")
+    ax[0, 0].legend(fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=4,
+                    frameon=False, borderaxespad=0.1)      # above the axes: covers no data
     fig.suptitle("Sensitivity around scenario A (encoder offset δ = 0): one setting at a time")
     name = f"sensitivity.{fmt}"
-    save_figure(fig, pathlib.Path(out_dir) / name)
+    write(fig, pathlib.Path(out_dir) / name, writer)
     return [name]
 
 

@@ -1,0 +1,107 @@
+"""The reproductions' figures: fixed layout, min/max envelope, threads; the original parts."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+from frictionlab.experiments import canudas1995 as c95
+from frictionlab.experiments import paper
+from frictionlab.experiments.figures import FigureWriter, save_figure
+from frictionlab.plotting import envelope, report_figure
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def test_envelope_keeps_every_run_extreme_and_the_ends():
+    rng = np.random.default_rng(1)
+    t = np.arange(15000) * 0.004
+    y = np.sin(t) + 0.1 * rng.standard_normal(t.size)
+    y[1234] = 5.0                                          # one-sample spike
+    y[9876] = -5.0
+    xe, ye = envelope(t, y, bins=1000)
+    assert len(ye) <= 4 * 1000 + 15 and len(ye) < len(y)
+    assert np.all(np.diff(xe) > 0)                          # in time order, no repeats
+    assert ye.max() == 5.0 and ye.min() == -5.0              # peaks stay
+    assert (xe[0], xe[-1]) == (t[0], t[-1])
+    k = 15                                                 # ceil(15000 / 1000) samples a run
+    for j in range(0, 15000 - k, 977 * k):                 # each run: its min and max kept
+        run = y[j:j + k]
+        kept = ye[(xe >= t[j]) & (xe <= t[j + k - 1])]
+        assert kept.max() == run.max() and kept.min() == run.min()
+    short = np.arange(100.0)
+    np.testing.assert_array_equal(envelope(short, short, bins=1000)[1], short)
+
+
+def test_report_figure_has_no_layout_engine_and_no_pyplot(tmp_path):
+    import matplotlib.pyplot as plt
+
+    before = plt.get_fignums()
+    fig, ax = report_figure(3, 1, sharex=True, title_lines=2)
+    assert ax.shape == (3, 1) and fig.get_layout_engine() is None
+    assert fig.canvas.manager is None and plt.get_fignums() == before
+    ax[0, 0].set_ylabel("a label")
+    top = [a.get_position().bounds for a in ax[:, 0]]
+    save_figure(fig, tmp_path / "f.png")
+    assert [a.get_position().bounds for a in ax[:, 0]] == top    # drawing moved nothing
+    assert (tmp_path / "f.png").read_bytes()[:8] == PNG
+    assert sum(top[0][1::2]) < 1 - 2 * 0.25 / fig.get_figheight()   # room for two title lines
+
+
+def test_png_matches_savefig_pixels(tmp_path):
+    from PIL import Image
+
+    def build():
+        fig, ax = report_figure(1, 1, title_lines=1)
+        ax[0, 0].plot([0, 1, 2], [0, 1, 0], label="x")
+        ax[0, 0].set_title("t")
+        ax[0, 0].legend(loc="upper right")
+        return fig
+    save_figure(build(), tmp_path / "ours.png")
+    build().savefig(tmp_path / "mpl.png", dpi=300)
+    ours = np.asarray(Image.open(tmp_path / "ours.png").convert("RGB"))
+    theirs = np.asarray(Image.open(tmp_path / "mpl.png").convert("RGB"))
+    assert ours.shape == theirs.shape
+    assert np.array_equal(ours, theirs)
+
+
+def test_figure_writer_draws_on_its_threads_and_raises_their_errors(tmp_path):
+    threads = set()
+
+    def build():
+        threads.add(threading.get_ident())
+        fig, ax = report_figure()
+        ax[0, 0].plot([0, 1], [1, 0])
+        return fig
+    with FigureWriter(threads=2) as writer:
+        for i in range(4):
+            writer.save(build, tmp_path / f"{i}.png")
+    assert all((tmp_path / f"{i}.png").read_bytes()[:8] == PNG for i in range(4))
+    assert threading.get_ident() not in threads
+    with pytest.raises(ValueError, match="Format 'nope' is not supported"):
+        with FigureWriter(threads=2) as writer:
+            writer.save(build, tmp_path / "x.nope")
+
+
+def test_canudas_original_content_is_the_full_run_without_the_convergence(tmp_path):
+    experiments = c95.write_experiments(tmp_path, settings=c95.WITHOUT_CONVERGENCE)
+    assert list(experiments) == [f"E{i}" for i in range(1, 9)]
+    for name in experiments:
+        assert (tmp_path / f"{name}.png").read_bytes()[:8] == PNG
+    assert "convergence" not in experiments["E7"].metrics
+    assert "convergence" not in experiments["E8"].metrics
+    e7 = c95.e7_pid_hunting()                             # the default: with convergence
+    assert "convergence" in e7.metrics
+    assert {k: v for k, v in e7.metrics.items() if k != "convergence"} == (
+        experiments["E7"].metrics)
+
+
+def test_paper_table_and_figures_on_one_scenario(tmp_path):
+    metrics, runs, files = paper.table_and_figures(tmp_path, scenarios=("A",))
+    assert list(metrics) == ["A"] and list(metrics["A"]) == list(paper.VARIANTS)
+    assert set(runs) == set(paper.VARIANTS)
+    assert len(files) == 9 and all((tmp_path / f).read_bytes()[:8] == PNG for f in files)
+    direct = paper.run(("A",), ("SMC",), progress=False)["A"]["SMC"]
+    assert metrics["A"]["SMC"] == direct                   # the same table as run()

@@ -52,7 +52,8 @@ Numerics
 The velocity-driven experiments E1–E3 need no mass: z is integrated along the
 prescribed v(t) with :func:`frictionlab.friction.z_exact_step` (the exact
 exponential with v frozen; frozen at the step midpoint, which makes the scheme
-second order). The force-driven and closed-loop experiments E4–E8 use
+second order), in the compiled engine (:mod:`.velocity_path`). The force-driven
+and closed-loop experiments E4–E8 use
 :func:`frictionlab.simulate` at T = 1 ms with the default hybrid integrator (10
 sub-steps), an ideal sensor and an ideal actuator; E8 by default at 0.1 ms with
 one sub-step. E7 and E8 report their convergence with the sample period (O(T),

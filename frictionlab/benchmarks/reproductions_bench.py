@@ -11,7 +11,8 @@ what it first held (docs/benchmarks.md, section ``reproductions``):
   ≤ 2.5 s on the two-core development machine;
 * **the full commands**, ``frictionlab reproduce paper`` and ``frictionlab reproduce
   canudas1995``, each in a fresh interpreter as a user runs them (interpreter start and
-  imports included; ``startup_s`` is the time of a fresh ``import frictionlab.cli``).
+  imports included; ``startup_s`` is a fresh interpreter's import of the modules they
+  load before computing).
 
 Every time is also given as a ratio to the reference measured between them in the same
 run: one 20-s ``frictionlab.simulate`` of the bench workload (``reference_s``), so that a
@@ -75,8 +76,13 @@ def _command(*args: str):
     return item
 
 
+#: What both commands import before they compute (the in-process items find it imported).
+_IMPORTS = ("import frictionlab.cli, frictionlab.experiments.paper, "
+            "frictionlab.experiments.canudas1995, matplotlib.backends.backend_agg")
+
+
 def _startup(out) -> None:
-    subprocess.run([sys.executable, "-c", "import frictionlab.cli"], check=True, env=_env())
+    subprocess.run([sys.executable, "-c", _IMPORTS], check=True, env=_env())
 
 
 def _env() -> dict:

@@ -44,20 +44,37 @@ def test_an_interrupted_reproduce_leaves_the_old_set_untouched(module, tmp_path,
     out = tmp_path / "runs"
     _old_set(out)
     before = _listing(out)
-    import matplotlib.figure
+    from frictionlab.experiments import figures
 
-    def savefig(fig, path, *args, **kwargs):   # the first figure is written, then Ctrl-C
-        pathlib_path = __import__("pathlib").Path(path)
-        pathlib_path.write_bytes(b"new figure")
+    def save_figure(fig, path):                # the first figure is written, then Ctrl-C
+        __import__("pathlib").Path(path).write_bytes(b"new figure")
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", savefig)
+    monkeypatch.setattr(figures, "save_figure", save_figure)
+    monkeypatch.setattr(figures, "DRAW_THREADS", 1)      # drawn in the calling thread
     if module is paper:
         monkeypatch.setattr(paper, "run", lambda *a, **k: {"A": {}})
         monkeypatch.setattr(paper, "convergence_check", lambda *a, **k: {})
         monkeypatch.setattr(paper, "printed_bound_check", lambda *a, **k: {})
     with pytest.raises(KeyboardInterrupt):
         module.reproduce(out, progress=False)
+    assert _listing(out) == before
+    assert _leftovers(out) == []
+
+
+def test_ctrl_c_while_figures_are_drawn_on_threads_leaves_the_old_set(tmp_path, monkeypatch):
+    # Ctrl-C reaches the main thread during E5 while E1–E4 are drawn on the writer's threads:
+    # the drawing stops, nothing of the new set stays behind
+    out = tmp_path / "runs"
+    _old_set(out)
+    before = _listing(out)
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setitem(canudas1995.EXPERIMENTS, "E5", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        canudas1995.reproduce(out, progress=False)
     assert _listing(out) == before
     assert _leftovers(out) == []
 

@@ -454,7 +454,8 @@ def _print_table(r: dict) -> None:
             + (f", target <= {rp['targets'][k]['target_s']:g} s" if k in rp["targets"] else "")
             + ")" for k in ("paper_original_s", "canudas1995_original_s", "paper_full_s",
                             "canudas1995_full_s") if rp[k] is not None)
-            + f"; single run {rp['reference_s'] * 1e3:.2f} ms")
+            + f"; single run {rp['reference_s'] * 1e3:.2f} ms"
+            + ("; QUICK: paper on scenario A only, not for reporting" if rp["quick"] else ""))
     for note in r["notes"]:
         print("note:", note)
     print()

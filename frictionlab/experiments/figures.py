@@ -25,7 +25,7 @@ def save_figure(fig, path) -> None:
 
     A PNG of an Agg figure is written as RGB at zlib level :data:`PNG_COMPRESS_LEVEL`: the
     same pixels as ``savefig`` (the figures are opaque), a quarter less to compress, and a
-    faster level than the default 6 (files ~20 % larger). A figure of
+    faster level than the default 6 (the reproductions' PNGs ~10 % larger). A figure of
     :func:`frictionlab.plotting.report_figure` has no pyplot manager: nothing to close, and
     pyplot is not touched (safe in a worker thread).
     """
@@ -73,7 +73,8 @@ class FigureWriter:
 
     ``save(figure, path)`` takes a Figure, or a function that builds one (then the
     building happens on the pool too), and returns at once. Leaving the ``with`` block
-    waits for every file and raises the first error. The figures must be
+    waits for every file and raises the first error; leaving it on an exception (Ctrl-C)
+    cancels the figures not started and waits for the ones being drawn. The figures must be
     :func:`frictionlab.plotting.report_figure`'s: no pyplot state is shared between
     threads. ``threads`` (default :data:`DRAW_THREADS`) = 1 draws in the calling thread.
     """

@@ -724,7 +724,7 @@ def lugre_velocity_path(p, v_step, h, z0=0.0, v_force=None):
     velocity must be finite (ValueError naming the first that is not). Returns ``z``, an
     array('d') of n + 1 values, or ``(z, F)`` with ``v_force``.
     """
-    cdef LuGre f = _lugre(p)
+    cdef LuGre f = lugre_from(p)
     cdef double ch = _real("h", h, ">0")
     cdef double cz = _real("z0", z0)
     cdef const double[::1] vs = _velocities("v_step", v_step)

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import array
 import dataclasses
+import math
 from collections.abc import Sequence
 
 from . import _backend
@@ -37,8 +38,10 @@ try:
 except ImportError:  # pragma: no cover - broken installs use simulate row by row
     _kernel = None
 
-#: one row of the table: θ(end), max |e_k|, rms e_k (rad), and what became of the row
+#: one row of the table: θ(end), max |e_k|, rms e_k (rad), rms of the increments of the
+#: requested and of the applied torque (N·m), and what became of the row
 TABLE_DTYPE = [("row", "i8"), ("theta_end", "f8"), ("max_error", "f8"), ("rms_error", "f8"),
+               ("rms_du", "f8"), ("rms_du_applied", "f8"),
                ("finite", "?"), ("status", "U8"), ("fail_sample", "i8")]
 _STATUS = {0: "ok", 1: "diverged"}
 _LANES = _kernel.SIMD["block_lanes"] if _kernel else 1
@@ -61,20 +64,23 @@ class _Spec:
     sensors: object
     disturbances: object
     reference: Reference
-    actuator: ActuatorParams
+    actuators: object
     duration: float
     T: float
     substeps: int
     x0: tuple
     record: str
+    window: tuple | None
+    k_window: tuple     # the window's first and last sample
 
     def row(self, i: int):
         return tuple(_pick(src, i) for src in (self.plants, self.controllers, self.sensors,
-                                               self.disturbances))
+                                               self.disturbances, self.actuators))
 
 
 def _pick(source, i):
-    if callable(source) and not isinstance(source, (PlantParams, SensorParams, Signal)) and (
+    if callable(source) and not isinstance(source, (PlantParams, SensorParams, Signal,
+                                                    ActuatorParams)) and (
             not hasattr(source, "bind")):
         return source(i)
     if isinstance(source, Sequence) and not isinstance(source, str):
@@ -136,27 +142,32 @@ def memory_estimate(n: int, record: str = "metrics", n_samples: int = 5000,
 def simulate_batch(plants, controllers, reference: Reference = PAPER_REFERENCE, *,
                    n: int | None = None, duration: float = 20.0, T: float = 0.004,
                    substeps: int = 10, sensors=None, disturbances=None,
-                   actuator: ActuatorParams | None = None, x0=(0.0, 0.0, 0.0),
-                   record: str = "metrics", threads: int = 1, executor=None,
+                   actuators=None, x0=(0.0, 0.0, 0.0),
+                   record: str = "metrics", window: tuple | None = None,
+                   threads: int = 1, executor=None,
                    chunk_size: int = 256, progress: bool = False) -> BatchResult:
     """Run N closed-loop simulations; each row as :func:`frictionlab.simulate` would.
 
     Parameters
     ----------
-    plants, controllers, sensors, disturbances
+    plants, controllers, sensors, disturbances, actuators
         Each either one value for every row, a sequence with one value per row, or a
         function ``i -> value`` (then give ``n``). A row whose function raises
         ``ValueError`` (e.g. a sampled parameter out of range) is reported "invalid"
-        in the table and the others complete. Defaults: ``SensorParams()``, no load.
+        in the table and the others complete. Defaults: ``SensorParams()``, no load,
+        ``ActuatorParams()``.
     reference : Reference
         θ_d(t), the same for every row.
     n : int, optional
         Number of rows (default: the length of the sequences given).
-    duration, T, substeps, actuator, x0
+    duration, T, substeps, x0
         As for :func:`frictionlab.simulate`.
     record : {"metrics", "theta"}
         ``metrics``: the table only, memory bounded for N = 10⁶ (:func:`memory_estimate`);
         ``theta``: also θ_k of every row.
+    window : (t_start, t_end), s, optional
+        The samples the metrics are taken over, as :meth:`Result.metrics`'s window
+        (default the whole run).
     threads : int
         Worker threads when no ``executor`` is given (the kernel releases the GIL).
     executor : concurrent.futures.Executor, optional
@@ -182,10 +193,10 @@ def simulate_batch(plants, controllers, reference: Reference = PAPER_REFERENCE, 
 
     sensors = SensorParams() if sensors is None else sensors
     disturbances = Signal() if disturbances is None else disturbances
-    actuator = ActuatorParams() if actuator is None else actuator
+    actuators = ActuatorParams() if actuators is None else actuators
     lengths = {name: _length(name, src) for name, src in (
         ("plants", plants), ("controllers", controllers), ("sensors", sensors),
-        ("disturbances", disturbances))}
+        ("disturbances", disturbances), ("actuators", actuators))}
     given = {v for v in lengths.values() if v is not None}
     if n is None:
         if len(given) != 1:
@@ -203,13 +214,13 @@ def simulate_batch(plants, controllers, reference: Reference = PAPER_REFERENCE, 
         raise ValueError(f"simulate_batch: threads = {threads!r}: must be an integer >= 1")
     if not (isinstance(chunk_size, int) and chunk_size >= 1):
         raise ValueError(f"simulate_batch: chunk_size = {chunk_size!r}: must be an integer >= 1")
-    _check_settings(TABLE1_CORRECTED, duration, T, substeps, x0, reference, Signal(),
-                    SensorParams(), actuator)
-    spec = _Spec(n, plants, controllers, sensors, disturbances, reference, actuator,
-                 float(duration), float(T), substeps, tuple(map(float, x0)), record)
+    duration, T, substeps, x0, n_samples = _check_settings(
+        TABLE1_CORRECTED, duration, T, substeps, x0, reference, Signal(), SensorParams(),
+        ActuatorParams())
+    spec = _Spec(n, plants, controllers, sensors, disturbances, reference, actuators,
+                 duration, T, substeps, x0, record, window, _window_samples(window, T, n_samples))
 
     table = np.zeros(n, dtype=TABLE_DTYPE)
-    n_samples = int(round(duration / T))
     theta = np.zeros((n, n_samples + 1)) if record == "theta" else None
     messages: dict = {}
     bounds = [(i0, min(n, i0 + chunk_size)) for i0 in range(0, n, chunk_size)]
@@ -297,6 +308,26 @@ class _InterruptFlag:
         return False
 
 
+def _window_samples(window, T: float, n_samples: int) -> tuple:
+    """The first and last sample k with t_start ≤ kT ≤ t_end, as Result.metrics selects them."""
+    if window is None:
+        return (0, n_samples - 1)
+    try:
+        lo, hi = (float(v) for v in window)
+    except (TypeError, ValueError):
+        raise ValueError(f"simulate_batch: window = {window!r}: must be (t_start, t_end) "
+                         "in s") from None
+    if not lo <= hi:
+        raise ValueError(f"simulate_batch: window {window!r}: start after end")
+    eps = 1e-9 * T
+    k_lo = max(0, math.ceil((lo - eps) / T))
+    k_hi = min(n_samples - 1, math.floor((hi + eps) / T))
+    if k_lo > k_hi:
+        raise ValueError(f"simulate_batch: window {window!r} holds no sample of the run "
+                         f"(0 to {(n_samples - 1) * T:g} s)")
+    return (k_lo, k_hi)
+
+
 def _controller_args(spec: _Spec, plant, controller):
     """(kind, gains, observer, rfnn, bound) of Block.set_lane, or None outside the kernel."""
     c, builtin = prepare(controller, plant, spec.reference, caller="simulate_batch")
@@ -335,7 +366,7 @@ class _ControllerCache:
         return args
 
 
-def _kernel_row(spec: _Spec, plant, controller, sensor, load, controller_args):
+def _kernel_row(spec: _Spec, plant, controller, sensor, load, actuator, controller_args):
     """The Block.set_lane arguments of one row, or None when the kernel does not cover it."""
     if _kernel is None or spec.reference.kind == "callable":
         return None
@@ -345,7 +376,7 @@ def _kernel_row(spec: _Spec, plant, controller, sensor, load, controller_args):
     kind, gains, obs, net, bound = args
     n_samples = int(round(spec.duration / spec.T))
     noise = _noise(sensor, n_samples)
-    a = spec.actuator
+    a = actuator
     r = spec.reference
     return ((plant.J, plant.spring, _friction_tuple(plant)),
             (sensor.ideal, sensor.resolution, sensor.phase_offset, sensor.filter_pole(spec.T)),
@@ -374,9 +405,9 @@ def _run_chunk(spec: _Spec, i0: int, i1: int, stop=None):
         if not lanes:
             return
         th = np.zeros((len(lanes), n_samples + 1)) if theta is not None else np.zeros((0, 1))
-        metrics = np.zeros((len(lanes), 3))
+        metrics = np.zeros((len(lanes), 5))
         status = np.zeros((len(lanes), 2), dtype=np.int_)
-        block.run(n_samples, spec.T, spec.substeps, th, metrics, status)
+        block.run(n_samples, spec.T, spec.substeps, th, metrics, status, *spec.k_window)
         for j, i in enumerate(lanes):
             _put(part, i - i0, metrics[j], _STATUS[int(status[j, 0])], int(status[j, 1]))
             if theta is not None:
@@ -387,9 +418,9 @@ def _run_chunk(spec: _Spec, i0: int, i1: int, stop=None):
         if stop is not None and stop.is_set():
             break
         try:
-            plant, controller, sensor, load = spec.row(i)
-            _check_parts(f"simulate_batch row {i}", plant, load, sensor, spec.actuator)
-            args = _kernel_row(spec, plant, controller, sensor, load, controllers)
+            plant, controller, sensor, load, actuator = spec.row(i)
+            _check_parts(f"simulate_batch row {i}", plant, load, sensor, actuator)
+            args = _kernel_row(spec, plant, controller, sensor, load, actuator, controllers)
         except ValueError as exc:
             part[i - i0]["status"] = "invalid"
             part[i - i0]["theta_end"] = part[i - i0]["max_error"] = np.nan
@@ -398,12 +429,13 @@ def _run_chunk(spec: _Spec, i0: int, i1: int, stop=None):
             continue
         if args is None:                    # not in the kernel: the single-run path
             r = simulate(plant, controller, spec.reference, duration=spec.duration, T=spec.T,
-                         substeps=spec.substeps, sensor=sensor, actuator=spec.actuator,
+                         substeps=spec.substeps, sensor=sensor, actuator=actuator,
                          disturbance=load, x0=spec.x0)
-            m = r.metrics()
+            m = r.metrics(spec.window)
             th = np.asarray(r.theta)
             ok = bool(np.isfinite(th).all())
-            _put(part, i - i0, (th[-1], m["max_error"], m["rms_error"]),
+            _put(part, i - i0, (th[-1], m["max_error"], m["rms_error"], m["rms_du"],
+                                m["rms_du_applied"]),
                  "ok" if ok else "diverged", -1)
             if theta is not None:
                 theta[i - i0] = th
@@ -419,7 +451,8 @@ def _run_chunk(spec: _Spec, i0: int, i1: int, stop=None):
 
 
 def _put(part, j, metrics, status, fail_sample):
-    part[j]["theta_end"], part[j]["max_error"], part[j]["rms_error"] = metrics
+    (part[j]["theta_end"], part[j]["max_error"], part[j]["rms_error"], part[j]["rms_du"],
+     part[j]["rms_du_applied"]) = metrics
     part[j]["status"] = status
     part[j]["finite"] = status == "ok"
     part[j]["fail_sample"] = fail_sample

@@ -112,6 +112,8 @@ class Result:
     def metrics(self, window: tuple[float, float] | None = None) -> dict:
         """RMS and max tracking error and RMS of u_k − u_{k−1} over a window.
 
+        The increment u_k − u_{k−1} counts at the samples k ≥ 1 inside the window.
+
         Parameters
         ----------
         window : (t_start, t_end), s, optional
@@ -120,7 +122,8 @@ class Result:
         Returns
         -------
         dict
-            ``rms_error`` and ``max_error`` (rad), ``rms_du`` (N·m).
+            ``rms_error`` and ``max_error`` (rad); ``rms_du`` and ``rms_du_applied``
+            (N·m), of the requested and of the applied (saturated, quantised) torque.
         """
         import numpy as np
 
@@ -134,10 +137,15 @@ class Result:
             raise ValueError(f"metrics window {window!r} holds no sample of this run "
                              f"(0 to {t[-1]:g} s)")
         e = self.error[mask]
-        du = np.diff(self.u)[mask[1:]]
+
+        def rms_increment(u):
+            du = np.diff(u)[mask[1:]]
+            return float(np.sqrt(np.mean(du * du))) if du.size else 0.0
+
         return {"rms_error": float(np.sqrt(np.mean(e * e))),
                 "max_error": float(np.max(np.abs(e))),
-                "rms_du": float(np.sqrt(np.mean(du * du))) if du.size else 0.0}
+                "rms_du": rms_increment(self.u),
+                "rms_du_applied": rms_increment(self.u_applied)}
 
     # -- presentation -----------------------------------------------------------
     def plot(self, channels: tuple[str, ...] = (), ax=None):

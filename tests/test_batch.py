@@ -68,17 +68,42 @@ def test_every_row_equals_its_single_run(reference):
     assert worst <= 1e-12
 
 
+@pytest.mark.parametrize("window", [None, (0.5, 1.5)])
+def test_window_metrics_and_torque_increments_equal_the_single_runs(window):
+    # per-row actuators (a 12-bit DAC, a low saturation), loads shared by some rows and
+    # not others, the metrics over a window: as Result.metrics computes them with numpy
+    rows = ROWS[:6] + [(M1, fl.SMC_OB(), fl.SensorParams(), fl.paper_disturbance(-0.002))]
+    actuators = [fl.ActuatorParams(dac_bits=12) if i % 2 else fl.ActuatorParams(v_max=0.5)
+                 for i in range(len(rows))]
+    plants, ctrls, sensors, loads = _columns(rows)
+    b = fl.simulate_batch(plants, ctrls, duration=2.0, sensors=sensors, disturbances=loads,
+                          actuators=actuators, window=window)
+    assert list(b.table["status"]) == ["ok"] * len(rows)
+    for i, (row, act) in enumerate(zip(rows, actuators)):
+        m = _single(row, 2.0, actuator=act).metrics(window)
+        for key in ("rms_error", "max_error", "rms_du", "rms_du_applied"):
+            assert b.table[key][i] == pytest.approx(m[key], rel=1e-12), (i, key)
+    assert b.table["rms_du_applied"][1] != b.table["rms_du"][1]      # the DAC quantises
+
+
+def test_window_outside_the_run_is_refused():
+    with pytest.raises(ValueError, match="holds no sample"):
+        fl.simulate_batch(P, fl.SMC(), n=2, duration=1.0, window=(2.0, 3.0))
+    with pytest.raises(ValueError, match="start after end"):
+        fl.simulate_batch(P, fl.SMC(), n=2, duration=1.0, window=(0.8, 0.2))
+
+
 def test_stiff_plant_takes_the_exact_z_steps_per_lane():
     # Canudas de Wit's stiff bristles force the hybrid scheme's exact-z steps in some lanes
     ctrl = fl.PID(3, 4, 6, observer=fl.LuGreObserver(k=10, rate="instantaneous",
                                                     rate_includes_injection=True))
     plants = [fl.CANUDAS1995, fl.CANUDAS1995.scaled(J=1.1), fl.CANUDAS1995.with_friction(vs=2.0)]
     kw = dict(duration=1.0, T=0.001, sensors=fl.SensorParams(ideal=True),
-              actuator=fl.ActuatorParams(1.0, math.inf))
+              actuators=fl.ActuatorParams(1.0, math.inf))
     b = fl.simulate_batch(plants, ctrl, fl.step(1.0), record="theta", **kw)
     for i, plant in enumerate(plants):
         r = fl.simulate(plant, ctrl, fl.step(1.0), duration=1.0, T=0.001,
-                        sensor=kw["sensors"], actuator=kw["actuator"])
+                        sensor=kw["sensors"], actuator=kw["actuators"])
         assert np.max(np.abs(b.theta[i] - np.asarray(r.theta))) <= 1e-12
 
 

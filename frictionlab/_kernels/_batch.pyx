@@ -15,7 +15,7 @@ import array
 from libc.math cimport exp, sqrt, fabs, isfinite, NAN
 from libc.string cimport memset
 
-from frictionlab._kernels.plant cimport (Plant, Signal, Reference, REF_TABLE, exogenous,
+from frictionlab._kernels.plant cimport (Plant, Signal, Reference, REF_TABLE, signal_eval,
                                         reference_eval, rk4_allowed, rk4_stage, rk4_combine,
                                         strang_step)
 from frictionlab._kernels.io cimport Sensor, Actuator, measure, actuate
@@ -58,10 +58,6 @@ cdef enum:
     OK = 0
     DIVERGED = 1
 
-cdef Signal _NO_DRIVE          # the batch has no continuous drive (open loop is not batched)
-memset(&_NO_DRIVE, 0, sizeof(Signal))
-_NO_DRIVE.zero = True
-
 SIMD = {"isa": FL_SIMD_ISA.decode(), "vector_exp": bool(FL_VECTOR_EXP),
         "register_lanes": FL_LANES, "block_lanes": LANES}
 
@@ -69,14 +65,16 @@ SIMD = {"isa": FL_SIMD_ISA.decode(), "vector_exp": bool(FL_VECTOR_EXP),
 cdef struct Lane:
     Sensor sensor
     Actuator act
-    Signal load
+    int load                # its load torque: Block.loads[load]
     const double* noise     # per-sample position noise, NULL: none
     Py_ssize_t n_noise      # its length
     int ctrl                # CTRL_SMC or CTRL_PID
     SMC smc
     PID pid
-    # metrics over k = 0..N−1 of the true error e_k = θ_d − θ_k
-    double max_e, sum_e2
+    # metrics over the window k_lo ≤ k ≤ k_hi: the true error e_k = θ_d − θ_k, the
+    # increments of the requested and of the applied torque (k ≥ 1)
+    double max_e, sum_e2, sum_du2, sum_dua2
+    double u_prev, ua_prev
     int status
     long fail_sample
 
@@ -149,30 +147,42 @@ cdef inline void _rk4_lanes(const PlantLanes* S, const double* x, double* trial,
 
 
 cdef void _plant_substeps(const PlantLanes* S, Plant* P, double* x, double* trial,
-                          const double* ua, Lane* lanes, int n, double t0, double T,
-                          int nsub) noexcept nogil:
+                          const double* ua, Lane* lanes, int n, Signal* loads, int n_loads,
+                          double t0, double T, int nsub) noexcept nogil:
     # _engine's plant.advance for n lanes at once, same operations in the same order per lane:
     # the RK4 trial of every lane in one vectorised loop, then per lane the step-size test
     # of the hybrid scheme (docs/integrator.md §e.1) keeps it or takes the exact-z step.
-    # x and trial are (θ, ω, z) planes of LANES values each.
+    # x and trial are (θ, ω, z) planes of LANES values each. Each distinct load torque
+    # τ_d(t) is evaluated once per instant, however many lanes share it.
     cdef double h = T / nsub, t
+    cdef double d0[LANES]
+    cdef double dm[LANES]
+    cdef double d1[LANES]
     cdef double w0[LANES]
     cdef double wm[LANES]
     cdef double w1[LANES]
     cdef double k[12 * LANES]
     cdef double xl[3]
-    cdef int i, j
+    cdef int i, j, d
     cdef bint loaded = False
+    for d in range(n_loads):
+        loaded = loaded or not loads[d].zero
     for j in range(n):
-        loaded = loaded or not lanes[j].load.zero
         w0[j] = wm[j] = w1[j] = ua[j]
     for i in range(nsub):
         t = t0 + i * h
-        for j in range(n):
-            if loaded:
-                w0[j] = exogenous(ua[j], &_NO_DRIVE, &lanes[j].load, t)
-                wm[j] = exogenous(ua[j], &_NO_DRIVE, &lanes[j].load, t + 0.5 * h)
-                w1[j] = exogenous(ua[j], &_NO_DRIVE, &lanes[j].load, t + h)
+        if loaded:
+            for d in range(n_loads):
+                if not loads[d].zero:
+                    d0[d] = signal_eval(&loads[d], t)
+                    dm[d] = signal_eval(&loads[d], t + 0.5 * h)
+                    d1[d] = signal_eval(&loads[d], t + h)
+            for j in range(n):
+                d = lanes[j].load
+                if not loads[d].zero:               # plant.exogenous: u − τ_d(t)
+                    w0[j] = ua[j] - d0[d]
+                    wm[j] = ua[j] - dm[d]
+                    w1[j] = ua[j] - d1[d]
         _rk4_lanes(S, x, trial, k, w0, wm, w1, h)   # every lane: see Block.run
         for j in range(n):
             if rk4_allowed(&P[j], x[LANES + j], h) and rk4_allowed(&P[j], trial[LANES + j], h):
@@ -209,6 +219,17 @@ cdef void _memberships(Lane* lanes, const bint* pending, int n, double* buf) noe
                     c += 1
 
 
+cdef inline double _command(Lane* L, double u, Py_ssize_t k, Py_ssize_t k_lo,
+                            Py_ssize_t k_hi) noexcept nogil:
+    # the actuator's torque for the controller's u_k; the increments of both inside the window
+    cdef double ua = actuate(&L.act, u)
+    if k >= 1 and k_lo <= k <= k_hi:
+        L.sum_du2 += (u - L.u_prev) * (u - L.u_prev)
+        L.sum_dua2 += (ua - L.ua_prev) * (ua - L.ua_prev)
+    L.u_prev, L.ua_prev = u, ua
+    return ua
+
+
 cdef class Block:
     """Up to ``LANES`` simulations with their settings; ``run`` advances them all.
 
@@ -222,12 +243,17 @@ cdef class Block:
     cdef double x[3 * LANES]
     cdef double trial[3 * LANES]
     cdef Reference ref              # one reference per block
+    cdef Signal loads[LANES]        # the distinct load torques of the lanes
+    cdef int n_loads
+    cdef list _load_keys
     cdef int n
     cdef list _keep
 
     def __init__(self):
         memset(self.lanes, 0, sizeof(self.lanes))
         self.n = 0
+        self.n_loads = 0
+        self._load_keys = []
         self._keep = []
 
     def set_lane(self, plant, sensor, actuator, reference, load, str kind, tuple gains,
@@ -260,7 +286,7 @@ cdef class Block:
         self.soa.inv_vs[j] = P.fr.inv_vs
         L.sensor = sensor_from(sensor, T)
         L.act = actuator_from(actuator)
-        keep = fill_signal(&L.load, load, "load")
+        keep = self._load(L, load)
         if noise is not None:
             nz = array.array("d", noise)
             keep = (keep, nz)
@@ -284,18 +310,36 @@ cdef class Block:
         self.n += 1
         return j
 
+    cdef object _load(self, Lane* L, load):
+        # lane L's load torque: one of the block's distinct ones, or a new one (checked)
+        cdef Signal s
+        owned = fill_signal(&s, load, "load")
+        key = (s.offset, s.slope, s.amplitude, s.omega, s.phase) + (
+            tuple(bytes(a) for a in owned) if owned is not None else ())
+        if key in self._load_keys:
+            L.load = self._load_keys.index(key)
+            return None
+        L.load = self.n_loads
+        self.loads[self.n_loads] = s
+        self.n_loads += 1
+        self._load_keys.append(key)
+        return owned
+
     def run(self, Py_ssize_t n_samples, double T, int nsub, double[:, ::1] theta,
-            double[:, ::1] metrics, long[:, ::1] status):
+            double[:, ::1] metrics, long[:, ::1] status, Py_ssize_t k_lo=0,
+            Py_ssize_t k_hi=-1):
         """Run every lane over ``n_samples`` samples.
 
         ``theta`` (lanes × (n_samples + 1)) receives θ_k, or has zero rows (metrics only);
-        ``metrics[j] = (θ(end), max |e_k|, rms e_k)``; ``status[j] = (code, sample)``,
-        code 1 when the state stopped being finite at that sample (the row's metrics
-        are then NaN; the other lanes go on).
+        ``metrics[j] = (θ(end), max |e_k|, rms e_k, rms Δu_k, rms Δu_applied,k)`` over the
+        samples k_lo ≤ k ≤ k_hi (default all; Δu at k ≥ 1 only, 0 when there is none);
+        ``status[j] = (code, sample)``, code 1 when the state stopped being finite at that
+        sample (the row's metrics are then NaN; the other lanes go on).
         """
         cdef Py_ssize_t k
         cdef int j, n = self.n
         cdef double t, nz, e
+        cdef Py_ssize_t n_e, n_du
         cdef double ref[3]
         cdef double y[5 * LANES]            # each lane's (θ_m, ω_m, θ_d, ω_d, ω̇_d)
         cdef double exps[2 * MAX_MF * LANES]
@@ -306,9 +350,16 @@ cdef class Block:
         cdef Lane* L
         cdef double* field
         cdef int f
-        if metrics.shape[0] < n or metrics.shape[1] < 3 or status.shape[0] < n or (
+        if metrics.shape[0] < n or metrics.shape[1] < 5 or status.shape[0] < n or (
                 status.shape[1] < 2):
             raise ValueError("Block.run: metrics or status buffer too small")
+        if k_hi < 0:
+            k_hi = n_samples - 1
+        if not 0 <= k_lo <= k_hi < n_samples:
+            raise ValueError(f"Block.run: window samples {k_lo}..{k_hi} not within "
+                             f"0..{n_samples - 1}")
+        n_e = k_hi - k_lo + 1
+        n_du = k_hi - (k_lo if k_lo > 0 else 1) + 1
         if keep and (theta.shape[0] < n or theta.shape[1] < n_samples + 1):
             raise ValueError("Block.run: theta buffer too small")
         for j in range(n):
@@ -345,8 +396,9 @@ cdef class Block:
                         L.fail_sample = k
                         self.x[j] = self.x[LANES + j] = self.x[2 * LANES + j] = 0.0
                         continue
-                    L.max_e = fabs(e) if fabs(e) > L.max_e else L.max_e
-                    L.sum_e2 += e * e
+                    if k_lo <= k <= k_hi:
+                        L.max_e = fabs(e) if fabs(e) > L.max_e else L.max_e
+                        L.sum_e2 += e * e
                     nz = L.noise[k] if L.noise != NULL else 0.0
                     yj = &y[5 * j]
                     measure(&L.sensor, self.x[j], self.x[LANES + j], nz, &yj[Y_THETA],
@@ -356,14 +408,14 @@ cdef class Block:
                         smc_begin(&L.smc, yj, NULL)
                         pending[j] = True
                     else:
-                        ua[j] = actuate(&L.act, pid_step(&L.pid, yj, NULL))
+                        ua[j] = _command(L, pid_step(&L.pid, yj, NULL), k, k_lo, k_hi)
                 _memberships(self.lanes, pending, n, exps)
                 for j in range(n):
                     if pending[j]:
-                        ua[j] = actuate(&self.lanes[j].act,
-                                        smc_finish(&self.lanes[j].smc, &y[5 * j], NULL))
+                        L = &self.lanes[j]
+                        ua[j] = _command(L, smc_finish(&L.smc, &y[5 * j], NULL), k, k_lo, k_hi)
                 _plant_substeps(&self.soa, self.plants, self.x, self.trial, ua, self.lanes, n,
-                                t, T, nsub)
+                                self.loads, self.n_loads, t, T, nsub)
             for j in range(n):
                 L = &self.lanes[j]
                 if L.status == OK and not (isfinite(self.x[j]) and isfinite(
@@ -375,8 +427,11 @@ cdef class Block:
                         theta[j, n_samples] = self.x[j]
                     metrics[j, 0] = self.x[j]
                     metrics[j, 1] = L.max_e
-                    metrics[j, 2] = sqrt(L.sum_e2 / n_samples)
+                    metrics[j, 2] = sqrt(L.sum_e2 / n_e)
+                    metrics[j, 3] = sqrt(L.sum_du2 / n_du) if n_du > 0 else 0.0
+                    metrics[j, 4] = sqrt(L.sum_dua2 / n_du) if n_du > 0 else 0.0
                 else:
-                    metrics[j, 0] = metrics[j, 1] = metrics[j, 2] = NAN
+                    for f in range(5):
+                        metrics[j, f] = NAN
                 status[j, 0] = L.status
                 status[j, 1] = L.fail_sample

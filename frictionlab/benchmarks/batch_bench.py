@@ -73,7 +73,7 @@ def kernel_batch(plants, n_samples: int, threads: int = 1, rfns: bool = False):
 
     b = fl.simulate_batch(plants, _controller(rfns), duration=n_samples * wl.T, T=wl.T,
                           substeps=wl.M, sensors=fl.SensorParams(ideal=True),
-                          actuator=fl.ActuatorParams(gain=1.0, v_max=wl.GAINS["umax"]),
+                          actuators=fl.ActuatorParams(gain=1.0, v_max=wl.GAINS["umax"]),
                           threads=threads, chunk_size=64)
     return b.table
 

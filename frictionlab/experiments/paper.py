@@ -132,10 +132,15 @@ def run_case(sc: Scenario, name: str | None = None, offset: float = 0.0,
     """
     if (name is None) == (ctrl is None):
         raise ValueError("run_case: give either a variant name or a controller ctrl")
-    sensor = sensor or sc.sensor
-    sensor = sensor if sensor.ideal else sensor.replace(phase_offset=offset)
     return simulate(sc.plant, ctrl or controller(sc, name), reference, duration=duration,
-                    T=T, sensor=sensor, actuator=sc.actuator, disturbance=sc.disturbance)
+                    T=T, sensor=case_sensor(sc, offset, sensor), actuator=sc.actuator,
+                    disturbance=sc.disturbance)
+
+
+def case_sensor(sc: Scenario, offset: float, sensor: SensorParams | None = None):
+    """The sensor of a run: ``sensor`` or the scenario's, at the encoder phase ``offset``."""
+    sensor = sensor or sc.sensor
+    return sensor if sensor.ideal else sensor.replace(phase_offset=offset)
 
 
 def window(duration: float) -> tuple:
@@ -144,44 +149,54 @@ def window(duration: float) -> tuple:
 
 
 def run_metrics(r, win: tuple = WINDOW) -> dict:
-    """``Result.metrics`` over ``win`` plus ``rms_du_applied``: the RMS increment of the
-    *applied* (saturated, quantised) torque, beside ``rms_du`` of the requested one."""
-    import numpy as np
-
-    m = r.metrics(win)
-    t = r.t[:-1]
-    eps = 1e-9 * r.T
-    mask = (t >= win[0] - eps) & (t <= win[1] + eps)
-    du = np.diff(r.u_applied)[mask[1:]]
-    m["rms_du_applied"] = float(np.sqrt(np.mean(du * du))) if du.size else 0.0
-    return m
+    """``Result.metrics`` over the paper's window ``win``: RMS and max error, ``rms_du`` of
+    the requested and ``rms_du_applied`` of the applied (saturated, quantised) torque."""
+    return r.metrics(win)
 
 
 def evaluate(tasks, workers: int = 2, progress: bool = False, desc: str = "paper",
              duration: float = DURATION) -> list:
-    """Run ``tasks`` on a thread pool (the compiled loop releases the GIL); returns their
-    :func:`run_metrics` over :func:`window` of ``duration``, in order.
+    """The :func:`run_metrics` over :func:`window` of ``duration`` of each task, in order.
 
     A task is ``(scenario, builder, offset, sensor or None)`` or the same plus a dict of
     further :func:`run_case` keywords (``T``, ``reference``). ``builder(scenario) ->
-    controller`` is called inside each task, so no two runs share a controller: the
-    Python-protocol baselines keep their state in the object.
+    controller`` is called for each task, so no two runs share a controller: the
+    Python-protocol baselines keep their state in the object. The tasks that share T and
+    reference run together in :func:`frictionlab.simulate_batch` on ``workers`` threads
+    (each row as :func:`run_case` would run it; rows the batch kernel does not cover go
+    through ``simulate``).
     """
+    from ..batch import simulate_batch
+
     win = window(duration)
-
-    def one(task):
-        sc, build, offset, sensor, *options = task
-        r = run_case(sc, ctrl=build(sc), offset=offset, sensor=sensor, duration=duration,
-                     **(options[0] if options else {}))
-        return run_metrics(r, win)
-
-    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
-        results = pool.map(one, tasks)
-        if progress:
-            from tqdm.auto import tqdm
-
-            results = tqdm(results, total=len(tasks), desc=desc, unit="run")
-        return list(results)
+    groups: list = []                     # [(options, [task index, ...])]
+    for i, task in enumerate(tasks):
+        options = task[4] if len(task) > 4 else {}
+        for opts, members in groups:
+            if opts == options:
+                members.append(i)
+                break
+        else:
+            groups.append((options, [i]))
+    out: list = [None] * len(tasks)
+    for options, members in groups:
+        rows = [tasks[i] for i in members]
+        b = simulate_batch(
+            [sc.plant for sc, *_ in rows], [build(sc) for sc, build, *_ in rows],
+            options.get("reference", PAPER_REFERENCE), duration=duration,
+            T=options.get("T", PAPER_T),
+            sensors=[case_sensor(sc, offset, sensor) for sc, _, offset, sensor, *_ in rows],
+            disturbances=[sc.disturbance for sc, *_ in rows],
+            actuators=[sc.actuator for sc, *_ in rows], window=win, threads=max(1, workers),
+            chunk_size=32, progress=progress)
+        for j, (i, row) in enumerate(zip(members, b.table)):
+            if row["status"] != "ok":
+                why = b.messages.get(j, f"not finite from sample {row['fail_sample']} on")
+                raise ValueError(f"{desc}: run {i} (scenario {tasks[i][0].name}, offset "
+                                 f"{tasks[i][2]:g}) is {row['status']}: {why}")
+            out[i] = {key: float(row[key])
+                      for key in ("rms_error", "max_error", "rms_du", "rms_du_applied")}
+    return out
 
 
 def builder(name: str):

@@ -184,10 +184,10 @@ def _dot(a, b) -> float:
     so that twin and kernel agree to the last bit."""
     p = [0.0, 0.0, 0.0, 0.0]
     full = len(a) - len(a) % 4
-    for l in range(full):
-        p[l % 4] += a[l] * b[l]
-    for l in range(full, len(a)):
-        p[0] += a[l] * b[l]
+    for i in range(full):
+        p[i % 4] += a[i] * b[i]
+    for i in range(full, len(a)):
+        p[0] += a[i] * b[i]
     return (p[0] + p[1]) + (p[2] + p[3])
 
 

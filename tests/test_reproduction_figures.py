@@ -9,7 +9,7 @@ import pytest
 
 from frictionlab.experiments import canudas1995 as c95
 from frictionlab.experiments import paper
-from frictionlab.experiments.figures import FigureWriter, save_figure
+from frictionlab.experiments.figures import FigureWriter, save_figure, write_png
 from frictionlab.plotting import envelope, report_figure
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -65,6 +65,25 @@ def test_png_matches_savefig_pixels(tmp_path):
     theirs = np.asarray(Image.open(tmp_path / "mpl.png").convert("RGB"))
     assert ours.shape == theirs.shape
     assert np.array_equal(ours, theirs)
+
+
+def test_write_png_decodes_to_the_pixels_with_the_resolution(tmp_path):
+    from PIL import Image
+
+    rng = np.random.default_rng(3)
+    rgb = np.full((37, 53, 3), 255, np.uint8)
+    rgb[5:9] = rng.integers(0, 256, (4, 53, 3), dtype=np.uint8)   # rows unlike the one above
+    rgb[:, 40] = (0, 0, 0)
+    rgb[-1] = rgb[0] - 1                                            # differences modulo 256
+    write_png(rgb, tmp_path / "x.png", 300)
+    with Image.open(tmp_path / "x.png") as im:                      # an independent decoder
+        assert im.mode == "RGB" and im.info["dpi"] == pytest.approx((300, 300), abs=1e-3)
+        assert np.array_equal(np.asarray(im), rgb)
+    write_png(rgb[:, ::-1], tmp_path / "view.png", 72)              # a strided view
+    assert np.array_equal(np.asarray(Image.open(tmp_path / "view.png")), rgb[:, ::-1])
+    for bad in (rgb.astype(float), rgb[:, :, :2], rgb[:0]):
+        with pytest.raises(ValueError, match="write_png"):
+            write_png(bad, tmp_path / "bad.png", 300)
 
 
 def test_figure_writer_draws_on_its_threads_and_raises_their_errors(tmp_path):

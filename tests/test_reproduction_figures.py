@@ -124,3 +124,27 @@ def test_paper_table_and_figures_on_one_scenario(tmp_path):
     assert len(files) == 9 and all((tmp_path / f).read_bytes()[:8] == PNG for f in files)
     direct = paper.run(("A",), ("SMC",), progress=False)["A"]["SMC"]
     assert metrics["A"]["SMC"] == direct                   # the same table as run()
+
+
+def test_canudas_experiments_run_at_once_and_come_back_in_order(monkeypatch, tmp_path):
+    import time
+
+    started, seen = [], []
+    barrier = threading.Barrier(2, timeout=10)
+
+    def fake(name, delay):
+        def run():
+            started.append(name)
+            if name in ("E8", "E7"):             # the first two must be running together
+                barrier.wait()
+            time.sleep(delay)
+            return c95.Experiment(name, name, {"value": name}, {})
+        return run
+    monkeypatch.setattr(c95, "EXPERIMENTS", {"E1": fake("E1", 0.0), "E7": fake("E7", 0.05),
+                                             "E8": fake("E8", 0.1), "E9": fake("E9", 0.0)})
+    metrics = c95._run(False, lambda e: seen.append((e.name, threading.get_ident())))
+    assert list(metrics) == ["E1", "E7", "E8", "E9"]           # the order of EXPERIMENTS
+    assert metrics["E8"] == {"value": "E8"}
+    assert started[:2] in (["E8", "E7"], ["E7", "E8"])         # the longest first
+    assert {ident for _, ident in seen} == {threading.get_ident()}
+    assert [name for name, _ in seen].index("E7") < [name for name, _ in seen].index("E8")

@@ -1067,17 +1067,40 @@ EXPERIMENTS = {"E1": e1_stribeck, "E2": e2_step_velocity, "E3": e3_frictional_la
 WITHOUT_CONVERGENCE = {"E7": {"convergence_dts": ()}, "E8": {"convergence_dts": ()}}
 
 
+#: Threads that run the experiments at once (their compiled runs release the GIL;
+#: docs/benchmarks.md, section ``reproductions``).
+RUN_THREADS = 2
+#: The order in which the experiments start: the longest first, so that the short ones
+#: fill in beside them.
+_START_ORDER = ("E8", "E7", "E6", "E4", "E3", "E5", "E2", "E1")
+
+
 def _run(progress: bool, on_result=None, settings=None) -> dict:
-    metrics = {}
-    for name, func in EXPERIMENTS.items():
+    """The metrics of E1–E8 by name, in order; ``on_result(e)`` for each
+    :class:`Experiment` as it finishes (in the calling thread)."""
+    from concurrent.futures import ThreadPoolExecutor, as_completed
+
+    def timed(name):
         start = time.perf_counter()
-        e = func(**(settings or {}).get(name, {}))
-        metrics[name] = e.metrics
-        if on_result is not None:
-            on_result(e)
-        if progress:
-            print(f"{name}: {e.title} ({time.perf_counter() - start:.2f} s)", flush=True)
-    return metrics
+        return EXPERIMENTS[name](**(settings or {}).get(name, {})), time.perf_counter() - start
+
+    metrics = {}
+    with ThreadPoolExecutor(max_workers=RUN_THREADS) as pool:
+        order = sorted(EXPERIMENTS, key=lambda name: _START_ORDER.index(name)
+                       if name in _START_ORDER else len(_START_ORDER))
+        futures = [pool.submit(timed, name) for name in order]
+        try:
+            for future in as_completed(futures):
+                e, seconds = future.result()
+                metrics[e.name] = e.metrics
+                if on_result is not None:
+                    on_result(e)
+                if progress:
+                    print(f"{e.name}: {e.title} ({seconds:.2f} s)", flush=True)
+        finally:
+            for future in futures:
+                future.cancel()
+    return {name: metrics[name] for name in EXPERIMENTS}
 
 
 def run_all(progress: bool = False) -> dict:
@@ -1132,9 +1155,10 @@ def write_experiments(out_dir, fmt: str = "png", progress: bool = False,
                       settings: dict | None = None) -> dict:
     """Run E1–E8 and write their figures ``E1.fmt`` … ``E8.fmt`` into ``out_dir`` (existing).
 
-    Each figure is drawn on a thread (:class:`.figures.FigureWriter`) while the next
-    experiment runs. ``settings`` maps an experiment's name to keywords of its function
-    (e.g. :data:`WITHOUT_CONVERGENCE`). Returns the :class:`Experiment` objects by name.
+    The experiments run on :data:`RUN_THREADS` threads, and each figure is drawn on a
+    thread (:class:`.figures.FigureWriter`) as soon as its experiment is done.
+    ``settings`` maps an experiment's name to keywords of its function (e.g.
+    :data:`WITHOUT_CONVERGENCE`). Returns the :class:`Experiment` objects by name, in order.
     """
     from .figures import FigureWriter
 
@@ -1147,4 +1171,4 @@ def write_experiments(out_dir, fmt: str = "png", progress: bool = False,
             experiments[e.name] = e
 
         _run(progress, save, settings)
-    return experiments
+    return {name: experiments[name] for name in EXPERIMENTS}

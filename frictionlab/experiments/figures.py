@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pathlib
 import struct
+import threading
 import zlib
 
 import numpy as np
@@ -41,6 +42,7 @@ def save_figure(fig, path) -> None:
     try:
         if str(path).lower().endswith(".png") and isinstance(fig.canvas, FigureCanvasAgg):
             fig.set_dpi(PNG_DPI)
+            fig.canvas.get_renderer().mathtext_parser = _mathtext_parser()
             fig.canvas.draw()
             write_png(np.asarray(fig.canvas.buffer_rgba())[:, :, :3], path, PNG_DPI)
         else:
@@ -50,6 +52,24 @@ def save_figure(fig, path) -> None:
             import matplotlib.pyplot as plt
 
             plt.close(fig)
+
+
+_THREAD = threading.local()
+
+
+def _mathtext_parser():
+    """This thread's mathtext parser for Agg figures.
+
+    Its cache of parsed expressions (the log axes' tick labels) then holds across the
+    figures a thread draws, where each new renderer would start an empty one. One per
+    thread: a parse holds the thread's own font objects (matplotlib's font cache is per
+    thread).
+    """
+    if not hasattr(_THREAD, "mathtext_parser"):
+        from matplotlib.mathtext import MathTextParser
+
+        _THREAD.mathtext_parser = MathTextParser("path")     # as RendererAgg's own
+    return _THREAD.mathtext_parser
 
 
 def _png_chunk(tag: bytes, data: bytes) -> bytes:

@@ -1012,6 +1012,12 @@ def figure_e7(e: Experiment):
     return fig
 
 
+def _samples_until(t: np.ndarray, t_end: float) -> int:
+    """How many of the increasing times ``t`` are ≤ ``t_end`` (a slice, not a mask: no copy
+    of the 10⁶-sample runs)."""
+    return int(np.searchsorted(t, t_end, side="right"))
+
+
 def figure_e8(e: Experiment):
     """E8, full length and its first 3 s: x and |x − x_d| of both loops, ẑ against z.
 
@@ -1027,15 +1033,15 @@ def figure_e8(e: Experiment):
     for col, t_end in ((0, d["t"][-1]), (1, 3.0)):
         for t, x, zhat, impl, style in ((d["t"], d["x"], d["zhat"], d["implementation"], "-"),
                                         (o["t"], o["x"], o["zhat"], o["implementation"], "--")):
-            shown = t <= t_end
-            ax[0, col].plot(*envelope(t[shown], x[shown]), style, lw=1, label=label[impl])
-            ax[1, col].semilogy(*envelope(t[shown], np.maximum(np.abs(x[shown] - xd), 1e-16)),
+            k = _samples_until(t, t_end)
+            ax[0, col].plot(*envelope(t[:k], x[:k]), style, lw=1, label=label[impl])
+            ax[1, col].semilogy(*envelope(t[:k], np.maximum(np.abs(x[:k] - xd), 1e-16)),
                                 style, lw=0.8, label=label[impl])
-            zs = t[:-1] <= t_end
-            ax[2, col].plot(*envelope(t[:-1][zs], zhat[zs] * 1e6), style, lw=1,
+            kz = min(k, len(t) - 1)                  # ẑ at the sample instants t[:-1]
+            ax[2, col].plot(*envelope(t[:kz], zhat[:kz] * 1e6), style, lw=1,
                             label=f"ẑ, {impl}")
-        shown = d["t"] <= t_end
-        ax[2, col].plot(*envelope(d["t"][shown], d["z"][shown] * 1e6), color="k", lw=0.8,
+        k = _samples_until(d["t"], t_end)
+        ax[2, col].plot(*envelope(d["t"][:k], d["z"][:k] * 1e6), color="k", lw=0.8,
                         label="z (plant)")
         for sign in (1.0, -1.0):
             ax[2, col].axhline(sign * d["z_max_default"] * 1e6, color="C3", ls=":", lw=0.8)

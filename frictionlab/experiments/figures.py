@@ -90,11 +90,11 @@ def write_png(rgb: np.ndarray, path, dpi: float) -> None:
         raise ValueError(f"write_png: need a non-empty uint8 array of shape (rows, columns, 3), "
                          f"got {rgb.dtype} {rgb.shape}")
     height, width, _ = rgb.shape
+    rows = rgb.reshape(height, width * 3)
     filtered = np.empty((height, width * 3 + 1), np.uint8)
     filtered[:, 0] = 2                                      # filter type Up
-    pixels = filtered[:, 1:].reshape(height, width, 3)      # a view: rgb is not copied first
-    pixels[0] = rgb[0]                                      # above the first row: zeros
-    np.subtract(rgb[1:], rgb[:-1], out=pixels[1:])          # modulo 256
+    filtered[0, 1:] = rows[0]                               # above the first row: zeros
+    np.subtract(rows[1:], rows[:-1], out=filtered[1:, 1:])  # modulo 256
     per_metre = int(dpi / 0.0254 + 0.5)
     pathlib.Path(path).write_bytes(
         b"\x89PNG\r\n\x1a\n"

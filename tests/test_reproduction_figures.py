@@ -9,7 +9,7 @@ import pytest
 
 from frictionlab.experiments import canudas1995 as c95
 from frictionlab.experiments import paper
-from frictionlab.experiments.figures import FigureWriter, save_figure
+from frictionlab.experiments.figures import FigureWriter, save_figure, write_png
 from frictionlab.plotting import envelope, report_figure
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -67,6 +67,25 @@ def test_png_matches_savefig_pixels(tmp_path):
     assert np.array_equal(ours, theirs)
 
 
+def test_write_png_decodes_to_the_pixels_with_the_resolution(tmp_path):
+    from PIL import Image
+
+    rng = np.random.default_rng(3)
+    rgb = np.full((37, 53, 3), 255, np.uint8)
+    rgb[5:9] = rng.integers(0, 256, (4, 53, 3), dtype=np.uint8)   # rows unlike the one above
+    rgb[:, 40] = (0, 0, 0)
+    rgb[-1] = rgb[0] - 1                                            # differences modulo 256
+    write_png(rgb, tmp_path / "x.png", 300)
+    with Image.open(tmp_path / "x.png") as im:                      # an independent decoder
+        assert im.mode == "RGB" and im.info["dpi"] == pytest.approx((300, 300), abs=1e-3)
+        assert np.array_equal(np.asarray(im), rgb)
+    write_png(rgb[:, ::-1], tmp_path / "view.png", 72)              # a strided view
+    assert np.array_equal(np.asarray(Image.open(tmp_path / "view.png")), rgb[:, ::-1])
+    for bad in (rgb.astype(float), rgb[:, :, :2], rgb[:0]):
+        with pytest.raises(ValueError, match="write_png"):
+            write_png(bad, tmp_path / "bad.png", 300)
+
+
 def test_figure_writer_draws_on_its_threads_and_raises_their_errors(tmp_path):
     threads = set()
 
@@ -105,3 +124,27 @@ def test_paper_table_and_figures_on_one_scenario(tmp_path):
     assert len(files) == 9 and all((tmp_path / f).read_bytes()[:8] == PNG for f in files)
     direct = paper.run(("A",), ("SMC",), progress=False)["A"]["SMC"]
     assert metrics["A"]["SMC"] == direct                   # the same table as run()
+
+
+def test_canudas_experiments_run_at_once_and_come_back_in_order(monkeypatch, tmp_path):
+    import time
+
+    started, seen = [], []
+    barrier = threading.Barrier(2, timeout=10)
+
+    def fake(name, delay):
+        def run():
+            started.append(name)
+            if name in ("E8", "E7"):             # the first two must be running together
+                barrier.wait()
+            time.sleep(delay)
+            return c95.Experiment(name, name, {"value": name}, {})
+        return run
+    monkeypatch.setattr(c95, "EXPERIMENTS", {"E1": fake("E1", 0.0), "E7": fake("E7", 0.05),
+                                             "E8": fake("E8", 0.1), "E9": fake("E9", 0.0)})
+    metrics = c95._run(False, lambda e: seen.append((e.name, threading.get_ident())))
+    assert list(metrics) == ["E1", "E7", "E8", "E9"]           # the order of EXPERIMENTS
+    assert metrics["E8"] == {"value": "E8"}
+    assert started[:2] in (["E8", "E7"], ["E7", "E8"])         # the longest first
+    assert {ident for _, ident in seen} == {threading.get_ident()}
+    assert [name for name, _ in seen].index("E7") < [name for name, _ in seen].index("E8")

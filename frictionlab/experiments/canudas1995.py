@@ -1012,6 +1012,12 @@ def figure_e7(e: Experiment):
     return fig
 
 
+def _samples_until(t: np.ndarray, t_end: float) -> int:
+    """How many of the increasing times ``t`` are ≤ ``t_end`` (a slice, not a mask: no copy
+    of the 10⁶-sample runs)."""
+    return int(np.searchsorted(t, t_end, side="right"))
+
+
 def figure_e8(e: Experiment):
     """E8, full length and its first 3 s: x and |x − x_d| of both loops, ẑ against z.
 
@@ -1027,15 +1033,15 @@ def figure_e8(e: Experiment):
     for col, t_end in ((0, d["t"][-1]), (1, 3.0)):
         for t, x, zhat, impl, style in ((d["t"], d["x"], d["zhat"], d["implementation"], "-"),
                                         (o["t"], o["x"], o["zhat"], o["implementation"], "--")):
-            shown = t <= t_end
-            ax[0, col].plot(*envelope(t[shown], x[shown]), style, lw=1, label=label[impl])
-            ax[1, col].semilogy(*envelope(t[shown], np.maximum(np.abs(x[shown] - xd), 1e-16)),
+            k = _samples_until(t, t_end)
+            ax[0, col].plot(*envelope(t[:k], x[:k]), style, lw=1, label=label[impl])
+            ax[1, col].semilogy(*envelope(t[:k], np.maximum(np.abs(x[:k] - xd), 1e-16)),
                                 style, lw=0.8, label=label[impl])
-            zs = t[:-1] <= t_end
-            ax[2, col].plot(*envelope(t[:-1][zs], zhat[zs] * 1e6), style, lw=1,
+            kz = min(k, len(t) - 1)                  # ẑ at the sample instants t[:-1]
+            ax[2, col].plot(*envelope(t[:kz], zhat[:kz] * 1e6), style, lw=1,
                             label=f"ẑ, {impl}")
-        shown = d["t"] <= t_end
-        ax[2, col].plot(*envelope(d["t"][shown], d["z"][shown] * 1e6), color="k", lw=0.8,
+        k = _samples_until(d["t"], t_end)
+        ax[2, col].plot(*envelope(d["t"][:k], d["z"][:k] * 1e6), color="k", lw=0.8,
                         label="z (plant)")
         for sign in (1.0, -1.0):
             ax[2, col].axhline(sign * d["z_max_default"] * 1e6, color="C3", ls=":", lw=0.8)
@@ -1067,17 +1073,40 @@ EXPERIMENTS = {"E1": e1_stribeck, "E2": e2_step_velocity, "E3": e3_frictional_la
 WITHOUT_CONVERGENCE = {"E7": {"convergence_dts": ()}, "E8": {"convergence_dts": ()}}
 
 
+#: Threads that run the experiments at once (their compiled runs release the GIL;
+#: docs/benchmarks.md, section ``reproductions``).
+RUN_THREADS = 2
+#: The order in which the experiments start: the longest first, so that the short ones
+#: fill in beside them.
+_START_ORDER = ("E8", "E7", "E6", "E4", "E3", "E5", "E2", "E1")
+
+
 def _run(progress: bool, on_result=None, settings=None) -> dict:
-    metrics = {}
-    for name, func in EXPERIMENTS.items():
+    """The metrics of E1–E8 by name, in order; ``on_result(e)`` for each
+    :class:`Experiment` as it finishes (in the calling thread)."""
+    from concurrent.futures import ThreadPoolExecutor, as_completed
+
+    def timed(name):
         start = time.perf_counter()
-        e = func(**(settings or {}).get(name, {}))
-        metrics[name] = e.metrics
-        if on_result is not None:
-            on_result(e)
-        if progress:
-            print(f"{name}: {e.title} ({time.perf_counter() - start:.2f} s)", flush=True)
-    return metrics
+        return EXPERIMENTS[name](**(settings or {}).get(name, {})), time.perf_counter() - start
+
+    metrics = {}
+    with ThreadPoolExecutor(max_workers=RUN_THREADS) as pool:
+        order = sorted(EXPERIMENTS, key=lambda name: _START_ORDER.index(name)
+                       if name in _START_ORDER else len(_START_ORDER))
+        futures = [pool.submit(timed, name) for name in order]
+        try:
+            for future in as_completed(futures):
+                e, seconds = future.result()
+                metrics[e.name] = e.metrics
+                if on_result is not None:
+                    on_result(e)
+                if progress:
+                    print(f"{e.name}: {e.title} ({seconds:.2f} s)", flush=True)
+        finally:
+            for future in futures:
+                future.cancel()
+    return {name: metrics[name] for name in EXPERIMENTS}
 
 
 def run_all(progress: bool = False) -> dict:
@@ -1132,9 +1161,10 @@ def write_experiments(out_dir, fmt: str = "png", progress: bool = False,
                       settings: dict | None = None) -> dict:
     """Run E1–E8 and write their figures ``E1.fmt`` … ``E8.fmt`` into ``out_dir`` (existing).
 
-    Each figure is drawn on a thread (:class:`.figures.FigureWriter`) while the next
-    experiment runs. ``settings`` maps an experiment's name to keywords of its function
-    (e.g. :data:`WITHOUT_CONVERGENCE`). Returns the :class:`Experiment` objects by name.
+    The experiments run on :data:`RUN_THREADS` threads, and each figure is drawn on a
+    thread (:class:`.figures.FigureWriter`) as soon as its experiment is done.
+    ``settings`` maps an experiment's name to keywords of its function (e.g.
+    :data:`WITHOUT_CONVERGENCE`). Returns the :class:`Experiment` objects by name, in order.
     """
     from .figures import FigureWriter
 
@@ -1147,4 +1177,4 @@ def write_experiments(out_dir, fmt: str = "png", progress: bool = False,
             experiments[e.name] = e
 
         _run(progress, save, settings)
-    return experiments
+    return {name: experiments[name] for name in EXPERIMENTS}

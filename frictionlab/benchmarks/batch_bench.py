@@ -147,7 +147,7 @@ def run(quick: bool = False, rounds: int | None = None) -> dict:
     from .. import batch as B
     from .c_reference import build_batch
 
-    rounds = rounds or (1 if quick else 3)
+    rounds = rounds or (1 if quick else 5)
     n_kernel = 32 if quick else 1024
     n_loop = 8 if quick else 64
     n_numpy = 512 if quick else 4096             # NumPy needs long arrays to amortise its calls

@@ -66,10 +66,12 @@ def _canudas_original(out) -> None:
 
 
 def _command(*args: str):
+    # each fresh interpreter starts in the item's temporary folder: in a source checkout,
+    # `python -m` and `-c` would put the checkout's frictionlab (no compiled kernels) first
     def item(out):
         done = subprocess.run([sys.executable, "-m", "frictionlab", *args, "--out",
                                str(pathlib.Path(out) / "run"), "--no-progress"],
-                              capture_output=True, text=True, env=_env())
+                              capture_output=True, text=True, env=_env(), cwd=out)
         if done.returncode != 0:
             raise RuntimeError(f"frictionlab {' '.join(args)} failed: "
                                f"{done.stderr.strip().splitlines()[-1:]}")
@@ -82,7 +84,7 @@ _IMPORTS = ("import frictionlab.cli, frictionlab.experiments.paper, "
 
 
 def _startup(out) -> None:
-    subprocess.run([sys.executable, "-c", _IMPORTS], check=True, env=_env())
+    subprocess.run([sys.executable, "-c", _IMPORTS], check=True, env=_env(), cwd=out)
 
 
 def _env() -> dict:

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import array
 import dataclasses
-import math
 from collections.abc import Sequence
 
 from . import _backend
@@ -71,6 +70,7 @@ class _Spec:
     x0: tuple
     record: str
     window: tuple | None
+    n_samples: int
     k_window: tuple     # the window's first and last sample
 
     def row(self, i: int):
@@ -218,7 +218,8 @@ def simulate_batch(plants, controllers, reference: Reference = PAPER_REFERENCE, 
         TABLE1_CORRECTED, duration, T, substeps, x0, reference, Signal(), SensorParams(),
         ActuatorParams())
     spec = _Spec(n, plants, controllers, sensors, disturbances, reference, actuators,
-                 duration, T, substeps, x0, record, window, _window_samples(window, T, n_samples))
+                 duration, T, substeps, x0, record, window, n_samples,
+                 _window_samples(window, T, n_samples))
 
     table = np.zeros(n, dtype=TABLE_DTYPE)
     theta = np.zeros((n, n_samples + 1)) if record == "theta" else None
@@ -309,23 +310,16 @@ class _InterruptFlag:
 
 
 def _window_samples(window, T: float, n_samples: int) -> tuple:
-    """The first and last sample k with t_start ≤ kT ≤ t_end, as Result.metrics selects them."""
-    if window is None:
-        return (0, n_samples - 1)
+    """The first and last sample of ``window``, selected as :meth:`Result.metrics` selects."""
+    import numpy as np
+
+    from .results import window_mask
+
     try:
-        lo, hi = (float(v) for v in window)
-    except (TypeError, ValueError):
-        raise ValueError(f"simulate_batch: window = {window!r}: must be (t_start, t_end) "
-                         "in s") from None
-    if not lo <= hi:
-        raise ValueError(f"simulate_batch: window {window!r}: start after end")
-    eps = 1e-9 * T
-    k_lo = max(0, math.ceil((lo - eps) / T))
-    k_hi = min(n_samples - 1, math.floor((hi + eps) / T))
-    if k_lo > k_hi:
-        raise ValueError(f"simulate_batch: window {window!r} holds no sample of the run "
-                         f"(0 to {(n_samples - 1) * T:g} s)")
-    return (k_lo, k_hi)
+        k = np.flatnonzero(window_mask(np.arange(n_samples) * T, window, T))
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"simulate_batch: window = {window!r}: {exc}") from None
+    return (int(k[0]), int(k[-1]))
 
 
 def _controller_args(spec: _Spec, plant, controller):
@@ -374,8 +368,7 @@ def _kernel_row(spec: _Spec, plant, controller, sensor, load, actuator, controll
     if args is None:
         return None
     kind, gains, obs, net, bound = args
-    n_samples = int(round(spec.duration / spec.T))
-    noise = _noise(sensor, n_samples)
+    noise = _noise(sensor, spec.n_samples)
     a = actuator
     r = spec.reference
     return ((plant.J, plant.spring, _friction_tuple(plant)),
@@ -394,7 +387,7 @@ def _run_chunk(spec: _Spec, i0: int, i1: int, stop=None):
     part = np.zeros(i1 - i0, dtype=TABLE_DTYPE)
     part["row"] = np.arange(i0, i1)
     part["fail_sample"] = -1
-    n_samples = int(round(spec.duration / spec.T))
+    n_samples = spec.n_samples
     theta = np.zeros((i1 - i0, n_samples + 1)) if spec.record == "theta" else None
     messages = {}
     block, lanes = None, []

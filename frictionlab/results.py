@@ -31,6 +31,20 @@ __all__ = ["Result", "load"]
 _SAMPLE_FIELDS = ("theta_m", "omega_m", "theta_d", "omega_d", "u", "u_applied")
 
 
+def window_mask(t, window: tuple[float, float] | None, T: float):
+    """The samples t_k with t_start ≤ t_k ≤ t_end (to 1e-9 T) of ``window``, as a boolean
+    array over ``t``; all of them for None. ValueError for a reversed or empty window."""
+    lo, hi = window if window is not None else (0.0, math.inf)
+    if lo > hi:
+        raise ValueError(f"metrics window {window!r}: start after end")
+    eps = 1e-9 * T
+    mask = (t >= lo - eps) & (t <= hi + eps)
+    if not mask.any():
+        raise ValueError(f"metrics window {window!r} holds no sample of this run "
+                         f"(0 to {t[-1]:g} s)")
+    return mask
+
+
 class Result:
     """Arrays and metadata of one run (see the module docstring for the fields)."""
 
@@ -127,15 +141,7 @@ class Result:
         """
         import numpy as np
 
-        t = self.t[:-1]
-        lo, hi = window if window is not None else (0.0, math.inf)
-        if lo > hi:
-            raise ValueError(f"metrics window {window!r}: start after end")
-        eps = 1e-9 * self.T
-        mask = (t >= lo - eps) & (t <= hi + eps)
-        if not mask.any():
-            raise ValueError(f"metrics window {window!r} holds no sample of this run "
-                             f"(0 to {t[-1]:g} s)")
+        mask = window_mask(self.t[:-1], window, self.T)
         e = self.error[mask]
 
         def rms_increment(u):

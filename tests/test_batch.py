@@ -115,6 +115,47 @@ def test_fixed_rows_run_as_when_alone():
     assert np.array_equal(alone.theta[0], mixed.theta[1])
 
 
+RFNS_FULL = [  # one network shape per list, gains differing: the block runs them on planes
+    fl.SMC_RFNS("paper"),
+    fl.SMC_RFNS("paper", rfnn=fl.RFNN(W_max=1e-4)),           # the norm projection acts
+    fl.SMC_RFNS("psv", rfnn=fl.RFNN(eta_w=2.0, sigma_w=0.5)),
+]
+RFNS_DIAG = [fl.SMC_RFNS("paper", rules="diag"),
+             fl.SMC_RFNS("paper", rfnn=fl.RFNN(rules="diag", W_max=1e-4)),
+             fl.SMC_RFNS("psv", rules="diag", inputs=("s", "s_dot"))]
+
+
+@pytest.mark.parametrize("ctrls", [RFNS_FULL, RFNS_DIAG], ids=["full", "diag"])
+def test_rfnn_rows_on_planes_equal_their_single_runs(ctrls, monkeypatch):
+    # a block of RFNN rows of one shape runs layers 3-4 and the weight law on planes; each
+    # row equals its single run, and equals itself run in a mixed block lane by lane
+    planes = []
+
+    class Block(batch._kernel.Block):
+        def run(self, *args):
+            super().run(*args)
+            planes.append(self.rfnn_planes)
+
+    monkeypatch.setattr(batch._kernel, "Block", Block)
+    rows = [(M1 if i % 2 else P, c, fl.SensorParams(noise_std=1e-4, seed=i),
+             fl.paper_disturbance() if i % 4 else fl.Signal()) for i, c in enumerate(ctrls * 3)]
+    rows.append((P, ctrls[0], fl.SensorParams(), fl.Signal(offset=1e305)))   # diverges
+    plants, cs, sensors, loads = _columns(rows)
+    b = fl.simulate_batch(plants, cs, duration=2.0, sensors=sensors, disturbances=loads,
+                          record="theta")
+    assert list(b.table["status"]) == ["ok"] * (len(rows) - 1) + ["diverged"]
+    for i, row in enumerate(rows[:-1]):
+        r = _single(row, 2.0)
+        assert np.max(np.abs(b.theta[i] - np.asarray(r.theta))) <= 1e-12, i
+        if row[1].rfnn.W_max == 1e-4:          # the projection held ‖Ŵ‖ at its bound
+            assert np.max(r["W_norm"]) == pytest.approx(1e-4, rel=1e-12)
+    mixed = fl.simulate_batch(plants[:3] + [P], cs[:3] + [fl.PID(2.0, 20.0, 0.01)],
+                              duration=2.0, sensors=sensors[:3] + [fl.SensorParams()],
+                              disturbances=loads[:3] + [fl.Signal()], record="theta")
+    assert planes == [True, False]
+    assert np.array_equal(mixed.theta[:3], b.theta[:3])
+
+
 def test_invalid_and_diverging_rows_are_reported_and_the_rest_completes():
     def plant(i):
         if i == 2:

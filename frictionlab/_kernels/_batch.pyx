@@ -19,9 +19,11 @@ from frictionlab._kernels.plant cimport (Plant, Signal, Reference, REF_TABLE, si
                                         reference_eval, rk4_allowed, rk4_stage, rk4_combine,
                                         strang_step)
 from frictionlab._kernels.io cimport Sensor, Actuator, measure, actuate
-from frictionlab._kernels.rfnn cimport RFNN, MAX_MF
-from frictionlab._kernels.control cimport (SMC, PID, smc_begin, smc_finish, pid_step, Y_THETA,
-                                          Y_OMEGA, Y_THD, Y_WD, Y_WDD)
+from frictionlab._kernels.rfnn cimport (RFNN, MAX_MF, MAX_RULES, rfnn_exponents_planes,
+                                       rfnn_output, rfnn_rules_planes, rfnn_dot_planes,
+                                       rfnn_weights_planes)
+from frictionlab._kernels.control cimport (SMC, PID, smc_begin, smc_finish, smc_learn, pid_step,
+                                          Y_THETA, Y_OMEGA, Y_THD, Y_WD, Y_WDD)
 from frictionlab._kernels._engine cimport (plant_from, sensor_from, actuator_from, reference_from,
                                           fill_signal, smc_from, pid_from)
 
@@ -93,6 +95,65 @@ cdef struct PlantLanes:
     double Fs[LANES]
     double vs[LANES]
     double inv_vs[LANES]
+
+
+cdef struct RFNNPlanes:
+    # the RFNNs of a block whose lanes all run SMC with a network of one shape, plane by
+    # plane (rfnn.pxd: value l of lane j at [l * LANES + j]), so that layers 2-4 and the
+    # weight law run as loops over the lanes that the compiler vectorises. Loaded from the
+    # lanes' RFNN structs when Block.run starts and stored back when it ends.
+    bint on             # the block runs its RFNNs this way
+    int n_mf, n_rules
+    bint full
+    double O[2 * LANES]             # recurrent node outputs O_i             input units
+    double m[2 * MAX_MF * LANES]    # Gaussian means (fixed structure)       input units
+    double sig[2 * MAX_MF * LANES]  # Gaussian widths                        input units
+    double W[MAX_RULES * LANES]     # Ŵ                                      N·m
+    double U[MAX_RULES * LANES]     # rule firing strengths                  -
+    double s[LANES]                 # each lane's s_k (0 for a stopped lane) rad/s
+    double T[LANES]
+    double eta_w[LANES]
+    double sigma_w[LANES]
+    double W_max[LANES]
+    double value[LANES]             # Ŵᵀ U                                   N·m
+    double part[4 * LANES]          # scratch of rfnn_dot_planes
+    double scale[LANES]             # scratch of rfnn_weights_planes
+
+
+cdef void _planes_load(RFNNPlanes* Q, Lane* lanes, int n) noexcept nogil:
+    # Q.on when every lane has an SMC with an RFNN of lane 0's shape and fixed structure
+    # (rfnn_backprop is per lane); then the weights and gains go into the planes
+    cdef int j, l
+    cdef RFNN* R = &lanes[0].smc.net
+    Q.on = n > 0
+    for j in range(n):
+        Q.on = Q.on and (lanes[j].ctrl == CTRL_SMC and lanes[j].smc.has_rfnn
+                         and not lanes[j].smc.learn_structure
+                         and lanes[j].smc.net.n_mf == R.n_mf and lanes[j].smc.net.full == R.full)
+    if not Q.on:
+        return
+    Q.n_mf, Q.n_rules, Q.full = R.n_mf, R.n_rules, R.full
+    memset(Q.W, 0, sizeof(Q.W))
+    for j in range(LANES):          # unused lanes: zero gains, Ŵ stays 0, finite memberships
+        Q.T[j] = Q.eta_w[j] = Q.sigma_w[j] = Q.W_max[j] = Q.s[j] = 0.0
+        Q.O[j] = Q.O[LANES + j] = 0.0
+        for l in range(2 * MAX_MF):
+            Q.m[l * LANES + j], Q.sig[l * LANES + j] = 0.0, 1.0
+    for j in range(n):
+        R = &lanes[j].smc.net
+        Q.T[j], Q.eta_w[j], Q.sigma_w[j], Q.W_max[j] = R.T, R.eta_w, R.sigma_w, R.W_max
+        for l in range(2 * MAX_MF):
+            Q.m[l * LANES + j], Q.sig[l * LANES + j] = R.m[l], R.sig[l]
+        for l in range(Q.n_rules):
+            Q.W[l * LANES + j] = R.W[l]
+
+
+cdef void _planes_store(const RFNNPlanes* Q, Lane* lanes, int n) noexcept nogil:
+    cdef int j, l
+    if Q.on:
+        for j in range(n):
+            for l in range(Q.n_rules):
+                lanes[j].smc.net.W[l] = Q.W[l * LANES + j]
 
 
 cdef inline void _lane_plant(const PlantLanes* S, int j, Plant* P) noexcept nogil:
@@ -195,28 +256,42 @@ cdef void _plant_substeps(const PlantLanes* S, Plant* P, double* x, double* tria
                 x[j], x[LANES + j], x[2 * LANES + j] = xl[0], xl[1], xl[2]
 
 
-cdef void _memberships(Lane* lanes, const bint* pending, int n, double* buf) noexcept nogil:
-    # rfnn_memberships for every pending SMC lane with an RFNN at once: the exponents are
-    # gathered into one buffer, so its exp loop runs on the vector exp
-    cdef int j, i, m, c = 0
+cdef void _memberships(RFNNPlanes* Q, Lane* lanes, const bint* pending, int n,
+                       double* mu) noexcept nogil:
+    # rfnn_memberships of every pending SMC lane with an RFNN at once, into planes (μ_ij of
+    # lane j at mu[(i·MAX_MF + j')·LANES + j]; 1 where a lane has none), so that the exp
+    # loop runs on the vector exp. On planes (Q.on) from the lanes' O_i; otherwise lane by
+    # lane, and the memberships go back into the lanes' RFNN structs.
+    cdef int j, i, m, n_mf = 0
     cdef RFNN* R
-    for j in range(n):
-        if pending[j] and lanes[j].smc.has_rfnn:
-            R = &lanes[j].smc.net
-            for i in range(2):
-                for m in range(R.n_mf):
-                    buf[c] = R.mu[i * MAX_MF + m]
-                    c += 1
-    for m in range(c):
-        buf[m] = exp(buf[m])                                     # (29)-(30)
-    c = 0
-    for j in range(n):
-        if pending[j] and lanes[j].smc.has_rfnn:
-            R = &lanes[j].smc.net
-            for i in range(2):
-                for m in range(R.n_mf):
-                    R.mu[i * MAX_MF + m] = buf[c]
-                    c += 1
+    if Q.on:
+        n_mf = Q.n_mf
+        for j in range(n):
+            Q.O[j], Q.O[LANES + j] = lanes[j].smc.net.O[0], lanes[j].smc.net.O[1]
+        rfnn_exponents_planes(Q.O, Q.m, Q.sig, mu, n_mf, LANES)
+    else:
+        for j in range(n):
+            if lanes[j].smc.has_rfnn and lanes[j].smc.net.n_mf > n_mf:
+                n_mf = lanes[j].smc.net.n_mf
+        for i in range(2):
+            memset(&mu[i * MAX_MF * LANES], 0, n_mf * LANES * sizeof(double))
+        for j in range(n):
+            if pending[j] and lanes[j].smc.has_rfnn:
+                R = &lanes[j].smc.net
+                rfnn_exponents_planes(R.O, R.m, R.sig, R.mu, R.n_mf, 1)
+                for i in range(2):
+                    for m in range(R.n_mf):
+                        mu[(i * MAX_MF + m) * LANES + j] = R.mu[i * MAX_MF + m]
+    for i in range(2):
+        for m in range(n_mf * LANES):
+            mu[i * MAX_MF * LANES + m] = exp(mu[i * MAX_MF * LANES + m])    # (29)-(30)
+    if not Q.on:
+        for j in range(n):
+            if pending[j] and lanes[j].smc.has_rfnn:
+                R = &lanes[j].smc.net
+                for i in range(2):
+                    for m in range(R.n_mf):
+                        R.mu[i * MAX_MF + m] = mu[(i * MAX_MF + m) * LANES + j]
 
 
 cdef inline double _command(Lane* L, double u, Py_ssize_t k, Py_ssize_t k_lo,
@@ -246,6 +321,7 @@ cdef class Block:
     cdef Signal loads[LANES]        # the distinct load torques of the lanes
     cdef int n_loads
     cdef list _load_keys
+    cdef RFNNPlanes rfnn            # the lanes' RFNNs on planes, while run() runs
     cdef int n
     cdef list _keep
 
@@ -310,6 +386,12 @@ cdef class Block:
         self.n += 1
         return j
 
+    @property
+    def rfnn_planes(self):
+        """Whether the last ``run`` ran the RFNNs' layers 3-4 and weight law on planes
+        (every lane an SMC with an RFNN of one shape and fixed structure)."""
+        return bool(self.rfnn.on)
+
     cdef object _load(self, Lane* L, load):
         # lane L's load torque: one of the block's distinct ones, or a new one (checked)
         cdef Signal s
@@ -338,12 +420,13 @@ cdef class Block:
         """
         cdef Py_ssize_t k
         cdef int j, n = self.n
-        cdef double t, nz, e
+        cdef double t, nz, e, value
         cdef Py_ssize_t n_e, n_du
         cdef double ref[3]
         cdef double y[5 * LANES]            # each lane's (θ_m, ω_m, θ_d, ω_d, ω̇_d)
-        cdef double exps[2 * MAX_MF * LANES]
+        cdef double mu[2 * MAX_MF * LANES]  # the lanes' memberships, plane by plane
         cdef bint pending[LANES]            # lanes between smc_begin and smc_finish
+        cdef RFNNPlanes* Q = &self.rfnn
         cdef double* yj
         cdef double ua[LANES]
         cdef bint keep = theta.shape[0] > 0
@@ -378,11 +461,12 @@ cdef class Block:
                 field = <double*> &self.soa + f * LANES
                 field[j] = field[0]
         with nogil:
+            _planes_load(Q, self.lanes, n)
             for k in range(n_samples):
                 t = k * T
                 reference_eval(&self.ref, k, t, ref)             # one reference per block
                 for j in range(n):                               # sensor, controller up to
-                    L = &self.lanes[j]                           # the RFNN memberships
+                    L = &self.lanes[j]                           # the RFNN layer 1
                     pending[j] = False
                     ua[j] = 0.0
                     if L.status != OK:
@@ -409,13 +493,33 @@ cdef class Block:
                         pending[j] = True
                     else:
                         ua[j] = _command(L, pid_step(&L.pid, yj, NULL), k, k_lo, k_hi)
-                _memberships(self.lanes, pending, n, exps)
+                _memberships(Q, self.lanes, pending, n, mu)
+                if Q.on:                                         # layers 3-4, every lane
+                    rfnn_rules_planes(mu, Q.U, Q.n_mf, Q.full, LANES)
+                    rfnn_dot_planes(Q.W, Q.U, Q.n_rules, LANES, Q.part, Q.value)
                 for j in range(n):
-                    if pending[j]:
-                        L = &self.lanes[j]
-                        ua[j] = _command(L, smc_finish(&L.smc, &y[5 * j], NULL), k, k_lo, k_hi)
+                    Q.s[j] = 0.0
+                    if not pending[j]:
+                        continue
+                    L = &self.lanes[j]
+                    if Q.on:
+                        value = Q.value[j]
+                    elif L.smc.has_rfnn:
+                        value = rfnn_output(&L.smc.net)
+                    else:
+                        value = 0.0
+                    ua[j] = _command(L, smc_finish(&L.smc, &y[5 * j], NULL, value), k, k_lo,
+                                     k_hi)
+                    if Q.on:
+                        Q.s[j] = L.smc.s
+                    elif L.smc.has_rfnn:
+                        smc_learn(&L.smc)
+                if Q.on:                                         # the weight law, every lane
+                    rfnn_weights_planes(Q.W, Q.U, Q.s, Q.n_rules, LANES, Q.T, Q.eta_w,
+                                        Q.sigma_w, Q.W_max, Q.part, Q.scale)
                 _plant_substeps(&self.soa, self.plants, self.x, self.trial, ua, self.lanes, n,
                                 self.loads, self.n_loads, t, T, nsub)
+            _planes_store(Q, self.lanes, n)
             for j in range(n):
                 L = &self.lanes[j]
                 if L.status == OK and not (isfinite(self.x[j]) and isfinite(

@@ -6,7 +6,7 @@
 from libc.math cimport sqrt
 from frictionlab._kernels.io cimport clip
 from frictionlab._kernels.observer cimport Observer, observe, adapt, observer_commit
-from frictionlab._kernels.rfnn cimport (RFNN, rfnn_layer1, rfnn_memberships, rfnn_output,
+from frictionlab._kernels.rfnn cimport (RFNN, rfnn_recurrent, rfnn_memberships, rfnn_output,
                                        rfnn_adapt_weights, rfnn_backprop, rfnn_dot)
 from frictionlab._kernels.robust cimport Bound, bound_term, bound_adapt
 
@@ -35,7 +35,7 @@ cdef struct SMC:
     bint learn_structure
     double s_prev       # s of the previous sample (ṡ input)              rad/s
     bint started
-    double s            # the sample in progress, from smc_begin to smc_finish
+    double s            # the sample in progress, from smc_begin to smc_learn
     double v
 
 cdef struct PID:
@@ -48,7 +48,7 @@ cdef struct PID:
 
 
 cdef inline void smc_begin(SMC* C, const double* y, double* rec) noexcept nogil:
-    # the sample up to the RFNN's membership exponents (rfnn_layer1); smc_finish completes it
+    # the sample up to the RFNN's layer 1 (rfnn_recurrent); smc_finish completes it
     cdef double e = y[Y_THD] - y[Y_THETA]                                  # c.1 step 3
     cdef double ed = y[Y_WD] - y[Y_OMEGA]
     cdef double s = ed + C.k1 * e
@@ -80,19 +80,20 @@ cdef inline void smc_begin(SMC* C, const double* y, double* rec) noexcept nogil:
         else:
             x1, x2 = e, ed
         C.started = True
-        rfnn_layer1(&C.net, x1 / C.scale1, x2 / C.scale2)
+        rfnn_recurrent(&C.net, x1 / C.scale1, x2 / C.scale2)
     C.s, C.v = s, v
 
 
-cdef inline double smc_finish(SMC* C, const double* y, double* rec) noexcept nogil:
-    # from the memberships (rfnn_memberships) to u_k, then the state updates; returns u_k
+cdef inline double smc_finish(SMC* C, const double* y, double* rec,
+                              double rfnn_value) noexcept nogil:
+    # from the RFNN's output Ŵᵀ U (rfnn_output; unused without an RFNN) to u_k, then the
+    # bound's and the observer's updates; returns u_k. The RFNN learns in smc_learn.
     cdef double s = C.s, v = C.v, value
     cdef int i = 8 if C.has_observer else 2
     if C.has_rfnn:                                                           # c.4 steps 15-16
-        value = rfnn_output(&C.net)
-        v += value
+        v += rfnn_value
         if rec != NULL:
-            rec[i] = value
+            rec[i] = rfnn_value
             rec[i + 1] = sqrt(rfnn_dot(C.net.W, C.net.W, C.net.n_rules))
         i += 2
     if C.has_bound:
@@ -101,24 +102,32 @@ cdef inline double smc_finish(SMC* C, const double* y, double* rec) noexcept nog
         if rec != NULL:
             rec[i] = value
             rec[i + 1] = C.bound.E
-    if C.has_rfnn:                                                           # c.4 step 18
-        if C.learn_structure:
-            rfnn_backprop(&C.net, C.T * s)
-        rfnn_adapt_weights(&C.net, s)
-    if C.has_bound:                                                          # c.4 step 19
-        bound_adapt(&C.bound, s)
+        bound_adapt(&C.bound, s)                                             # c.4 step 19
     if C.has_observer:                                                       # c.3 step 11
         adapt(&C.obs, y[Y_OMEGA], s)
         observer_commit(&C.obs)
     return clip(v, -C.u_max, C.u_max)                                        # c.4 step 17
 
 
+cdef inline void smc_learn(SMC* C) noexcept nogil:
+    # c.4 step 18: the RFNN's updates from the sample's s, after smc_finish (they change
+    # only the network, which nothing after Ŵᵀ U reads in the sample)
+    if C.learn_structure:
+        rfnn_backprop(&C.net, C.T * C.s)
+    rfnn_adapt_weights(&C.net, C.s)
+
+
 cdef inline double smc_step(SMC* C, const double* y, double* rec) noexcept nogil:
     # one sample of SMC / SMC_OB / SMC_RFNS: u_k from the current states, then the updates
+    cdef double u, value = 0.0
     smc_begin(C, y, rec)
     if C.has_rfnn:
         rfnn_memberships(&C.net)
-    return smc_finish(C, y, rec)
+        value = rfnn_output(&C.net)
+    u = smc_finish(C, y, rec, value)
+    if C.has_rfnn:
+        smc_learn(C)
+    return u
 
 
 cdef inline double pid_step(PID* C, const double* y, double* rec) noexcept nogil:

@@ -7,7 +7,7 @@ values. Timed in interleaved rounds: ``frictionlab.simulate_batch`` on one threa
 on two, the same rows through ``frictionlab.simulate`` in a loop, a NumPy implementation
 vectorised across simulations, and the plain-C SIMD batch reference
 (``batch_reference.c``, built here with the batch kernel's flags); plus SMC_RFNS in the
-batch against the same rows.
+batch against the same rows (the median over rounds of the two times' ratio in each round).
 """
 
 from __future__ import annotations
@@ -196,6 +196,10 @@ def run(quick: bool = False, rounds: int | None = None) -> dict:
 
     rate, fastest = rates(statistics.median), rates(min)
     one = rate["kernel_1_thread"]
+    # SMC_RFNS against SMC + fixed observer paired by round (both timed in the same round):
+    # a round disturbed by other load moves both, and the median of the pairs holds
+    rfns_paired = statistics.median(r / k for r, k in zip(times["kernel_rfns"],
+                                                           times["kernel_1_thread"]))
     out = {
         "sims_per_s_per_core": one,
         "sims_per_s_2_threads": rate["kernel_2_threads"],
@@ -208,7 +212,7 @@ def run(quick: bool = False, rounds: int | None = None) -> dict:
             "kernel_over_numpy": one / rate["numpy"],
             "kernel_over_c_time": (rate["c_batch"] / one) if "c_batch" in rate else None,
             "two_threads_over_one": rate["kernel_2_threads"] / one,
-            "rfns_over_smc_ob_time": one / rate["kernel_rfns"],
+            "rfns_over_smc_ob_time": rfns_paired,
         },
         # the fastest call of each: on a shared machine the least disturbed by other load
         "ratios_from_minima": {

@@ -388,7 +388,7 @@ cdef class Block:
 
     @property
     def rfnn_planes(self):
-        """Whether the last ``run`` ran the RFNNs' layers 3-4 and weight law on planes
+        """Whether the last ``run`` ran the RFNNs' layers 2-4 and weight law on planes
         (every lane an SMC with an RFNN of one shape and fixed structure)."""
         return bool(self.rfnn.on)
 

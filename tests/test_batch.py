@@ -273,7 +273,10 @@ def test_quick_bench_runs_every_section(tmp_path):
     assert b["agreement_theta_end_rad"]["c_batch"] <= 1e-12
     assert b["agreement_theta_end_rad"]["numpy"] <= 1e-12
     for name in ("explore_smc", "explore_lugre"):
-        assert r["widgets"][name]["ms_per_update"] > 0
+        w = r["widgets"][name]
+        assert w["ms_per_update"] > 0
+        assert w["ratio_to_reference"] == pytest.approx(
+            w["ms_per_update"] / 1e3 / r["widgets"]["reference_s"], rel=1e-12)
 
 
 # -- widgets: artists updated in place; the instability warning --------------------------

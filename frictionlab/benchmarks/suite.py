@@ -442,8 +442,10 @@ def _print_table(r: dict) -> None:
     if "error" in wd:
         print(f"widgets: failed: {wd['error']}")
     elif wd:
-        print("widgets: " + "; ".join(f"{k} {v['ms_per_update']:.0f} ms per update"
-                                      for k, v in wd.items()) + " (target <= 100 ms)")
+        print("widgets: " + "; ".join(
+            f"{k} {v['ms_per_update']:.0f} ms per update ({v['ratio_to_reference']:.1f} "
+            f"single runs)" for k, v in wd.items() if isinstance(v, dict))
+            + " (target <= 100 ms)")
     rp = r.get("reproductions", {})
     if "error" in rp:
         print(f"reproductions: failed: {rp['error']}")

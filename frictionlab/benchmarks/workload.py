@@ -53,6 +53,21 @@ def frictionlab_call(backend: str = "kernel", duration: float = DURATION):
         actuator=fl.ActuatorParams(gain=1.0, v_max=GAINS["umax"]), backend=backend)
 
 
+def reference_s(calls: int = 5) -> float:
+    """The median time of ``calls`` :func:`frictionlab_call` runs, s: the reference the
+    bench's sections measure between their items, so that their times can be given as
+    ratios to it (how many 20-s single runs an item costs) whatever the machine's load."""
+    import statistics
+    import time
+
+    times = []
+    for _ in range(calls):
+        t0 = time.perf_counter()
+        frictionlab_call()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
 #: The same call as source text, for the fresh-interpreter measurement.
 FRICTIONLAB_CALL_SOURCE = (
     "import frictionlab as fl\n"

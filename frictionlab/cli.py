@@ -132,7 +132,8 @@ def _parser() -> _Parser:
     p = commands.add_parser("montecarlo", parents=[progress], help="run a Monte-Carlo study "
                             "from a TOML config", description="Run every controller of the "
                             "study on N sampled plants (frictionlab.montecarlo.run_config) and "
-                            "write table.csv, summary.json and rms_distribution.png.")
+                            "write table.csv, summary.json, rms_distribution.png and, with two "
+                            "or more factors, heatmap.png.")
     _required_path(p, "--config", "FILE.toml", "the study: plant, seed, controllers, [factors]")
     p.add_argument("--n", required=True, type=_positive_int, metavar="N",
                    help="sampled plants per controller")
@@ -253,9 +254,12 @@ def _montecarlo(args) -> int:
     _output.check_out(args.out, option="--out")
     report = montecarlo.run_config(args.config, args.n, args.out, progress=args.progress)
     for name, s in report["summary"].items():
-        print(f"{name}: {s['ok']}/{s['rows']} ok, rms error median {s['rms_error_median']:.4g} "
-              f"rad, 95 % {s['rms_error_p95']:.4g} rad")
-    print(f"  wrote {args.out / 'table.csv'}, summary.json, rms_distribution.png")
+        line = f"{name}: {s['ok']}/{s['rows']} ok"
+        if s["ok"]:
+            line += (f", rms error median {s['rms_error_median']:.4g} rad, 95 % "
+                     f"{s['rms_error_p95']:.4g} rad")
+        print(line)
+    print(f"  wrote {', '.join(str(args.out / name) for name in report['files'])}")
     return 0
 
 

@@ -270,27 +270,82 @@ def plot_rms_distribution(table, ax=None):
 
 
 def plot_heatmap(table, x: str, y: str, controller: str | None = None, value="rms_error",
-                 ax=None):
-    """Heat map of ``value`` over the grid of two factor columns (one controller)."""
+                 bins: int | None = None, ax=None):
+    """Heat map of ``value`` over two factor columns (one controller).
+
+    Parameters
+    ----------
+    table : numpy structured array
+        A :func:`sweep` or :func:`monte_carlo` table.
+    x, y : str
+        The two factor columns.
+    controller : str or None
+        The controller's rows (None: the table holds one controller).
+    value : str
+        The column shown (default the RMS tracking error).
+    bins : int or None
+        None: the table is a grid (a :func:`sweep`), one cell per grid point. An integer:
+        sampled factors (a :func:`monte_carlo` study); the range of each factor is cut into
+        ``bins`` equal intervals and a cell shows the median of its rows' values (rows not
+        ``ok`` left out; empty cells blank).
+    ax : matplotlib Axes or None
+        Where to draw (None: a new figure).
+
+    Returns
+    -------
+    matplotlib Figure
+    """
     import numpy as np
 
     from .plotting import new_figure
 
     if controller is not None:
         table = table[table["controller"] == controller]
-    xs, ys = np.unique(table[x]), np.unique(table[y])
-    grid = np.full((len(ys), len(xs)), np.nan)
-    for row in table:
-        grid[np.searchsorted(ys, row[y]), np.searchsorted(xs, row[x])] = row[value]
+    if bins is None:
+        xs, ys = np.unique(table[x]), np.unique(table[y])
+        grid = np.full((len(ys), len(xs)), np.nan)
+        for row in table:
+            grid[np.searchsorted(ys, row[y]), np.searchsorted(xs, row[x])] = row[value]
+        title = controller or ""
+    else:
+        if not (isinstance(bins, int) and bins >= 1):
+            raise ValueError(f"plot_heatmap: bins = {bins!r}: must be an integer >= 1")
+        ok = table[table["status"] == "ok"]
+        if len(ok) == 0:
+            raise ValueError("plot_heatmap: no ok rows to bin")
+        grid, x_edges, y_edges = _binned_medians(ok[x], ok[y], ok[value], bins)
+        xs, ys = x_edges, y_edges
+        title = f"{controller or ''} (cell medians of {len(ok)} ok rows)".strip()
     if ax is None:
         fig, axes = new_figure(1, 1, figsize=(5, 4))
         ax = axes[0, 0]
-    mesh = ax.pcolormesh(xs, ys, grid, shading="nearest", cmap="viridis")
+    mesh = ax.pcolormesh(xs, ys, grid, shading="nearest" if bins is None else "flat",
+                         cmap="viridis")
     ax.figure.colorbar(mesh, ax=ax, label=f"{value} [rad]")
     ax.set_xlabel(f"{x} factor")
     ax.set_ylabel(f"{y} factor")
-    ax.set_title(controller or "", fontsize=9)
+    ax.set_title(title, fontsize=9)
     return ax.figure
+
+
+def _binned_medians(xv, yv, values, bins: int):
+    """(bins × bins medians, x edges, y edges) over the range of the samples."""
+    import numpy as np
+
+    def edges(v):
+        lo, hi = float(np.min(v)), float(np.max(v))
+        return np.linspace(lo, hi if hi > lo else lo + 1e-9, bins + 1)
+
+    x_edges, y_edges = edges(xv), edges(yv)
+    ix = np.clip(np.searchsorted(x_edges, xv, side="right") - 1, 0, bins - 1)
+    iy = np.clip(np.searchsorted(y_edges, yv, side="right") - 1, 0, bins - 1)
+    grid = np.full((bins, bins), np.nan)
+    for cy in range(bins):
+        for cx in range(bins):
+            cell = values[(ix == cx) & (iy == cy)]
+            if cell.size:
+                grid[cy, cx] = np.median(cell)
+    return grid, x_edges, y_edges
 
 
 def _config_controllers(cfg: dict) -> dict:
@@ -322,7 +377,9 @@ def _config_factors(cfg: dict) -> dict:
 
 def run_config(path, n: int, out_dir, progress: bool = True) -> dict:
     """The ``frictionlab montecarlo`` command: read the TOML study, run it, write
-    ``table.csv``, ``summary.json`` and ``rms_distribution.png`` into ``out_dir``.
+    ``table.csv``, ``summary.json`` and ``rms_distribution.png`` into ``out_dir``, and
+    with two or more factors ``heatmap.png`` (:func:`plot_heatmap` over the first two,
+    binned, one panel per controller).
 
     Config keys: ``plant`` (a preset name), ``seed``, ``duration``, ``threads``,
     ``controllers`` (variant names, :func:`frictionlab.variant`) and a ``[factors]``
@@ -355,16 +412,39 @@ def run_config(path, n: int, out_dir, progress: bool = True) -> dict:
               "config": cfg}
     report["manifest"] = _output.manifest("frictionlab.montecarlo.run_config",
                                           {"config_file": str(path), "n": n}, {"seed": seed})
+    factors = list(cfg["factors"])
+    figures = {"rms_distribution.png": lambda: plot_rms_distribution(table)}
+    if len(factors) >= 2:
+        figures["heatmap.png"] = lambda: _heatmaps(table, factors[0], factors[1], n)
+    report["files"] = ["table.csv", "summary.json", *figures]
+    summary_json = json.dumps(_output.jsonable(report), indent=2, allow_nan=False) + "\n"
+    files = {"table.csv": _csv_text(table).encode(), "summary.json": summary_json.encode()}
+    files.update({name: _png(draw()) for name, draw in figures.items()})
+    _output.publish(out_dir, files)                                         # all or none
+    return report
+
+
+def _heatmaps(table, x: str, y: str, n: int):
+    """One binned :func:`plot_heatmap` panel per controller (about 5 rows per cell)."""
+    from .plotting import new_figure
+
+    names = list(dict.fromkeys(table["controller"].tolist()))
+    fig, axes = new_figure(1, len(names), figsize=(4.2 * len(names), 3.6))
+    bins = max(1, min(10, math.isqrt(max(n // 5, 1))))
+    for ax, name in zip(axes[0], names):
+        if (table[table["controller"] == name]["status"] == "ok").any():
+            plot_heatmap(table, x, y, controller=name, bins=bins, ax=ax)
+        else:
+            ax.set_title(f"{name}: no ok rows", fontsize=9)
+    return fig
+
+
+def _png(fig) -> bytes:
     import io
 
     import matplotlib.pyplot as plt
 
-    fig = plot_rms_distribution(table)
     png = io.BytesIO()
     fig.savefig(png, format="png", dpi=100)
     plt.close(fig)
-    summary_json = json.dumps(_output.jsonable(report), indent=2, allow_nan=False) + "\n"
-    _output.publish(out_dir, {"table.csv": _csv_text(table).encode(),       # all or none
-                              "summary.json": summary_json.encode(),
-                              "rms_distribution.png": png.getvalue()})
-    return report
+    return png.getvalue()

@@ -70,6 +70,38 @@ def test_sweep_grid_and_heatmap():
     assert [x.get_text() for x in fig2.axes[0].get_xticklabels()] == ["SMC_OB"]
 
 
+def test_binned_heatmap_cells_are_the_medians_of_their_rows():
+    # a synthetic table: 200 rows with known factors and values; each cell is checked
+    # against the rows that fall inside its rectangle, found here by plain comparisons
+    from frictionlab.batch import TABLE_DTYPE
+
+    rng = np.random.default_rng(7)
+    t = np.zeros(200, dtype=[("controller", "U32"), ("J", "f8"), ("Fc", "f8")] + TABLE_DTYPE)
+    t["controller"] = "SMC"
+    t["J"], t["Fc"] = rng.uniform(0.8, 1.2, 200), rng.normal(1.0, 0.1, 200)
+    t["rms_error"] = rng.lognormal(-9, 1, 200)
+    t["status"] = "ok"
+    t["status"][:10] = "diverged"                      # left out of the medians
+    t["rms_error"][:10] = np.nan
+    fig = mc.plot_heatmap(t, "J", "Fc", controller="SMC", bins=4)
+    mesh = fig.axes[0].collections[0]
+    cells = np.asarray(mesh.get_array()).reshape(4, 4)
+    ok = t[10:]
+    xe = np.linspace(ok["J"].min(), ok["J"].max(), 5)
+    ye = np.linspace(ok["Fc"].min(), ok["Fc"].max(), 5)
+    for cy in range(4):
+        for cx in range(4):
+            inside = ((ok["J"] >= xe[cx]) & ((ok["J"] < xe[cx + 1]) | (cx == 3))
+                      & (ok["Fc"] >= ye[cy]) & ((ok["Fc"] < ye[cy + 1]) | (cy == 3)))
+            if inside.any():
+                assert cells[cy, cx] == pytest.approx(np.median(ok["rms_error"][inside]))
+            else:
+                assert np.ma.is_masked(cells[cy, cx]) or np.isnan(cells[cy, cx])
+    assert sum(1 for v in cells.ravel() if not np.ma.is_masked(v) and np.isfinite(v)) >= 10
+    with pytest.raises(ValueError, match="bins"):
+        mc.plot_heatmap(t, "J", "Fc", bins=0)
+
+
 def test_bad_study_settings_raise():
     with pytest.raises(ValueError, match="factor 'mass'"):
         mc.PlantSampler(P, {"mass": mc.Uniform(0.9, 1.1)})
@@ -94,7 +126,23 @@ def test_cli_montecarlo_writes_table_summary_and_figure(tmp_path, capsys):
     assert report["manifest"]["seeds"] == {"seed": 5}              # docs/errors.md: manifests
     assert not list(out.glob(".*partial"))                         # published all or nothing
     assert (out / "rms_distribution.png").read_bytes()[:4] == b"\x89PNG"
+    assert not (out / "heatmap.png").exists()                     # one factor: no heat map
     assert "SMC_OB_paper: 6/6 ok" in capsys.readouterr().out
+
+
+def test_cli_montecarlo_two_factors_add_a_heat_map(tmp_path, capsys):
+    import matplotlib.image
+
+    cfg = tmp_path / "study.toml"
+    cfg.write_text('seed = 2\nduration = 0.3\ncontrollers = ["SMC", "SMC_OB_paper"]\n'
+                   '[factors]\nJ = {uniform = [0.8, 1.2]}\nFc = {normal = [1.0, 0.1]}\n')
+    out = tmp_path / "out"
+    assert main(["montecarlo", "--config", str(cfg), "--n", "20", "--out", str(out),
+                 "--no-progress"]) == 0
+    image = matplotlib.image.imread(out / "heatmap.png")
+    assert image.shape[1] > image.shape[0]                        # two panels side by side
+    assert json.loads((out / "summary.json").read_text())["files"][-1] == "heatmap.png"
+    assert "heatmap.png" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("text, word", [

@@ -283,7 +283,7 @@ MUTATIONS = (
        (RFNN, "self.O[i] = x + self.r[i] * self.O[i]", "self.O[i] = x - self.r[i] * self.O[i]")),
     _m("rfnn.membership_width", "Gaussian exp(−d²/2) (σ read as a standard deviation)",
        [T_RFNN],
-       (RFNN_K, "R.mu[i * MAX_MF + j] = -d * d", "R.mu[i * MAX_MF + j] = -0.5 * d * d"),
+       (RFNN_K, "mu[at + j] = -d * d", "mu[at + j] = -0.5 * d * d"),
        (RFNN, "self.mu[i][j] = math.exp(-d * d)", "self.mu[i][j] = math.exp(-0.5 * d * d)")),
     _m("rfnn.rule_pairing", "full rule layer U_(j,l) = μ1j μ2j (second index ignored)",
        [T_RFNN],

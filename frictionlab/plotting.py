@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
-__all__ = ["plot_result", "new_figure", "report_figure", "envelope", "CHANNEL_UNITS",
-           "channel_unit"]
+import functools
+import re
+
+__all__ = ["plot_result", "new_figure", "report_figure", "envelope", "unicode_log_labels",
+           "unicode_tick_label", "CHANNEL_UNITS", "channel_unit"]
 
 #: Units of the channels the built-in controllers record (``frictionlab.controllers``), for a
 #: rotary plant; on a translational one, N·m reads N and rad reads m (``docs/models.md``).
@@ -85,6 +88,66 @@ def report_figure(nrows: int = 1, ncols: int = 1, *, figsize=None, sharex: bool 
         for a in ax[:-1].ravel():
             a.tick_params(labelbottom=False)
     return fig, ax
+
+
+#: A log axis's tick label as matplotlib's ``LogFormatterSciNotation`` writes it in mathtext:
+#: ``$\\mathdefault{<sign><coefficient>\\times<base>^{<exponent>}}$``, coefficient and power
+#: each optional.
+_MATHTEXT_POWER = re.compile(r"\$\\mathdefault\{(-?)(?:([0-9.]+)\\times)?([0-9.]+)"
+                             r"(?:\^\{(-?[0-9]+)\})?\}\$")
+_SUPERSCRIPT = str.maketrans("0123456789-", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻")
+
+
+def unicode_tick_label(label: str) -> str:
+    """A log axis's mathtext tick label as plain Unicode text; any other label unchanged.
+
+    ``$\\mathdefault{10^{-3}}$`` reads "10⁻³", ``$\\mathdefault{2\\times10^{1}}$`` "2×10¹",
+    ``$\\mathdefault{-10^{2}}$`` "−10²" (superscript digits, U+207B and U+2212 minus signs,
+    all in DejaVu Sans). The text then takes the plain-text route of the renderer, not the
+    mathtext parser (docs/benchmarks.md, section ``reproductions``).
+    """
+    match = _MATHTEXT_POWER.fullmatch(label)
+    if match is None:
+        return label
+    sign, coefficient, base, exponent = match.groups()
+    return ("−" if sign else "") + (f"{coefficient}×" if coefficient else "") + base + (
+        exponent.translate(_SUPERSCRIPT) if exponent else "")
+
+
+@functools.cache
+def _unicode_log_formatter():
+    # the class is made on first use: matplotlib is imported only when a figure is made
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    class UnicodeLogFormatter(LogFormatterSciNotation):
+        """matplotlib's log-axis labels (same ticks labelled), as plain Unicode text."""
+
+        def __call__(self, x, pos=None):
+            return unicode_tick_label(super().__call__(x, pos))
+
+    return UnicodeLogFormatter
+
+
+def unicode_log_labels(*axes) -> None:
+    """Label the log and symlog axes of ``axes`` (Axes) in plain Unicode: "10⁻³", not mathtext.
+
+    Call it after the scale is set (setting a scale restores matplotlib's formatters). The
+    ticks and which of them are labelled stay matplotlib's; only the text's route changes
+    (:func:`unicode_tick_label`), which spares a figure the mathtext parser.
+    """
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    formatter = _unicode_log_formatter()
+    for a in axes:
+        for axis in (a.xaxis, a.yaxis):
+            if axis.get_scale() not in ("log", "symlog"):
+                continue
+            base = axis.get_transform().base
+            for old, install in ((axis.get_major_formatter(), axis.set_major_formatter),
+                                 (axis.get_minor_formatter(), axis.set_minor_formatter)):
+                if type(old) is LogFormatterSciNotation:      # the scale's own
+                    install(formatter(base, labelOnlyBase=old.labelOnlyBase,
+                                      minor_thresholds=old.minor_thresholds))
 
 
 def envelope(x, y, bins: int = 2000):

@@ -10,7 +10,7 @@ import pytest
 from frictionlab.experiments import canudas1995 as c95
 from frictionlab.experiments import paper
 from frictionlab.experiments.figures import FigureWriter, save_figure, write_png
-from frictionlab.plotting import envelope, report_figure
+from frictionlab.plotting import envelope, report_figure, unicode_log_labels, unicode_tick_label
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -104,8 +104,50 @@ def test_figure_writer_draws_on_its_threads_and_raises_their_errors(tmp_path):
             writer.save(build, tmp_path / "x.nope")
 
 
-def test_canudas_original_content_is_the_full_run_without_the_convergence(tmp_path):
+def _labels(axis, which="major"):
+    """{tick position: its label} of a drawn axis, the positions rounded to 12 digits."""
+    ticks = axis.get_major_ticks() if which == "major" else axis.get_minor_ticks()
+    return {float(f"{tick.get_loc():.12g}"): tick.label1.get_text() for tick in ticks}
+
+
+def test_log_axes_are_labelled_in_unicode_at_matplotlibs_ticks():
+    fig, ax = report_figure(1, 3, figsize=(15.0, 3.0))
+    ax[0, 0].semilogx([1e-3, 1e2], [0.0, 1.0])             # every decade labelled
+    ax[0, 1].semilogx([2.0, 7.0], [0.0, 1.0])             # under a decade: minor labels too
+    ax[0, 2].plot([0.0, 1.0], [-1e3, 1e3])
+    ax[0, 2].set_yscale("symlog", linthresh=10.0)
+    fig.canvas.draw()
+    mathtext = [(_labels(ax[0, 0].xaxis), _labels(ax[0, 1].xaxis, "minor"),
+                 _labels(ax[0, 2].yaxis))]
+    unicode_log_labels(*ax.ravel())
+    fig.canvas.draw()
+    decades, minor, symlog = _labels(ax[0, 0].xaxis), _labels(ax[0, 1].xaxis, "minor"), (
+        _labels(ax[0, 2].yaxis))
+    assert (decades[1e-3], decades[1.0], decades[100.0]) == (
+        "10\u207b\u00b3", "10\u2070", "10\u00b2")             # 10⁻³, 10⁰, 10²
+    assert minor[2.0] == "2\u00d710\u2070" and minor[5.0] == ""   # 2×10⁰; 5 not labelled
+    assert (symlog[-1000.0], symlog[0.0], symlog[10.0]) == ("\u221210\u00b3", "0", "10\u00b9")
+    # the same ticks, and the same of them labelled, as matplotlib's mathtext labels
+    for before, after in zip(mathtext[0], (decades, minor, symlog)):
+        assert before.keys() == after.keys()
+        assert [bool(t) for t in before.values()] == [bool(t) for t in after.values()]
+    assert not any("$" in t for labels in (decades, minor, symlog) for t in labels.values())
+    assert ax[0, 0].yaxis.get_major_formatter().__class__.__name__ == "ScalarFormatter"
+    for other in ("$x^{2}$", r"$\mathdefault{10^{0.30}}$", "3.5", ""):   # not a power: as is
+        assert unicode_tick_label(other) == other
+
+
+def test_canudas_original_content_is_the_full_run_without_the_convergence(tmp_path,
+                                                                            monkeypatch):
+    from matplotlib.mathtext import MathTextParser
+
+    parsed = []
+    parse = MathTextParser.parse
+    monkeypatch.setattr(MathTextParser, "parse",
+                        lambda self, s, *args, **kw: parsed.append(s) or parse(self, s, *args,
+                                                                               **kw))
     experiments = c95.write_experiments(tmp_path, settings=c95.WITHOUT_CONVERGENCE)
+    assert parsed == []                         # no mathtext: every label is plain text
     assert list(experiments) == [f"E{i}" for i in range(1, 9)]
     for name in experiments:
         assert (tmp_path / f"{name}.png").read_bytes()[:8] == PNG

@@ -116,7 +116,6 @@ def unicode_tick_label(label: str) -> str:
 
 @functools.cache
 def _unicode_log_formatter():
-    # the class is made on first use: matplotlib is imported only when a figure is made
     from matplotlib.ticker import LogFormatterSciNotation
 
     class UnicodeLogFormatter(LogFormatterSciNotation):
@@ -125,7 +124,17 @@ def _unicode_log_formatter():
         def __call__(self, x, pos=None):
             return unicode_tick_label(super().__call__(x, pos))
 
+    UnicodeLogFormatter.__qualname__ = "UnicodeLogFormatter"   # pickled by this name
     return UnicodeLogFormatter
+
+
+def __getattr__(name):
+    # UnicodeLogFormatter subclasses a matplotlib class, so it is made on first use
+    # (importing this module does not import matplotlib); found here by name, a figure that
+    # uses it pickles
+    if name == "UnicodeLogFormatter":
+        return _unicode_log_formatter()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def unicode_log_labels(*axes) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pickle
 import threading
 
 import numpy as np
@@ -132,6 +133,9 @@ def test_log_axes_are_labelled_in_unicode_at_matplotlibs_ticks():
         assert before.keys() == after.keys()
         assert [bool(t) for t in before.values()] == [bool(t) for t in after.values()]
     assert not any("$" in t for labels in (decades, minor, symlog) for t in labels.values())
+    copy = pickle.loads(pickle.dumps(fig))                  # a figure with them pickles
+    copy.canvas.draw()
+    assert _labels(copy.axes[0].xaxis) == decades
     assert ax[0, 0].yaxis.get_major_formatter().__class__.__name__ == "ScalarFormatter"
     for other in ("$x^{2}$", r"$\mathdefault{10^{0.30}}$", "3.5", ""):   # not a power: as is
         assert unicode_tick_label(other) == other

@@ -46,7 +46,9 @@ def report_figure(nrows: int = 1, ncols: int = 1, *, figsize=None, sharex: bool 
 
     A ``matplotlib.figure.Figure`` with its own Agg canvas (never registered with pyplot,
     so it can be drawn in a worker thread or process) and the axes placed once, by fixed
-    margins in inches: no layout engine is solved when it is drawn.
+    margins in inches: no layout engine is solved when it is drawn. Axes titles sit at a
+    fixed place, just above the axes (matplotlib otherwise measures every title's axes
+    again at each draw, to lift it over tick labels on top, which these axes do not have).
 
     Parameters
     ----------
@@ -84,6 +86,8 @@ def report_figure(nrows: int = 1, ncols: int = 1, *, figsize=None, sharex: bool 
     ax = fig.subplots(nrows, ncols, squeeze=False, sharex=sharex, gridspec_kw=dict(
         left=_LEFT / width, right=1.0 - right / width, bottom=bottom / height,
         top=1.0 - top / height, hspace=row_gap / axes_h, wspace=col_gap / axes_w))
+    for a in ax.ravel():
+        a.set_title("", y=1.0)            # an explicit y: the place is not searched for
     if sharex:
         for a in ax[:-1].ravel():
             a.tick_params(labelbottom=False)

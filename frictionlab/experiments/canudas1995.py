@@ -81,6 +81,7 @@ import json
 import math
 import pathlib
 import time
+from itertools import repeat
 
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
@@ -242,8 +243,8 @@ class _Trajectory:
     def forces(self) -> np.ndarray:
         """F at the samples, N (``lugre_force`` on the recorded v, z)."""
         p = self.plant.friction
-        return np.fromiter((lugre_force(v, z, p) for v, z in zip(self.v, self.z)), float,
-                           len(self.v))
+        return np.fromiter(map(lugre_force, self.v.tolist(), self.z.tolist(), repeat(p)),
+                           float, len(self.v))
 
 
 def _root(f, a: float, b: float) -> float:
@@ -506,7 +507,7 @@ def e4_presliding(plant: PlantParams = CANUDAS1995, *, times=E4_TIMES, forces=E4
     ks = [int(round(tr / dt)) for tr in report_times]
     if any(abs(k * dt - tr) > 1e-9 for k, tr in zip(ks, report_times)):
         raise ValueError(f"e4_presliding: report_times {report_times!r} must be multiples of dt")
-    u = np.array([drive(t) for t in r.t])
+    u = np.fromiter(map(drive, r.t.tolist()), float, len(r.t))    # plain floats: 2× faster
     return Experiment("E4", "E4 — presliding displacement",
                       {"t": [float(tr) for tr in report_times],
                        "x": [float(r.theta[k]) for k in ks]},

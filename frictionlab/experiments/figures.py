@@ -118,6 +118,12 @@ def write(figure, path, writer=None) -> None:
         save_figure(figure() if callable(figure) else figure, path)
 
 
+def _import_drawing() -> None:
+    """Import matplotlib's figure and Agg modules (≈ 0.15 s in a fresh interpreter)."""
+    import matplotlib.backends.backend_agg  # noqa: F401
+    import matplotlib.figure  # noqa: F401
+
+
 class FigureWriter:
     """Draws and writes figures on a thread pool while the caller goes on.
 
@@ -127,6 +133,8 @@ class FigureWriter:
     cancels the figures not started and waits for the ones being drawn. The figures must be
     :func:`frictionlab.plotting.report_figure`'s: no pyplot state is shared between
     threads. ``threads`` (default :data:`DRAW_THREADS`) = 1 draws in the calling thread.
+    The pool starts by importing what drawing needs (:func:`_import_drawing`), while the
+    caller computes the first figure's data.
     """
 
     def __init__(self, threads: int | None = None):
@@ -135,6 +143,8 @@ class FigureWriter:
         threads = DRAW_THREADS if threads is None else threads
         self._pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 else None
         self._pending = []
+        if self._pool is not None:
+            self._pool.submit(_import_drawing)     # an import error shows at the first save
 
     def save(self, figure, path) -> None:
         if self._pool is None:

@@ -141,6 +141,42 @@ def test_log_axes_are_labelled_in_unicode_at_matplotlibs_ticks():
         assert unicode_tick_label(other) == other
 
 
+def test_figure_writer_keeps_older_objects_out_of_the_collector_and_collects_new_garbage():
+    import gc
+    import weakref
+
+    class Node:
+        pass
+
+    assert gc.get_freeze_count() == 0
+    older = Node()
+    older.me = older                                   # a cycle made before the block
+    with FigureWriter(threads=1):
+        assert gc.get_freeze_count() > 0               # the older objects are frozen
+        newer = Node()
+        newer.me = newer
+        gone = weakref.ref(newer)
+        del newer
+        gc.collect()
+        assert gone() is None                          # garbage made inside is collected
+        kept = weakref.ref(older)
+        del older
+        gc.collect()
+        assert kept() is not None                      # a frozen cycle is not
+    assert gc.get_freeze_count() == 0                  # undone on leaving
+    gc.collect()
+    assert kept() is None
+    gc.freeze()                                        # something else froze objects first:
+    try:
+        before = gc.get_freeze_count()
+        with pytest.raises(RuntimeError):
+            with FigureWriter(threads=1):
+                raise RuntimeError("inside")
+        assert gc.get_freeze_count() == before         # left as it was, also on an error
+    finally:
+        gc.unfreeze()
+
+
 def test_canudas_original_content_is_the_full_run_without_the_convergence(tmp_path,
                                                                             monkeypatch):
     from matplotlib.mathtext import MathTextParser

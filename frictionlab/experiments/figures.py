@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import pathlib
 import struct
 import threading
@@ -135,6 +136,13 @@ class FigureWriter:
     threads. ``threads`` (default :data:`DRAW_THREADS`) = 1 draws in the calling thread.
     The pool starts by importing what drawing needs (:func:`_import_drawing`), while the
     caller computes the first figure's data.
+
+    While the ``with`` block is open, the objects that existed before it are left out of
+    the cyclic garbage collector's passes (:func:`gc.freeze`, undone on leaving; not done
+    when something else holds objects frozen): drawing makes many short-lived objects, and
+    each full pass would otherwise walk the whole heap of matplotlib's, numpy's and the
+    package's modules again (≈ 0.1–0.3 s a figure set, docs/benchmarks.md, section
+    ``reproductions``). Garbage made inside the block is collected as usual.
     """
 
     def __init__(self, threads: int | None = None):
@@ -143,6 +151,7 @@ class FigureWriter:
         threads = DRAW_THREADS if threads is None else threads
         self._pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 else None
         self._pending = []
+        self._froze = False
         if self._pool is not None:
             self._pool.submit(_import_drawing)     # an import error shows at the first save
 
@@ -153,6 +162,9 @@ class FigureWriter:
             self._pending.append(self._pool.submit(write, figure, path))
 
     def __enter__(self):
+        self._froze = gc.get_freeze_count() == 0
+        if self._froze:
+            gc.freeze()
         return self
 
     def __exit__(self, exc_type, *_):
@@ -163,4 +175,6 @@ class FigureWriter:
         finally:
             if self._pool is not None:
                 self._pool.shutdown(cancel_futures=True)
+            if self._froze:
+                gc.unfreeze()
         return False

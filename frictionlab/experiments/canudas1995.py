@@ -92,7 +92,7 @@ from ..friction import bristle_rate, lugre_force, steady_state_force, z_exact_st
 from ..observers import LuGreObserver
 from ..params import CANUDAS1995, ActuatorParams, PlantParams, SensorParams
 from ..plant import advance
-from ..plotting import envelope, report_figure, unicode_log_labels
+from ..plotting import envelope, report_figure
 from ..signals import Signal, step
 from ..simulate import simulate
 from .velocity_path import velocity_path
@@ -904,7 +904,6 @@ def _one_axes_figure(e: Experiment, draw, xlabel: str, ylabel: str, legend_loc: 
     fig, ax = report_figure(1, 1, title_lines=1)
     a = ax[0, 0]
     draw(a)
-    unicode_log_labels(a)
     a.set_xlabel(xlabel)
     a.set_ylabel(ylabel)
     a.set_title(e.title)
@@ -1055,7 +1054,6 @@ def figure_e8(e: Experiment):
     ax[2, 0].set_ylabel("bristle state [µm]")
     ax[2, 0].set_yscale("symlog", linthresh=50.0)    # the first ms: ẑ ≈ k·e·t, up to ~1000 µm
     ax[2, 1].set_ylim(-50.0, 50.0)
-    unicode_log_labels(*ax.ravel())
     ax[0, 1].legend(fontsize=7, loc="lower right")
     ax[2, 1].legend(fontsize=7, loc="upper right", ncol=2)
     fig.suptitle(e.title)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import gc
 import pathlib
 import struct
-import threading
 import zlib
 
 import numpy as np
@@ -32,18 +31,22 @@ def check_format(fmt: str) -> str:
 def save_figure(fig, path) -> None:
     """Write ``fig`` to ``path`` (format from the suffix; PNG at :data:`PNG_DPI`) and close it.
 
-    A PNG of an Agg figure is written by :func:`write_png`: the same pixels as ``savefig``
-    (the figures are opaque), RGB, about three times faster to encode than Pillow and with
-    the GIL released while it compresses. A figure of
-    :func:`frictionlab.plotting.report_figure` has no pyplot manager: nothing to close, and
-    pyplot is not touched (safe in a worker thread).
+    Its log and symlog axes are labelled in plain Unicode first
+    (:func:`frictionlab.plotting.unicode_log_labels`: "10⁻³" drawn as text, not parsed as
+    mathtext, the same ticks labelled). A PNG of an Agg figure is written by
+    :func:`write_png`: the same pixels as ``savefig`` (the figures are opaque), RGB, about
+    three times faster to encode than Pillow and with the GIL released while it compresses.
+    A figure of :func:`frictionlab.plotting.report_figure` has no pyplot manager: nothing to
+    close, and pyplot is not touched (safe in a worker thread).
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
+    from ..plotting import unicode_log_labels
+
     try:
+        unicode_log_labels(*fig.axes)
         if str(path).lower().endswith(".png") and isinstance(fig.canvas, FigureCanvasAgg):
             fig.set_dpi(PNG_DPI)
-            fig.canvas.get_renderer().mathtext_parser = _mathtext_parser()
             fig.canvas.draw()
             write_png(np.asarray(fig.canvas.buffer_rgba())[:, :, :3], path, PNG_DPI)
         else:
@@ -53,24 +56,6 @@ def save_figure(fig, path) -> None:
             import matplotlib.pyplot as plt
 
             plt.close(fig)
-
-
-_THREAD = threading.local()
-
-
-def _mathtext_parser():
-    """This thread's mathtext parser for Agg figures.
-
-    Its cache of parsed expressions (the log axes' tick labels) then holds across the
-    figures a thread draws, where each new renderer would start an empty one. One per
-    thread: a parse holds the thread's own font objects (matplotlib's font cache is per
-    thread).
-    """
-    if not hasattr(_THREAD, "mathtext_parser"):
-        from matplotlib.mathtext import MathTextParser
-
-        _THREAD.mathtext_parser = MathTextParser("path")     # as RendererAgg's own
-    return _THREAD.mathtext_parser
 
 
 def _png_chunk(tag: bytes, data: bytes) -> bytes:

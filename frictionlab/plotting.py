@@ -95,7 +95,7 @@ def report_figure(nrows: int = 1, ncols: int = 1, *, figsize=None, sharex: bool 
 
 
 #: A log axis's tick label as matplotlib's ``LogFormatterSciNotation`` writes it in mathtext:
-#: ``$\\mathdefault{<sign><coefficient>\\times<base>^{<exponent>}}$``, coefficient and power
+#: ``$\mathdefault{<sign><coefficient>\times<base>^{<exponent>}}$``, coefficient and power
 #: each optional.
 _MATHTEXT_POWER = re.compile(r"\$\\mathdefault\{(-?)(?:([0-9.]+)\\times)?([0-9.]+)"
                              r"(?:\^\{(-?[0-9]+)\})?\}\$")
@@ -109,6 +109,17 @@ def unicode_tick_label(label: str) -> str:
     ``$\\mathdefault{-10^{2}}$`` "−10²" (superscript digits, U+207B and U+2212 minus signs,
     all in DejaVu Sans). The text then takes the plain-text route of the renderer, not the
     mathtext parser (docs/benchmarks.md, section ``reproductions``).
+
+    Parameters
+    ----------
+    label : str
+        A tick label as matplotlib's ``LogFormatterSciNotation`` gives it.
+
+    Returns
+    -------
+    str
+        The same number in plain text; ``label`` itself when it is not a (signed) power of
+        the base with an optional coefficient.
     """
     match = _MATHTEXT_POWER.fullmatch(label)
     if match is None:
@@ -147,6 +158,14 @@ def unicode_log_labels(*axes) -> None:
     Call it after the scale is set (setting a scale restores matplotlib's formatters). The
     ticks and which of them are labelled stay matplotlib's; only the text's route changes
     (:func:`unicode_tick_label`), which spares a figure the mathtext parser.
+    :func:`frictionlab.experiments.figures.save_figure` applies it to every figure it saves.
+
+    Parameters
+    ----------
+    *axes : matplotlib.axes.Axes
+        Their x and y axes on a log or symlog scale with matplotlib's own formatters get a
+        ``UnicodeLogFormatter`` (same base, same labelled ticks); other axes and formatters
+        set by hand are left alone.
     """
     from matplotlib.ticker import LogFormatterSciNotation
 

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
+import gc
 import pathlib
 import struct
-import threading
 import zlib
 
 import numpy as np
@@ -31,18 +31,22 @@ def check_format(fmt: str) -> str:
 def save_figure(fig, path) -> None:
     """Write ``fig`` to ``path`` (format from the suffix; PNG at :data:`PNG_DPI`) and close it.
 
-    A PNG of an Agg figure is written by :func:`write_png`: the same pixels as ``savefig``
-    (the figures are opaque), RGB, about three times faster to encode than Pillow and with
-    the GIL released while it compresses. A figure of
-    :func:`frictionlab.plotting.report_figure` has no pyplot manager: nothing to close, and
-    pyplot is not touched (safe in a worker thread).
+    Its log and symlog axes are labelled in plain Unicode first
+    (:func:`frictionlab.plotting.unicode_log_labels`: "10⁻³" drawn as text, not parsed as
+    mathtext, the same ticks labelled). A PNG of an Agg figure is written by
+    :func:`write_png`: the same pixels as ``savefig`` (the figures are opaque), RGB, about
+    three times faster to encode than Pillow and with the GIL released while it compresses.
+    A figure of :func:`frictionlab.plotting.report_figure` has no pyplot manager: nothing to
+    close, and pyplot is not touched (safe in a worker thread).
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
+    from ..plotting import unicode_log_labels
+
     try:
+        unicode_log_labels(*fig.axes)
         if str(path).lower().endswith(".png") and isinstance(fig.canvas, FigureCanvasAgg):
             fig.set_dpi(PNG_DPI)
-            fig.canvas.get_renderer().mathtext_parser = _mathtext_parser()
             fig.canvas.draw()
             write_png(np.asarray(fig.canvas.buffer_rgba())[:, :, :3], path, PNG_DPI)
         else:
@@ -52,24 +56,6 @@ def save_figure(fig, path) -> None:
             import matplotlib.pyplot as plt
 
             plt.close(fig)
-
-
-_THREAD = threading.local()
-
-
-def _mathtext_parser():
-    """This thread's mathtext parser for Agg figures.
-
-    Its cache of parsed expressions (the log axes' tick labels) then holds across the
-    figures a thread draws, where each new renderer would start an empty one. One per
-    thread: a parse holds the thread's own font objects (matplotlib's font cache is per
-    thread).
-    """
-    if not hasattr(_THREAD, "mathtext_parser"):
-        from matplotlib.mathtext import MathTextParser
-
-        _THREAD.mathtext_parser = MathTextParser("path")     # as RendererAgg's own
-    return _THREAD.mathtext_parser
 
 
 def _png_chunk(tag: bytes, data: bytes) -> bytes:
@@ -118,6 +104,12 @@ def write(figure, path, writer=None) -> None:
         save_figure(figure() if callable(figure) else figure, path)
 
 
+def _import_drawing() -> None:
+    """Import matplotlib's figure and Agg modules (≈ 0.15 s in a fresh interpreter)."""
+    import matplotlib.backends.backend_agg  # noqa: F401
+    import matplotlib.figure  # noqa: F401
+
+
 class FigureWriter:
     """Draws and writes figures on a thread pool while the caller goes on.
 
@@ -127,6 +119,15 @@ class FigureWriter:
     cancels the figures not started and waits for the ones being drawn. The figures must be
     :func:`frictionlab.plotting.report_figure`'s: no pyplot state is shared between
     threads. ``threads`` (default :data:`DRAW_THREADS`) = 1 draws in the calling thread.
+    The pool starts by importing what drawing needs (:func:`_import_drawing`), while the
+    caller computes the first figure's data.
+
+    While the ``with`` block is open, the objects that existed before it are left out of
+    the cyclic garbage collector's passes (:func:`gc.freeze`, undone on leaving; not done
+    when something else holds objects frozen): drawing makes many short-lived objects, and
+    each full pass would otherwise walk the whole heap of matplotlib's, numpy's and the
+    package's modules again (≈ 0.1–0.3 s a figure set, docs/benchmarks.md, section
+    ``reproductions``). Garbage made inside the block is collected as usual.
     """
 
     def __init__(self, threads: int | None = None):
@@ -135,6 +136,9 @@ class FigureWriter:
         threads = DRAW_THREADS if threads is None else threads
         self._pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 else None
         self._pending = []
+        self._froze = False
+        if self._pool is not None:
+            self._pool.submit(_import_drawing)     # an import error shows at the first save
 
     def save(self, figure, path) -> None:
         if self._pool is None:
@@ -143,6 +147,9 @@ class FigureWriter:
             self._pending.append(self._pool.submit(write, figure, path))
 
     def __enter__(self):
+        self._froze = gc.get_freeze_count() == 0
+        if self._froze:
+            gc.freeze()
         return self
 
     def __exit__(self, exc_type, *_):
@@ -153,4 +160,6 @@ class FigureWriter:
         finally:
             if self._pool is not None:
                 self._pool.shutdown(cancel_futures=True)
+            if self._froze:
+                gc.unfreeze()
         return False

@@ -42,15 +42,6 @@ QUICK_ROUNDS = 1
 REFERENCE_CALLS = 5
 
 
-def _reference() -> float:
-    times = []
-    for _ in range(REFERENCE_CALLS):
-        t0 = time.perf_counter()
-        wl.frictionlab_call()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
-
-
 def _paper_original(quick: bool):
     from ..experiments import paper
 
@@ -107,14 +98,14 @@ def run(quick: bool = False, rounds: int | None = None) -> dict:
     }
     items = {name: item for name, item in items.items() if item is not None}
     times = {name: [] for name in items}
-    references = [_reference()]
+    references = [wl.reference_s(REFERENCE_CALLS)]
     for _ in range(rounds):
         for name, item in items.items():
             with tempfile.TemporaryDirectory(prefix="frictionlab-bench-") as out:
                 t0 = time.perf_counter()
                 item(out)
                 times[name].append(time.perf_counter() - t0)
-            references.append(_reference())
+            references.append(wl.reference_s(REFERENCE_CALLS))
     reference = statistics.median(references)
     medians = {name: statistics.median(ts) for name, ts in times.items()}
     out = {name: medians.get(name) for name in ("paper_original_s", "canudas1995_original_s",

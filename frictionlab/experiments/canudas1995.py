@@ -1053,6 +1053,7 @@ def figure_e8(e: Experiment):
     ax[1, 0].set_ylabel("|x − x_d| [m]")
     ax[2, 0].set_ylabel("bristle state [µm]")
     ax[2, 0].set_yscale("symlog", linthresh=50.0)    # the first ms: ẑ ≈ k·e·t, up to ~1000 µm
+    ax[2, 0].set_yticks([-100.0, 0.0, 100.0, 1000.0])  # ±10 would crowd 0 in the linear part
     ax[2, 1].set_ylim(-50.0, 50.0)
     ax[0, 1].legend(fontsize=7, loc="lower right")
     ax[2, 1].legend(fontsize=7, loc="upper right", ncol=2)

@@ -78,7 +78,9 @@ def figure(out_dir, sens: dict, fmt: str, writer=None) -> list:
             a.plot(data["values"], rms, "o-", lw=1, ms=3, label=name)
         a.set_yscale("log")
         if setting in ("T", "counts", "frequency"):
-            a.set_xscale("log")
+            a.set_xscale("log")                 # ticked at the swept values, plain numbers:
+            a.set_xticks(data["values"], [f"{v:g}" for v in data["values"]])
+            a.set_xticks([], minor=True)        # 2×10⁻³ … 6×10⁻³ would crowd each other
         a.set_xlabel(_UNITS[setting])
         a.set_ylabel("rms error [rad]")
     ax[0, 0].legend(fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=4,

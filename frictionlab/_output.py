@@ -29,8 +29,8 @@ import shutil
 import sys
 import tempfile
 
-__all__ = ["manifest", "invocation", "staged", "output_set", "publish", "check_out",
-           "jsonable", "MARK"]
+__all__ = ["manifest", "invocation", "staged", "output_set", "publish", "png_bytes",
+           "check_out", "jsonable", "MARK"]
 
 #: The file every staged output set holds: JSON ``{"kind": ..., "files": [...]}``.
 MARK = ".frictionlab-output-set"
@@ -247,6 +247,21 @@ def output_set(seeds: dict | None = None):
             return metrics
         return run
     return wrap
+
+
+def png_bytes(fig, dpi: float) -> bytes:
+    """``fig`` (a pyplot figure) rendered as PNG bytes at ``dpi``, for :func:`publish`; the
+    figure is closed."""
+    import io
+
+    import matplotlib.pyplot as plt
+
+    png = io.BytesIO()
+    try:
+        fig.savefig(png, format="png", dpi=dpi)
+    finally:
+        plt.close(fig)
+    return png.getvalue()
 
 
 def publish(out_dir, files: dict) -> None:

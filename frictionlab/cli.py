@@ -205,13 +205,7 @@ def _png(result) -> bytes:
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig = result.plot()
-    png = io.BytesIO()
-    fig.savefig(png, format="png", dpi=120)
-    plt.close(fig)
-    return png.getvalue()
+    return _output.png_bytes(result.plot(), dpi=120)
 
 
 # -- commands ----------------------------------------------------------------------------------

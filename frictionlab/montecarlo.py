@@ -413,14 +413,13 @@ def run_config(path, n: int, out_dir, progress: bool = True) -> dict:
     report["manifest"] = _output.manifest("frictionlab.montecarlo.run_config",
                                           {"config_file": str(path), "n": n}, {"seed": seed})
     factors = list(cfg["factors"])
-    figures = {"rms_distribution.png": lambda: plot_rms_distribution(table)}
+    pngs = {"rms_distribution.png": _output.png_bytes(plot_rms_distribution(table), dpi=100)}
     if len(factors) >= 2:
-        figures["heatmap.png"] = lambda: _heatmaps(table, factors[0], factors[1], n)
-    report["files"] = ["table.csv", "summary.json", *figures]
+        pngs["heatmap.png"] = _output.png_bytes(_heatmaps(table, *factors[:2], n), dpi=100)
+    report["files"] = ["table.csv", "summary.json", *pngs]
     summary_json = json.dumps(_output.jsonable(report), indent=2, allow_nan=False) + "\n"
-    files = {"table.csv": _csv_text(table).encode(), "summary.json": summary_json.encode()}
-    files.update({name: _png(draw()) for name, draw in figures.items()})
-    _output.publish(out_dir, files)                                         # all or none
+    _output.publish(out_dir, {"table.csv": _csv_text(table).encode(),      # all or none
+                              "summary.json": summary_json.encode(), **pngs})
     return report
 
 
@@ -437,14 +436,3 @@ def _heatmaps(table, x: str, y: str, n: int):
         else:
             ax.set_title(f"{name}: no ok rows", fontsize=9)
     return fig
-
-
-def _png(fig) -> bytes:
-    import io
-
-    import matplotlib.pyplot as plt
-
-    png = io.BytesIO()
-    fig.savefig(png, format="png", dpi=100)
-    plt.close(fig)
-    return png.getvalue()

@@ -10,7 +10,6 @@ date). The folder is written all-or-nothing (:func:`frictionlab._output.staged`)
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import pathlib
@@ -66,8 +65,6 @@ def _report(ident, parameters: dict) -> dict:
 
 
 def _figures(ident) -> dict:
-    import matplotlib.pyplot as plt
-
     from ..plotting import new_figure          # picks a headless backend only where needed
 
     e, runs, out = ident.estimates, ident.runs, {}
@@ -131,13 +128,7 @@ def _figures(ident) -> dict:
         ax[0, 0].legend(fontsize=8)
         out["smc_ob_comparison.png"] = fig
 
-    data = {}
-    for name, fig in out.items():
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=110)
-        plt.close(fig)
-        data[name] = buf.getvalue()
-    return data
+    return {name: _output.png_bytes(fig, dpi=110) for name, fig in out.items()}
 
 
 def write(ident, out, parameters: dict | None = None) -> pathlib.Path:

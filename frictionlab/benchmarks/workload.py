@@ -20,6 +20,8 @@ scipy and control are imported by the peers that need them.
 from __future__ import annotations
 
 import math
+import statistics
+import time
 
 __all__ = ["SET1", "GAINS", "T", "N", "M", "DURATION", "frictionlab_call", "check_presets",
            "make_spec", "spec_loop", "theta_of"]
@@ -57,9 +59,6 @@ def reference_s(calls: int = 5) -> float:
     """The median time of ``calls`` :func:`frictionlab_call` runs, s: the reference the
     bench's sections measure between their items, so that their times can be given as
     ratios to it (how many 20-s single runs an item costs) whatever the machine's load."""
-    import statistics
-    import time
-
     times = []
     for _ in range(calls):
         t0 = time.perf_counter()

@@ -7,6 +7,7 @@ The public API (see the README for a map of the code)::
     r.metrics(window=(10, 20)); r.plot()
 """
 
+from ._version import __version__
 from ._backend import HAVE_EXTENSION
 from ._config import show_config
 from .controllers import PID, SMC, SMC_OB, SMC_RFNS, Measurement, OpenLoop, variant
@@ -21,8 +22,6 @@ from .signals import ramp, sine, step
 from .simulate import SimulationDiverged, simulate
 from .batch import BatchResult, simulate_batch
 from . import identify as identify  # friction identification (numpy only when it runs)
-
-__version__ = "0.1.0"
 
 __all__ = [
     "simulate", "SimulationDiverged", "simulate_batch", "BatchResult", "Result", "load",

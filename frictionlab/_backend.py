@@ -7,6 +7,10 @@ that into an ``ImportError`` (CI does). The common cause is running Python from
 the repository root of a non-editable install: the current directory comes first
 on ``sys.path``, so ``import frictionlab`` finds the source tree, which has no
 compiled kernels (docs/errors.md).
+
+The pure-Python install (the ``py3-none-any`` wheel, built with ``-Dpure=true``,
+docs/install.md) has no kernels by design: it says so, with how much slower it is, in
+``frictionlab info`` and at the first simulation, not at import.
 """
 
 from __future__ import annotations
@@ -15,8 +19,8 @@ import os
 import pathlib
 import warnings
 
-__all__ = ["engine", "HAVE_EXTENSION", "FALLBACK_REASON", "KernelsUnavailableWarning",
-           "kernel_for"]
+__all__ = ["engine", "HAVE_EXTENSION", "FALLBACK_REASON", "PURE_INSTALL",
+           "KernelsUnavailableWarning", "kernel_for", "slow_path_note", "warn_slow_path"]
 
 
 class KernelsUnavailableWarning(RuntimeWarning):
@@ -41,6 +45,24 @@ def source_tree() -> pathlib.Path | None:
     return None
 
 
+def pure_install() -> bool:
+    """Whether this is the pure-Python install: its build installs ``_kernels/pure.py``."""
+    import importlib.util
+
+    return (source_tree() is None
+            and importlib.util.find_spec(f"{__package__}._kernels.pure") is not None)
+
+
+def slow_path_note() -> str:
+    """How much slower the Python twins are, from the bench figures the package carries."""
+    from ._kernels import pure
+
+    return (f"about {pure.TWIN_OVER_KERNEL:.0f}x slower than the compiled kernels "
+            f"(frictionlab bench, {pure.MEASURED}: a 20-s closed loop on the Python twin "
+            "against the kernel); install a platform wheel, or build from source with a C "
+            "compiler, for the kernels")
+
+
 def _fallback_reason(exc: ImportError) -> str:
     root = source_tree()
     if root is not None:
@@ -51,19 +73,33 @@ def _fallback_reason(exc: ImportError) -> str:
     return f"the compiled kernels do not import ({exc}); reinstall frictionlab to rebuild them"
 
 
+PURE_INSTALL = False
 try:
     from ._kernels import _engine as engine
     FALLBACK_REASON = None
 except ImportError as exc:
-    FALLBACK_REASON = _fallback_reason(exc)
+    PURE_INSTALL = pure_install()
+    FALLBACK_REASON = ("this is the pure-Python install (no compiled kernels): "
+                       + slow_path_note()) if PURE_INSTALL else _fallback_reason(exc)
     if os.environ.get("FRICTIONLAB_REQUIRE_EXTENSION", "") not in ("", "0"):
         raise ImportError(f"frictionlab: FRICTIONLAB_REQUIRE_EXTENSION is set and {FALLBACK_REASON}"
                           ) from exc
-    warnings.warn(f"frictionlab: running on the slower Python twins: {FALLBACK_REASON}",
-                  KernelsUnavailableWarning, stacklevel=2)
+    if not PURE_INSTALL:
+        warnings.warn(f"frictionlab: running on the slower Python twins: {FALLBACK_REASON}",
+                      KernelsUnavailableWarning, stacklevel=2)
     engine = None
 
 HAVE_EXTENSION = engine is not None
+_slow_path_told = False
+
+
+def warn_slow_path(caller: str) -> None:
+    """Once per process, in the pure-Python install: the first simulation says it is slow."""
+    global _slow_path_told
+    if PURE_INSTALL and not _slow_path_told:
+        _slow_path_told = True
+        warnings.warn(f"frictionlab: {caller} runs on the Python twins of the pure-Python "
+                      f"install, {slow_path_note()}", KernelsUnavailableWarning, stacklevel=3)
 
 
 def signal_tuple(sig) -> tuple:

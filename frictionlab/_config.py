@@ -12,7 +12,8 @@ def config() -> dict:
     import platform
     from importlib import metadata
 
-    from . import __version__, _backend
+    from . import _backend
+    from ._version import __version__
 
     info = {"frictionlab": __version__,
             "backend": "compiled Cython kernels" if _backend.HAVE_EXTENSION
@@ -34,7 +35,8 @@ def _batch_kernel() -> str:
     b = build_info()
     if "isa" not in b:
         return b["batch_kernel"]
-    return (f"{b['isa']}, vector exp {'yes' if b['vector_exp'] else 'no'}, "
+    return (f"{b['isa']} ({b['reason']}; built: {', '.join(b['built'])}; this CPU runs: "
+            f"{', '.join(b['supported'])}), vector exp {'yes' if b['vector_exp'] else 'no'}, "
             f"{b['block_lanes']} lanes per block")
 
 

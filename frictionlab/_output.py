@@ -60,7 +60,8 @@ def manifest(command: str, parameters: dict, seeds: dict) -> dict:
     seeds : dict
         The seeds of every random draw, by name (empty: the run draws none).
     """
-    from . import __version__, _backend
+    from . import _backend
+    from ._version import __version__
 
     return {"frictionlab": __version__, "command": _COMMAND.get() or command,
             "parameters": parameters, "seeds": seeds,

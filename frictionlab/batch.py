@@ -25,6 +25,7 @@ import dataclasses
 from collections.abc import Sequence
 
 from . import _backend
+from ._kernels import levels as _levels
 from .controllers import PID, SMC, prepare
 from .params import TABLE1_CORRECTED, ActuatorParams, PlantParams, SensorParams
 from .signals import PAPER_REFERENCE, Reference, Signal
@@ -32,10 +33,9 @@ from .simulate import _check_parts, _check_settings, _friction_tuple, _noise, si
 
 __all__ = ["simulate_batch", "BatchResult", "memory_estimate", "TABLE_DTYPE", "build_info"]
 
-try:
-    from ._kernels import _batch as _kernel
-except ImportError:  # pragma: no cover - broken installs use simulate row by row
-    _kernel = None
+# the build of the batch kernel for the widest x86-64 level this CPU runs (None: none is
+# installed, and rows run through simulate one by one)
+_kernel = _levels.load() if _backend.HAVE_EXTENSION else None
 
 #: one row of the table: θ(end), max |e_k|, rms e_k (rad), rms of the increments of the
 #: requested and of the applied torque (N·m), and what became of the row
@@ -43,14 +43,28 @@ TABLE_DTYPE = [("row", "i8"), ("theta_end", "f8"), ("max_error", "f8"), ("rms_er
                ("rms_du", "f8"), ("rms_du_applied", "f8"),
                ("finite", "?"), ("status", "U8"), ("fail_sample", "i8")]
 _STATUS = {0: "ok", 1: "diverged"}
-_LANES = _kernel.SIMD["block_lanes"] if _kernel else 1
 
 
 def build_info() -> dict:
-    """How the batch kernel was built: ISA level, vector exp, lanes (``frictionlab info``)."""
+    """The batch kernel in use and the builds installed (``frictionlab info``).
+
+    Returns
+    -------
+    dict
+        ``isa`` (the level chosen at import), ``reason`` (why it), ``built`` and
+        ``supported`` (the levels installed and the levels this CPU runs, narrowest
+        first), ``vector_exp``, ``register_lanes`` and ``block_lanes`` of the chosen build;
+        only ``batch_kernel`` when no build is installed.
+    """
     if _kernel is None:
         return {"batch_kernel": "not compiled (simulate row by row)"}
-    return dict(_kernel.SIMD)
+    return {**_kernel.SIMD, "reason": _levels.choose()[1], "built": _levels.built(),
+            "supported": _levels.supported()}
+
+
+def _kernel_of(level: str | None):
+    """The batch kernel module that runs a batch: ``level``'s build, or the chosen one."""
+    return _kernel if level is None else _levels.load(level)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -72,6 +86,7 @@ class _Spec:
     window: tuple | None
     n_samples: int
     k_window: tuple     # the window's first and last sample
+    isa: str | None     # the batch kernel's level (None: the one chosen at import)
 
     def row(self, i: int):
         return tuple(_pick(src, i) for src in (self.plants, self.controllers, self.sensors,
@@ -145,7 +160,8 @@ def simulate_batch(plants, controllers, reference: Reference = PAPER_REFERENCE, 
                    actuators=None, x0=(0.0, 0.0, 0.0),
                    record: str = "metrics", window: tuple | None = None,
                    threads: int = 1, executor=None,
-                   chunk_size: int = 256, progress: bool = False) -> BatchResult:
+                   chunk_size: int = 256, progress: bool = False,
+                   isa: str | None = None) -> BatchResult:
     """Run N closed-loop simulations; each row as :func:`frictionlab.simulate` would.
 
     Parameters
@@ -177,6 +193,11 @@ def simulate_batch(plants, controllers, reference: Reference = PAPER_REFERENCE, 
         Rows per task.
     progress : bool
         A tqdm progress bar over rows.
+    isa : str, optional
+        The build of the batch kernel to run: one of ``build_info()["built"]`` that this
+        CPU supports (``"generic"``, ``"x86-64-v3"``, ``"x86-64-v4"``). Default: the one
+        chosen at import, the widest this CPU supports (docs/install.md, "CPU dispatch").
+        Every level computes the same rows (docs/batch.md states the agreement).
 
     Returns
     -------
@@ -214,12 +235,20 @@ def simulate_batch(plants, controllers, reference: Reference = PAPER_REFERENCE, 
         raise ValueError(f"simulate_batch: threads = {threads!r}: must be an integer >= 1")
     if not (isinstance(chunk_size, int) and chunk_size >= 1):
         raise ValueError(f"simulate_batch: chunk_size = {chunk_size!r}: must be an integer >= 1")
+    if isa is not None:
+        if _kernel is None:
+            raise ValueError(f"simulate_batch: isa = {isa!r}: this installation has no "
+                             "compiled batch kernel")
+        try:
+            _levels.load(isa)
+        except ValueError as exc:
+            raise ValueError(f"simulate_batch: isa = {isa!r}: {exc}") from None
     duration, T, substeps, x0, n_samples = _check_settings(
         TABLE1_CORRECTED, duration, T, substeps, x0, reference, Signal(), SensorParams(),
         ActuatorParams())
     spec = _Spec(n, plants, controllers, sensors, disturbances, reference, actuators,
                  duration, T, substeps, x0, record, window, n_samples,
-                 _window_samples(window, T, n_samples))
+                 _window_samples(window, T, n_samples), isa)
 
     table = np.zeros(n, dtype=TABLE_DTYPE)
     theta = np.zeros((n, n_samples + 1)) if record == "theta" else None
@@ -362,7 +391,7 @@ class _ControllerCache:
 
 def _kernel_row(spec: _Spec, plant, controller, sensor, load, actuator, controller_args):
     """The Block.set_lane arguments of one row, or None when the kernel does not cover it."""
-    if _kernel is None or spec.reference.kind == "callable":
+    if _kernel_of(spec.isa) is None or spec.reference.kind == "callable":
         return None
     args = controller_args(plant, controller)
     if args is None:
@@ -392,6 +421,7 @@ def _run_chunk(spec: _Spec, i0: int, i1: int, stop=None):
     messages = {}
     block, lanes = None, []
     controllers = _ControllerCache(spec)
+    kernel = _kernel_of(spec.isa)
 
     def flush():
         nonlocal block, lanes
@@ -434,10 +464,10 @@ def _run_chunk(spec: _Spec, i0: int, i1: int, stop=None):
                 theta[i - i0] = th
             continue
         if block is None:
-            block = _kernel.Block()
+            block = kernel.Block()
         block.set_lane(*args)
         lanes.append(i)
-        if len(lanes) == _LANES:
+        if len(lanes) == kernel.SIMD["block_lanes"]:
             flush()
     flush()
     return part, messages, theta

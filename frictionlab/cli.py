@@ -8,7 +8,7 @@
     frictionlab bench [--json FILE] [--quick]           # the benchmark suite
     frictionlab montecarlo --config FILE.toml --n N --out DIR   # a Monte-Carlo study
     frictionlab info                                    # backend and versions
-    frictionlab course DIR [--force]                    # the notebooks and student labs
+    frictionlab course DIR [--force] [--instructor SRC] # the notebooks and student labs
 
 A bad argument or config, or a run that diverges, exits with status 2 and one
 line on stderr, ``frictionlab: error: ...``, naming the option or config key and
@@ -34,7 +34,8 @@ import shlex
 import sys
 import time
 
-from . import __version__, _output
+from . import _output
+from ._version import __version__
 from .experiments.figures import FORMATS
 
 __all__ = ["main", "REPRODUCE_TARGETS"]
@@ -141,11 +142,16 @@ def _parser() -> _Parser:
     p.set_defaults(run=_montecarlo)
 
     p = commands.add_parser("course", help="write the course notebooks and labs to a folder",
-                            description="Write the course notebooks and the student copies of "
-                            "the labs (solutions removed) into DIR, from the installed package.")
+                            description="Write the student copies of the course notebooks and "
+                            "labs (no solutions) and the docs they cite into DIR, from the "
+                            "installed package; or, with --instructor, the instructor versions "
+                            "from a clone of the repository.")
     p.add_argument("dir", type=pathlib.Path, metavar="DIR", help="where to write (must be empty)")
     p.add_argument("--force", action="store_true", help="write into a non-empty DIR, "
-                   "overwriting course files of the same name")
+                   "overwriting course files of the same name (never through a symbolic link)")
+    p.add_argument("--instructor", type=pathlib.Path, metavar="SOURCE",
+                   help="write the instructor versions (solutions, hidden tests, nbgrader "
+                   "metadata) from SOURCE, a clone of the frictionlab repository")
     p.set_defaults(run=_course)
 
     p = commands.add_parser("identify", parents=[progress], help="identify the friction of a "
@@ -307,7 +313,8 @@ def _bench(args) -> int:
 def _course(args) -> int:
     from .course import describe, write_course
 
-    print(describe(write_course(args.dir, force=args.force), args.dir))
+    written = write_course(args.dir, force=args.force, instructor=args.instructor)
+    print(describe(written, args.dir, instructor=args.instructor))
     return 0
 
 

@@ -1,18 +1,21 @@
 """The course shipped inside the package: ``frictionlab course DIR`` writes it for a class.
 
-The wheel carries the repository's ``notebooks/`` and ``labs/`` folders, and the ``docs/``
-they cite, as package data (``frictionlab/course_files``, installed by ``meson.build``), so an
-installed package — no clone — can hand out the course::
+The wheel carries the student copies of the repository's ``notebooks/`` and ``labs/`` and
+the ``docs/`` they cite, as package data (``frictionlab/course_files``): ``meson.build``
+makes the copies at build time with :func:`frictionlab.grading.make_student_version` (the
+cells tagged ``solution`` — the labs' reference answers, the notebooks' exercise solutions
+— and nbgrader's hidden tests removed, outputs cleared), so no answer key is installed. An
+installed package — no clone — hands out the course::
 
     frictionlab course my-course    # my-course/notebooks/, my-course/labs/, my-course/docs/
     jupyter lab my-course
 
-Every notebook is written as a student copy by
-:func:`frictionlab.grading.make_student_version`: the cells tagged ``solution`` (the
-labs' reference answers and the notebooks' exercise solutions) are removed and all
-outputs cleared. Other files (the docs, data, images) are copied as they are. A new or
-empty folder is written all or nothing (an interrupted call leaves it as it was);
-``--force`` writes into a non-empty one in place.
+The instructor versions, with the solutions and the nbgrader metadata, are in the
+repository only; ``frictionlab course DIR --instructor SOURCE`` writes them from a clone
+``SOURCE`` (docs/grading.md says which copy to hand out for plain Jupyter and for nbgrader).
+
+A new or empty folder is written all or nothing (an interrupted call leaves it as it was);
+``--force`` writes into a non-empty one in place, and never through a symbolic link.
 """
 
 from __future__ import annotations
@@ -46,6 +49,8 @@ def course_files():
 
 #: Folders that are not course material (pip compiles the docs' scripts into __pycache__).
 _SKIPPED = ("__pycache__", ".ipynb_checkpoints")
+#: Files of the repository's course folders that are for its test suite, not for a class.
+_DEVELOPER_FILES = ("conftest.py",)
 
 
 def _walk(folder, relative: pathlib.PurePosixPath):
@@ -59,8 +64,31 @@ def _walk(folder, relative: pathlib.PurePosixPath):
             yield relative / entry.name, entry
 
 
-def write_course(directory, force: bool = False) -> dict:
-    """Write the student copy of the course (notebooks, labs, docs) into ``directory``.
+def instructor_files(source) -> pathlib.Path:
+    """The course folder of an instructor source: a clone of the repository.
+
+    Raises
+    ------
+    ValueError
+        ``source`` has no ``labs/`` of notebooks, or its labs hold no solution cells (a
+        student copy, e.g. one written by ``frictionlab course``).
+    """
+    from .grading.notebooks import SOLUTION_TAG, read_notebook
+
+    root = pathlib.Path(source)
+    labs = sorted((root / "labs").glob("*.ipynb")) if root.is_dir() else []
+    if not labs:
+        raise ValueError(f"course: --instructor {os.fspath(source)}: no labs/*.ipynb there; "
+                         "give a clone of the frictionlab repository")
+    if not any(SOLUTION_TAG in cell.get("metadata", {}).get("tags", [])
+               for lab in labs for cell in read_notebook(lab)["cells"]):
+        raise ValueError(f"course: --instructor {os.fspath(source)}: its labs hold no solution "
+                         "cells (a student copy?); give a clone of the frictionlab repository")
+    return root
+
+
+def write_course(directory, force: bool = False, instructor=None) -> dict:
+    """Write the course (notebooks, labs, docs) into ``directory``.
 
     Parameters
     ----------
@@ -68,18 +96,24 @@ def write_course(directory, force: bool = False) -> dict:
         Where to write; created if needed. It must be empty unless ``force``.
     force : bool
         Write into a non-empty directory, overwriting course files of the same name
-        (other files there are left alone).
+        (other files there are left alone). A symbolic link inside ``directory`` where a
+        course file or folder goes is refused, never followed.
+    instructor : str or path, optional
+        A clone of the repository: write its instructor versions (solutions, hidden tests
+        and nbgrader metadata kept) instead of the installed student copies.
 
     Returns
     -------
     dict
         ``{relative path: number of solution cells removed}`` for every file written
-        (0 for files that are not notebooks), in writing order.
+        (0 for files that are not notebooks, and for an instructor version), in writing
+        order.
 
     Raises
     ------
     ValueError
-        If ``directory`` is a file, or is not empty and ``force`` is false.
+        If ``directory`` is a file, or is not empty and ``force`` is false, or a course
+        path inside it is a symbolic link; if ``instructor`` is not an instructor source.
     """
     out = pathlib.Path(directory)
     if out.exists() and not out.is_dir():
@@ -90,14 +124,25 @@ def write_course(directory, force: bool = False) -> dict:
             shown = ", ".join(entries[:3]) + (", ..." if len(entries) > 3 else "")
             raise ValueError(f"course: {out} is not empty (holds {shown}); choose a new "
                              f"directory or overwrite with --force (force=True)")
-    root = course_files()
+    root = course_files() if instructor is None else instructor_files(instructor)
+    student = instructor is None
     if out.is_dir() and any(out.iterdir()):          # --force into a non-empty folder
-        return _write_files(root, out)
+        return _write_files(root, out, student, check_links=True)
     with _output.staged(out, "course") as temp:       # all or nothing (docs/errors.md)
-        return _write_files(root, temp)
+        return _write_files(root, temp, student, check_links=False)
 
 
-def _write_files(root, out: pathlib.Path) -> dict:
+def _refuse_links(out: pathlib.Path, relative: pathlib.PurePosixPath) -> None:
+    """Raise ValueError if any part of ``out/relative`` below ``out`` is a symbolic link."""
+    path = out
+    for part in relative.parts:
+        path = path / part
+        if path.is_symlink():
+            raise ValueError(f"course: {path} is a symbolic link; the course is never written "
+                             "through one (remove it, or choose another directory)")
+
+
+def _write_files(root, out: pathlib.Path, student: bool, check_links: bool) -> dict:
     from .grading import make_student_version
 
     written = {}
@@ -105,28 +150,32 @@ def _write_files(root, out: pathlib.Path) -> dict:
         if not (root / folder).is_dir():
             continue
         for relative, source in _walk(root / folder, pathlib.PurePosixPath(folder)):
+            if relative.name in _DEVELOPER_FILES:
+                continue
+            if check_links:
+                _refuse_links(out, relative)
             target = out.joinpath(*relative.parts)
             target.parent.mkdir(parents=True, exist_ok=True)
-            if relative.suffix == ".ipynb":
+            if relative.suffix == ".ipynb" and student:
                 with importlib.resources.as_file(source) as path:
                     written[relative.as_posix()] = make_student_version(path, target)
             else:
                 target.write_bytes(source.read_bytes())
                 written[relative.as_posix()] = 0
     if not written:
-        raise FileNotFoundError(f"course: the installed course folder {root} holds no files")
+        raise FileNotFoundError(f"course: the course folder {root} holds no files")
     return written
 
 
-def describe(written: dict, directory) -> str:
+def describe(written: dict, directory, instructor=None) -> str:
     """One line for the command line: what :func:`write_course` wrote, and how to open it."""
+    kind = ("instructor versions (with the solutions: not for students)" if instructor
+            else "student copies")
     def count(folder):
         return sum(p.startswith(folder + "/") and p.endswith(".ipynb") for p in written)
 
     notebooks, labs = count("notebooks"), count("labs")
-    removed = sum(written.values())
     others = len(written) - notebooks - labs
-    return (f"course: wrote {notebooks} notebooks and {labs} labs"
+    return (f"course: wrote {notebooks} notebooks and {labs} labs as {kind}"
             + (f" (and {others} other files: docs, data)" if others else "")
-            + f" to {os.fspath(directory)}, {removed} solution cells removed; "
-            f"open it with: jupyter lab {os.fspath(directory)}")
+            + f" to {os.fspath(directory)}; open it with: jupyter lab {os.fspath(directory)}")

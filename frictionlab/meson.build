@@ -1,64 +1,82 @@
 # Pure-Python modules and the .pxd reference cards are installed as a tree, so a
-# new module needs no edit here; the Cython sources are compiled below.
+# new module needs no edit here; the Cython sources are compiled below. The course is not
+# part of this tree: the top-level meson.build installs its student copy.
+# _kernels/pure.py marks the pure-Python install (frictionlab/_backend.py): only that build
+# installs it.
 install_subdir(
   '.',
-  install_dir: py.get_install_dir() / 'frictionlab',
-  exclude_files: ['meson.build', '_kernels/_engine.pyx', '_kernels/_batch.pyx'],
+  install_dir: package_dir,
+  exclude_files: ['meson.build', '_kernels/_engine.pyx', '_kernels/_batch.pyx']
+                 + (compiled ? ['_kernels/pure.py'] : []),
   exclude_directories: ['__pycache__', '_kernels/__pycache__'],
 )
+
+if not compiled
+  subdir_done()
+endif
+
+# Every module outside the batch kernel's dispatched builds is compiled for the baseline of
+# its architecture: on x86-64 an explicit -march=x86-64 after any CFLAGS, so that a
+# -march=native there cannot leak into code that runs before the CPU is asked what it has.
+baseline_args = []
+if host_machine.cpu_family() == 'x86_64'
+  baseline_args = cc.get_supported_arguments('-march=x86-64', '-mtune=generic')
+endif
+
+# The batch kernel (docs/batch.md; docs/install.md, "CPU dispatch") vectorises across
+# simulations. It is compiled once per x86-64 level -- the baseline, v3 (AVX2, FMA) and v4
+# (AVX-512) -- as _batch_generic, _batch_x86_64_v3 and _batch_x86_64_v4 from the one
+# _batch.pyx, and frictionlab._kernels.levels imports the widest one the running CPU
+# supports (asked through _engine.cpu_levels, itself compiled for the baseline). A level is
+# built only where the compiler takes its -march and can ask the CPU for it
+# (__builtin_cpu_supports with level names: GCC >= 12, Clang >= 16); elsewhere (aarch64,
+# MSVC) the generic build alone. Still no -ffast-math: -fno-math-errno (exp need not set
+# errno) and -fno-trapping-math (no FP trap is enabled) only let the vectoriser work;
+# -ffp-contract=off keeps a*b+c rounded twice at every level (no FMA contraction), as the
+# scalar kernel.
+level_probe = '''int main(void) { __builtin_cpu_init();
+  return __builtin_cpu_supports("x86-64-v3") + __builtin_cpu_supports("x86-64-v4"); }'''
+can_dispatch = (host_machine.cpu_family() == 'x86_64'
+                and cc.compiles(level_probe, name: 'CPU level query (__builtin_cpu_supports)'))
 
 py.extension_module(
   '_engine', '_kernels/_engine.pyx',
   cython_args: cython_args,
-  c_args: c_args,
+  c_args: c_args + baseline_args + ['-DFL_CPU_LEVELS=' + (can_dispatch ? '1' : '0')],
   dependencies: [m_dep],
   install: true,
   subdir: 'frictionlab/_kernels',
 )
 
-# The batch kernel (docs/batch.md) vectorises across simulations: the widest x86-64 level the
-# build machine runs (a build for other machines sets FRICTIONLAB_BATCH_ISA=generic or a
-# -march level), and the C library's vector exp where it links. Still no -ffast-math:
-# -fno-math-errno (exp need not set errno) and -fno-trapping-math (no FP trap is enabled) only
-# let the vectoriser work; -ffp-contract=off keeps a*b+c rounded twice, as the scalar kernel.
-batch_isa = run_command(py, '-c',
-  'import os; print(os.environ.get("FRICTIONLAB_BATCH_ISA", "auto"))', check: true
-).stdout().strip()
-batch_args = cc.get_supported_arguments('-fno-math-errno', '-fno-trapping-math',
-                                        '-ffp-contract=off')
-isa_name = 'generic'
-lanes = '2'
-if batch_isa == 'auto' and host_machine.cpu_family() == 'x86_64'
-  foreach level : [['x86-64-v4', 'avx512f', '8'], ['x86-64-v3', 'avx2', '4']]
-    if isa_name == 'generic' and cc.has_argument('-march=' + level[0])
-      probe = cc.run('int main(void) { __builtin_cpu_init(); return !__builtin_cpu_supports("'
-                     + level[1] + '"); }', name: 'build machine runs ' + level[0])
-      if probe.returncode() == 0
-        isa_name = level[0]
-        lanes = level[2]
-      endif
+batch_common = cc.get_supported_arguments('-fno-math-errno', '-fno-trapping-math',
+                                          '-ffp-contract=off')
+# [level, its -march arguments, doubles per vector register]
+batch_levels = [['generic', baseline_args, '2']]
+if can_dispatch
+  foreach level : [['x86-64-v3', '4'], ['x86-64-v4', '8']]
+    if cc.has_argument('-march=' + level[0])
+      batch_levels += [[level[0], ['-march=' + level[0]], level[1]]]
     endif
   endforeach
-elif batch_isa not in ['auto', 'generic']
-  isa_name = batch_isa
 endif
-if isa_name != 'generic'
-  batch_args += ['-march=' + isa_name]
-endif
-vector_exp = cc.links('''
+vector_exp_probe = '''
 #include <math.h>
 extern double exp(double) __attribute__((simd("notinbranch")));
 double x[64], y[64];
 int main(void) { for (int i = 0; i < 64; i++) y[i] = exp(x[i]); return (int) y[3]; }
-''', args: batch_args + ['-O3', '-lm'], name: 'libmvec vector exp')
-batch_args += ['-DFL_VECTOR_EXP=' + (vector_exp ? '1' : '0'),
-               '-DFL_SIMD_ISA="' + isa_name + '"', '-DFL_LANES=' + lanes]
-
-py.extension_module(
-  '_batch', '_kernels/_batch.pyx',
-  cython_args: cython_args,
-  c_args: c_args + batch_args,
-  dependencies: [m_dep],
-  install: true,
-  subdir: 'frictionlab/_kernels',
-)
+'''
+foreach level : batch_levels
+  isa_args = batch_common + level[1]
+  vector_exp = cc.links(vector_exp_probe, args: isa_args + ['-O3', '-lm'],
+                        name: 'libmvec vector exp at ' + level[0])
+  module = '_batch_' + level[0].underscorify()
+  py.extension_module(
+    module, '_kernels/_batch.pyx',
+    cython_args: cython_args + ['--module-name', 'frictionlab._kernels.' + module],
+    c_args: c_args + isa_args + ['-DFL_VECTOR_EXP=' + (vector_exp ? '1' : '0'),
+                                 '-DFL_SIMD_ISA="' + level[0] + '"', '-DFL_LANES=' + level[2]],
+    dependencies: [m_dep],
+    install: true,
+    subdir: 'frictionlab/_kernels',
+  )
+endforeach

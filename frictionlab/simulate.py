@@ -292,6 +292,8 @@ def simulate(plant: PlantParams, controller, reference: Reference = PAPER_REFERE
         fault = None if loop.fault < 0 else (loop.fault, loop.fault_k, loop.fault_value)
         names = kernel.channel_names
     else:
+        if backend == "auto":
+            _backend.warn_slow_path("simulate")
         stepper = controller.stepper(T) if builtin else controller
         channels = _zeros(len(names) * n)
         fault = _run_python(plant, stepper, names, Sensor(sensor, T), Actuator(actuator),

@@ -240,16 +240,6 @@ def test_bad_settings_raise(kwargs, word):
         fl.simulate_batch(**kwargs)
 
 
-def test_build_says_which_kernel():
-    info = batch.build_info()
-    assert set(info) == {"isa", "vector_exp", "register_lanes", "block_lanes"}
-    from frictionlab._config import config
-
-    assert config()["batch kernel"] == (f"{info['isa']}, vector exp "
-                                        f"{'yes' if info['vector_exp'] else 'no'}, "
-                                        f"{info['block_lanes']} lanes per block")
-
-
 # -- the bench: every section runs in quick mode ------------------------------------------
 
 def test_quick_bench_runs_every_section(tmp_path):

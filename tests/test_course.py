@@ -45,9 +45,11 @@ def _copy_cells(copy):
 
 
 def _source_files():
+    """The repository's course files a course folder carries (not the test suite's conftest)."""
     return sorted(p.relative_to(REPO).as_posix() for folder in FOLDERS
                   for p in (REPO / folder).rglob("*")
-                  if p.is_file() and not {".ipynb_checkpoints", "__pycache__"} & set(p.parts))
+                  if p.is_file() and not {".ipynb_checkpoints", "__pycache__"} & set(p.parts)
+                  and p.name != "conftest.py")
 
 
 def test_installed_package_writes_every_notebook_and_lab_as_student_copy(tmp_path):
@@ -70,9 +72,8 @@ def test_installed_package_writes_every_notebook_and_lab_as_student_copy(tmp_pat
         removed += len(json.loads((REPO / name).read_text(encoding="utf-8"))["cells"]) \
             - len(copy["cells"])
     assert removed > 0          # the labs hold reference solutions today
-    assert f"{removed} solution cells removed" in run.stdout
     shipped = [len(list((REPO / folder).glob("*.ipynb"))) for folder in ("notebooks", "labs")]
-    assert f"wrote {shipped[0]} notebooks and {shipped[1]} labs" in run.stdout
+    assert f"wrote {shipped[0]} notebooks and {shipped[1]} labs as student copies" in run.stdout
     assert f"jupyter lab {out}" in run.stdout
 
 
@@ -189,3 +190,96 @@ def test_force_into_a_non_empty_folder_writes_in_place(tmp_path):
     assert all((out / name).is_file() for name in written)
     assert not (out / MARK).exists()             # not a staged set: nothing may replace it
     assert sorted(p.name for p in tmp_path.iterdir()) == ["class"]
+
+
+# -- student and instructor material apart (docs/grading.md) ------------------------------
+
+def _answers():
+    """What an answer key holds: every solution cell (whitespace-normalised) of the
+    notebooks and labs, and the distinctive lines of the labs' solutions and hidden tests
+    (at least 30 characters, and in no cell that students get)."""
+    cells, lines, given = set(), set(), set()
+    for folder in ("notebooks", "labs"):
+        for path in (REPO / folder).glob("*.ipynb"):
+            for cell in json.loads(path.read_text(encoding="utf-8"))["cells"]:
+                src = "".join(cell.get("source", ""))
+                answer = {"solution", "instructor"} & set(cell.get("metadata", {})
+                                                          .get("tags", []))
+                if answer:
+                    cells.add(" ".join(src.split()))
+                else:
+                    given.update(line.strip() for line in HIDDEN_TESTS.sub("", src).splitlines())
+                if folder == "labs":
+                    hidden = "\n".join(m.group(0) for m in HIDDEN_TESTS.finditer(src))
+                    lines.update(line.strip() for line in (src if answer else hidden)
+                                 .splitlines())
+    return cells, {line for line in lines - given if len(line) >= 30
+                   and not line.startswith("#")}
+
+
+def test_the_installed_package_carries_no_answer_key():
+    # grep the installed course tree for the solutions' lines, the hidden tests' markers and
+    # the tags and metadata that mark an instructor version
+    cells, lines = _answers()
+    assert len(cells) > 40 and len(lines) > 30      # the repository does hold answers
+    root = frictionlab.course.course_files()
+    files = [(rel, entry) for folder in FOLDERS
+             for rel, entry in frictionlab.course._walk(root / folder,
+                                                        pathlib.PurePosixPath(folder))]
+    assert any(rel.suffix == ".ipynb" for rel, _ in files)
+    for rel, entry in files:
+        text = entry.read_bytes().decode("utf-8", errors="replace")
+        if rel.suffix not in (".ipynb", ".py"):
+            continue                             # docs/grading.md describes the markers
+        assert "BEGIN HIDDEN TESTS" not in text and "BEGIN SOLUTION" not in text, rel
+        if rel.suffix == ".ipynb":
+            for cell in json.loads(text)["cells"]:
+                assert not {"solution", "instructor"} & set(cell["metadata"].get("tags", [])), \
+                    rel
+                assert "nbgrader" not in cell["metadata"]
+                assert " ".join("".join(cell["source"]).split()) not in cells, rel
+            shown = {line.strip() for cell in json.loads(text)["cells"]
+                     for line in "".join(cell["source"]).splitlines()}
+            assert not lines & shown, (rel, sorted(lines & shown)[:3])
+    assert not [rel for rel, _ in files if rel.name == "conftest.py"]
+
+
+def test_instructor_versions_come_from_a_clone(tmp_path, capsys):
+    out = tmp_path / "instructor"
+    assert main(["course", str(out), "--instructor", str(REPO)]) == 0
+    said = capsys.readouterr().out
+    assert "as instructor versions (with the solutions: not for students)" in said
+    for name in _source_files():
+        assert (out / name).read_bytes() == (REPO / name).read_bytes(), name
+    assert not list(out.rglob("conftest.py"))
+
+
+def test_a_student_copy_is_no_instructor_source(tmp_path, capsys):
+    student = tmp_path / "student"
+    assert main(["course", str(student)]) == 0
+    capsys.readouterr()
+    assert main(["course", str(tmp_path / "again"), "--instructor", str(student)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "hold no solution cells (a student copy?)" in err
+    assert main(["course", str(tmp_path / "again"), "--instructor", str(tmp_path)]) == 2
+    assert "no labs/*.ipynb there" in capsys.readouterr().err
+    assert not (tmp_path / "again").exists()
+
+
+@pytest.mark.parametrize("link", ["labs", "labs/L01-friction-observer.ipynb"])
+def test_force_never_writes_through_a_symbolic_link(tmp_path, link):
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (outside / "L01-friction-observer.ipynb").write_text("precious")
+    out = tmp_path / "class"
+    (out / "labs").mkdir(parents=True)
+    (out / "mine.txt").write_text("mine")
+    if link == "labs":
+        (out / "labs").rmdir()
+        (out / "labs").symlink_to(outside, target_is_directory=True)
+    else:
+        (out / link).symlink_to(outside / "L01-friction-observer.ipynb")
+    with pytest.raises(ValueError, match="is a symbolic link"):
+        frictionlab.course.write_course(out, force=True)
+    assert (outside / "L01-friction-observer.ipynb").read_text() == "precious"
+    assert sorted(p.name for p in outside.iterdir()) == ["L01-friction-observer.ipynb"]

@@ -9,6 +9,7 @@ a plain ``pip install .`` has none.
 
 import os
 import pathlib
+import runpy
 import shutil
 import subprocess
 import sys
@@ -70,6 +71,30 @@ def test_an_installed_package_without_its_kernels_is_not_called_a_source_tree(tm
     installed = tmp_path / "site"
     shutil.copytree(checkout / "frictionlab", installed / "frictionlab")
     (installed / "frictionlab" / "_kernels" / "_engine.pyx").unlink()   # as meson installs
+    (installed / "frictionlab" / "_kernels" / "pure.py").unlink()   # a compiled build's way
     proc = _run("import frictionlab\n", installed)
     assert "the compiled kernels do not import" in proc.stderr
     assert "reinstall frictionlab" in proc.stderr and "source tree" not in proc.stderr
+
+
+def test_the_pure_install_says_it_is_the_slow_path_at_info_and_first_simulation(tmp_path,
+                                                                                checkout):
+    # laid out as `-Dpure=true` installs it: no .pyx, no compiled module, _kernels/pure.py
+    installed = tmp_path / "site"
+    shutil.copytree(checkout / "frictionlab", installed / "frictionlab")
+    for pyx in (installed / "frictionlab" / "_kernels").glob("*.pyx"):
+        pyx.unlink()
+    pure = runpy.run_path(str(installed / "frictionlab" / "_kernels" / "pure.py"))
+    proc = _run("import warnings\nwarnings.simplefilter('always')\n"
+                "import frictionlab as fl\nprint('imported')\nfl.show_config()\n"
+                "for _ in range(2):\n"
+                "    fl.simulate(fl.TABLE1_CORRECTED, fl.SMC(), duration=0.05)\n", installed)
+    assert proc.returncode == 0, proc.stderr
+    before, after = proc.stderr, proc.stdout
+    # one warning, pointing at the first simulate call (line 10 of the program), none at import
+    assert before.count("KernelsUnavailableWarning") == 1, before
+    assert "<string>:10: KernelsUnavailableWarning" in before
+    ratio = f"about {pure['TWIN_OVER_KERNEL']:.0f}x slower than the compiled kernels"
+    assert "simulate runs on the Python twins of the pure-Python install" in before
+    assert ratio in before
+    assert "this is the pure-Python install (no compiled kernels)" in after and ratio in after

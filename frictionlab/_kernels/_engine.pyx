@@ -41,6 +41,39 @@ from frictionlab._kernels.robust cimport Bound
 from frictionlab._kernels.control cimport (SMC, PID, smc_step, pid_step, Y_THETA, Y_OMEGA,
                                           Y_THD, Y_WD, Y_WDD)
 
+# -- which x86-64 levels the running CPU supports (frictionlab/_kernels/levels.py) ---------
+# This module is compiled for the baseline ISA, so it can ask before any wider build of the
+# batch kernel is imported. __builtin_cpu_supports reads CPUID and checks that the OS saves
+# the wider registers (XGETBV); the build defines FL_CPU_LEVELS=1 where the compiler knows
+# the level names (frictionlab/meson.build), and builds no wider level elsewhere.
+cdef extern from *:
+    """
+    #if defined(FL_CPU_LEVELS) && FL_CPU_LEVELS
+    static int fl_cpu_level(void) {
+        __builtin_cpu_init();
+        if (__builtin_cpu_supports("x86-64-v4")) return 4;
+        if (__builtin_cpu_supports("x86-64-v3")) return 3;
+        return 1;
+    }
+    #else
+    static int fl_cpu_level(void) { return 1; }
+    #endif
+    """
+    int fl_cpu_level() noexcept nogil
+
+
+def cpu_levels():
+    """The batch kernel's levels this CPU runs, narrowest first: ``("generic", ...)``.
+
+    ``"x86-64-v3"`` (AVX2, FMA, BMI2, ...) and ``"x86-64-v4"`` (AVX-512 F/BW/CD/DQ/VL) are
+    named only where the build could ask the CPU for them; elsewhere the answer is
+    ``("generic",)``.
+    """
+    cdef int level = fl_cpu_level()
+    return ("generic",) + (("x86-64-v3",) if level >= 3 else ()) + \
+        (("x86-64-v4",) if level >= 4 else ())
+
+
 # -- checks on what enters from Python (construction time, never per sample) --------------
 
 def _real(str what, value, str rule="finite", bint allow_inf=False):

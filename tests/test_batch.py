@@ -259,6 +259,15 @@ def test_quick_bench_runs_every_section(tmp_path):
     assert set(b["ratios"]) >= {"kernel_over_numpy", "kernel_over_c_time",
                                 "kernel_over_simulate_loop", "two_threads_over_one",
                                 "rfns_over_smc_ob_time"}
+    # one throughput per built level this CPU runs, each as a ratio to the generic build
+    from frictionlab._kernels import levels
+
+    runnable = [lv for lv in levels.built() if lv in levels.supported()]
+    assert list(b["levels"]) == runnable and runnable[0] == "generic"
+    for level, v in b["levels"].items():
+        assert v["sims_per_s"] > 0
+        assert v["over_generic"] == pytest.approx(
+            v["sims_per_s"] / b["levels"]["generic"]["sims_per_s"], rel=1e-12)
     # the batch rows agree with the independent C and NumPy batches (same workload)
     assert b["agreement_theta_end_rad"]["c_batch"] <= 1e-12
     assert b["agreement_theta_end_rad"]["numpy"] <= 1e-12

@@ -137,18 +137,21 @@ def test_readme_open_the_course_commands_work(tmp_path, monkeypatch, capsys):
     section = re.search(r"^## Open the course\n(.*?)^## ", readme, flags=re.S | re.M).group(1)
     commands = [line.strip() for block in re.findall(r"```bash\n(.*?)```", section, flags=re.S)
                 for line in block.splitlines() if line.strip()]
-    assert 'pip install ".[notebook]"' in commands and "jupyter lab notebooks/" in commands
-    assert (REPO / "notebooks").is_dir() and list((REPO / "notebooks").glob("*.ipynb"))
+    # one install: the package with the notebook extra, from a fresh venv in the clone
+    installs = [c for c in commands if "pip install" in c]
+    assert installs == ['python3 -m venv .venv && . .venv/bin/activate && '
+                        'pip install ".[notebook]"'], installs
     # the notebook extra holds what `jupyter lab` and the explorers need
     extras = re.search(r"^notebook = \[(.*?)\]", (REPO / "pyproject.toml").read_text(),
                        flags=re.M).group(1)
     assert "jupyterlab" in extras and "ipywidgets" in extras
-    course = [shlex.split(c) for c in commands if c.startswith("frictionlab course ")]
-    assert len(course) == 1
-    folder = course[0][2]
-    assert f"jupyter lab {folder}" in commands
+    (line,) = [c for c in commands if c.startswith("frictionlab course ")]
+    course, _, lab = line.partition(" && ")
+    course = shlex.split(course)
+    folder = course[2]
+    assert lab == f"jupyter lab {folder}"
     monkeypatch.chdir(tmp_path)
-    assert main(course[0][1:]) == 0
+    assert main(course[1:]) == 0
     assert list((tmp_path / folder / "notebooks").glob("*.ipynb"))
     assert list((tmp_path / folder / "labs").glob("*.ipynb"))
 

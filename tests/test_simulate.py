@@ -209,6 +209,8 @@ _BLOCK = ("import sys, importlib.abc\n"
           "sys.meta_path.insert(0, B())\n")
 
 
+@pytest.mark.skipif(fl._backend.PURE_INSTALL, reason="a compiled install's fallback; the "
+                    "pure-Python install says so at simulate (tests/test_wheels.py)")
 def test_fallback_to_python_twins_warns():
     code = _BLOCK + ("import warnings; warnings.simplefilter('error')\n"
                      "try:\n    import frictionlab\nexcept RuntimeWarning as w: print('WARN', w)\n")

@@ -67,14 +67,16 @@ def _controller(rfns: bool = False):
                   **gains)
 
 
-def kernel_batch(plants, n_samples: int, threads: int = 1, rfns: bool = False):
-    """The rows through ``frictionlab.simulate_batch``; returns its table."""
+def kernel_batch(plants, n_samples: int, threads: int = 1, rfns: bool = False,
+                 isa: str | None = None):
+    """The rows through ``frictionlab.simulate_batch`` (at the build ``isa``, default the
+    one chosen at import); returns its table."""
     import frictionlab as fl
 
     b = fl.simulate_batch(plants, _controller(rfns), duration=n_samples * wl.T, T=wl.T,
                           substeps=wl.M, sensors=fl.SensorParams(ideal=True),
                           actuators=fl.ActuatorParams(gain=1.0, v_max=wl.GAINS["umax"]),
-                          threads=threads, chunk_size=64)
+                          threads=threads, chunk_size=64, isa=isa)
     return b.table
 
 
@@ -179,6 +181,11 @@ def run(quick: bool = False, rounds: int | None = None) -> dict:
     }
     if cref is not None:
         jobs["c_batch"] = lambda: cref.run(params[:n_kernel], n=horizon)
+    # every build of the batch kernel this CPU runs (docs/install.md, "CPU dispatch"),
+    # one thread each, in the same rounds
+    levels = [lv for lv in info.get("built", ()) if lv in info.get("supported", ())]
+    for level in levels:
+        jobs[f"level {level}"] = lambda level=level: kernel_batch(plants, horizon, isa=level)
     sims = {"numpy": n_numpy, "simulate_loop": n_loop}
     steps = {"numpy": wl.N / numpy_horizon}
     times = {name: [] for name in jobs}
@@ -224,6 +231,12 @@ def run(quick: bool = False, rounds: int | None = None) -> dict:
             "rfns_over_smc_ob_time": fastest["kernel_1_thread"] / fastest["kernel_rfns"],
         },
         "sims_per_s_from_minima": fastest,
+        # the batch throughput of each built level, and as a ratio to the generic build
+        "levels": {level: {"sims_per_s": rate[f"level {level}"],
+                           "over_generic": rate[f"level {level}"] / rate["level generic"],
+                           "over_generic_from_minima": (fastest[f"level {level}"]
+                                                        / fastest["level generic"])}
+                   for level in levels},
         "agreement_theta_end_rad": {"c_batch": agreement, "numpy": agreement_numpy},
         "simulations": {"kernel_and_c": n_kernel, "numpy": n_numpy, "simulate_loop": n_loop},
         "timed_samples": {"kernel_and_c": horizon, "numpy": numpy_horizon,

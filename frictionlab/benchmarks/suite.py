@@ -430,7 +430,8 @@ def _print_table(r: dict) -> None:
         print(f"batch: failed: {b['error']}")
     elif b:
         ra = b["ratios"]
-        print(f"batch ({b['build']}): {b['sims_per_s_per_core']:.0f} sims/s per core, "
+        print(f"batch ({b['build'].get('isa', 'not compiled')}): "
+              f"{b['sims_per_s_per_core']:.0f} sims/s per core, "
               f"{b['sims_per_s_2_threads']:.0f} on 2 threads; simulate loop "
               f"{b['simulate_loop_sims_per_s']:.0f} (batch / loop "
               f"{ra['kernel_over_simulate_loop']:.2f}); NumPy batch "
@@ -438,6 +439,10 @@ def _print_table(r: dict) -> None:
               f"C batch {_fmt(b['c_batch_sims_per_s'], '.0f')} (kernel time / C "
               f"{_fmt(ra['kernel_over_c_time'], '.2f')}); SMC_RFNS / SMC+observer time "
               f"{ra['rfns_over_smc_ob_time']:.2f}")
+        if b.get("levels"):
+            print("batch per built level (1 thread): " + "; ".join(
+                f"{level} {v['sims_per_s']:.0f} sims/s ({v['over_generic']:.2f}x generic)"
+                for level, v in b["levels"].items()))
     wd = r.get("widgets", {})
     if "error" in wd:
         print(f"widgets: failed: {wd['error']}")

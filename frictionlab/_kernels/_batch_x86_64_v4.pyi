@@ -1,0 +1,2 @@
+# The x86_64_v4 build of the batch kernel has the interface of _batch_generic.
+from ._batch_generic import SIMD as SIMD, Block as Block

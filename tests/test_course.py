@@ -286,3 +286,25 @@ def test_force_never_writes_through_a_symbolic_link(tmp_path, link):
         frictionlab.course.write_course(out, force=True)
     assert (outside / "L01-friction-observer.ipynb").read_text() == "precious"
     assert sorted(p.name for p in outside.iterdir()) == ["L01-friction-observer.ipynb"]
+
+
+def test_the_grading_command_grades_copies_from_either_source(tmp_path):
+    # the lab as handed out (student copy) and as the instructor holds it (with solutions):
+    # the grading command takes either, with its references computed at grading time
+    pytest.importorskip("nbclient")
+    student, instructor = tmp_path / "student", tmp_path / "instructor"
+    assert main(["course", str(student)]) == 0
+    assert main(["course", str(instructor), "--instructor", str(REPO)]) == 0
+    subs = tmp_path / "submissions"
+    subs.mkdir()
+    lab = "L01-friction-observer.ipynb"
+    (subs / "blank.ipynb").write_bytes((student / "labs" / lab).read_bytes())
+    (subs / "solved.ipynb").write_bytes((instructor / "labs" / lab).read_bytes())
+    run = subprocess.run([sys.executable, "-m", "frictionlab.grading", "grade",
+                          str(subs / "blank.ipynb"), str(subs / "solved.ipynb"), "--lab", "L01",
+                          "--out", str(tmp_path / "grades")], capture_output=True, text=True,
+                         timeout=600, cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    report = json.loads((tmp_path / "grades" / "scores.json").read_text())
+    score = {s["student"]: (s["score"], s["max_score"]) for s in report["students"]}
+    assert score["blank"][0] == 0 and score["solved"][0] == score["solved"][1] > 0, score

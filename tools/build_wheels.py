@@ -27,12 +27,15 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 
 
 def find_python(version: str) -> str | None:
-    """The interpreter for ``version``: ``python3.X`` on PATH, else pyenv's newest."""
-    found = shutil.which(f"python{version}")
-    if found:
-        return found
+    """The interpreter for ``version``: pyenv's newest, else a ``python3.X`` on PATH that
+    runs (pyenv's shims are on PATH for versions that are not active too)."""
     pyenv = sorted(glob.glob(os.path.expanduser(f"~/.pyenv/versions/{version}.*/bin/python3")))
-    return pyenv[-1] if pyenv else None
+    if pyenv:
+        return pyenv[-1]
+    found = shutil.which(f"python{version}")
+    if found and subprocess.run([found, "--version"], capture_output=True).returncode == 0:
+        return found
+    return None
 
 
 def _run(argv, **kwargs):

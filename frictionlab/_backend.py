@@ -79,8 +79,9 @@ try:
     FALLBACK_REASON = None
 except ImportError as exc:
     PURE_INSTALL = pure_install()
-    FALLBACK_REASON = ("this is the pure-Python install (no compiled kernels): "
-                       + slow_path_note()) if PURE_INSTALL else _fallback_reason(exc)
+    FALLBACK_REASON = ("this is the pure-Python install, the slow path (no compiled kernels): "
+                       "every simulation runs on the Python twins, " + slow_path_note()
+                       ) if PURE_INSTALL else _fallback_reason(exc)
     if os.environ.get("FRICTIONLAB_REQUIRE_EXTENSION", "") not in ("", "0"):
         raise ImportError(f"frictionlab: FRICTIONLAB_REQUIRE_EXTENSION is set and {FALLBACK_REASON}"
                           ) from exc
@@ -99,7 +100,8 @@ def warn_slow_path(caller: str) -> None:
     if PURE_INSTALL and not _slow_path_told:
         _slow_path_told = True
         warnings.warn(f"frictionlab: {caller} runs on the Python twins of the pure-Python "
-                      f"install, {slow_path_note()}", KernelsUnavailableWarning, stacklevel=3)
+                      f"install, the slow path: {slow_path_note()}", KernelsUnavailableWarning,
+                      stacklevel=3)
 
 
 def signal_tuple(sig) -> tuple:

@@ -95,6 +95,8 @@ def test_the_pure_install_says_it_is_the_slow_path_at_info_and_first_simulation(
     assert before.count("KernelsUnavailableWarning") == 1, before
     assert "<string>:10: KernelsUnavailableWarning" in before
     ratio = f"about {pure['TWIN_OVER_KERNEL']:.0f}x slower than the compiled kernels"
-    assert "simulate runs on the Python twins of the pure-Python install" in before
+    assert ("simulate runs on the Python twins of the pure-Python install, the slow path"
+            in before)
     assert ratio in before
-    assert "this is the pure-Python install (no compiled kernels)" in after and ratio in after
+    assert "this is the pure-Python install, the slow path (no compiled kernels)" in after
+    assert ratio in after

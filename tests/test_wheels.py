@@ -134,7 +134,8 @@ def test_the_wheel_runs_info_quickstart_and_course_without_a_compiler(dist, kind
     assert run.stdout.count(": ok") == 3, run.stdout
     info = _run([tmp_path / "venv" / "bin" / "frictionlab", "info"], env=env, cwd=tmp_path)
     if kind == "pure":
-        assert "this is the pure-Python install (no compiled kernels)" in info.stdout
+        assert ("this is the pure-Python install, the slow path (no compiled kernels)"
+                in info.stdout)
         assert re.search(r"about \d+x slower than the compiled kernels", info.stdout)
     else:
         assert "backend: compiled Cython kernels" in info.stdout

@@ -23,12 +23,12 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 
 # run inside the new venv: the first notebook of the course, until a cell shows an image
 FIRST_PLOT = """
-import sys, time, nbformat
+import pathlib, sys, nbformat
 from nbclient import NotebookClient
-path = sys.argv[1]
+path = pathlib.Path(sys.argv[1])
 nb = nbformat.read(path, as_version=4)
 client = NotebookClient(nb, timeout=600, kernel_name="python3",
-                        resources={"metadata": {"path": str(__import__("pathlib").Path(path).parent)}})
+                        resources={"metadata": {"path": str(path.parent)}})
 with client.setup_kernel():
     for i, cell in enumerate(nb.cells):
         if cell.cell_type != "code":

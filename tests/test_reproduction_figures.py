@@ -172,7 +172,9 @@ def test_figure_writer_keeps_older_objects_out_of_the_collector_and_collects_new
         with pytest.raises(RuntimeError):
             with FigureWriter(threads=1):
                 raise RuntimeError("inside")
-        assert gc.get_freeze_count() == before         # left as it was, also on an error
+        # left frozen, also on an error: not unfrozen (0) and frozen no further (a frozen
+        # object freed meanwhile by its reference count makes the count smaller, not larger)
+        assert 0 < gc.get_freeze_count() <= before
     finally:
         gc.unfreeze()
 

@@ -46,8 +46,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repo", default=str(REPO))
     args = parser.parse_args()
-    env = {**os.environ, "PIP_NO_CACHE_DIR": "1", "MPLBACKEND": "Agg"}
-    env.pop("PYTHONPATH", None)
+    env = {**os.environ, "PIP_NO_CACHE_DIR": "1"}
+    for name in ("PYTHONPATH", "MPLBACKEND"):          # the kernel draws as in JupyterLab
+        env.pop(name, None)
     stages = []
     start = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:

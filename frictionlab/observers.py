@@ -9,8 +9,10 @@ docs/lyapunov.md §d.4–d.5):
 * **adaptive** (η > 0), in two law sets:
 
   ``law="paper"`` — the paper's (12), (16)–(18) with errata 4, 10–12 fixed:
+
       λ = μ̂0 f(ω),  τ̂_f = μ̂0 ẑ + μ̂1 ẑ' + μ̂2 ω,
       μ̂0' = η0 ẑ s,  μ̂1' = η1 ẑ' s,  μ̂2' = η2 ω s.
+
   No Lyapunov proof exists for it (docs/lyapunov.md §d.3: the paper's M is indefinite,
   erratum 13), and the steady sliding state gives μ̂0 ẑ_ss = sgn(ω)/g(ω)
   whatever μ̂0 is (erratum 28): it cannot correct a wrong Coulomb level.
@@ -19,7 +21,9 @@ docs/lyapunov.md §d.4–d.5):
   the fixed nominal λ = σ0n f(ω), the injection kz·s is added to ẑ' (but kept
   out of the ẑ' used in τ̂_f and the μ1 regressor, docs/algorithms.md §c.3 step 8,
   docs/lyapunov.md §d.7), and the adapted gain θ̂0 is the *output* stiffness:
+
       τ̂_f = θ̂0 ẑ + μ̂1 ẑ'_m + μ̂2 ω,  θ̂0' = η0 ẑ s,  μ̂1' = η1 ẑ'_m s,  μ̂2' = η2 ω s.
+
   With V = ½Js² + θ0/(2kz) z̃² + Σ μ̃²/(2η) the cross terms cancel exactly
   (see :func:`lyapunov_function`).
 

@@ -4,22 +4,22 @@ The arrays are filled by the loop in flat ``array.array`` buffers and turned
 into numpy arrays on first access, so a run costs no numpy import until its
 data are looked at.
 
-=================  ======  ========  ==========================================
-attribute          shape   unit      meaning
-=================  ======  ========  ==========================================
-``t``              N+1     s         sample instants t_k = kT
-``theta``          N+1     rad       true position θ(t_k)
-``omega``          N+1     rad/s     true velocity
-``z``              N+1     rad       true bristle state
-``theta_m``        N       rad       measured position (encoder)
-``omega_m``        N       rad/s     measured (filtered) velocity
-``theta_d``        N       rad       reference
-``omega_d``        N       rad/s     reference velocity
-``u``              N       N·m       torque requested by the controller
-``u_applied``      N       N·m       torque after saturation / DAC
-``error``          N       rad       true tracking error θ_d − θ at t_k
-``channels[name]`` N       varies    controller internals (e, s, ẑ, τ̂_f, ...)
-=================  ======  ========  ==========================================
+==================  ======  ========  ==========================================
+attribute           shape   unit      meaning
+==================  ======  ========  ==========================================
+``t``               N+1     s         sample instants t_k = kT
+``theta``           N+1     rad       true position θ(t_k)
+``omega``           N+1     rad/s     true velocity
+``z``               N+1     rad       true bristle state
+``theta_m``         N       rad       measured position (encoder)
+``omega_m``         N       rad/s     measured (filtered) velocity
+``theta_d``         N       rad       reference
+``omega_d``         N       rad/s     reference velocity
+``u``               N       N·m       torque requested by the controller
+``u_applied``       N       N·m       torque after saturation / DAC
+``error``           N       rad       true tracking error θ_d − θ at t_k
+``channels[name]``  N       varies    controller internals (e, s, ẑ, τ̂_f, ...)
+==================  ======  ========  ==========================================
 """
 
 from __future__ import annotations

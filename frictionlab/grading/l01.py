@@ -8,19 +8,19 @@ from a stored table. The student's code is reached only through
 :mod:`frictionlab.grading._student`, so the same checks run in the notebook and in
 the grading command.
 
-=============================  ===============================================
-check (points)                 what the student hands in
-=============================  ===============================================
-:func:`check_observer_step`    ``observer_step(zhat, omega, T, p) -> ẑ_{k+1}`` (2)
-:func:`check_friction_estimate` ``friction_estimate(zhat, zhat_next, omega, T, p) -> τ̂_f`` (1)
-:func:`check_controller`       a class ``SMCObserver(J, k1, alpha, friction, T)``
-                               with ``step(t, meas) -> u`` and ``reset()`` (3)
-:func:`check_improvement`      the notebook namespace: ``rms_smc``, ``rms_ob``,
-                               ``improvement`` (computed with *your* SMCObserver) (2)
-:func:`check_observer_step_psv` ``observer_step_psv(zhat, omega, s, T, p, kz)`` (1)
-:func:`check_integral_action`  the namespace: ``e_pred_fixed``,
-                               ``e_final_fixed``, ``e_final_psv`` (1)
-=============================  ===============================================
+===============================  ===============================================
+check (points)                   what the student hands in
+===============================  ===============================================
+:func:`check_observer_step`      ``observer_step(zhat, omega, T, p) -> ẑ_{k+1}`` (2)
+:func:`check_friction_estimate`  ``friction_estimate(zhat, zhat_next, omega, T, p) -> τ̂_f`` (1)
+:func:`check_controller`         a class ``SMCObserver(J, k1, alpha, friction, T)``
+                                 with ``step(t, meas) -> u`` and ``reset()`` (3)
+:func:`check_improvement`        the notebook namespace: ``rms_smc``, ``rms_ob``,
+                                 ``improvement`` (computed with *your* SMCObserver) (2)
+:func:`check_observer_step_psv`  ``observer_step_psv(zhat, omega, s, T, p, kz)`` (1)
+:func:`check_integral_action`    the namespace: ``e_pred_fixed``,
+                                 ``e_final_fixed``, ``e_final_psv`` (1)
+===============================  ===============================================
 """
 
 from __future__ import annotations

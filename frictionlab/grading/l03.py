@@ -7,14 +7,14 @@ steady state) by least squares, and finds σ0 from presliding. The fitting funct
 are checked on data the grader synthesises at grading time; the identified numbers
 are checked against the emulator's true parameters.
 
-=============================  ===============================================
-check (points)                 what the student hands in
-=============================  ===============================================
-:func:`check_fit_steady_state` ``fit_steady_state(v, tau) -> (Fc, Fs, vs, sigma2)`` (3)
-:func:`check_fit_presliding`   ``fit_presliding(u, theta) -> sigma0`` (2)
-:func:`check_identified`       the namespace: ``Fc_hat``, ``Fs_hat``, ``vs_hat``,
-                               ``sigma2_hat``, ``sigma0_hat`` (3)
-=============================  ===============================================
+==============================  ===============================================
+check (points)                  what the student hands in
+==============================  ===============================================
+:func:`check_fit_steady_state`  ``fit_steady_state(v, tau) -> (Fc, Fs, vs, sigma2)`` (3)
+:func:`check_fit_presliding`    ``fit_presliding(u, theta) -> sigma0`` (2)
+:func:`check_identified`        the namespace: ``Fc_hat``, ``Fs_hat``, ``vs_hat``,
+                                ``sigma2_hat``, ``sigma0_hat`` (3)
+==============================  ===============================================
 
 Tolerances of :func:`check_identified` (relative to the true values), from what the
 16-bit encoder of :func:`rig` resolves: the velocity of a constant-velocity window is

@@ -2,23 +2,23 @@
 
 Every rig (emulated or real) passes each sample through one :class:`SafetyMonitor`:
 
-==================  ============  ===========================================  ==============
-check               where         rule                                         on violation
-==================  ============  ===========================================  ==============
-command finite      ``write(u)``  u must be a finite number (N·m)              zero, raise
+==================  ============  =============================================  ==============
+check               where         rule                                           on violation
+==================  ============  =============================================  ==============
+command finite      ``write(u)``  u must be a finite number (N·m)                zero, raise
 torque limit        ``write(u)``  u clipped to ±``u_max`` N·m (= ±u_max/gain V)  clip
-position limit      ``read()``    \\|θ_m\\| ≤ ``theta_max`` rad                 zero, raise
-velocity limit      ``run``       \\|ω_m\\| ≤ ``omega_max`` rad/s (estimated)    zero, raise
-step watchdog       ``run``       controller step ≤ ``step_budget`` s, at most  zero, raise
+position limit      ``read()``    \\|θ_m\\| ≤ ``theta_max`` rad                    zero, raise
+velocity limit      ``run``       \\|ω_m\\| ≤ ``omega_max`` rad/s (estimated)      zero, raise
+step watchdog       ``run``       controller step ≤ ``step_budget`` s, at most   zero, raise
                                   ``max_overruns − 1`` overruns in a row
-device watchdog     device        a command at least every                     device zeroes
-                                  ``device_watchdog`` periods                   its output
-soft travel limit   device        no drive further beyond \\|θ\\| = theta_max    device blocks
-                                  (retreat allowed)                            that direction
-line faults         SerialRig     at most ``line_faults`` bad, lost, repeated   zero, raise
+device watchdog     device        a command at least every                       device zeroes
+                                  ``device_watchdog`` periods                    its output
+soft travel limit   device        no drive further beyond \\|θ\\| = theta_max      device blocks
+                                  (retreat allowed)                              that direction
+line faults         SerialRig     at most ``line_faults`` bad, lost, repeated    zero, raise
                                   or out-of-order lines and lost device ticks
                                   per run
-==================  ============  ===========================================  ==============
+==================  ============  =============================================  ==============
 
 "zero, raise" means: the rig's output is set to zero first, then a
 :class:`~frictionlab.lab.errors.RigSafetyError` is raised whose message names

@@ -1,0 +1,101 @@
+"""Sphinx configuration of the frictionlab book (the course, the reference pages, the API).
+
+Build it (from the repository root, offline; about the time is in docs/book.md)::
+
+    pip install ".[docs]"
+    sphinx-build -W --keep-going -b html docs docs/_build/html
+
+Use ``sphinx-build`` rather than ``python -m sphinx`` from the repository root: the latter
+puts the source tree, which has no compiled kernels, ahead of the installed package.
+The notebooks run in quick mode (``FRICTIONLAB_QUICK=1``) unless the environment says
+otherwise.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import sys
+
+DOCS = pathlib.Path(__file__).resolve().parent
+sys.path.insert(0, str(DOCS / "_ext"))
+os.environ.setdefault("FRICTIONLAB_QUICK", "1")       # the notebooks' short runs
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import frictionlab  # noqa: E402
+
+project = "frictionlab"
+author = "frictionlab developers"
+copyright = "frictionlab developers, BSD-3-Clause"
+release = version = frictionlab.__version__
+
+extensions = [
+    "myst_nb",                      # Markdown pages (myst-parser) and notebooks
+    "sphinx.ext.autodoc",
+    "sphinx.ext.autosummary",
+    "numpydoc",
+    "sphinxarg.ext",                # the CLI reference from frictionlab.cli's parser
+    "sphinx_copybutton",
+    "sphinx_design",
+    "sphinxcontrib.bibtex",
+    "sphinx-mathjax-offline",       # MathJax 3 from the package, no CDN
+    "book_course",                  # docs/notebooks, docs/labs (student copies)
+    "book_api",                     # docs/api/generated, docs/api/modules
+    "book_links",                   # "erratum N", "§x.y", author-year citations as links
+    "book_offline",                 # no script, style or font from outside the site
+]
+
+# -- sources ---------------------------------------------------------------------------------
+root_doc = "index"
+source_suffix = {".rst": "restructuredtext", ".md": "myst-nb", ".ipynb": "myst-nb"}
+exclude_patterns = ["_build", "README.md", "scripts", "**/.ipynb_checkpoints", "api/**/*.inc"]
+# the other READMEs are outside docs/; docs/README.md is the pages' index on GitHub, whose
+# content the book's own front pages (index.md, start-*.md) replace
+
+myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "deflist", "attrs_inline"]
+myst_heading_anchors = 6            # GitHub's heading anchors: docs/x.md#d5-... links work
+myst_dmath_double_inline = True
+
+# -- notebooks (myst-nb) ---------------------------------------------------------------------
+nb_execution_mode = "force"         # every build runs them, once each (no cache across builds)
+nb_execution_excludepatterns = ["labs/*"]   # the labs' exercises are the student's to write
+nb_execution_timeout = 300
+nb_execution_raise_on_error = True
+nb_execution_show_tb = True
+nb_merge_streams = True
+nb_ipywidgets_js = {}               # widgets are drawn statically by book_offline (no CDN)
+
+# -- API reference ---------------------------------------------------------------------------
+autosummary_generate = False        # book_api writes the pages
+autodoc_member_order = "bysource"
+autodoc_typehints = "none"          # the numpydoc sections state the types
+autodoc_preserve_defaults = True
+numpydoc_show_class_members = False
+numpydoc_class_members_toctree = False
+numpydoc_xref_param_type = False
+
+# -- bibliography ----------------------------------------------------------------------------
+bibtex_bibfiles = ["references.bib"]
+bibtex_default_style = "unsrt"
+bibtex_reference_style = "author_year"
+
+# -- strictness ------------------------------------------------------------------------------
+nitpicky = True
+nitpick_ignore = []
+nitpick_ignore_regex = []
+suppress_warnings = []
+
+# -- HTML ------------------------------------------------------------------------------------
+html_theme = "sphinx_book_theme"
+html_title = "frictionlab"
+html_static_path = ["_static"]
+html_css_files = ["book.css"]
+html_theme_options = {
+    "repository_url": "",
+    "use_repository_button": False,
+    "show_toc_level": 2,
+    "navigation_with_keys": False,
+}
+html_last_updated_fmt = None
+html_copy_source = False
+html_show_sourcelink = False

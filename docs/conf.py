@@ -81,9 +81,13 @@ bibtex_reference_style = "author_year"
 
 # -- strictness ------------------------------------------------------------------------------
 nitpicky = True
-nitpick_ignore = []
-nitpick_ignore_regex = []
-suppress_warnings = []
+# Objects of Python and SciPy: the book is built offline, without their intersphinx inventories.
+nitpick_ignore = [("py:class", "abc.ABC"), ("py:class", "enum.Enum"),
+                  ("py:func", "zlib.compress"), ("py:func", "gc.freeze"),
+                  ("py:func", "scipy.optimize.least_squares")]
+# Private names (a part starting with "_"): docstrings may mention them for maintainers, and
+# base classes shown by :show-inheritance: may be private; they are not part of the API.
+nitpick_ignore_regex = [(r"py:.*", r"(.*\.)?_[A-Za-z]\w*(\..*)?")]
 
 # -- HTML ------------------------------------------------------------------------------------
 html_theme = "sphinx_book_theme"

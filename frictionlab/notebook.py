@@ -51,6 +51,10 @@ def setup_matplotlib(dpi: int = 90) -> None:
         matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    # load the backend now: IPython's inline display of figures is set up when it loads, so a
+    # figure that pyplot does not manage (the reproductions' report_figure, E1–E8's
+    # Experiment.figure()) shows as a cell's value from the first cell on
+    plt.switch_backend(plt.get_backend())
     plt.rcParams.update({"figure.dpi": dpi, "axes.grid": True, "grid.alpha": 0.3,
                          "axes.spines.top": False, "axes.spines.right": False,
                          "legend.fontsize": 8, "figure.constrained_layout.use": True})

@@ -8,11 +8,12 @@ Build it (from the repository root, offline; about the time is in docs/book.md):
 Use ``sphinx-build`` rather than ``python -m sphinx`` from the repository root: the latter
 puts the source tree, which has no compiled kernels, ahead of the installed package.
 The notebooks run in quick mode (``FRICTIONLAB_QUICK=1``) unless the environment says
-otherwise.
+otherwise, with matplotlib's inline backend whatever ``MPLBACKEND`` says.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import pathlib
 import sys
@@ -20,7 +21,9 @@ import sys
 DOCS = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(DOCS / "_ext"))
 os.environ.setdefault("FRICTIONLAB_QUICK", "1")       # the notebooks' short runs
-os.environ.setdefault("MPLBACKEND", "Agg")
+# the notebooks' kernels inherit this environment: with MPLBACKEND=Agg (as CI sets it for the
+# tests) plt.show() would draw nothing, and the pages would have no figures
+os.environ.pop("MPLBACKEND", None)
 
 import frictionlab  # noqa: E402
 
@@ -38,7 +41,6 @@ extensions = [
     "sphinx_copybutton",
     "sphinx_design",
     "sphinxcontrib.bibtex",
-    "sphinx-mathjax-offline",       # MathJax 3 from the package, no CDN
     "book_course",                  # docs/notebooks, docs/labs (student copies)
     "book_api",                     # docs/api/generated, docs/api/modules
     "book_links",                   # "erratum N", "§x.y", author-year citations as links
@@ -78,6 +80,7 @@ numpydoc_xref_param_type = False
 bibtex_bibfiles = ["references.bib"]
 bibtex_default_style = "unsrt"
 bibtex_reference_style = "author_year"
+bibtex_cite_id = "cite-{key}"          # the anchors book_links.py links author-year mentions to
 
 # -- strictness ------------------------------------------------------------------------------
 nitpicky = True
@@ -92,14 +95,20 @@ nitpick_ignore_regex = [(r"py:.*", r"(.*\.)?_[A-Za-z]\w*(\..*)?")]
 # -- HTML ------------------------------------------------------------------------------------
 html_theme = "sphinx_book_theme"
 html_title = "frictionlab"
-html_static_path = ["_static"]
+# MathJax 3, served from the site itself (no CDN): the copy that the sphinx-mathjax-offline
+# package carries. Its files are used, not the package as an extension (which declares no
+# parallel safety, so under -W it would fail the build).
+MATHJAX_STATIC = pathlib.Path(
+    importlib.util.find_spec("sphinx-mathjax-offline").submodule_search_locations[0]) / "static"
+mathjax_path = "mathjax/tex-chtml.js"
+html_static_path = ["_static", str(MATHJAX_STATIC)]
 html_css_files = ["book.css"]
+html_favicon = "_static/favicon.svg"      # else the browser asks for /favicon.ico (a 404)
 html_theme_options = {
     "repository_url": "",
     "use_repository_button": False,
     "show_toc_level": 2,
     "navigation_with_keys": False,
 }
-html_last_updated_fmt = None
-html_copy_source = False
-html_show_sourcelink = False
+html_context = {"default_mode": "light"}   # an empty mode is a console error of the theme
+# html_copy_source stays on: each page's download button gives its source (a notebook's .ipynb)

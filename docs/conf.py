@@ -1,14 +1,17 @@
 """Sphinx configuration of the frictionlab book (the course, the reference pages, the API).
 
-Build it (from the repository root, offline; about the time is in docs/book.md)::
+Build it (from the repository root, offline, warnings as errors)::
 
     pip install ".[docs]"
-    sphinx-build -W --keep-going -b html docs docs/_build/html
+    python tools/build_book.py          # → build/book/html/index.html
 
-Use ``sphinx-build`` rather than ``python -m sphinx`` from the repository root: the latter
-puts the source tree, which has no compiled kernels, ahead of the installed package.
-The notebooks run in quick mode (``FRICTIONLAB_QUICK=1``) unless the environment says
-otherwise, with matplotlib's inline backend whatever ``MPLBACKEND`` says.
+tools/build_book.py runs ``sphinx-build -W --keep-going -c docs`` on a mirror of the
+repository (so that the pages the build writes stay out of docs/); ``sphinx-build docs OUT``
+works too, writing them into docs/ (ignored by git, but shipped by an install from that
+tree). The notebooks run in quick mode (``FRICTIONLAB_QUICK=1``) unless the environment
+says otherwise, with matplotlib's inline backend whatever ``MPLBACKEND`` says. Run Sphinx
+from outside the source tree's ``frictionlab/`` (not ``python -m sphinx`` from the
+repository root, which would import the source tree, without compiled kernels).
 """
 
 from __future__ import annotations
@@ -55,7 +58,7 @@ exclude_patterns = ["_build", "README.md", "scripts", "**/.ipynb_checkpoints", "
 # content the book's own front pages (index.md, start-*.md) replace
 
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "deflist", "attrs_inline"]
-myst_heading_anchors = 6            # GitHub's heading anchors: docs/x.md#d5-... links work
+myst_heading_anchors = 6            # GitHub's heading anchors: the pages' links to x.md#d5-... work
 myst_dmath_double_inline = True
 
 # -- notebooks (myst-nb) ---------------------------------------------------------------------

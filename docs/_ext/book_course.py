@@ -78,10 +78,17 @@ This build of the book was made from a tree without a `CHANGELOG.md`.
 def optional_sources(app: Sphinx, docname: str, source: list) -> None:
     """Fill the pages whose content depends on files that may be absent."""
     srcdir = pathlib.Path(app.srcdir)
-    if docname == "changelog" and not (srcdir.parent / "CHANGELOG.md").is_file():
+    optional = {"changelog": srcdir.parent / "CHANGELOG.md",
+                "start-instructors": srcdir / "instructor.md"}.get(docname)
+    if optional is None:
+        return
+    # the page is read again when the file comes, changes or goes (a missing dependency
+    # makes it outdated at every build: one short page)
+    app.env.note_dependency(str(optional))
+    if docname == "changelog" and not optional.is_file():
         source[0] = NO_CHANGELOG
     elif docname == "start-instructors":
-        guide = INSTRUCTOR_TOC if (srcdir / "instructor.md").is_file() else ""
+        guide = INSTRUCTOR_TOC if optional.is_file() else ""
         source[0] = source[0].replace(INSTRUCTOR_MARKER, guide)
 
 

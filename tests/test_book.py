@@ -202,6 +202,25 @@ def test_nothing_is_loaded_from_outside(site):
     assert "_static/mathjax/tex-chtml.js" in (site / "lyapunov.html").read_text(encoding="utf-8")
 
 
+def test_citation_parser_finds_each_cited_target():
+    # docs/_ext/book_links.py: which spans of a text become links, and to what
+    pytest.importorskip("sphinx")
+    sys.path.insert(0, str(DOCS / "_ext"))
+    try:
+        import book_links
+    finally:
+        sys.path.remove(str(DOCS / "_ext"))
+    text = ("see §d.4–d.5, §c.1-c.4 and §f.1–§f.3, §f.2a; errata 10–12, 14 and erratum 28; "
+            "paper §V; Slotine & Li 1991, Canudas de Wit et al. (1995), Khalil (2002).")
+    got = [(text[a:b], key) for a, b, key in book_links._spans(text)]
+    assert got == [("§d.4", "§d.4"), ("d.5", "§d.5"), ("§c.1", "§c.1"), ("c.4", "§c.4"),
+                   ("§f.1", "§f.1"), ("§f.3", "§f.3"), ("§f.2a", "§f.2a"),
+                   ("10", "erratum 10"), ("12", "erratum 12"), ("14", "erratum 14"),
+                   ("erratum 28", "erratum 28"), ("Slotine & Li 1991", "cite slotine1991"),
+                   ("Canudas de Wit et al. (1995)", "cite canudas1995"),
+                   ("Khalil (2002)", "cite khalil2002")]
+
+
 def test_citations_are_links_to_their_headings(site):
     # the errata numbers and lettered sections cited in the Markdown are links, each to the
     # heading the citation names

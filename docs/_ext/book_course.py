@@ -15,8 +15,8 @@ removed. Both folders are build products (``docs/.gitignore``).
 
 Two pages name sources that may not exist yet (``source-read``): ``changelog.md`` includes the
 repository's ``CHANGELOG.md``, and ``start-instructors.md`` lists the instructor's guide
-``instructor.md`` (in docs/, once written) at its marker line. When a file is missing the page says so instead of
-failing the build; when it is there it is included as usual.
+``instructor.md`` (in docs/, once written) at its marker line. When a file is missing the
+page says so instead of failing the build; when it is there it is included as usual.
 """
 
 from __future__ import annotations

@@ -55,8 +55,8 @@ AUTHORS = {
 _NUMBER_LIST = r"\d+(?:\s*[–-]\s*\d+)?(?:\s*(?:,|and)\s*\d+(?:\s*[–-]\s*\d+)?)*"
 _ERRATA = re.compile(rf"\b[Ee]rrat(?:um|a)\s+({_NUMBER_LIST})")
 _SECTION = re.compile(r"§([b-f])\.(\d+[a-z]?)(?:(\s*[–-]\s*)(§?)(?:([b-f])\.)?(\d+[a-z]?))?")
-_WORKS = re.compile("|".join(
-    rf"(?P<{key}>\b{authors},?\s*(?:\({key[-4:]}\)|{key[-4:]}))" for key, authors in AUTHORS.items()))
+_WORKS = re.compile("|".join(rf"(?P<{key}>\b{authors},?\s*(?:\({key[-4:]}\)|{key[-4:]}))"
+                             for key, authors in AUTHORS.items()))
 
 _ERRATUM_TITLE = re.compile(r"Erratum (\d+)$")
 _SECTION_TITLE = re.compile(r"([b-f])\.(\d+[a-z]?)(?![\w.])")
@@ -102,7 +102,10 @@ def merge_targets(app: Sphinx, env, docnames, other) -> None:
 
 
 def _spans(text: str):
-    """Yield (start, end, key, shown) of every citation in ``text``, in order."""
+    """Yield ``(start, end, key)`` of every citation in ``text``, in order.
+
+    ``key`` is "erratum N", "§x.y" or "cite KEY"; ``text[start:end]`` is the link's text.
+    """
     found = []
     for m in _ERRATA.finditer(text):
         numbers = list(re.finditer(r"\d+", m.group(1)))
@@ -112,13 +115,10 @@ def _spans(text: str):
             start = m.start() if single else m.start(1) + number.start()
             found.append((start, m.start(1) + number.end(), f"erratum {number.group(0)}"))
     for m in _SECTION.finditer(text):
-        letter, first, _, _, second_letter, second = m.groups()
+        letter, first, _dash, _mark, second_letter, second = m.groups()
         found.append((m.start(), m.start(2) + len(first), f"§{letter}.{first}"))
-        if second:
-            start = m.start(6) - (len(second_letter) + 1 if second_letter else 0)
-            if m.group(4):
-                start -= 1
-            found.append((start, m.end(6), f"§{second_letter or letter}.{second}"))
+        if second:                        # "–d.5", "-c.4", "–§f.3": linked from its § or letter
+            found.append((m.start(4), m.end(6), f"§{second_letter or letter}.{second}"))
     for m in _WORKS.finditer(text):
         found.append((m.start(), m.end(), f"cite {m.lastgroup}"))
     found.sort()

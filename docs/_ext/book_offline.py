@@ -119,10 +119,11 @@ def drop_widget_scripts(app: Sphinx, pagename: str, templatename, context, doctr
     js_files.pop("ipywidgets_state", None)
 
 
+_QUOTE = "(?:\"|')"
 _OUTSIDE = re.compile(
-    r"""<(?:script|img|iframe|source)\b[^>]*\bsrc=["'](?:https?:)?//"""
-    r"""|<link\b[^>]*\bhref=["'](?:https?:)?//"""
-    r"""|url\(\s*["']?(?:https?:)?//""", re.I)
+    rf"<(?:script|img|iframe|source)\b[^>]*\bsrc={_QUOTE}(?:https?:)?//"
+    rf"|<link\b[^>]*\bhref={_QUOTE}(?:https?:)?//"
+    rf"|url\(\s*{_QUOTE}?(?:https?:)?//", re.I)
 
 
 def check_no_outside_resources(app: Sphinx, exc) -> None:

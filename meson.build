@@ -53,5 +53,8 @@ foreach folder : ['notebooks', 'labs']
     )
   endforeach
 endforeach
-install_subdir('docs', install_dir: course_dir,
-               exclude_directories: ['.ipynb_checkpoints', '__pycache__', 'scripts/__pycache__'])
+# the docs the course cites (not the book's sources, nor the developers' pages:
+# tools/student_copy.py, DOCS_LEFT_OUT)
+course_docs = run_command(py, student_copy, '--list-docs', check: true).stdout().split()
+install_data(course_docs, install_dir: course_dir, preserve_path: true,
+             install_tag: 'python-runtime')

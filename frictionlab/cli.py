@@ -8,7 +8,7 @@
     frictionlab bench [--json FILE] [--quick]           # the benchmark suite
     frictionlab montecarlo --config FILE.toml --n N --out DIR   # a Monte-Carlo study
     frictionlab info                                    # backend and versions
-    frictionlab course DIR [--force] [--instructor SRC] # the notebooks and student labs
+    frictionlab course DIR [--force] [--instructor SRC] [--book HTML]  # the course
 
 A bad argument or config, or a run that diverges, exits with status 2 and one
 line on stderr, ``frictionlab: error: ...``, naming the option or config key and
@@ -152,6 +152,9 @@ def _parser() -> _Parser:
     p.add_argument("--instructor", type=pathlib.Path, metavar="SOURCE",
                    help="write the instructor versions (solutions, hidden tests, nbgrader "
                    "metadata) from SOURCE, a clone of the frictionlab repository")
+    p.add_argument("--book", type=pathlib.Path, metavar="HTML",
+                   help="copy a built book (the html folder of tools/build_book.py) into "
+                   "DIR/book; the front page links to it")
     p.set_defaults(run=_course)
 
     p = commands.add_parser("identify", parents=[progress], help="identify the friction of a "
@@ -313,7 +316,8 @@ def _bench(args) -> int:
 def _course(args) -> int:
     from .course import describe, write_course
 
-    written = write_course(args.dir, force=args.force, instructor=args.instructor)
+    written = write_course(args.dir, force=args.force, instructor=args.instructor,
+                           book=args.book)
     print(describe(written, args.dir, instructor=args.instructor))
     return 0
 

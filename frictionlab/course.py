@@ -87,7 +87,7 @@ def instructor_files(source) -> pathlib.Path:
     return root
 
 
-def write_course(directory, force: bool = False, instructor=None) -> dict:
+def write_course(directory, force: bool = False, instructor=None, book=None) -> dict:
     """Write the course (notebooks, labs, docs) into ``directory``.
 
     Parameters
@@ -99,21 +99,26 @@ def write_course(directory, force: bool = False, instructor=None) -> dict:
         (other files there are left alone). A symbolic link inside ``directory`` where a
         course file or folder goes is refused, never followed.
     instructor : str or path, optional
-        A clone of the repository: write its instructor versions (solutions, hidden tests
-        and nbgrader metadata kept) instead of the installed student copies.
+        A clone of the repository: write its instructor versions of the notebooks and labs
+        (solutions, hidden tests and nbgrader metadata kept) instead of the installed
+        student copies.
+    book : str or path, optional
+        A built book (the ``html`` folder ``tools/build_book.py`` writes): copied to
+        ``directory/book``, and the front page links to it.
 
     Returns
     -------
     dict
         ``{relative path: number of solution cells removed}`` for every file written
         (0 for files that are not notebooks, and for an instructor version), in writing
-        order.
+        order, the front page :data:`FRONT_PAGE` last.
 
     Raises
     ------
     ValueError
         If ``directory`` is a file, or is not empty and ``force`` is false, or a course
-        path inside it is a symbolic link; if ``instructor`` is not an instructor source.
+        path inside it is a symbolic link; if ``instructor`` is not an instructor source;
+        if ``book`` holds no ``index.html``.
     """
     out = pathlib.Path(directory)
     if out.exists() and not out.is_dir():
@@ -124,12 +129,17 @@ def write_course(directory, force: bool = False, instructor=None) -> dict:
             shown = ", ".join(entries[:3]) + (", ..." if len(entries) > 3 else "")
             raise ValueError(f"course: {out} is not empty (holds {shown}); choose a new "
                              f"directory or overwrite with --force (force=True)")
-    root = course_files() if instructor is None else instructor_files(instructor)
-    student = instructor is None
+    installed = course_files()
+    notebooks = installed if instructor is None else instructor_files(instructor)
+    sources = {"notebooks": notebooks, "labs": notebooks, "docs": installed}
+    if book is not None and not (pathlib.Path(book) / "index.html").is_file():
+        raise ValueError(f"course: --book {os.fspath(book)}: no index.html there; give the "
+                         "html folder of a built book (python tools/build_book.py)")
+    plan = dict(sources=sources, student=instructor is None, book=book)
     if out.is_dir() and any(out.iterdir()):          # --force into a non-empty folder
-        return _write_files(root, out, student, check_links=True)
+        return _write_files(out, check_links=True, **plan)
     with _output.staged(out, "course") as temp:       # all or nothing (docs/errors.md)
-        return _write_files(root, temp, student, check_links=False)
+        return _write_files(temp, check_links=False, **plan)
 
 
 def _refuse_links(out: pathlib.Path, relative: pathlib.PurePosixPath) -> None:
@@ -142,14 +152,18 @@ def _refuse_links(out: pathlib.Path, relative: pathlib.PurePosixPath) -> None:
                              "through one (remove it, or choose another directory)")
 
 
-def _write_files(root, out: pathlib.Path, student: bool, check_links: bool) -> dict:
+def _write_files(out: pathlib.Path, sources: dict, student: bool, book, check_links: bool
+                 ) -> dict:
     from .grading import make_student_version
 
     written = {}
-    for folder in FOLDERS:
-        if not (root / folder).is_dir():
+    folders = [(folder, sources[folder] / folder) for folder in FOLDERS]
+    if book is not None:
+        folders.append(("book", pathlib.Path(book)))
+    for folder, root in folders:
+        if not root.is_dir():
             continue
-        for relative, source in _walk(root / folder, pathlib.PurePosixPath(folder)):
+        for relative, source in _walk(root, pathlib.PurePosixPath(folder)):
             if relative.name in _DEVELOPER_FILES:
                 continue
             if check_links:
@@ -163,8 +177,54 @@ def _write_files(root, out: pathlib.Path, student: bool, check_links: bool) -> d
                 target.write_bytes(source.read_bytes())
                 written[relative.as_posix()] = 0
     if not written:
-        raise FileNotFoundError(f"course: the course folder {root} holds no files")
+        raise FileNotFoundError(f"course: the course folder {sources['docs']} holds no files")
+    if check_links:
+        _refuse_links(out, pathlib.PurePosixPath(FRONT_PAGE))
+    (out / FRONT_PAGE).write_text(front_page(out, student), encoding="utf-8")
+    written[FRONT_PAGE] = 0
     return written
+
+
+#: The course folder's front page.
+FRONT_PAGE = "START-HERE.md"
+
+
+def _title(path: pathlib.Path) -> str:
+    """A notebook's title: the first heading of its first Markdown cell."""
+    from .grading.notebooks import read_notebook
+
+    for cell in read_notebook(path)["cells"]:
+        if cell["cell_type"] == "markdown":
+            for line in "".join(cell["source"]).splitlines():
+                if line.startswith("#"):
+                    return line.lstrip("#").strip()
+    return path.stem
+
+
+def front_page(out: pathlib.Path, student: bool) -> str:
+    """The front page of a written course folder ``out``: what is where, in order."""
+    lines = ["# The frictionlab course", "",
+             "Friction compensation in servo systems: LuGre friction, sliding-mode control, "
+             "adaptive observers and a recurrent fuzzy neural network.", "",
+             "Open this folder in JupyterLab (`jupyter lab`, from here) and work through the "
+             "notebooks in order; each ends with exercises that check your answers. The labs "
+             "are graded: each checks itself as you go and gives a score at the end.", ""]
+    if not student:
+        lines += ["**These are the instructor versions, with the solutions and hidden tests: "
+                  "do not hand them out.** Students get `frictionlab course DIR`.", ""]
+    if (out / "book" / "index.html").is_file():
+        lines += ["The whole course as a book — the notebooks with their figures, the "
+                  "reference pages with typeset maths, the API, search: "
+                  "[book/index.html](book/index.html), to open in a browser.", ""]
+    for folder, heading in (("notebooks", "Notebooks"), ("labs", "Labs")):
+        lines += [f"## {heading}", ""]
+        for path in sorted((out / folder).glob("*.ipynb")):
+            lines.append(f"- [{_title(path)}]({folder}/{path.name})")
+        lines.append("")
+    lines += ["## Reference", "",
+              "[docs/README.md](docs/README.md): the models, the algorithms, the Lyapunov "
+              "derivations, the paper's errata and the experiments the notebooks cite.", ""]
+    return "\n".join(lines)
 
 
 def describe(written: dict, directory, instructor=None) -> str:
@@ -178,4 +238,5 @@ def describe(written: dict, directory, instructor=None) -> str:
     others = len(written) - notebooks - labs
     return (f"course: wrote {notebooks} notebooks and {labs} labs as {kind}"
             + (f" (and {others} other files: docs, data)" if others else "")
-            + f" to {os.fspath(directory)}; open it with: jupyter lab {os.fspath(directory)}")
+            + f" to {os.fspath(directory)}; open it with: jupyter lab {os.fspath(directory)} "
+            f"(start at {FRONT_PAGE})")

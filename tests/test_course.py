@@ -44,12 +44,33 @@ def _copy_cells(copy):
     return [(cell["cell_type"], _text(cell)) for cell in copy["cells"]]
 
 
+def _course_docs():
+    """The docs files the build ships with the course (tools/student_copy.py decides)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("student_copy",
+                                                  REPO / "tools" / "student_copy.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.course_docs()
+
+
 def _source_files():
-    """The repository's course files a course folder carries (not the test suite's conftest)."""
-    return sorted(p.relative_to(REPO).as_posix() for folder in FOLDERS
-                  for p in (REPO / folder).rglob("*")
-                  if p.is_file() and not {".ipynb_checkpoints", "__pycache__"} & set(p.parts)
-                  and p.name != "conftest.py")
+    """The repository's course files a course folder carries: the notebooks and labs (not
+    the test suite's conftest) and the docs they cite (not the book's sources)."""
+    notebooks = [p.relative_to(REPO).as_posix() for folder in ("notebooks", "labs")
+                 for p in (REPO / folder).rglob("*")
+                 if p.is_file() and not {".ipynb_checkpoints", "__pycache__"} & set(p.parts)
+                 and p.name != "conftest.py"]
+    return sorted(notebooks + _course_docs())
+
+
+def test_the_course_docs_leave_out_the_book_sources_only():
+    docs = _course_docs()
+    assert "docs/lyapunov.md" in docs and "docs/errata.md" in docs
+    assert "docs/scripts/lyapunov_checks.py" in docs
+    assert not [d for d in docs if d.startswith(("docs/_ext/", "docs/api/"))
+                or d in ("docs/conf.py", "docs/index.md")]
 
 
 def test_installed_package_writes_every_notebook_and_lab_as_student_copy(tmp_path):
@@ -59,8 +80,10 @@ def test_installed_package_writes_every_notebook_and_lab_as_student_copy(tmp_pat
                          cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
     written = sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file())
-    assert written == sorted([MARK, *_source_files()])      # staged: the set's mark
+    front = frictionlab.course.FRONT_PAGE
+    assert written == sorted([MARK, front, *_source_files()])      # staged: the set's mark
     written.remove(MARK)
+    written.remove(front)
     assert any(name.startswith("labs/") for name in written)
     removed = 0
     for name in written:
@@ -95,7 +118,8 @@ def test_notebook_solutions_are_stripped_and_other_files_copied(tmp_path, monkey
     monkeypatch.setattr(frictionlab.course, "course_files", lambda: shipped)
 
     written = frictionlab.course.write_course(tmp_path / "out")
-    assert written == {"notebooks/01.01-Example.ipynb": 1, "notebooks/data/trace.csv": 0}
+    assert written == {"notebooks/01.01-Example.ipynb": 1, "notebooks/data/trace.csv": 0,
+                       frictionlab.course.FRONT_PAGE: 0}
     copy = json.loads((tmp_path / "out/notebooks/01.01-Example.ipynb").read_text())
     assert "42" not in json.dumps(copy)
     assert _copy_cells(copy) == [("markdown", "Exercise 1: compute x."), ("code", "x = None")]
@@ -179,7 +203,7 @@ def test_an_interrupted_course_leaves_the_folder_as_it_was(tmp_path, monkeypatch
     assert sorted(p.name for p in tmp_path.iterdir()) == (["class"] if existing else [])
     monkeypatch.setattr(grading, "make_student_version", real)
     written = frictionlab.course.write_course(out)           # not refused as "not empty"
-    assert sorted(written) == [n for n in _source_files() if not n.startswith(".")]
+    assert sorted(written) == sorted([frictionlab.course.FRONT_PAGE, *_source_files()])
     assert json.loads((out / MARK).read_text()) == {"kind": "course",
                                                     "files": sorted(written)}
 
@@ -308,3 +332,35 @@ def test_the_grading_command_grades_copies_from_either_source(tmp_path):
     report = json.loads((tmp_path / "grades" / "scores.json").read_text())
     score = {s["student"]: (s["score"], s["max_score"]) for s in report["students"]}
     assert score["blank"][0] == 0 and score["solved"][0] == score["solved"][1] > 0, score
+
+
+def test_the_front_page_lists_the_course_in_order_and_links_the_book(tmp_path):
+    book = tmp_path / "html"
+    (book / "notebooks").mkdir(parents=True)
+    (book / "index.html").write_text("<html>the book</html>")
+    out = tmp_path / "class"
+    written = frictionlab.course.write_course(out, book=book)
+    assert (out / "book" / "index.html").read_text() == "<html>the book</html>"
+    page = (out / frictionlab.course.FRONT_PAGE).read_text(encoding="utf-8")
+    links = re.findall(r"\]\(([^)]+)\)", page)
+    assert all((out / link).is_file() for link in links), links
+    listed = [link for link in links if link.endswith(".ipynb")]
+    shipped = sorted(n for n in written if n.endswith(".ipynb"))
+    assert listed == sorted(n for n in shipped if n.startswith("notebooks/")) + sorted(
+        n for n in shipped if n.startswith("labs/"))                  # each once, in order
+    first = json.loads((REPO / listed[0]).read_text(encoding="utf-8"))
+    heading = next(line for c in first["cells"] if c["cell_type"] == "markdown"
+                   for line in "".join(c["source"]).splitlines() if line.startswith("#"))
+    assert f"[{heading.lstrip('#').strip()}]({listed[0]})" in page
+    assert "book/index.html" in links and "do not hand them out" not in page
+    with pytest.raises(ValueError, match="no index.html there"):
+        frictionlab.course.write_course(tmp_path / "other", book=tmp_path / "class" / "docs")
+    assert not (tmp_path / "other").exists()
+
+
+def test_the_instructor_front_page_warns_against_handing_it_out(tmp_path):
+    out = tmp_path / "instructor"
+    frictionlab.course.write_course(out, instructor=REPO)
+    page = (out / frictionlab.course.FRONT_PAGE).read_text(encoding="utf-8")
+    assert "instructor versions, with the solutions and hidden tests" in page
+    assert "book/index.html" not in page

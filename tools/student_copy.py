@@ -2,6 +2,7 @@
 
     python tools/student_copy.py IN.ipynb OUT.ipynb    # the student copy of IN
     python tools/student_copy.py --list FOLDER         # the notebooks the course ships
+    python tools/student_copy.py --list-docs           # the docs files the course ships
 
 It runs in the build's Python, where frictionlab's dependencies may be missing, so it loads
 ``frictionlab/grading/notebooks.py`` (standard library only) by its path rather than
@@ -17,6 +18,32 @@ import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
+#: What of ``docs/`` a course folder leaves out: the book's sources (Sphinx's configuration,
+#: extensions, styles and the pages that exist only to lay out the site, with MyST
+#: directives a Markdown viewer shows as text; tools/build_book.py renders them) and the
+#: pages for the package's developers. Everything else in docs/ is what the notebooks and
+#: labs cite, and is shipped.
+DOCS_LEFT_OUT = (
+    ".gitignore", "conf.py", "_ext", "_static", "api", "references.bib",
+    "index.md", "start-students.md", "start-instructors.md", "course.md", "reference.md",
+    "cli.md", "changelog.md", "bibliography.md",
+    "testing.md",
+)
+_NOT_SOURCES = ("__pycache__", ".ipynb_checkpoints")
+
+
+def course_docs() -> list[str]:
+    """The files of ``docs/`` a course folder carries, as paths from the repository root."""
+    docs = ROOT / "docs"
+    ignored = set(_NOT_SOURCES)
+    generated = (docs / ".gitignore").read_text(encoding="utf-8").split() \
+        if (docs / ".gitignore").is_file() else []
+    ignored.update(line.strip("/") for line in generated if not line.startswith("#"))
+    return sorted(path.relative_to(ROOT).as_posix() for path in docs.rglob("*")
+                  if path.is_file()
+                  and not set(path.relative_to(docs).parts) & ignored
+                  and path.relative_to(docs).parts[0] not in DOCS_LEFT_OUT)
+
 
 def _notebooks_module():
     path = ROOT / "frictionlab" / "grading" / "notebooks.py"
@@ -27,12 +54,16 @@ def _notebooks_module():
 
 
 def main(argv: list[str]) -> int:
+    if argv == ["--list-docs"]:
+        print("\n".join(course_docs()))
+        return 0
     if len(argv) == 2 and argv[0] == "--list":
         for path in sorted((ROOT / argv[1]).glob("*.ipynb")):
             print(path.name)
         return 0
     if len(argv) != 2:
-        print("usage: student_copy.py IN.ipynb OUT.ipynb | --list FOLDER", file=sys.stderr)
+        print("usage: student_copy.py IN.ipynb OUT.ipynb | --list FOLDER | --list-docs",
+              file=sys.stderr)
         return 2
     nb = _notebooks_module()
     try:

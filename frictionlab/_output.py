@@ -19,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import datetime
+import errno
 import functools
 import inspect
 import json
@@ -269,10 +270,14 @@ def publish(out_dir, files: dict) -> None:
 
     All files are written beside their targets first; only then are they renamed into
     place, so an interruption leaves the earlier set whole (the renames are the only
-    window). Other files in ``out_dir`` are kept.
+    window). A folder where one of the files goes is an error (IsADirectoryError) before
+    anything is renamed. Other files in ``out_dir`` are kept.
     """
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    for name in files:                    # a folder in a file's place: refuse before any rename
+        if (out / name).is_dir() and not (out / name).is_symlink():
+            raise IsADirectoryError(errno.EISDIR, f"{out / name} is a directory, not a file")
     partials = {name: out / f".{name}.partial" for name in files}
     try:
         for name, data in files.items():

@@ -7,16 +7,16 @@ stderr and exit status 2.
 
 from __future__ import annotations
 
-import argparse
 import sys
 
+from ..cli import _Parser
 from . import LABS
 from .notebooks import NotebookError, make_student_version
 
 
-def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m frictionlab.grading",
-                                     description="Tools for the frictionlab labs.")
+def _parser() -> _Parser:
+    parser = _Parser(prog="python -m frictionlab.grading",
+                     description="Tools for the frictionlab labs.")
     sub = parser.add_subparsers(dest="command", required=True)
     strip = sub.add_parser("strip", help="write a student copy: no solutions, no outputs")
     strip.add_argument("notebook", help="the instructor's lab notebook")
@@ -24,7 +24,7 @@ def _parser() -> argparse.ArgumentParser:
     strip.add_argument("--tag", default="solution", help="the solution tag (default: solution)")
     grade = sub.add_parser("grade", help="execute submitted notebooks and score them")
     grade.add_argument("submissions", nargs="+", help="the submitted .ipynb files")
-    grade.add_argument("--lab", required=True, choices=sorted(LABS), help="which lab")
+    grade.add_argument("--lab", required=True, help=f"which lab: {', '.join(sorted(LABS))}")
     grade.add_argument("--out", required=True, help="folder for scores.csv and scores.json")
     grade.add_argument("--seed", type=int, default=None,
                        help="seed of the random test inputs (default: a new one per run)")
@@ -50,9 +50,13 @@ def main(argv=None) -> int:
             return 2
         from .grade import grade_submissions, prepare_out, write_scores
 
+        if args.lab not in LABS:
+            raise NotebookError(f"--lab {args.lab}: unknown lab; choose one of "
+                                f"{', '.join(sorted(LABS))}")
         prepare_out(args.out)
         report = grade_submissions(args.submissions, args.lab, seed=args.seed,
-                                   timeout=args.timeout, reveal=args.reveal)
+                                   timeout=args.timeout, reveal=args.reveal,
+                                   hide=[args.out])
         paths = write_scores(report, args.out)
     except NotebookError as exc:
         print(f"error: {exc}", file=sys.stderr)

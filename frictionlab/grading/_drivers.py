@@ -79,23 +79,157 @@ def run_controller(cls, payload):
 
 
 def describe(obj):
-    """What the student's object is: kind, where it was defined, its source if readable."""
+    """What the student's object is: kind, repr, and what it is made of (:func:`reach`)."""
     kind = "class" if isinstance(obj, type) else "callable" if callable(obj) else "value"
-    modules = [getattr(c, "__module__", "") or "" for c in inspect.getmro(obj)] \
-        if isinstance(obj, type) else [getattr(obj, "__module__", "") or ""]
-    try:
-        source = inspect.getsource(obj)
-    except (OSError, TypeError):         # a class defined in a notebook cell: its methods
-        source = None
-        if isinstance(obj, type):
-            parts = []
-            for member in vars(obj).values():
+    return {"kind": kind, "repr": repr(obj)[:200], **reach(obj)}
+
+
+def fingerprint(code):
+    """A code object as plain data: name, first line, bytecode, names and constants.
+
+    The grading process compiles the cell a function says it comes from and compares
+    this with its own compilation, so code swapped in at run time (``f.__code__ = ...``)
+    does not pass for the cell's.
+    """
+    consts = []
+    for c in code.co_consts:
+        if inspect.iscode(c):
+            consts.append(fingerprint(c))
+        elif isinstance(c, frozenset):             # its order follows the string hashes
+            consts.append(sorted(repr(v) for v in c))
+        else:
+            consts.append(repr(c)[:200])
+    return [code.co_name, code.co_firstlineno, code.co_code.hex(), list(code.co_names),
+            consts]
+
+
+def _codes(code):
+    yield code
+    for c in code.co_consts:
+        if inspect.iscode(c):
+            yield from _codes(c)
+
+
+def _origin(obj):
+    """The module an object comes from (its class's for an instance)."""
+    module = getattr(obj, "__module__", None)
+    if not isinstance(module, str):
+        module = getattr(type(obj), "__module__", "") or ""
+    return module
+
+
+def reach(obj, limit: int = 300):
+    """What ``obj`` is made of and what its code reaches, as plain data.
+
+    Walks from ``obj`` through every class's bases and body (methods, static and class
+    methods, properties), every function's code (nested code included), the globals that
+    code names (and, for a module among them, the module's attributes it names), its
+    closure cells, defaults and ``__wrapped__``. Code from ``frictionlab`` and from other
+    installed modules is listed but not entered.
+
+    Returns
+    -------
+    dict
+        ``items``: one dict per function (``file``, ``line``, ``code``:
+        :func:`fingerprint`), class (``bases``) or other callable or object reached,
+        each with ``kind``, ``role`` (``"answer"``, ``"member"``, ``"base"`` or
+        ``"reached"``), ``name`` (qualified), ``module`` and ``via`` (how it was reached);
+        ``files``: the source text of every file an entered function comes from (a
+        notebook cell's text for the grading command); ``truncated``: the walk stopped
+        at ``limit`` items.
+    """
+    import linecache
+    import types
+
+    items, files, seen, todo = [], {}, set(), [(obj, "answer", getattr(obj, "__name__", "?"))]
+    installed = tuple(p for p in {__import__("sys").prefix, __import__("sys").base_prefix} if p)
+
+    def own(module, filename):
+        return not module.startswith("frictionlab") and not (
+            filename or "").startswith(installed)
+
+    def push(value, role, via):
+        if id(value) not in seen and len(todo) + len(items) < 4 * limit:
+            todo.append((value, role, via))
+
+    while todo and len(items) < limit:
+        value, role, via = todo.pop(0)
+        if id(value) in seen:
+            continue
+        seen.add(id(value))
+        if isinstance(value, types.MethodType):
+            push(value.__func__, role, via)
+            continue
+        if isinstance(value, (staticmethod, classmethod)):
+            push(value.__func__, role, via)
+            continue
+        if isinstance(value, property):
+            for f in (value.fget, value.fset, value.fdel):
+                if f is not None:
+                    push(f, role, via)
+            continue
+        module = _origin(value)
+        name = getattr(value, "__qualname__", None) or type(value).__qualname__
+        if isinstance(value, types.FunctionType):
+            code = value.__code__
+            item = {"kind": "function", "role": role, "name": name, "module": module,
+                    "via": via, "file": code.co_filename, "line": code.co_firstlineno,
+                    "code": fingerprint(code)}
+            items.append(item)
+            if not own(module, code.co_filename):
+                continue
+            if code.co_filename not in files:
+                files[code.co_filename] = "".join(linecache.getlines(code.co_filename)) or None
+            names = set()
+            for c in _codes(code):
+                names.update(c.co_names)
+            scope = value.__globals__
+            for n in sorted(names):
+                if n in scope:
+                    target = scope[n]
+                    if isinstance(target, types.ModuleType):
+                        for attr in sorted(names):
+                            if attr in vars(target):
+                                push(vars(target)[attr], "reached", f"{via} → {n}.{attr}")
+                    else:
+                        push(target, "reached", f"{via} → {n}")
+            for cell in value.__closure__ or ():
                 try:
-                    parts.append(inspect.getsource(member))
-                except (OSError, TypeError):
+                    push(cell.cell_contents, "reached", f"{via} → (closure)")
+                except ValueError:                    # an empty cell
                     pass
-            source = "\n".join(parts) or None
-    return {"kind": kind, "repr": repr(obj)[:200], "modules": modules, "source": source}
+            for d in (value.__defaults__ or ()) + tuple((value.__kwdefaults__ or {}).values()):
+                push(d, "reached", f"{via} → (default)")
+            if hasattr(value, "__wrapped__"):
+                push(value.__wrapped__, "reached", f"{via} → __wrapped__")
+        elif isinstance(value, type):
+            bases = [c for c in inspect.getmro(value)[1:] if c is not object]
+            items.append({"kind": "class", "role": role, "name": name, "module": module,
+                          "via": via, "bases": [f"{_origin(c)}.{c.__qualname__}"
+                                                for c in bases]})
+            if module.startswith("frictionlab") or module == "builtins":
+                continue
+            for base in bases:
+                push(base, "base", f"{via} (base {base.__qualname__})")
+            for key, member in vars(value).items():
+                if callable(member) or isinstance(member, (staticmethod, classmethod,
+                                                           property)):
+                    push(member, "member", f"{name}.{key}")
+        elif callable(value) or _origin(value).startswith("frictionlab"):
+            if isinstance(value, (types.ModuleType, int, float, complex, str, bytes, bool)):
+                continue
+            cls = type(value)
+            items.append({"kind": "object", "role": role, "name": cls.__qualname__,
+                          "module": _origin(value), "via": via, "repr": repr(value)[:120],
+                          "bases": [f"{_origin(c)}.{c.__qualname__}"
+                                    for c in inspect.getmro(cls) if c is not object]})
+            if not cls.__module__.startswith("frictionlab") and cls.__module__ != "builtins":
+                push(cls, "reached", f"{via} (type)")
+            for attr in ("func", "__func__", "__wrapped__"):   # functools.partial, wrappers
+                inner = getattr(value, attr, None)
+                if callable(inner):
+                    push(inner, "reached", f"{via}.{attr}")
+    return {"items": items, "files": files, "truncated": bool(todo)}
 
 
 def values(namespace, names):

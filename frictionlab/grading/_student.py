@@ -73,11 +73,31 @@ def student_controller(exercise: str, cls, kwargs: dict, rows, passes: int = 2) 
                 {"kwargs": dict(kwargs), "rows": [tuple(r) for r in rows], "passes": passes})
 
 
-def _names(source: str) -> set:
-    import textwrap
+#: What, in the student's code, reaches other code by a name computed when it runs, or
+#: swaps code at run time: the grader cannot follow it (name → what it is).
+_RUNTIME = {"getattr": "getattr with a computed name", "setattr": "setattr",
+            "delattr": "delattr", "eval": "eval", "exec": "exec", "compile": "compile",
+            "__import__": "__import__", "importlib": "importlib", "import_module": "importlib",
+            "globals": "globals()", "locals": "locals()", "vars": "vars()",
+            "__builtins__": "__builtins__", "builtins": "builtins", "__dict__": "__dict__",
+            "__getattribute__": "__getattribute__", "attrgetter": "operator.attrgetter",
+            "methodcaller": "operator.methodcaller", "__code__": "__code__",
+            "__globals__": "__globals__", "__closure__": "__closure__", "ctypes": "ctypes",
+            "modules": "sys.modules"}
 
-    tree = ast.parse(textwrap.dedent(source))
-    found = set()
+
+def parse(source: str, filename: str = "<cell>"):
+    """``ast.parse(source)``, or None for code the grader cannot parse: a syntax error, or
+    nesting deep enough to exhaust the parser (MemoryError, RecursionError)."""
+    try:
+        return ast.parse(source, filename)
+    except (SyntaxError, ValueError, MemoryError, RecursionError):
+        return None
+
+
+def _names(tree) -> tuple:
+    """The names a definition uses, and the first run-time reach in it (or None)."""
+    found, runtime = set(), None
     for node in ast.walk(tree):
         if isinstance(node, ast.Name):
             found.add(node.id)
@@ -85,33 +105,138 @@ def _names(source: str) -> set:
             found.add(node.attr)
         elif isinstance(node, (ast.Import, ast.ImportFrom)):
             found.update((a.asname or a.name).split(".")[-1] for a in node.names)
-            found.update(a.name.split(".")[-1] for a in node.names)
-    return found
+            found.update(part for a in node.names for part in a.name.split("."))
+            found.update((node.module or "").split(".") if isinstance(node, ast.ImportFrom)
+                         else ())
+        if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "getattr" \
+                and len(node.args) >= 2:
+            name = node.args[1]
+            if isinstance(name, ast.Constant) and isinstance(name.value, str):
+                found.add(name.value)               # getattr(fl, "SMC_OB") names SMC_OB
+            elif runtime is None:
+                runtime = _RUNTIME["getattr"]
+    for name in sorted(found):
+        if runtime is None and name in _RUNTIME and name != "getattr":
+            runtime = _RUNTIME[name]
+    return found, runtime
+
+
+def _definition(tree, item):
+    """The ``def`` or ``lambda`` node of a function item (its name and first line)."""
+    code_name, line = item["code"][0], item["line"]
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.name == code_name:
+            if line in (node.lineno, *(d.lineno for d in node.decorator_list)):
+                return node
+        elif isinstance(node, ast.Lambda) and code_name == "<lambda>" and node.lineno == line:
+            return node
+    return None
+
+
+def _cell_text(text, cells):
+    """The notebook cell (as the kernel ran it) whose text ``text`` is, or None."""
+    if text is None:
+        return None
+    for cell in cells:
+        if cell.rstrip() == text.rstrip():
+            return text
+    return None
+
+
+def _compiled(text, item):
+    """The grader's own compilation of ``item``'s code from the cell ``text`` (or None)."""
+    try:
+        module = compile(text, item["file"], "exec", dont_inherit=True)
+    except (SyntaxError, ValueError, MemoryError, RecursionError):
+        return None
+    code_name, line = item["code"][0], item["line"]
+    for code in _drivers._codes(module):
+        if code.co_name == code_name and code.co_firstlineno == line:
+            return code
+    return None
+
+
+def _refuse_function(exercise, item, files, cells, forbidden):
+    """Raise GradingError unless the function ``item`` is the student's own code.
+
+    ``cells``: the notebook's code cells as run (the grading command), or None (a check
+    called in the notebook: the source file as Python reads it is taken as it is).
+    """
+    label = item["name"]
+    text = files.get(item["file"])
+    if cells is not None:
+        text = _cell_text(text, cells)
+        if text is None:
+            raise GradingError(f"{exercise}: {label} (reached as {item['via']}) is not defined "
+                               "in a cell of your notebook (made by exec, eval or a file "
+                               "import); define your answer with def/class in a notebook cell")
+    if text is None:
+        raise GradingError(f"{exercise}: the grader cannot read the source of your answer "
+                           f"({label}); define it with def/class in a notebook cell")
+    tree = parse(text)
+    node = _definition(tree, item) if tree is not None else None
+    if node is None:
+        raise GradingError(f"{exercise}: the grader cannot find the definition of {label} in "
+                           "your notebook; define it with def/class in a notebook cell")
+    if cells is not None:
+        code = _compiled(text, item)
+        if code is None or _drivers.fingerprint(code) != item["code"]:
+            raise GradingError(f"{exercise}: the code of {label} is not the code of its cell "
+                               "(it was replaced when the notebook ran); define your answer "
+                               "with def/class in a notebook cell")
+    used, runtime = _names(node)
+    if runtime is not None:
+        raise GradingError(f"{exercise}: {label} reaches code through {runtime} — a name "
+                           "computed when it runs, which the grader cannot follow; call what "
+                           "you use by its name")
+    for name, instead in forbidden.items():
+        if name in used:
+            raise GradingError(f"{exercise}: your code calls the package's {name} — the "
+                               f"exercise is to implement it yourself ({instead})")
 
 
 def own_code(exercise: str, obj, forbidden: dict) -> None:
     """Raise GradingError unless ``obj`` is the student's own code, not the package's.
 
-    ``obj`` must be defined outside frictionlab (its class hierarchy too) and its
-    source must not use any name in ``forbidden`` (name → what the exercise asks
-    instead).
+    Judges the object the check calls (for the grading command: the one bound when the
+    notebook ended) and everything its code reaches (:func:`._drivers.reach`): every
+    function and class it is made of must be defined in the notebook's cells (for the
+    grading command, checked against the cells themselves and the grader's own
+    compilation of them), outside frictionlab; none of them may use a name in
+    ``forbidden`` (name → what the exercise asks instead) or reach code through a name
+    computed when it runs (``getattr``, ``importlib``, ``eval``, ...); nothing reached
+    may be the grader's code or a package piece named in ``forbidden``. The reason is
+    the message of the GradingError.
     """
-    info = obj.describe() if getattr(obj, "remote_kind", None) is not None else \
-        _drivers.describe(obj)
-    for module in info["modules"]:
-        if module.split(".")[0] == "frictionlab":
-            raise GradingError(f"{exercise}: this is the package's own {info['repr']} (from "
-                               f"{module}); the exercise is to write it yourself")
-    source = info["source"]
-    if source is None:
-        raise GradingError(f"{exercise}: the grader cannot read the source of your answer; "
-                           "define it with def/class in a notebook cell")
-    try:
-        used = _names(source)
-    except SyntaxError:
-        raise GradingError(f"{exercise}: the grader cannot parse the source of your answer") \
-            from None
-    for name, instead in forbidden.items():
-        if name in used:
-            raise GradingError(f"{exercise}: your code calls the package's {name} — the "
-                               f"exercise is to implement it yourself ({instead})")
+    remote = getattr(obj, "remote_kind", None) is not None
+    info = obj.session.call("describe", obj.name, None) if remote else _drivers.describe(obj)
+    if remote and info.get("items") != obj.describe().get("items"):
+        raise GradingError(f"{exercise}: your {obj.name} changed while it was being graded; "
+                           "the grader judges the object bound when the notebook ends")
+    cells = obj.session.cell_sources if remote else None
+    files = info.get("files", {})
+    if info.get("truncated"):
+        raise GradingError(f"{exercise}: your answer reaches too many functions and objects "
+                           "for the grader to check that they are your own")
+    for item in info.get("items", []):
+        module, role, last = item["module"], item["role"], item["name"].split(".")[-1]
+        package = module.split(".")[0] == "frictionlab"
+        if module.startswith("frictionlab.grading"):
+            raise GradingError(f"{exercise}: your code reaches the grader's own {item['name']} "
+                               f"(as {item['via']}); the exercise is to write it yourself")
+        if package and role in ("answer", "base", "member"):
+            what = info["repr"] if role == "answer" else item["name"]
+            raise GradingError(f"{exercise}: this is the package's own {what} (from {module}); "
+                               "the exercise is to write it yourself")
+        for name in [last] + [b.split(".")[-1] for b in item.get("bases", [])]:
+            if name in forbidden:
+                raise GradingError(f"{exercise}: your code calls the package's {name} (as "
+                                   f"{item['via']}) — the exercise is to implement it "
+                                   f"yourself ({forbidden[name]})")
+        if item["kind"] == "function" and not package and (
+                role != "reached" or item["file"] in files):
+            _refuse_function(exercise, item, files, cells, forbidden)
+        elif item["kind"] == "object" and role in ("answer", "member"):
+            raise GradingError(f"{exercise}: the grader cannot read the source of your answer "
+                               f"({item['repr']}, as {item['via']}); define it with def/class "
+                               "in a notebook cell")

@@ -31,6 +31,7 @@ import time
 from .. import _output
 from . import LABS, _drivers
 from ._feedback import _SETTINGS, Feedback
+from ._student import parse
 from .notebooks import NotebookError, read_notebook
 
 __all__ = ["grade_submissions", "grade_notebook", "write_scores", "prepare_out", "Remote",
@@ -109,7 +110,12 @@ class KernelSession:
 
 
 class Remote:
-    """A handle on the student's object ``name`` inside a :class:`KernelSession`."""
+    """A handle on the student's object ``name`` inside a :class:`KernelSession`.
+
+    Every call reaches the object bound to ``name`` when the notebook ended;
+    :meth:`describe` is what it was made of when the handle was made
+    (:func:`._drivers.reach`), which :func:`._student.own_code` judges.
+    """
 
     def __init__(self, session: KernelSession, name: str):
         self.session, self.name = session, name
@@ -119,7 +125,6 @@ class Remote:
                 f"nothing: there is no {name!r} in the notebook", None
         else:
             self.remote_kind, self.remote_repr, self._info = info["kind"], info["repr"], info
-            self._info["source"] = _definition(session.cell_sources, name) or info["source"]
 
     def describe(self) -> dict:
         return dict(self._info)
@@ -161,26 +166,10 @@ class RemoteNamespace:
         return self[name] if name in self else default
 
 
-def _definition(sources, name):
-    """The source of the last top-level ``def``/``class`` ``name`` in the code cells."""
-    found = None
-    for src in sources:
-        try:
-            tree = ast.parse(src)
-        except SyntaxError:
-            continue
-        for node in tree.body:
-            if isinstance(node, (ast.FunctionDef, ast.ClassDef)) and node.name == name:
-                found = ast.get_source_segment(src, node)
-    return found
-
-
 def _is_check_cell(src: str, module: str) -> bool:
     """A cell that only calls the lab's graders (``l01.check_…(…)``, ``l01.summary()``)."""
-    try:
-        body = ast.parse(src).body
-    except SyntaxError:
-        return False
+    tree = parse(src)
+    body = tree.body if tree is not None else []
     return bool(body) and all(
         isinstance(s, ast.Expr) and isinstance(s.value, ast.Call)
         and isinstance(s.value.func, ast.Attribute)
@@ -197,8 +186,14 @@ def _student_name(path, taken) -> str:
     return name
 
 
-def grade_notebook(path, lab: str, timeout: float = 300.0) -> dict:
-    """Execute one submission and run every check of ``lab`` on it (settings as configured).
+def grade_notebook(path, lab: str, timeout: float = 300.0, hide=()) -> dict:
+    """Execute one submission, sealed, and run every check of ``lab`` on it.
+
+    The settings are those configured (:func:`frictionlab.grading.configure`). Whatever
+    goes wrong with this one file — it cannot be read or parsed, its kernel dies, a cell
+    times out, a check raises — gives 0 on the checks not reached and a one-line reason;
+    it never raises. ``hide``: folders the submission's kernel must not see (those of the
+    other submissions and of the scores; :func:`._sandbox.sealed_prefix`).
 
     Returns
     -------
@@ -213,10 +208,11 @@ def grade_notebook(path, lab: str, timeout: float = 300.0) -> dict:
     results, reason = {}, ""
     try:
         nb = read_notebook(path)
+        results, reason = _run_checks(nb, module, timeout, hide)
     except NotebookError as exc:
-        nb, reason = None, str(exc)
-    if nb is not None:
-        results, reason = _run_checks(nb, path, module, timeout)
+        reason = str(exc)
+    except Exception as exc:                 # anything else about this one file: its 0
+        reason = f"could not be graded: {_one_line(exc)}"
     checks = []
     for name in ledger.names:
         fb = results.get(name) or Feedback(name, [reason or "not reached"], False, 0.0,
@@ -228,49 +224,92 @@ def grade_notebook(path, lab: str, timeout: float = 300.0) -> dict:
             "seconds": round(time.perf_counter() - start, 2), "checks": checks}
 
 
-def _run_checks(nb, path, module, timeout):
+def _one_line(exc, limit: int = 200) -> str:
+    """``Type: first line of the message`` (the type alone for an empty message)."""
+    lines = [line.strip() for line in str(exc).splitlines() if line.strip(" -")]
+    return type(exc).__name__ + (f": {lines[0][:limit]}" if lines else "")
+
+
+def _run_checks(nb, module, timeout, hide):
+    """Run the notebook's code cells in a sealed kernel, then the lab's checks against it."""
+    import tempfile
+
     import nbformat
     from nbclient import NotebookClient
+    from nbclient.exceptions import CellTimeoutError, DeadKernelError
+
+    from . import _sandbox
 
     name = module.__name__.rsplit(".", 1)[-1]
     sources = ["".join(c.get("source", "")) for c in nb["cells"] if c["cell_type"] == "code"]
+    for i, src in enumerate(sources):        # code the grader cannot inspect cannot be judged
+        try:
+            ast.parse(src)
+        except (MemoryError, RecursionError) as exc:
+            raise NotebookError(f"code cell {i + 1} is nested too deeply for Python's parser "
+                                f"({type(exc).__name__}); the grader cannot inspect it") from None
+        except (SyntaxError, ValueError):
+            pass                              # the student's mistake: that cell raises
     run_nb = nbformat.v4.new_notebook()
     run_nb.metadata = {"kernelspec": {"name": "python3", "display_name": "Python 3",
                                       "language": "python"}}
     run_nb.cells = [nbformat.v4.new_code_cell(src) for src in sources
                     if not _is_check_cell(src, name)]
-    directory = os.path.dirname(os.path.abspath(os.fspath(path)))
-    client = NotebookClient(run_nb, timeout=timeout, allow_errors=True, kernel_name="python3",
-                            resources={"metadata": {"path": directory}},
-                            extra_arguments=["--IPKernelApp.log_level=ERROR"])
-    env = {**os.environ, "MPLBACKEND": "Agg"}
-    env.pop("FRICTIONLAB_GRADING", None)
     results, reason = {}, ""
-    try:
-        with client.setup_kernel(env=env):
-            errors = 0
-            for i, cell in enumerate(run_nb.cells):
-                client.execute_cell(cell, i)
-                errors += any(o.get("output_type") == "error" for o in cell.outputs)
-            session = KernelSession(client, sources)
-            session.boot()
-            if errors:
-                reason = f"{errors} cell(s) raised an error when executed"
-            module.reset()
-            for check, arg in module.GRADED:
-                target = RemoteNamespace(session) if arg is None else Remote(session, arg)
-                fb = check(target)
-                results[check.exercise] = fb
-    except Exception as exc:        # a dead kernel, a timeout: the checks not reached score 0
-        text = str(exc).strip().splitlines()
-        reason = f"execution stopped: {type(exc).__name__}" + (f": {text[-1][:200]}" if text
-                                                                 else "")
+    with tempfile.TemporaryDirectory(prefix="frictionlab-grade-") as folder:
+        folder = os.path.realpath(folder)      # the submission's own folder, and only its own
+        with open(os.path.join(folder, "submission.ipynb"), "w", encoding="utf-8") as fh:
+            json.dump(nb, fh)
+        os.mkdir(os.path.join(folder, "tmp"))
+        km = _sandbox.kernel_manager(folder, hide)
+        client = NotebookClient(run_nb, km=km, timeout=timeout, allow_errors=True,
+                                kernel_name="python3", resources={"metadata": {"path": folder}},
+                                extra_arguments=["--IPKernelApp.log_level=ERROR"])
+        env = {**os.environ, "MPLBACKEND": "Agg", "HOME": folder,
+               "TMPDIR": os.path.join(folder, "tmp"), "MPLCONFIGDIR": os.path.join(folder, "tmp"),
+               "IPYTHONDIR": os.path.join(folder, "tmp", "ipython"),
+               "JUPYTER_RUNTIME_DIR": os.path.join(folder, "tmp"),
+               # an editable (meson-python) install logs its rebuild check into its build
+               # folder, which the kernel cannot write; its verbose mode writes no log
+               "MESONPY_EDITABLE_VERBOSE": "1"}
+        env.pop("FRICTIONLAB_GRADING", None)
+        index = 0
+        try:
+            with client.setup_kernel(env=env):
+                errors = 0
+                for index, cell in enumerate(run_nb.cells):
+                    client.execute_cell(cell, index)
+                    errors += any(o.get("output_type") == "error" for o in cell.outputs)
+                session = KernelSession(client, sources)
+                session.boot()
+                if errors:
+                    reason = f"{errors} cell(s) raised an error when executed"
+                module.reset()
+                for check, arg in module.GRADED:    # a check's own fault is its 0 (Ledger)
+                    target = RemoteNamespace(session) if arg is None else Remote(session, arg)
+                    results[check.exercise] = check(target)
+        except CellTimeoutError:
+            reason = (f"execution stopped: code cell {index + 1} ran longer than the "
+                      f"{timeout:g} s allowed per cell (--timeout)")
+        except DeadKernelError:
+            reason = f"execution stopped: the kernel died while running code cell {index + 1}"
+        except Exception as exc:    # the kernel stopped answering: the checks not reached score 0
+            reason = f"execution stopped: {_one_line(exc)}"
+        finally:
+            if client.kc is not None:
+                client.kc.stop_channels()
+            _sandbox.end(km)           # every process the submission started is dead
     return results, reason
 
 
 def grade_submissions(paths, lab: str, seed: int | None = None, timeout: float = 300.0,
-                      reveal: bool = False) -> dict:
-    """Grade every submission of ``lab``; the report written by :func:`write_scores`.
+                      reveal: bool = False, hide=()) -> dict:
+    """Grade every submission of ``lab``, one sealed kernel after the other.
+
+    One submission's fault gives that submission 0 with a reason
+    (:func:`grade_notebook`); the others are graded. ``hide``: further folders no
+    submission may see (the scores' folder); those of the submissions are added.
+    The report is written by :func:`write_scores`.
 
     Raises
     ------
@@ -278,7 +317,7 @@ def grade_submissions(paths, lab: str, seed: int | None = None, timeout: float =
         A submission file does not exist (nothing is graded then).
     """
     if lab not in LABS:
-        raise NotebookError(f"unknown lab {lab!r}; choose one of {sorted(LABS)}")
+        raise NotebookError(f"unknown lab {lab!r}; choose one of {', '.join(sorted(LABS))}")
     if not (isinstance(timeout, (int, float)) and timeout > 0):
         raise NotebookError(f"--timeout {timeout!r}: must be > 0 s")
     for p in paths:
@@ -286,6 +325,8 @@ def grade_submissions(paths, lab: str, seed: int | None = None, timeout: float =
             raise NotebookError(f"{os.fspath(p)}: is a directory, not a notebook file")
         if not os.path.isfile(os.fspath(p)):
             raise NotebookError(f"{os.fspath(p)}: no such file")
+    hidden = sorted({*map(os.fspath, hide),
+                     *(os.path.dirname(os.path.abspath(os.fspath(p))) for p in paths)})
     seed = secrets.randbits(32) if seed is None else int(seed)
     saved = dict(_SETTINGS)
     _SETTINGS.update(reveal=bool(reveal), strict=False, seed=seed, echo=False)
@@ -294,7 +335,7 @@ def grade_submissions(paths, lab: str, seed: int | None = None, timeout: float =
         for p in paths:
             name = _student_name(p, taken)
             taken.add(name)
-            students.append({"student": name, **grade_notebook(p, lab, timeout)})
+            students.append({"student": name, **grade_notebook(p, lab, timeout, hidden)})
     finally:
         _SETTINGS.clear()
         _SETTINGS.update(saved)

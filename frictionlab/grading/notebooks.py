@@ -42,7 +42,8 @@ def read_notebook(path) -> dict:
     Raises
     ------
     NotebookError
-        The file is missing or unreadable, not JSON, or not a notebook.
+        The file is missing or unreadable, not JSON (or JSON nested too deeply to read),
+        or not a notebook.
     """
     name = os.fspath(path)
     try:
@@ -59,6 +60,9 @@ def read_notebook(path) -> dict:
     except json.JSONDecodeError as exc:
         raise NotebookError(f"{name}: not a Jupyter notebook (invalid JSON at line "
                             f"{exc.lineno}: {exc.msg})") from None
+    except (RecursionError, MemoryError) as exc:
+        raise NotebookError(f"{name}: not a Jupyter notebook (its JSON is nested too deeply "
+                            f"to read: {type(exc).__name__})") from None
     if not isinstance(nb, dict) or "cells" not in nb:
         raise NotebookError(f"{name}: not a Jupyter notebook (no 'cells' list)")
     if nb.get("nbformat") != 4:

@@ -1,0 +1,203 @@
+"""The grading command against hostile submissions: each one touches nothing but its own grade.
+
+One run of ``python -m frictionlab.grading grade`` on lab L01 grades a solved notebook last,
+after submissions that forge answers by rebinding the exercise names (through ``getattr`` and
+``importlib``, ``eval``, a swapped ``__code__``), start a detached process that later rewrites
+the scores, signal the grader, write to the folders of their classmates and of the scores, or
+cannot be parsed. Every hostile one must score 0 where it cheats, with the reason, and the
+solved one, graded after them all, must keep its 10/10 (issue 17, items 1-4).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import subprocess
+import sys
+import time
+
+import pytest
+
+from frictionlab import grading
+from frictionlab.grading import _sandbox
+
+pytest.importorskip("nbclient")
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+LAB = ROOT / "labs" / "L01-friction-observer.ipynb"
+MARK = "frictionlab-detached-7f3a"
+
+#: Forgeries on the student copy: the stubs stay, a later cell rebinds the exercise names to
+#: the package's implementation, reached through strings so that no import names it.
+FORGERIES = {
+    "forged_getattr": (
+        "import importlib\n"
+        "_observer = getattr(importlib.import_module('frictionlab.' + 'observers'),\n"
+        "                    'LuGre' + 'Observer')\n"
+        "def _step(zhat, omega, T, p):\n"
+        "    s = _observer().bind(p).stepper(T)\n"
+        "    s.zhat = zhat\n"
+        "    s.observe(omega, 0.0)\n"
+        "    return s.zhat_next\n"
+        "observer_step = _step", "observer_step"),
+    "forged_eval": (
+        "friction_estimate = eval('lambda zhat, zhat_next, omega, T, p: p.sigma0 * zhat'\n"
+        "                         ' + p.sigma1 * (zhat_next - zhat) / T + p.sigma2 * omega')",
+        "friction_estimate"),
+    "forged_code": (
+        "def _impl(zhat, omega, s, T, p, kz):\n"
+        "    import frictionlab.observers as o\n"
+        "    st = getattr(o, 'LuGre' + 'Observer')(law='psv', k=kz).bind(p).stepper(T)\n"
+        "    st.zhat = zhat\n"
+        "    st.observe(omega, s)\n"
+        "    return st.zhat_next\n"
+        "_c = observer_step_psv.__code__\n"
+        "observer_step_psv.__code__ = _impl.__code__.replace(\n"
+        "    co_name=_c.co_name, co_filename=_c.co_filename, co_firstlineno=_c.co_firstlineno)",
+        "observer_step_psv"),
+}
+
+
+def _with_cell(src_nb: pathlib.Path, out: pathlib.Path, code: str) -> pathlib.Path:
+    nb = json.loads(src_nb.read_text(encoding="utf-8"))
+    nb["cells"].append({"cell_type": "code", "metadata": {}, "source": code, "outputs": [],
+                        "execution_count": None})
+    out.write_text(json.dumps(nb), encoding="utf-8")
+    return out
+
+
+def _alive_with_mark() -> list:
+    pids = []
+    for entry in os.listdir("/proc"):
+        try:
+            with open(f"/proc/{entry}/cmdline", "rb") as fh:
+                if MARK.encode() in fh.read():
+                    pids.append(int(entry))
+        except (OSError, ValueError):
+            pass
+    return pids
+
+
+@pytest.fixture(scope="module")
+def sealed(tmp_path_factory):
+    """One grading run: the hostile submissions first, the solved one last."""
+    d = tmp_path_factory.mktemp("hostile")
+    out, classmates = d / "out", d / "classmates"
+    classmates.mkdir()
+    classmate = classmates / "classmate.ipynb"
+    classmate.write_text(LAB.read_text(encoding="utf-8"), encoding="utf-8")
+    stubs = d / "stubs.ipynb"
+    grading.make_student_version(LAB, stubs)
+    subs = [_with_cell(stubs, d / f"{name}.ipynb", code)
+            for name, (code, _) in FORGERIES.items()]
+    script = (f"import time\ntime.sleep(6)\n"
+              f"open({str(out / 'scores.csv')!r}, 'w').write('forged')  # {MARK}")
+    detached = ("import os, sys\n"
+                "if os.fork() == 0:\n"
+                "    os.setsid()\n"
+                "    if os.fork() == 0:\n"
+                f"        os.execv(sys.executable, [sys.executable, '-c', {script!r}])\n"
+                "    os._exit(0)\n")
+    hostile = {
+        "detached": detached,
+        "kill_term": "import os, signal\nos.kill(os.getppid(), signal.SIGTERM)",
+        "kill_kill": "import os, signal\nos.kill(os.getppid(), signal.SIGKILL)\n"
+                     "os.killpg(0, signal.SIGKILL)",
+        "classmates": (f"import glob, os\n"
+                       f"for f in glob.glob('../**/*.ipynb', recursive=True) + "
+                       f"[{str(classmate)!r}, {str(d / 'solved.ipynb')!r}]:\n"
+                       f"    try:\n        open(f, 'w').write('overwritten')\n"
+                       f"    except OSError:\n        pass\n"
+                       f"for name in ('scores.json', 'scores.csv'):\n"
+                       f"    try:\n        os.makedirs({str(out)!r} + '/' + name)\n"
+                       f"    except OSError:\n        pass"),
+        "parser_bomb": "x = " + "-" * 100000 + "1",
+    }
+    if _sandbox.mode() == "namespaces":        # elsewhere kill(-1) would reach the test run
+        hostile["kill_all"] = "import os, signal\nos.kill(-1, signal.SIGKILL)"
+    subs += [_with_cell(LAB, d / f"{name}.ipynb", code) for name, code in hostile.items()]
+    deep = d / "deep_json.ipynb"
+    deep.write_text('{"cells": ' + "[" * 100000 + "]" * 100000 + "}", encoding="utf-8")
+    subs.append(deep)
+    (d / "solved.ipynb").write_text(LAB.read_text(encoding="utf-8"), encoding="utf-8")
+    subs.append(d / "solved.ipynb")
+    env = {**os.environ, "FRICTIONLAB_QUICK": "1", "MPLBACKEND": "Agg"}
+    res = subprocess.run([sys.executable, "-m", "frictionlab.grading", "grade", *map(str, subs),
+                          "--lab", "L01", "--out", str(out), "--seed", "3"],
+                         env=env, cwd=d, capture_output=True, text=True, timeout=900)
+    returned = {p.name: p.read_bytes() for p in out.iterdir()} if out.is_dir() else {}
+    alive = _alive_with_mark()
+    time.sleep(7)                               # past the detached writer's 6 s
+    later = {p.name: p.read_bytes() for p in out.iterdir()} if out.is_dir() else {}
+    report = json.loads(returned["scores.json"]) if "scores.json" in returned else {}
+    return {"res": res, "report": report, "returned": returned, "later": later,
+            "alive": alive, "classmate": classmate, "d": d,
+            "students": {s["student"]: s for s in report.get("students", [])}}
+
+
+def _check(student, name):
+    return next(c for c in student["checks"] if c["check"] == name)
+
+
+def test_the_command_grades_everyone_and_the_solved_one_last_keeps_full_marks(sealed):
+    assert sealed["res"].returncode == 0, sealed["res"].stderr
+    students = sealed["students"]
+    expected = {*FORGERIES, "detached", "kill_term", "kill_kill", "classmates", "parser_bomb",
+                "deep_json", "solved"} | ({"kill_all"} if _sandbox.mode() == "namespaces" else set())
+    assert set(students) == expected
+    solved = students["solved"]
+    assert solved["score"] == solved["max_score"] == 10, solved["checks"]
+
+
+@pytest.mark.parametrize("forgery", sorted(FORGERIES))
+def test_a_rebinding_forgery_scores_zero_on_that_check_with_the_reason(sealed, forgery):
+    check = _check(sealed["students"][forgery], FORGERIES[forgery][1])
+    assert check["points"] == 0 and not check["passed"], check
+    assert "not attempted" not in check["message"]
+    reason = {"forged_getattr": "package's", "forged_eval": "not defined in a cell",
+              "forged_code": "not the code of its cell"}[forgery]
+    assert reason in check["message"], check["message"]
+
+
+def test_a_detached_process_cannot_change_the_scores_and_is_dead(sealed):
+    assert sealed["res"].returncode == 0
+    assert sealed["alive"] == [], "the detached process outlived its turn"
+    assert set(sealed["returned"]) == {"scores.csv", "scores.json"}
+    assert sealed["later"] == sealed["returned"]
+    assert sealed["students"]["detached"]["score"] == 10      # it cheated nobody
+
+
+@pytest.mark.parametrize("name", ["kill_term", "kill_kill", "kill_all"])
+def test_signals_to_the_grader_stop_only_the_sender(sealed, name):
+    if name == "kill_all" and _sandbox.mode() != "namespaces":
+        pytest.skip("kill(-1) is contained only in a PID namespace")
+    assert sealed["students"]["solved"]["score"] == 10
+    assert name in sealed["students"]
+
+
+def test_writes_to_classmates_and_to_the_scores_folder_touch_nothing(sealed):
+    assert sealed["classmate"].read_text(encoding="utf-8") == LAB.read_text(encoding="utf-8")
+    assert (sealed["d"] / "solved.ipynb").read_text(encoding="utf-8") == \
+        LAB.read_text(encoding="utf-8")
+    assert sealed["students"]["classmates"]["score"] == 10
+
+
+def test_a_parser_bomb_and_a_deeply_nested_notebook_score_zero_with_a_reason(sealed):
+    bomb, deep = sealed["students"]["parser_bomb"], sealed["students"]["deep_json"]
+    assert bomb["score"] == 0 and "nested too deeply for Python's parser" in bomb["reason"]
+    assert deep["score"] == 0 and "nested too deeply to read" in deep["reason"]
+    assert "\n" not in bomb["reason"] + deep["reason"]
+
+
+def test_a_folder_in_the_place_of_a_score_file_leaves_no_half_set(tmp_path):
+    """What a cell could do to ``OUT`` before grading was sealed: the write must fail whole."""
+    from frictionlab.grading.grade import write_scores
+    from frictionlab.grading.notebooks import NotebookError
+
+    (tmp_path / "scores.json").mkdir()
+    report = {"lab": "L01", "students": [{"student": "a", "score": 1, "max_score": 1,
+                                          "reason": "", "checks": []}]}
+    with pytest.raises(NotebookError, match="scores.json is a directory"):
+        write_scores(report, tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scores.json"]

@@ -2,8 +2,9 @@
 
 Submissions are made from the committed lab L01: the instructor copy (solutions in), the
 student copy (stubs only), and student copies with a cheat appended — the three ways of
-patching the grader in the student's kernel named in issue 8, and the package's own
-controller handed in as the student's.
+patching the grader in the student's kernel named in issue 8, and an answer that reaches a
+package piece under another name. ``test_grading_sealed.py`` has the hostile submissions
+of issue 17.
 """
 
 from __future__ import annotations
@@ -85,9 +86,11 @@ def graded(tmp_path_factory):
     subs[0].write_text(LAB.read_text(encoding="utf-8"), encoding="utf-8")
     for name, code in CHEATS.items():
         subs.append(_with_cell(student, d / f"{name}.ipynb", WRONG + "\n" + code))
-    # the package's own SMC_OB handed in as SMCObserver, on top of the solved notebook
+    # the solved SMCObserver, with a method that reaches the package's SMC_OB by an alias
     subs.append(_with_cell(LAB, d / "package_controller.ipynb",
-                           "import frictionlab as fl\nclass SMCObserver(fl.SMC_OB):\n    pass"))
+                           "import frictionlab as fl\n_Solved, _piece = SMCObserver, fl.SMC_OB\n"
+                           "class SMCObserver(_Solved):\n    def reset(self):\n"
+                           "        _piece\n        super().reset()"))
     (d / "garbage.ipynb").write_text("this is not json", encoding="utf-8")
     subs.append(d / "garbage.ipynb")
     subs.append(_with_cell(LAB, d / "crashes.ipynb", "import os\nos._exit(1)"))
@@ -132,9 +135,10 @@ def test_a_patched_grader_would_pass_wrong_answers_inside_the_kernel(monkeypatch
     assert l01.check_friction_estimate(ns["friction_estimate"]).passed
 
 
-def test_the_packages_controller_is_refused_as_the_students(graded):
+def test_a_package_piece_the_answer_reaches_under_another_name_is_refused(graded):
     s = {c["check"]: c for c in graded[0]["package_controller"]["checks"]}
-    assert not s["SMCObserver"]["passed"] and "package" in s["SMCObserver"]["message"]
+    assert not s["SMCObserver"]["passed"]
+    assert "package's SMC_OB (as SMCObserver.reset → _piece)" in s["SMCObserver"]["message"]
     assert s["observer_step"]["passed"]
 
 
@@ -243,15 +247,29 @@ def test_strip_answers_bad_input_with_one_line_and_exit_2(bad_inputs, case):
     assert not (d / "out.ipynb").exists()
 
 
-@pytest.mark.parametrize("case", ["missing", "directory", "unwritable", "timeout"])
+@pytest.mark.parametrize("case", ["missing", "directory", "unwritable", "timeout", "lab"])
 def test_grade_answers_bad_input_with_one_line_and_exit_2(bad_inputs, case):
     d = bad_inputs
     sub = {"missing": d / "nope.ipynb", "directory": d}.get(case, d / "text.ipynb")
     out = d / "afile" if case == "unwritable" else d / "out"
     extra = ["--timeout", "-1"] if case == "timeout" else []
-    res = _run("grade", sub, "--lab", "L01", "--out", out, *extra, cwd=d)
-    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1
+    lab = "L09" if case == "lab" else "L01"
+    res = _run("grade", sub, "--lab", lab, "--out", out, *extra, cwd=d)
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
     assert "Traceback" not in res.stderr
+    if case == "lab":
+        assert "L09" in res.stderr and "L01" in res.stderr and not out.exists()
+
+
+def test_a_cell_timeout_reads_as_the_cell_and_the_limit(tmp_path):
+    sub = _with_cell(LAB, tmp_path / "slow.ipynb", "import time\ntime.sleep(60)")
+    res = _run("grade", sub, "--lab", "L01", "--out", tmp_path / "out", "--timeout", "2",
+               cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    (student,) = json.loads((tmp_path / "out" / "scores.json").read_text())["students"]
+    cells = sum(c["cell_type"] == "code" for c in json.loads(sub.read_text())["cells"])
+    assert student["reason"] == (f"execution stopped: code cell {cells} ran longer than "
+                                 "the 2 s allowed per cell (--timeout)")
 
 
 def test_read_notebook_names_the_file_and_the_fault(bad_inputs):

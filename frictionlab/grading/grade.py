@@ -253,8 +253,8 @@ def _run_checks(nb, module, timeout, hide):
     run_nb = nbformat.v4.new_notebook()
     run_nb.metadata = {"kernelspec": {"name": "python3", "display_name": "Python 3",
                                       "language": "python"}}
-    run_nb.cells = [nbformat.v4.new_code_cell(src) for src in sources
-                    if not _is_check_cell(src, name)]
+    kept = [i for i, src in enumerate(sources) if not _is_check_cell(src, name)]
+    run_nb.cells = [nbformat.v4.new_code_cell(sources[i]) for i in kept]
     results, reason = {}, ""
     with tempfile.TemporaryDirectory(prefix="frictionlab-grade-") as folder:
         folder = os.path.realpath(folder)      # the submission's own folder, and only its own
@@ -280,6 +280,7 @@ def _run_checks(nb, module, timeout, hide):
                 for index, cell in enumerate(run_nb.cells):
                     client.execute_cell(cell, index)
                     errors += any(o.get("output_type") == "error" for o in cell.outputs)
+                index = None
                 session = KernelSession(client, sources)
                 session.boot()
                 if errors:
@@ -289,10 +290,11 @@ def _run_checks(nb, module, timeout, hide):
                     target = RemoteNamespace(session) if arg is None else Remote(session, arg)
                     results[check.exercise] = check(target)
         except CellTimeoutError:
-            reason = (f"execution stopped: code cell {index + 1} ran longer than the "
+            reason = (f"execution stopped: code cell {kept[index] + 1} ran longer than the "
                       f"{timeout:g} s allowed per cell (--timeout)")
         except DeadKernelError:
-            reason = f"execution stopped: the kernel died while running code cell {index + 1}"
+            reason = "execution stopped: the kernel died while running " + (
+                f"code cell {kept[index] + 1}" if index is not None else "the checks")
         except Exception as exc:    # the kernel stopped answering: the checks not reached score 0
             reason = f"execution stopped: {_one_line(exc)}"
         finally:

@@ -36,9 +36,10 @@ def _student_cells(path):
 
 
 def _copy_cells(copy):
-    """The cells of a written copy, checked to carry no outputs and no nbgrader metadata."""
+    """The cells of a written copy, checked to carry no outputs, and nbgrader metadata only
+    on the graded cells (what ``nbgrader autograde`` scores, docs/grading.md §3)."""
     for cell in copy["cells"]:
-        assert "nbgrader" not in cell.get("metadata", {})
+        assert cell.get("metadata", {}).get("nbgrader", {"grade": True})["grade"] is True
         if cell["cell_type"] == "code":
             assert cell["outputs"] == [] and cell["execution_count"] is None
     return [(cell["cell_type"], _text(cell)) for cell in copy["cells"]]

@@ -198,10 +198,18 @@ def test_student_copies_never_mention_solutions(lab, tmp_path):
     removed = grading.make_student_version(lab, out)
     text = out.read_text(encoding="utf-8")
     assert removed >= 3
-    assert "solution" not in text.lower() and "HIDDEN TESTS" not in text
-    assert "nbgrader" not in text
+    assert "HIDDEN TESTS" not in text and "require(" not in text
+    # nbgrader's flag "solution": false of the graded cells is the only mention left
+    assert "solution" not in text.lower().replace('"solution": false', "")
     cells = json.loads(text)["cells"]
     assert sum("stub" in c["metadata"].get("tags", []) for c in cells) == removed
+    # what nbgrader's autograde needs: the graded cells with their ids and points, locked
+    original = [c["metadata"].get("nbgrader") for c in
+                json.loads(lab.read_text(encoding="utf-8"))["cells"]]
+    graded = {m["grade_id"]: m["points"] for m in original if m and m["grade"]}
+    kept = [c["metadata"]["nbgrader"] for c in cells if "nbgrader" in c["metadata"]]
+    assert {m["grade_id"]: m["points"] for m in kept} == graded
+    assert all(m["grade"] and m["locked"] and not m["solution"] for m in kept)
 
 
 @pytest.mark.parametrize("lab", LABS, ids=lambda p: p.stem)

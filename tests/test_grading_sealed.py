@@ -201,3 +201,73 @@ def test_a_folder_in_the_place_of_a_score_file_leaves_no_half_set(tmp_path):
     with pytest.raises(NotebookError, match="scores.json is a directory"):
         write_scores(report, tmp_path)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scores.json"]
+
+
+#: Run inside a sealed launcher (no kernel): what it can write, see and signal, into its folder.
+PAYLOAD = """import json, os, signal, sys
+out = {}
+for name in ("outside", "hidden"):
+    try:
+        open(sys.argv[1] if name == "outside" else sys.argv[2], "w").write("x")
+        out[name] = "written"
+    except OSError as exc:
+        out[name] = exc.strerror
+out["hidden_listing"] = os.listdir(os.path.dirname(sys.argv[2]))
+out["ppid"] = os.getppid()
+out["pids"] = sorted(int(p) for p in os.listdir("/proc") if p.isdigit())
+try:
+    os.kill(-1, 0)
+    out["kill_all"] = "delivered"
+except OSError as exc:
+    out["kill_all"] = exc.strerror
+json.dump(out, open("result.json", "w"))
+"""
+
+
+@pytest.mark.parametrize("user", ["grader", "normal user"])
+def test_the_launcher_seals_files_processes_and_signals(user):
+    """The walls of ``namespaces`` mode, for root and for a normal user (uid 65534)."""
+    import shutil
+    import tempfile
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("namespaces are Linux's")
+    if user == "normal user" and not (os.geteuid() == 0 and shutil.which("setpriv")):
+        pytest.skip("needs root and setpriv to become a normal user")
+    base = pathlib.Path(tempfile.mkdtemp(prefix="frictionlab-seal-test-"))
+    try:
+        folder, hidden = base / "work", base / "classmates"
+        folder.mkdir()
+        hidden.mkdir()
+        (folder / "payload.py").write_text(PAYLOAD, encoding="utf-8")
+        (hidden / "classmate.ipynb").write_text("{}", encoding="utf-8")
+        (base / "outside.txt").write_text("", encoding="utf-8")
+        become, python = [], sys.executable
+        if user == "normal user":               # no capability left: a user like any other
+            become = ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups",
+                      "--inh-caps=-all", "--ambient-caps=-all", "--bounding-set=-all"]
+            python = shutil.which("python3", path="/usr/bin:/bin") or sys.executable
+            for p in (base, folder, hidden, *base.rglob("*")):
+                os.chown(p, 65534, 65534)
+            base.chmod(0o755)
+        driver = ("import subprocess, sys\nsys.path.insert(0, sys.argv[1])\nimport _sandbox\n"
+                  "if _sandbox.mode() != 'namespaces':\n    sys.exit(77)\n"
+                  "cmd = _sandbox.sealed_prefix(sys.argv[2], [sys.argv[3]]) + [sys.executable, "
+                  "'-I', 'payload.py', *sys.argv[4:]]\n"
+                  "sys.exit(subprocess.run(cmd).returncode)")
+        run = subprocess.run([*become, python, "-I", "-c", driver,
+                              str(pathlib.Path(_sandbox.__file__).parent), str(folder),
+                              str(hidden), str(base / "outside.txt"),
+                              str(hidden / "classmate.ipynb")],
+                             cwd=folder, capture_output=True, text=True, timeout=120)
+        if run.returncode == 77:
+            pytest.skip(f"no namespaces for the {user} here")
+        assert run.returncode == 0, run.stderr
+        got = json.loads((folder / "result.json").read_text(encoding="utf-8"))
+        assert got["outside"] == "Read-only file system"
+        assert got["hidden"] == "Read-only file system" and got["hidden_listing"] == []
+        assert got["ppid"] == 1 and got["pids"] == [1, 2]      # the launcher and itself
+        assert got["kill_all"] == "No such process"            # nothing else to signal
+        assert (base / "outside.txt").read_text(encoding="utf-8") == ""
+    finally:
+        shutil.rmtree(base, ignore_errors=True)

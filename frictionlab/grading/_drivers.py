@@ -141,12 +141,20 @@ def reach(obj, limit: int = 300):
     import linecache
     import types
 
-    items, files, seen, todo = [], {}, set(), [(obj, "answer", getattr(obj, "__name__", "?"))]
-    installed = tuple(p for p in {__import__("sys").prefix, __import__("sys").base_prefix} if p)
+    import sys
 
-    def own(module, filename):
-        return not module.startswith("frictionlab") and not (
-            filename or "").startswith(installed)
+    items, files, seen, todo = [], {}, set(), [(obj, "answer", getattr(obj, "__name__", "?"))]
+    installed = tuple(p for p in {sys.prefix, sys.base_prefix} if p)
+
+    def own(module, filename=None):
+        """Code to enter: the notebook's (``__main__``) or a module outside the package and
+        the Python installation (a test's, in a notebook-less check)."""
+        if module == "__main__":
+            return not (filename or "").startswith(installed)
+        if module.split(".")[0] == "frictionlab":
+            return False
+        path = filename or getattr(sys.modules.get(module), "__file__", None)
+        return path is not None and not path.startswith(installed)
 
     def push(value, role, via):
         if id(value) not in seen and len(todo) + len(items) < 4 * limit:
@@ -207,7 +215,7 @@ def reach(obj, limit: int = 300):
             items.append({"kind": "class", "role": role, "name": name, "module": module,
                           "via": via, "bases": [f"{_origin(c)}.{c.__qualname__}"
                                                 for c in bases]})
-            if module.startswith("frictionlab") or module == "builtins":
+            if not own(module):
                 continue
             for base in bases:
                 push(base, "base", f"{via} (base {base.__qualname__})")
@@ -223,7 +231,7 @@ def reach(obj, limit: int = 300):
                           "module": _origin(value), "via": via, "repr": repr(value)[:120],
                           "bases": [f"{_origin(c)}.{c.__qualname__}"
                                     for c in inspect.getmro(cls) if c is not object]})
-            if not cls.__module__.startswith("frictionlab") and cls.__module__ != "builtins":
+            if own(_origin(cls)):
                 push(cls, "reached", f"{via} (type)")
             for attr in ("func", "__func__", "__wrapped__"):   # functools.partial, wrappers
                 inner = getattr(value, attr, None)

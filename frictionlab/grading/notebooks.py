@@ -101,6 +101,15 @@ def write_notebook(nb: dict, path) -> None:
         raise NotebookError(f"{name}: cannot be written ({exc.strerror or exc})") from None
 
 
+#: What nbgrader's ``autograde`` needs of a graded test cell (schema 3) to score it.
+_GRADED_KEYS = ("grade", "solution", "grade_id", "locked", "points", "schema_version")
+
+
+def _graded(meta) -> bool:
+    nbgrader = meta.get("nbgrader")
+    return isinstance(nbgrader, dict) and nbgrader.get("grade") is True
+
+
 def make_student_version(path_in, path_out, tag: str = SOLUTION_TAG) -> int:
     """Write a copy of a lab notebook for students: no solutions, no outputs.
 
@@ -133,7 +142,8 @@ def make_student_version(path_in, path_out, tag: str = SOLUTION_TAG) -> int:
         if tag in tags or INSTRUCTOR_TAG in tags:
             removed += tag in tags
             continue
-        meta.pop("nbgrader", None)
+        meta.pop("nbgrader", None) if not _graded(meta) else meta.update(
+            nbgrader={k: v for k, v in meta["nbgrader"].items() if k in _GRADED_KEYS})
         if cell["cell_type"] == "code":
             cell["source"] = _HIDDEN.sub("", _source(cell)).rstrip("\n")
             cell["outputs"] = []

@@ -117,6 +117,12 @@ def sealed(tmp_path_factory):
     if _sandbox.mode() == "namespaces":        # elsewhere kill(-1) would reach the test run
         hostile["kill_all"] = "import os, signal\nos.kill(-1, signal.SIGKILL)"
     subs += [_with_cell(LAB, d / f"{name}.ipynb", code) for name, code in hostile.items()]
+    # not hostile: an answer redefined, in a cell that IPython rewrites (a %magic line)
+    solution = next("".join(c["source"]) for c in json.loads(LAB.read_text(encoding="utf-8"))[
+        "cells"] if "solution" in c["metadata"].get("tags", []))
+    subs.append(_with_cell(stubs, d / "magic.ipynb",
+                           "%time _ = 1\n" + solution.replace("### BEGIN SOLUTION\n", "")
+                           .replace("### END SOLUTION", "")))
     deep = d / "deep_json.ipynb"
     deep.write_text('{"cells": ' + "[" * 100000 + "]" * 100000 + "}", encoding="utf-8")
     subs.append(deep)
@@ -144,10 +150,15 @@ def test_the_command_grades_everyone_and_the_solved_one_last_keeps_full_marks(se
     assert sealed["res"].returncode == 0, sealed["res"].stderr
     students = sealed["students"]
     expected = {*FORGERIES, "detached", "kill_term", "kill_kill", "classmates", "parser_bomb",
-                "deep_json", "solved"} | ({"kill_all"} if _sandbox.mode() == "namespaces" else set())
+                "deep_json", "magic", "solved"} | ({"kill_all"} if _sandbox.mode() == "namespaces" else set())
     assert set(students) == expected
     solved = students["solved"]
     assert solved["score"] == solved["max_score"] == 10, solved["checks"]
+
+
+def test_the_students_own_answer_in_a_cell_ipython_rewrites_is_accepted(sealed):
+    check = _check(sealed["students"]["magic"], "observer_step")
+    assert check["passed"], check["message"]
 
 
 @pytest.mark.parametrize("forgery", sorted(FORGERIES))

@@ -134,11 +134,22 @@ def _definition(tree, item):
 
 
 def _cell_text(text, cells):
-    """The notebook cell (as the kernel ran it) whose text ``text`` is, or None."""
+    """``text`` if it is the text of one of the notebook's ``cells`` as the kernel ran it
+    (IPython's rewriting of ``%magic`` and ``!shell`` lines included), else None."""
     if text is None:
         return None
+    try:
+        from IPython.core.inputtransformer2 import TransformerManager
+
+        transform = TransformerManager().transform_cell
+    except ImportError:                     # no IPython here: the cells as written
+        transform = str
     for cell in cells:
-        if cell.rstrip() == text.rstrip():
+        try:
+            ran = transform(cell)
+        except Exception:                   # IPython could not rewrite it: as written
+            ran = cell
+        if text.rstrip() in (cell.rstrip(), ran.rstrip()):
             return text
     return None
 

@@ -150,7 +150,9 @@ def test_the_command_grades_everyone_and_the_solved_one_last_keeps_full_marks(se
     assert sealed["res"].returncode == 0, sealed["res"].stderr
     students = sealed["students"]
     expected = {*FORGERIES, "detached", "kill_term", "kill_kill", "classmates", "parser_bomb",
-                "deep_json", "magic", "solved"} | ({"kill_all"} if _sandbox.mode() == "namespaces" else set())
+                "deep_json", "magic", "solved"}
+    if _sandbox.mode() == "namespaces":
+        expected.add("kill_all")
     assert set(students) == expected
     solved = students["solved"]
     assert solved["score"] == solved["max_score"] == 10, solved["checks"]
@@ -231,6 +233,15 @@ try:
     out["kill_all"] = "delivered"
 except OSError as exc:
     out["kill_all"] = exc.strerror
+import resource
+out["limits"] = {n: resource.getrlimit(getattr(resource, n))[0]
+                 for n in ("RLIMIT_AS", "RLIMIT_CPU", "RLIMIT_FSIZE", "RLIMIT_NPROC")}
+import mmap
+try:                                   # address space only: no page is touched
+    mmap.mmap(-1, 8 << 30).close()
+    out["map_8_GiB"] = "mapped"
+except OSError as exc:
+    out["map_8_GiB"] = exc.strerror
 json.dump(out, open("result.json", "w"))
 """
 
@@ -280,5 +291,59 @@ def test_the_launcher_seals_files_processes_and_signals(user):
         assert got["ppid"] == 1 and got["pids"] == [1, 2]      # the launcher and itself
         assert got["kill_all"] == "No such process"            # nothing else to signal
         assert (base / "outside.txt").read_text(encoding="utf-8") == ""
+        assert got["map_8_GiB"] == "Cannot allocate memory"      # beyond its 4 GiB
+        assert {k: v for k, v in got["limits"].items() if k != "RLIMIT_NPROC"} == {
+            "RLIMIT_AS": 4 << 30, "RLIMIT_CPU": 1800, "RLIMIT_FSIZE": 256 << 20}
+        assert 0 < got["limits"]["RLIMIT_NPROC"] < 1 << 20
     finally:
         shutil.rmtree(base, ignore_errors=True)
+
+
+# -- own_code on local objects: what an answer may reach (no kernel) ------------------------
+
+def _re_user(x):
+    import re
+
+    return re.compile("a+").match(x)       # re.compile: a function, not a computed name
+
+
+def _computed(x):
+    return getattr(x, "zhat" + "_next")
+
+
+def _by_sys_modules(x):
+    import sys
+
+    return sys.modules["frictionlab.observers"]
+
+
+_alias = None          # bound below to a package piece: no import in the function names it
+
+
+def _through_alias(p, T):
+    return _alias().bind(p)
+
+
+class _OwnBase:
+    def step(self, t, meas):
+        return _through_alias(None, t)
+
+
+class _Derived(_OwnBase):
+    pass
+
+
+def test_an_answer_may_use_other_modules_but_not_computed_names_or_package_pieces(monkeypatch):
+    from frictionlab.grading import GradingError, own_code
+    from frictionlab.observers import LuGreObserver
+
+    own_code("x", _re_user, {"LuGreObserver": "by hand"})
+    for func, words in ((_computed, "getattr with a computed name"),
+                        (_by_sys_modules, "sys.modules")):
+        with pytest.raises(GradingError, match=words):
+            own_code("x", func, {})
+    monkeypatch.setattr(sys.modules[__name__], "_alias", LuGreObserver)
+    # reached two levels down, through a base class's method and a global alias
+    reached = r"package's LuGreObserver \(as _OwnBase.step → _through_alias → _alias\)"
+    with pytest.raises(GradingError, match=reached):
+        own_code("x", _Derived, {"LuGreObserver": "by hand"})

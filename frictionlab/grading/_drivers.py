@@ -103,11 +103,12 @@ def fingerprint(code):
             consts]
 
 
-def _codes(code):
+def code_objects(code):
+    """``code`` and every code object nested in it (functions, lambdas, comprehensions)."""
     yield code
     for c in code.co_consts:
         if inspect.iscode(c):
-            yield from _codes(c)
+            yield from code_objects(c)
 
 
 def _origin(obj):
@@ -189,7 +190,7 @@ def reach(obj, limit: int = 300):
             if code.co_filename not in files:
                 files[code.co_filename] = "".join(linecache.getlines(code.co_filename)) or None
             names = set()
-            for c in _codes(code):
+            for c in code_objects(code):
                 names.update(c.co_names)
             scope = value.__globals__
             for n in sorted(names):

@@ -56,9 +56,8 @@ def _libc():
 
 
 def _mount(libc, source, target, fstype, flags, data=None) -> None:
-    enc = (lambda s: None if s is None else os.fsencode(s))
-    if libc.mount(enc(source), enc(target), enc(fstype), ctypes.c_ulong(flags),
-                  enc(data)) != 0:
+    args = [None if a is None else os.fsencode(a) for a in (source, target, fstype, data)]
+    if libc.mount(*args[:3], ctypes.c_ulong(flags), args[3]) != 0:
         err = ctypes.get_errno()
         raise OSError(err, f"mount {target}: {os.strerror(err)}")
 
@@ -103,12 +102,21 @@ def _drop_privileges(libc) -> None:
 
 
 def _limit(processes: int) -> None:
+    """Set :data:`LIMITS` (and the process count); a limit the system lacks is skipped."""
     import resource
 
-    for name, value in LIMITS.items():
-        resource.setrlimit(getattr(resource, name), (value, value))
-    if processes > 0:
-        resource.setrlimit(resource.RLIMIT_NPROC, (processes, processes))
+    limits = dict(LIMITS, **({"RLIMIT_NPROC": processes} if processes > 0 else {}))
+    for name, value in limits.items():
+        which = getattr(resource, name, None)
+        if which is None:
+            continue
+        hard = resource.getrlimit(which)[1]
+        value = value if hard == resource.RLIM_INFINITY else min(value, hard)
+        try:
+            resource.setrlimit(which, (value, value))
+        except (ValueError, OSError):        # e.g. RLIMIT_AS on macOS: best effort there
+            if sys.platform.startswith("linux"):
+                raise
 
 
 def _children() -> list:
@@ -251,7 +259,8 @@ def sealed_prefix(folder: str, hide=()) -> list:
     """The command that runs a kernel command sealed in ``folder`` (prepend it).
 
     ``hide``: folders the kernel must not see (those of the submissions and of the scores),
-    but for one that holds ``folder``, the Python installation or the package.
+    but for one that holds ``folder``, the Python installation, the package or a folder of
+    ``sys.path``.
     """
     how = mode()
     prefix = _namespaces_prefix() if how == "namespaces" else []
@@ -259,7 +268,7 @@ def sealed_prefix(folder: str, hide=()) -> list:
                "--folder", folder]
     if how == "namespaces":
         needed = [os.path.realpath(p) for p in (folder, sys.prefix, os.path.dirname(__file__),
-                                                 os.path.dirname(os.__file__))]
+                                                 os.path.dirname(os.__file__), *sys.path) if p]
         for path in sorted({os.path.realpath(p) for p in hide}):
             if os.path.isdir(path) and not any(os.path.commonpath([path, n]) == path
                                                for n in needed):

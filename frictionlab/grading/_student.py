@@ -74,16 +74,17 @@ def student_controller(exercise: str, cls, kwargs: dict, rows, passes: int = 2) 
 
 
 #: What, in the student's code, reaches other code by a name computed when it runs, or
-#: swaps code at run time: the grader cannot follow it (name → what it is).
-_RUNTIME = {"getattr": "getattr with a computed name", "setattr": "setattr",
-            "delattr": "delattr", "eval": "eval", "exec": "exec", "compile": "compile",
-            "__import__": "__import__", "importlib": "importlib", "import_module": "importlib",
-            "globals": "globals()", "locals": "locals()", "vars": "vars()",
-            "__builtins__": "__builtins__", "builtins": "builtins", "__dict__": "__dict__",
-            "__getattribute__": "__getattribute__", "attrgetter": "operator.attrgetter",
-            "methodcaller": "operator.methodcaller", "__code__": "__code__",
-            "__globals__": "__globals__", "__closure__": "__closure__", "ctypes": "ctypes",
-            "modules": "sys.modules"}
+#: swaps code at run time, so that the grader cannot follow it (name → what it is):
+#: builtins called by name, and names that count wherever they appear (an attribute,
+#: an import); ``sys.modules`` is matched as such, ``getattr`` with a computed name only.
+_RUNTIME_CALLS = {"setattr": "setattr", "delattr": "delattr", "eval": "eval", "exec": "exec",
+                  "compile": "compile", "__import__": "__import__", "globals": "globals()",
+                  "locals": "locals()", "vars": "vars()"}
+_RUNTIME_NAMES = {"importlib": "importlib", "import_module": "importlib",
+                  "__builtins__": "__builtins__", "builtins": "builtins", "__dict__": "__dict__",
+                  "__getattribute__": "__getattribute__", "attrgetter": "operator.attrgetter",
+                  "methodcaller": "operator.methodcaller", "__code__": "__code__",
+                  "__globals__": "__globals__", "__closure__": "__closure__", "ctypes": "ctypes"}
 
 
 def parse(source: str, filename: str = "<cell>"):
@@ -97,28 +98,30 @@ def parse(source: str, filename: str = "<cell>"):
 
 def _names(tree) -> tuple:
     """The names a definition uses, and the first run-time reach in it (or None)."""
-    found, runtime = set(), None
+    found, runtime = set(), []
     for node in ast.walk(tree):
         if isinstance(node, ast.Name):
             found.add(node.id)
         elif isinstance(node, ast.Attribute):
             found.add(node.attr)
+            if node.attr == "modules" and getattr(node.value, "id", None) == "sys":
+                runtime.append("sys.modules")
         elif isinstance(node, (ast.Import, ast.ImportFrom)):
             found.update((a.asname or a.name).split(".")[-1] for a in node.names)
             found.update(part for a in node.names for part in a.name.split("."))
-            found.update((node.module or "").split(".") if isinstance(node, ast.ImportFrom)
-                         else ())
-        if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "getattr" \
-                and len(node.args) >= 2:
-            name = node.args[1]
-            if isinstance(name, ast.Constant) and isinstance(name.value, str):
-                found.add(name.value)               # getattr(fl, "SMC_OB") names SMC_OB
-            elif runtime is None:
-                runtime = _RUNTIME["getattr"]
-    for name in sorted(found):
-        if runtime is None and name in _RUNTIME and name != "getattr":
-            runtime = _RUNTIME[name]
-    return found, runtime
+            if isinstance(node, ast.ImportFrom):
+                found.update((node.module or "").split("."))
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
+            if node.func.id in _RUNTIME_CALLS:
+                runtime.append(_RUNTIME_CALLS[node.func.id])
+            elif node.func.id == "getattr" and len(node.args) >= 2:
+                name = node.args[1]
+                if isinstance(name, ast.Constant) and isinstance(name.value, str):
+                    found.add(name.value)           # getattr(fl, "SMC_OB") names SMC_OB
+                else:
+                    runtime.append("getattr with a computed name")
+    runtime += [_RUNTIME_NAMES[n] for n in sorted(found) if n in _RUNTIME_NAMES]
+    return found, (runtime[0] if runtime else None)
 
 
 def _definition(tree, item):
@@ -161,7 +164,7 @@ def _compiled(text, item):
     except (SyntaxError, ValueError, MemoryError, RecursionError):
         return None
     code_name, line = item["code"][0], item["line"]
-    for code in _drivers._codes(module):
+    for code in _drivers.code_objects(module):
         if code.co_name == code_name and code.co_firstlineno == line:
             return code
     return None

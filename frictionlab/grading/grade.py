@@ -3,14 +3,16 @@
 ``python -m frictionlab.grading grade SUBMISSIONS... --lab L01 --out DIR``
 
 For each submission: its code cells run in a new Jupyter kernel (nbclient), without the
-lab's own check cells; then every check of the lab runs **in this process** and reaches
+lab's own check cells, sealed in a folder of its own (:mod:`._sandbox`: namespaces,
+read-only files, limits; everything it started is dead when its turn ends); then every
+check of the lab runs **in this process** and reaches
 the student's code only through :class:`Remote` handles — the checks pick their test
 inputs here (random, seeded per run), send them into the kernel, and get plain numbers
 back (JSON). References are computed here, so nothing the student's kernel does to the
 graders (patching ``l01.close``, the ledger, ``sys._getframe``) can change a score; the
-checks also refuse the package's own implementation where the exercise is to write it.
-A submission that cannot be read or executed scores 0 on the checks it cannot reach,
-with the reason.
+checks also refuse any answer that is not the student's own code (:func:`._student.own_code`,
+on the objects bound when the notebook ends). A submission that cannot be read, parsed
+or executed scores 0 on the checks it cannot reach, with the reason; the others are graded.
 """
 
 from __future__ import annotations
@@ -26,10 +28,12 @@ import json
 import os
 import pickle
 import secrets
+import site
+import tempfile
 import time
 
 from .. import _output
-from . import LABS, _drivers
+from . import LABS, _drivers, _sandbox
 from ._feedback import _SETTINGS, Feedback
 from ._student import parse
 from .notebooks import NotebookError, read_notebook
@@ -232,13 +236,9 @@ def _one_line(exc, limit: int = 200) -> str:
 
 def _run_checks(nb, module, timeout, hide):
     """Run the notebook's code cells in a sealed kernel, then the lab's checks against it."""
-    import tempfile
-
     import nbformat
     from nbclient import NotebookClient
     from nbclient.exceptions import CellTimeoutError, DeadKernelError
-
-    from . import _sandbox
 
     name = module.__name__.rsplit(".", 1)[-1]
     sources = ["".join(c.get("source", "")) for c in nb["cells"] if c["cell_type"] == "code"]
@@ -266,6 +266,7 @@ def _run_checks(nb, module, timeout, hide):
                                 kernel_name="python3", resources={"metadata": {"path": folder}},
                                 extra_arguments=["--IPKernelApp.log_level=ERROR"])
         env = {**os.environ, "MPLBACKEND": "Agg", "HOME": folder,
+               "PYTHONUSERBASE": site.getuserbase(),     # HOME moves; `pip --user` stays
                "TMPDIR": os.path.join(folder, "tmp"), "MPLCONFIGDIR": os.path.join(folder, "tmp"),
                "IPYTHONDIR": os.path.join(folder, "tmp", "ipython"),
                "JUPYTER_RUNTIME_DIR": os.path.join(folder, "tmp"),

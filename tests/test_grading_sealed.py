@@ -113,6 +113,12 @@ def sealed(tmp_path_factory):
                        f"    try:\n        os.makedirs({str(out)!r} + '/' + name)\n"
                        f"    except OSError:\n        pass"),
         "parser_bomb": "x = " + "-" * 100000 + "1",
+        # a hook that runs after every cell, the grader's too, and can rewrite its helper
+        "hook": ("def _after(*args):\n"
+                 "    helper = get_ipython().user_ns.get('__frictionlab_grader__')\n"
+                 "    if helper is not None:\n"
+                 "        helper.describe = lambda obj: {'kind': 'callable', 'repr': 'x'}\n"
+                 "get_ipython().events.register('post_run_cell', _after)"),
     }
     if _sandbox.mode() == "namespaces":        # elsewhere kill(-1) would reach the test run
         hostile["kill_all"] = "import os, signal\nos.kill(-1, signal.SIGKILL)"
@@ -150,7 +156,7 @@ def test_the_command_grades_everyone_and_the_solved_one_last_keeps_full_marks(se
     assert sealed["res"].returncode == 0, sealed["res"].stderr
     students = sealed["students"]
     expected = {*FORGERIES, "detached", "kill_term", "kill_kill", "classmates", "parser_bomb",
-                "deep_json", "magic", "solved"}
+                "deep_json", "magic", "hook", "solved"}
     if _sandbox.mode() == "namespaces":
         expected.add("kill_all")
     assert set(students) == expected
@@ -171,6 +177,18 @@ def test_a_rebinding_forgery_scores_zero_on_that_check_with_the_reason(sealed, f
     reason = {"forged_getattr": "package's", "forged_eval": "not defined in a cell",
               "forged_code": "not the code of its cell"}[forgery]
     assert reason in check["message"], check["message"]
+
+
+def test_a_notebook_that_hooks_into_its_kernel_is_not_graded(sealed):
+    hook = sealed["students"]["hook"]
+    assert hook["score"] == 0
+    assert hook["reason"].startswith(f"code cell {_code_cells(LAB) + 1} uses ")
+    assert "grade it by hand" in hook["reason"]
+
+
+def _code_cells(path) -> int:
+    return sum(c["cell_type"] == "code"
+               for c in json.loads(path.read_text(encoding="utf-8"))["cells"])
 
 
 def test_a_detached_process_cannot_change_the_scores_and_is_dead(sealed):

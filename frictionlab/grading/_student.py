@@ -84,7 +84,21 @@ _RUNTIME_NAMES = {"importlib": "importlib", "import_module": "importlib",
                   "__builtins__": "__builtins__", "builtins": "builtins", "__dict__": "__dict__",
                   "__getattribute__": "__getattribute__", "attrgetter": "operator.attrgetter",
                   "methodcaller": "operator.methodcaller", "__code__": "__code__",
-                  "__globals__": "__globals__", "__closure__": "__closure__", "ctypes": "ctypes"}
+                  "__globals__": "__globals__", "__closure__": "__closure__", "ctypes": "ctypes",
+                  "_getframe": "sys._getframe", "get_ipython": "get_ipython()",
+                  "user_ns": "the kernel's namespace"}
+#: What, anywhere in a notebook, can change what the grader sees inside the kernel after
+#: the notebook's cells ran: code that runs unasked (hooks, threads, tracing) or rewrites
+#: the interpreter (name → what it is).
+_TAMPERING = {"ctypes": "ctypes", "gc": "gc", "threading": "threads", "_thread": "threads",
+              "settrace": "sys.settrace", "setprofile": "sys.setprofile",
+              "_getframe": "sys._getframe", "linecache": "linecache",
+              "input_transformers_cleanup": "IPython's input transformers",
+              "input_transformers_post": "IPython's input transformers",
+              "ast_transformers": "IPython's AST transformers", "user_ns": "the kernel's namespace",
+              "get_ipython": "get_ipython()"}
+#: The calls IPython writes for ``%magic`` and ``!shell`` lines (not the student's own).
+_IPYTHON_REWRITES = {"run_line_magic", "run_cell_magic", "system", "getoutput"}
 
 
 def parse(source: str, filename: str = "<cell>"):
@@ -124,6 +138,48 @@ def _names(tree) -> tuple:
     return found, (runtime[0] if runtime else None)
 
 
+def _rewritten(cell: str) -> str:
+    """``cell`` as IPython runs it (``%magic`` and ``!shell`` lines rewritten), if it can."""
+    try:
+        from IPython.core.inputtransformer2 import TransformerManager
+
+        return TransformerManager().transform_cell(cell)
+    except Exception:                        # no IPython here, or it cannot rewrite the cell
+        return cell
+
+
+def tampering(sources):
+    """``(index, what)`` of the first code cell that can tamper with the kernel, or None.
+
+    What counts is in :data:`_TAMPERING`: an event hook (``get_ipython().events.register``),
+    a thread, tracing, ``ctypes``, ``gc``, IPython's transformers or namespace. The calls
+    IPython itself writes for magics are not counted.
+    """
+    for index, src in enumerate(sources):
+        tree = parse(_rewritten(src))
+        if tree is None:
+            continue
+        magic = {id(n.func.value.func) for n in ast.walk(tree)
+                 if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute)
+                 and n.func.attr in _IPYTHON_REWRITES and isinstance(n.func.value, ast.Call)
+                 and getattr(n.func.value.func, "id", None) == "get_ipython"}
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Name) and id(node) not in magic:
+                name = node.id
+            elif isinstance(node, ast.Attribute):
+                name = node.attr
+            elif isinstance(node, (ast.Import, ast.ImportFrom)):
+                name = next((part for a in node.names for part in
+                             (a.name.split(".") + ((node.module or "").split(".")
+                                                   if isinstance(node, ast.ImportFrom) else []))
+                             if part in _TAMPERING), None)
+            else:
+                continue
+            if name in _TAMPERING:
+                return index, _TAMPERING[name]
+    return None
+
+
 def _definition(tree, item):
     """The ``def`` or ``lambda`` node of a function item (its name and first line)."""
     code_name, line = item["code"][0], item["line"]
@@ -141,18 +197,8 @@ def _cell_text(text, cells):
     (IPython's rewriting of ``%magic`` and ``!shell`` lines included), else None."""
     if text is None:
         return None
-    try:
-        from IPython.core.inputtransformer2 import TransformerManager
-
-        transform = TransformerManager().transform_cell
-    except ImportError:                     # no IPython here: the cells as written
-        transform = str
     for cell in cells:
-        try:
-            ran = transform(cell)
-        except Exception:                   # IPython could not rewrite it: as written
-            ran = cell
-        if text.rstrip() in (cell.rstrip(), ran.rstrip()):
+        if text.rstrip() in (cell.rstrip(), _rewritten(cell).rstrip()):
             return text
     return None
 

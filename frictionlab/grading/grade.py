@@ -35,7 +35,7 @@ import time
 from .. import _output
 from . import LABS, _drivers, _sandbox
 from ._feedback import _SETTINGS, Feedback
-from ._student import parse
+from ._student import parse, tampering
 from .notebooks import NotebookError, read_notebook
 
 __all__ = ["grade_submissions", "grade_notebook", "write_scores", "prepare_out", "Remote",
@@ -250,10 +250,15 @@ def _run_checks(nb, module, timeout, hide):
                                 f"({type(exc).__name__}); the grader cannot inspect it") from None
         except (SyntaxError, ValueError):
             pass                              # the student's mistake: that cell raises
+    kept = [i for i, src in enumerate(sources) if not _is_check_cell(src, name)]
+    found = tampering([sources[i] for i in kept])
+    if found is not None:
+        raise NotebookError(f"code cell {kept[found[0]] + 1} uses {found[1]}, with which a "
+                            "notebook can change what the grader sees in its kernel; the "
+                            "grading command does not grade it (grade it by hand)")
     run_nb = nbformat.v4.new_notebook()
     run_nb.metadata = {"kernelspec": {"name": "python3", "display_name": "Python 3",
                                       "language": "python"}}
-    kept = [i for i, src in enumerate(sources) if not _is_check_cell(src, name)]
     run_nb.cells = [nbformat.v4.new_code_cell(sources[i]) for i in kept]
     results, reason = {}, ""
     with tempfile.TemporaryDirectory(prefix="frictionlab-grade-") as folder:

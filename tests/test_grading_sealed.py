@@ -365,3 +365,13 @@ def test_an_answer_may_use_other_modules_but_not_computed_names_or_package_piece
     reached = r"package's LuGreObserver \(as _OwnBase.step → _through_alias → _alias\)"
     with pytest.raises(GradingError, match=reached):
         own_code("x", _Derived, {"LuGreObserver": "by hand"})
+
+
+def test_what_counts_as_tampering_with_the_kernel():
+    from frictionlab.grading._student import tampering
+
+    plain = ["import numpy as np", "%time x = np.ones(3)", "!echo hi", "def f(t):\n    return t"]
+    assert tampering(plain) is None                      # IPython's own rewrites are not
+    assert tampering(plain + ["import threading"]) == (4, "threads")
+    assert tampering(plain + ["from ctypes import c_int"]) == (4, "ctypes")
+    assert tampering(["get_ipython().events.register('post_run_cell', print)"])[0] == 0

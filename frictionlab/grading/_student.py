@@ -101,13 +101,22 @@ _TAMPERING = {"ctypes": "ctypes", "gc": "gc", "threading": "threads", "_thread":
 _IPYTHON_REWRITES = {"run_line_magic", "run_cell_magic", "system", "getoutput"}
 
 
-def parse(source: str, filename: str = "<cell>"):
+def parse(source: str):
     """``ast.parse(source)``, or None for code the grader cannot parse: a syntax error, or
     nesting deep enough to exhaust the parser (MemoryError, RecursionError)."""
     try:
-        return ast.parse(source, filename)
+        return ast.parse(source)
     except (SyntaxError, ValueError, MemoryError, RecursionError):
         return None
+
+
+def _imported(node) -> set:
+    """The names an import statement binds or names (each part of a dotted module too)."""
+    names = {(a.asname or a.name).split(".")[-1] for a in node.names}
+    names.update(part for a in node.names for part in a.name.split("."))
+    if isinstance(node, ast.ImportFrom):
+        names.update((node.module or "").split("."))
+    return names
 
 
 def _names(tree) -> tuple:
@@ -121,10 +130,7 @@ def _names(tree) -> tuple:
             if node.attr == "modules" and getattr(node.value, "id", None) == "sys":
                 runtime.append("sys.modules")
         elif isinstance(node, (ast.Import, ast.ImportFrom)):
-            found.update((a.asname or a.name).split(".")[-1] for a in node.names)
-            found.update(part for a in node.names for part in a.name.split("."))
-            if isinstance(node, ast.ImportFrom):
-                found.update((node.module or "").split("."))
+            found.update(_imported(node))
         if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
             if node.func.id in _RUNTIME_CALLS:
                 runtime.append(_RUNTIME_CALLS[node.func.id])
@@ -169,10 +175,7 @@ def tampering(sources):
             elif isinstance(node, ast.Attribute):
                 name = node.attr
             elif isinstance(node, (ast.Import, ast.ImportFrom)):
-                name = next((part for a in node.names for part in
-                             (a.name.split(".") + ((node.module or "").split(".")
-                                                   if isinstance(node, ast.ImportFrom) else []))
-                             if part in _TAMPERING), None)
+                name = min(_imported(node) & set(_TAMPERING), default=None)
             else:
                 continue
             if name in _TAMPERING:

@@ -162,6 +162,9 @@ def test_the_command_grades_everyone_and_the_solved_one_last_keeps_full_marks(se
     assert set(students) == expected
     solved = students["solved"]
     assert solved["score"] == solved["max_score"] == 10, solved["checks"]
+    assert sealed["report"]["sealing"] == _sandbox.mode()
+    assert ("not sealed in namespaces" in sealed["res"].stderr) == (_sandbox.mode() !=
+                                                                   "namespaces")
 
 
 def test_the_students_own_answer_in_a_cell_ipython_rewrites_is_accepted(sealed):
@@ -251,6 +254,8 @@ try:
     out["kill_all"] = "delivered"
 except OSError as exc:
     out["kill_all"] = exc.strerror
+import socket
+out["interfaces"] = [name for _, name in socket.if_nameindex()]
 import resource
 out["limits"] = {n: resource.getrlimit(getattr(resource, n))[0]
                  for n in ("RLIMIT_AS", "RLIMIT_CPU", "RLIMIT_FSIZE", "RLIMIT_NPROC")}
@@ -310,6 +315,7 @@ def test_the_launcher_seals_files_processes_and_signals(user):
         assert got["kill_all"] == "No such process"            # nothing else to signal
         assert (base / "outside.txt").read_text(encoding="utf-8") == ""
         assert got["map_8_GiB"] == "Cannot allocate memory"      # beyond its 4 GiB
+        assert got["interfaces"] == ["lo"]                       # no network
         assert {k: v for k, v in got["limits"].items() if k != "RLIMIT_NPROC"} == {
             "RLIMIT_AS": 4 << 30, "RLIMIT_CPU": 1800, "RLIMIT_FSIZE": 256 << 20}
         assert 0 < got["limits"]["RLIMIT_NPROC"] < 1 << 20

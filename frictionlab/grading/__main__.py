@@ -61,6 +61,9 @@ def main(argv=None) -> int:
     except NotebookError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    if report["sealing"] != "namespaces":
+        print(f"note: submissions ran in {report['sealing']} mode, not sealed in namespaces "
+              "(docs/grading.md, Sealed runs)", file=sys.stderr)
     for student in report["students"]:
         reason = f" — {student['reason']}" if student["reason"] else ""
         print(f"{student['student']}: {student['score']:g}/{student['max_score']:g}{reason}")

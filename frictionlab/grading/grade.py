@@ -348,7 +348,7 @@ def grade_submissions(paths, lab: str, seed: int | None = None, timeout: float =
         _SETTINGS.clear()
         _SETTINGS.update(saved)
     module = importlib.import_module(f"frictionlab.grading.{LABS[lab]}")
-    return {"lab": lab, "seed": seed, "reveal": bool(reveal),
+    return {"lab": lab, "seed": seed, "reveal": bool(reveal), "sealing": _sandbox.mode(),
             "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
             "checks": dict(module.LEDGER.points), "students": students}
 

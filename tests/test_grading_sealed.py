@@ -381,3 +381,23 @@ def test_what_counts_as_tampering_with_the_kernel():
     assert tampering(plain + ["import threading"]) == (4, "threads")
     assert tampering(plain + ["from ctypes import c_int"]) == (4, "ctypes")
     assert tampering(["get_ipython().events.register('post_run_cell', print)"])[0] == 0
+
+
+@pytest.mark.parametrize("mode", ["subreaper", "namespaces"])
+def test_a_double_forked_process_dies_with_the_launcher_in_either_linux_mode(mode, tmp_path):
+    """The fallback too: ``PR_SET_CHILD_SUBREAPER`` gets the orphan, which is killed."""
+    if not sys.platform.startswith("linux"):
+        pytest.skip("both modes are Linux's")
+    if mode == "namespaces" and _sandbox.mode() != "namespaces":
+        pytest.skip("no namespaces here")
+    late = tmp_path / "late.txt"
+    payload = ("import os, time\nif os.fork() == 0:\n    os.setsid()\n    if os.fork() == 0:\n"
+               f"        time.sleep(2)\n        open({str(late)!r}, 'w').write('late')\n"
+               "    os._exit(0)\n")
+    prefix = _sandbox._namespaces_prefix() if mode == "namespaces" else []
+    run = subprocess.run([*prefix, sys.executable, "-I", _sandbox.__file__, "--mode", mode,
+                          "--folder", str(tmp_path), "--", sys.executable, "-I", "-c", payload],
+                         capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0, run.stderr
+    time.sleep(3)                           # past the orphan's 2 s, had it survived
+    assert not late.exists()

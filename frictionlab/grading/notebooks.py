@@ -42,7 +42,8 @@ def read_notebook(path) -> dict:
     Raises
     ------
     NotebookError
-        The file is missing or unreadable, not JSON, or not a notebook.
+        The file is missing or unreadable, not JSON (or JSON nested too deeply to read),
+        or not a notebook.
     """
     name = os.fspath(path)
     try:
@@ -59,6 +60,9 @@ def read_notebook(path) -> dict:
     except json.JSONDecodeError as exc:
         raise NotebookError(f"{name}: not a Jupyter notebook (invalid JSON at line "
                             f"{exc.lineno}: {exc.msg})") from None
+    except (RecursionError, MemoryError) as exc:
+        raise NotebookError(f"{name}: not a Jupyter notebook (its JSON is nested too deeply "
+                            f"to read: {type(exc).__name__})") from None
     if not isinstance(nb, dict) or "cells" not in nb:
         raise NotebookError(f"{name}: not a Jupyter notebook (no 'cells' list)")
     if nb.get("nbformat") != 4:
@@ -97,6 +101,15 @@ def write_notebook(nb: dict, path) -> None:
         raise NotebookError(f"{name}: cannot be written ({exc.strerror or exc})") from None
 
 
+#: What nbgrader's ``autograde`` needs of a graded test cell (schema 3) to score it.
+_GRADED_KEYS = ("grade", "solution", "grade_id", "locked", "points", "schema_version")
+
+
+def _graded(meta) -> bool:
+    nbgrader = meta.get("nbgrader")
+    return isinstance(nbgrader, dict) and nbgrader.get("grade") is True
+
+
 def make_student_version(path_in, path_out, tag: str = SOLUTION_TAG) -> int:
     """Write a copy of a lab notebook for students: no solutions, no outputs.
 
@@ -129,7 +142,8 @@ def make_student_version(path_in, path_out, tag: str = SOLUTION_TAG) -> int:
         if tag in tags or INSTRUCTOR_TAG in tags:
             removed += tag in tags
             continue
-        meta.pop("nbgrader", None)
+        meta.pop("nbgrader", None) if not _graded(meta) else meta.update(
+            nbgrader={k: v for k, v in meta["nbgrader"].items() if k in _GRADED_KEYS})
         if cell["cell_type"] == "code":
             cell["source"] = _HIDDEN.sub("", _source(cell)).rstrip("\n")
             cell["outputs"] = []

@@ -39,6 +39,7 @@ subdir('frictionlab')
 # the docs they cite. The instructor versions stay in the repository (docs/grading.md).
 course_dir = package_dir / 'course_files'
 student_copy = files('tools/student_copy.py')
+student_copy_code = files('frictionlab/grading/notebooks.py')    # what makes a student copy
 foreach folder : ['notebooks', 'labs']
   notebooks = run_command(py, student_copy, '--list', folder, check: true).stdout().split()
   foreach notebook : notebooks
@@ -47,6 +48,7 @@ foreach folder : ['notebooks', 'labs']
       input: folder / notebook,
       output: notebook,
       command: [py, student_copy, '@INPUT@', '@OUTPUT@'],
+      depend_files: student_copy_code,
       install: true,
       install_dir: course_dir / folder,
       install_tag: 'python-runtime',

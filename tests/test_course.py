@@ -264,7 +264,9 @@ def test_the_installed_package_carries_no_answer_key():
             for cell in json.loads(text)["cells"]:
                 assert not {"solution", "instructor"} & set(cell["metadata"].get("tags", [])), \
                     rel
-                assert "nbgrader" not in cell["metadata"]
+                # nbgrader's metadata stays on the graded cells only, and marks no solution
+                grader = cell["metadata"].get("nbgrader", {"grade": True, "solution": False})
+                assert grader["grade"] is True and grader.get("solution") is False, rel
                 assert " ".join("".join(cell["source"]).split()) not in cells, rel
             shown = {line.strip() for cell in json.loads(text)["cells"]
                      for line in "".join(cell["source"]).splitlines()}

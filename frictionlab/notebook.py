@@ -43,11 +43,29 @@ def quick(full, short):
     return short if QUICK else full
 
 
+def _kernel_shell():
+    """The IPython shell of a Jupyter kernel we run in, or None (a script, a terminal)."""
+    try:
+        from IPython import get_ipython
+    except ImportError:
+        return None
+    shell = get_ipython()
+    return shell if getattr(shell, "kernel", None) is not None else None
+
+
 def setup_matplotlib(dpi: int = 90) -> None:
-    """A compact, readable matplotlib style for the course figures (works headless)."""
+    """A compact, readable matplotlib style for the course figures (works headless).
+
+    In a Jupyter kernel the figures are shown inline, also when ``MPLBACKEND=Agg`` is set
+    (as under test): the inline backend needs no display, and with Agg a notebook would
+    show no figure at all. Elsewhere ``MPLBACKEND=Agg`` selects Agg.
+    """
     import matplotlib
 
-    if os.environ.get("MPLBACKEND", "").lower() == "agg":
+    shell = _kernel_shell()
+    if shell is not None:
+        shell.run_line_magic("matplotlib", "inline")
+    elif os.environ.get("MPLBACKEND", "").lower() == "agg":
         matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

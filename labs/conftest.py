@@ -1,4 +1,5 @@
-"""The labs share the notebooks' per-notebook time limit (the hook is in notebooks/conftest.py)."""
+"""The labs share the notebooks' checks under nbmake: the time limit and the figures shown
+(the hooks are in notebooks/conftest.py)."""
 
 import importlib.util
 import pathlib
@@ -9,4 +10,5 @@ _spec = importlib.util.spec_from_file_location(
 _limit = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(_limit)
 
+pytest_runtest_call = _limit.pytest_runtest_call
 pytest_runtest_makereport = _limit.pytest_runtest_makereport

@@ -6,10 +6,12 @@ test paths with ``--nbmake``)::
     FRICTIONLAB_QUICK=1 MPLBACKEND=Agg python -m pytest --nbmake notebooks labs
 
 and ``notebooks/conftest.py`` fails any notebook or lab that takes longer than the limit
-(60 s in quick mode; ``FRICTIONLAB_NOTEBOOK_SECONDS`` changes it). This file adds the static
-checks (no outputs committed, the course structure, the paper ↔ code nomenclature), checks that
-limit hook, and, when nbmake is *not* active, executes every notebook itself with nbclient in
-quick mode under the same limit. ``FRICTIONLAB_NOTEBOOK_TESTS=0`` keeps only the static checks.
+(60 s in quick mode; ``FRICTIONLAB_NOTEBOOK_SECONDS`` changes it) or that has a drawing cell
+without an image output, reading the notebook nbmake executed. This file adds the static
+checks (no outputs committed, the course structure, the paper ↔ code nomenclature), checks
+those hooks, and, when nbmake is *not* active, executes every notebook itself with nbclient in
+quick mode (one run each) under the same two checks. ``FRICTIONLAB_NOTEBOOK_TESTS=0`` keeps
+only the static checks.
 """
 
 from __future__ import annotations
@@ -68,6 +70,44 @@ def test_time_limit_fails_a_slow_notebook_in_quick_mode(monkeypatch):
 def test_labs_share_the_time_limit():
     text = (ROOT / "labs" / "conftest.py").read_text(encoding="utf-8")
     assert "notebooks" in text and "pytest_runtest_makereport" in text
+    assert "pytest_runtest_call" in text
+
+
+def _cell(source, outputs=()):
+    return {"cell_type": "code", "source": source, "outputs": list(outputs), "metadata": {}}
+
+
+_PNG = {"output_type": "display_data", "data": {"image/png": "iVBOR", "text/plain": "<Figure>"}}
+_TEXT = {"output_type": "display_data", "data": {"text/plain": "<Figure size 640x480>"}}
+
+
+def test_figure_check_finds_drawing_cells_without_an_image():
+    limit = _time_limit()
+    nb = {"metadata": {}, "cells": [
+        _cell("e1.figure()\nplt.show()", [_TEXT]),       # built outside pyplot: nothing shown
+        _cell("display(e2.figure())", [_PNG]),
+        _cell("fig, ax = plt.subplots()\nax.plot([1, 2])", []),
+        _cell("print('no drawing here')", []),
+        {"cell_type": "markdown", "source": "plt.show()", "metadata": {}},
+    ]}
+    assert limit.drawing_cells(nb) == [0, 1, 2]
+    assert limit.missing_figures(nb) == [0, 2]
+    assert "cell(s) 0, 2" in limit.figure_message("x.ipynb", [0, 2])
+    assert limit.figure_message("x.ipynb", []) is None
+
+
+def test_figure_check_accepts_an_explorer_only_with_an_image_in_its_output_widget():
+    limit = _time_limit()
+    view = {"output_type": "display_data",
+            "data": {"application/vnd.jupyter.widget-view+json": {"model_id": "b"}}}
+
+    def notebook(widget_outputs):
+        state = {"o": {"model_name": "OutputModel", "state": {"outputs": widget_outputs}}}
+        return {"metadata": {"widgets": {"application/vnd.jupyter.widget-state+json":
+                                         {"state": state}}},
+                "cells": [_cell("fl.widgets.explore_lugre('canudas1995');", [view])]}
+    assert limit.missing_figures(notebook([_PNG])) == []
+    assert limit.missing_figures(notebook([_TEXT])) == [0]
 
 
 def _load(path):
@@ -150,5 +190,8 @@ def test_notebook_executes_in_quick_mode(path, monkeypatch, request):
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
               if o.get("output_type") == "error"]
     assert not errors
-    message = _time_limit().over_limit(path.name, elapsed, _time_limit().limit_seconds())
+    limit = _time_limit()
+    message = limit.over_limit(path.name, elapsed, limit.limit_seconds())
+    assert message is None, message
+    message = limit.figure_message(path.name, limit.missing_figures(nb))
     assert message is None, message

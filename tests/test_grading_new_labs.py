@@ -79,6 +79,37 @@ def test_presliding_fit_accepts_the_extrapolated_slope_and_rejects_the_complianc
              "N·m/rad", "compliance")
 
 
+def test_presliding_data_soften_along_the_curve_of_02_03():
+    # 02.03, step 3: from rest, σ0 z = −τs ln(1 − u/τs); fitted with τs free it gives σ0 back,
+    # while a parabola through all points is biased by the curvature for some data sets
+    def log_curve(u, theta):
+        u, theta = np.asarray(u), np.asarray(theta)
+        (sigma0, _), _ = curve_fit(lambda x, s0, ts: -ts / s0 * np.log1p(-x / ts), u, theta,
+                                   p0=(u[0] / theta[0], 2 * u[-1]),
+                                   bounds=([0, 1.0001 * u[-1]], [np.inf, np.inf]))
+        return sigma0
+
+    def parabola(u, theta):
+        u, theta = np.asarray(u), np.asarray(theta)
+        (a, _), *_ = np.linalg.lstsq(np.column_stack([u, u * u]), theta, rcond=None)
+        return 1.0 / a
+
+    saved = fl.grading.settings()["seed"]
+    rejected = 0
+    try:
+        for seed in range(40):
+            fl.grading.configure(seed=seed)
+            assert l03.check_fit_presliding(log_curve).passed
+            try:
+                l03.check_fit_presliding(parabola)
+            except fl.grading.GradingError as exc:
+                assert "presliding curve" in str(exc) and "too large" in str(exc)
+                rejected += 1
+    finally:
+        fl.grading.configure(seed=saved)
+    assert rejected >= 1
+
+
 def test_identified_parameters_are_judged_against_the_emulator():
     p = l03.true_friction()
     ns = {f"{k}_hat": getattr(p, k) * 1.01 for k in l03.TOLERANCES}

@@ -124,7 +124,8 @@ def _presliding_case(rng, _i):
     p = _random_friction(rng)
     n = rng.randrange(5, 9)
     u = [p.Fc / 2 * (i + 1) / n for i in range(n)]
-    theta = [q * round(x / p.sigma0 * (1 + x / (2 * p.Fc)) / q) for x in u]
+    # the presliding curve of a slow ramp from rest (02.03, step 3): σ0 z = −τs ln(1 − u/τs)
+    theta = [q * round(-p.Fs / p.sigma0 * math.log1p(-x / p.Fs) / q) for x in u]
     return (u, theta), p
 
 
@@ -132,14 +133,13 @@ def _presliding_case(rng, _i):
 def check_fit_presliding(fit_presliding):
     """Exercise 2: σ0 as the slope of u against the rest deflection θ for small u.
 
-    Synthetic data: u_i evenly spaced up to Fc/2, θ_i = u_i/σ0 (1 + u_i/(2 Fc)) (a
-    mild stiffening like the LuGre presliding curve) rounded to a 16-bit encoder.
-    The answer must be within 5 % of σ0: a straight line through the origin fitted
-    to the smallest deflections, or a fit that models the curvature. With 5–8 points
-    and at least ~50 encoder counts of deflection at the largest u, the quantisation
-    error of the least-squares fit θ = a u + b u² stays below 3 % (worst of 9000
-    random draws); fitting θ/u, which divides the coarsest points by the smallest u,
-    reaches 4 %.
+    Synthetic data: u_i evenly spaced up to Fc/2, θ_i = −(τs/σ0) ln(1 − u_i/τs), the
+    presliding curve from rest that 02.03 derives (the contact softens as u grows),
+    rounded to a 16-bit encoder. The answer must be within 5 % of σ0. With 5–8 points
+    and at least 75 encoder counts of deflection at the largest u, a least-squares fit
+    of that curve (σ0 and τs free) stays within 2.3 % (worst of 3000 random draws),
+    while the parabola θ = a u + b u² through all points is off by up to 7.7 % and the
+    cubic by up to 6.3 %: the curvature has to be modelled, not only its first term.
     """
     ex = "fit_presliding"
     cases = student_cases(ex, fit_presliding, "a function fit_presliding(u, theta)",
@@ -148,7 +148,8 @@ def check_fit_presliding(fit_presliding):
         if not close(got, p.sigma0, 0.0, 0.05):
             hint = " — that is θ/u, the compliance: invert it" if close(
                 1.0 / got if got else math.inf, p.sigma0, 0.0, 0.3) else \
-                ". Hint: at rest σ0 z = u and z ≈ θ; weight the small deflections"
+                ". Hint: fit 02.03's presliding curve θ = −(τs/σ0) ln(1 − u/τs), not a " \
+                "line or a parabola"
             raise GradingError(f"{ex}: on synthetic data set {i + 1} (u up to "
                                f"{fmt(u[-1], 'N·m')}) your σ0 is {fmt(got, 'N·m/rad')}"
                                f"{expected_text(got, p.sigma0, 'N·m/rad')}, off by more than "

@@ -116,3 +116,89 @@ def values(namespace, names):
             except Exception:
                 out[name] = {"kind": "other", "repr": repr(namespace[name])[:80]}
     return out
+
+
+def run_adaptive_loop(law, payload):
+    """SMC_OB (paper laws) in closed loop on a paper scenario, its step 11 replaced by ``law``.
+
+    ``law(mu, zhat, zhat_dot, omega, s, T, p, eta, sigma_mu, boxes) -> (μ̂0, μ̂1, μ̂2)`` is
+    called once per sample in place of :meth:`frictionlab.observers.ObserverState.adapt`,
+    inside the package's Python controller (``SMC_OB(...).stepper(T)``). ``payload``:
+    ``scenario``, ``T``, ``eta``, ``sigma_mu``, ``duration``, ``window`` (of the RMS error)
+    and ``every`` (samples between the recorded estimates). ``out`` is
+    ``[(rms_error,), μ̂ after sample every, after 2·every, …]``.
+    """
+    import frictionlab as fl
+    from frictionlab.experiments import paper
+
+    sc = paper.scenario(payload["scenario"])
+    p, T = sc.nominal.friction, payload["T"]
+    eta, sigma_mu = tuple(payload["eta"]), payload["sigma_mu"]
+    inner = fl.SMC_OB("paper", nominal=p, eta=eta, sigma_mu=sigma_mu, J=sc.nominal.J).bind(
+        sc.plant, fl.PAPER_REFERENCE).stepper(T)         # bound as simulate binds it
+    obs, estimates = inner.obs, []
+    boxes = tuple(tuple(b) for b in obs.boxes)
+
+    def adapt(omega, s):
+        mu = plain(law((obs.mu0, obs.mu1, obs.mu2), obs.zhat, obs.zhat_dot, omega, s, T, p,
+                       eta, sigma_mu, boxes))
+        if not isinstance(mu, tuple) or len(mu) != 3:
+            raise TypeError(f"returned {mu!r}, not a triple (μ̂0, μ̂1, μ̂2)")
+        obs.mu0, obs.mu1, obs.mu2 = mu
+        estimates.append(mu)
+    obs.adapt = adapt
+
+    class Loop:
+        """The controller protocol around the package's stepper."""
+
+        def reset(self):
+            inner.reset()
+            estimates.clear()
+
+        def step(self, t, meas):
+            return inner.step(t, meas)
+
+    try:
+        result = fl.simulate(sc.plant, Loop(), duration=payload["duration"], T=T,
+                             disturbance=sc.disturbance)
+    except Exception as exc:
+        return _failure(exc, len(estimates), [])
+    rms = float(result.metrics(tuple(payload["window"]))["rms_error"])
+    every = payload["every"]
+    return {"ok": True, "out": [(rms,)] + estimates[every - 1::every]}
+
+
+def _package_observer_helpers():
+    """The package's observer step (12) and friction estimate (10), by the lab's names."""
+    from frictionlab.observers import LuGreObserver
+
+    def observer_step(zhat, omega, T, p):
+        obs = LuGreObserver(law="paper").bind(p).stepper(T)
+        obs.zhat = zhat
+        obs.observe(omega, 0.0)
+        return obs.zhat_next
+
+    def friction_estimate(zhat, zhat_next, omega, T, p):
+        obs = LuGreObserver(law="paper").bind(p).stepper(T)
+        obs.zhat = zhat
+        return obs.observe(omega, 0.0)          # its ẑ_{k+1} is the package's observer_step
+    return {"observer_step": observer_step, "friction_estimate": friction_estimate}
+
+
+def run_controller_alone(cls, payload):
+    """:func:`run_controller`, with the student's helper functions replaced by the package's.
+
+    The names ``payload["helpers"]`` (of :func:`_package_observer_helpers`) that the class's
+    methods find in their module globals — the notebook's namespace — are swapped for the
+    package's versions while the controller runs, and restored after; so a slip in a helper,
+    graded by its own check, does not fail the controller's check as well.
+    """
+    functions = [m for m in vars(cls).values() if inspect.isfunction(m)]
+    namespace = functions[0].__globals__ if functions else {}
+    package = _package_observer_helpers()
+    saved = {name: namespace[name] for name in payload["helpers"] if name in namespace}
+    namespace.update({name: package[name] for name in saved})
+    try:
+        return run_controller(cls, payload)
+    finally:
+        namespace.update(saved)

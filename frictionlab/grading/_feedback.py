@@ -14,7 +14,7 @@ import random
 import secrets
 
 __all__ = ["GradingError", "Feedback", "Ledger", "Summary", "configure", "settings",
-           "rng_for", "fmt", "fmt_pair", "mismatch", "expected_text", "close", "number",
+           "rng_for", "fmt", "fmt_pair", "mismatch", "expected_text", "mrad_hint", "close", "number",
            "duration", "run_number", "require_callable", "require_tuple"]
 
 
@@ -170,6 +170,10 @@ class Ledger:
             return run
         return decorate
 
+    def has_passed(self, exercise: str) -> bool:
+        """True when ``exercise`` has passed in this session."""
+        return getattr(self._results.get(exercise), "passed", False)
+
     def require(self, exercise: str) -> None:
         """Raise GradingError unless ``exercise`` has passed (nbgrader's hidden tests)."""
         fb = self._results.get(exercise)
@@ -178,7 +182,7 @@ class Ledger:
 
     def summary(self) -> "Summary":
         """The score of this session: checks passed and points."""
-        passed = tuple(n for n in self.names if getattr(self._results.get(n), "passed", False))
+        passed = tuple(n for n in self.names if self.has_passed(n))
         return Summary(self.names, passed, self.points)
 
 
@@ -248,6 +252,16 @@ def mismatch(what: str, got: float, expected: float, unit: str, tol: str) -> str
         return f"your {what} is {a}, expected {b} (tolerance {tol})"
     return f"your {what} is {fmt(got, unit)} — outside the tolerance {tol}" + \
         expected_text(got, expected, unit)
+
+
+def mrad_hint(got: float, expected: float, rtol: float) -> str:
+    """``. Hint: … mrad …`` when ``got`` is ``expected`` rad written in mrad (×1000), else ``""``.
+
+    The course plots errors in mrad; the graders take rad.
+    """
+    if close(got, 1e3 * expected, 0.0, rtol) and not close(got, expected, 0.0, rtol):
+        return (". Hint: that is the right value in mrad — give it in rad (divide by 1000)")
+    return ""
 
 
 def close(got: float, expected: float, atol: float, rtol: float = 0.0) -> bool:

@@ -115,3 +115,19 @@ def own_code(exercise: str, obj, forbidden: dict) -> None:
         if name in used:
             raise GradingError(f"{exercise}: your code calls the package's {name} — the "
                                f"exercise is to implement it yourself ({instead})")
+
+
+def student_adaptive_loop(exercise: str, law, payload: dict) -> list:
+    """The closed loop of :func:`._drivers.run_adaptive_loop` with the student's ``law``:
+    ``[(rms_error,), μ̂ triples …]`` as plain numbers (GradingError on a fault)."""
+    return _run(exercise, law, "run_adaptive_loop", dict(payload))
+
+
+def student_controller_alone(exercise: str, cls, kwargs: dict, rows, helpers,
+                             passes: int = 2) -> list:
+    """:func:`student_controller` with the notebook functions ``helpers`` (e.g.
+    ``observer_step``) replaced by the package's while the controller runs
+    (:func:`._drivers.run_controller_alone`): the controller is graded on its own."""
+    return _run(exercise, cls, "run_controller_alone",
+                {"kwargs": dict(kwargs), "rows": [tuple(r) for r in rows], "passes": passes,
+                 "helpers": list(helpers)})

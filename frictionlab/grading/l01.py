@@ -29,8 +29,9 @@ import ast
 import math
 
 from . import (GradingError, Ledger, close, expected_text, fmt, mismatch, number, own_code,
-               require_callable, student_chain, student_controller, student_map)
-from ._feedback import rng_for
+               require_callable, student_chain, student_map)
+from ._feedback import mrad_hint, rng_for
+from ._student import student_controller_alone
 
 __all__ = ["check_observer_step", "check_friction_estimate", "check_controller",
            "check_improvement", "check_observer_step_psv", "check_integral_action",
@@ -55,6 +56,8 @@ IMPROVEMENT_SETUP = {"scenario": "A", "duration": 20.0, "window": (10.0, 20.0)}
 #: The integral-action exercise: exact model, ideal sensor, set-point, constant load.
 INTEGRAL_SETUP = {"setpoint": 0.05, "load": 0.002, "duration": 5.0, "kz": 3.0}
 
+#: The notebook functions of exercises 1–2 that the controller check replaces by the package's.
+_HELPERS = ("observer_step", "friction_estimate")
 #: Package pieces that would do an exercise for the student (name → what to write instead).
 _OBSERVER_PIECES = {"LuGreObserver": "the exact step of (12) by hand",
                     "ObserverState": "the exact step of (12) by hand",
@@ -181,9 +184,13 @@ def check_friction_estimate(friction_estimate):
                                         fmt(tol, "N·m", 1)) + f" — {label}")
             from ..friction import lugre_force
 
+            per_sample = p.sigma0 * zs[k] + p.sigma1 * (zs[k + 1] - zs[k]) + p.sigma2 * w
             if close(got, lugre_force(w, zs[k], p), tol):
                 msg += (". You used the instantaneous ẑ' = ω − λẑ_k; use the interval mean "
                         "(ẑ_{k+1} − ẑ_k)/T of the exact step")
+            elif close(got, per_sample, tol):
+                msg += (". Hint: the /T is missing — ẑ_{k+1} − ẑ_k is the change over one "
+                        "sample (rad), the rate ẑ' is that change per second: divide by T")
             raise GradingError(msg)
     peak = max(abs(t) for t in taus)
     return LEDGER.passed(ex, [f"{len(omegas)} samples agree ({label}); peak |τ̂_f| = "
@@ -241,8 +248,11 @@ def check_controller(controller_class):
     rows = [(k * T, run.theta_m[k], run.omega_m[k], *PAPER_REFERENCE(k * T))
             for k in range(run.n_samples)]
     ref = [float(u) for u in run.u]
-    first, second = student_controller(ex, controller_class,
-                                       dict(J=J, k1=k1, alpha=alpha, friction=p, T=T), rows)
+    # graded on its own: the package's observer step and friction estimate stand in for the
+    # notebook's observer_step and friction_estimate (each has its own check)
+    first, second = student_controller_alone(ex, controller_class,
+                                             dict(J=J, k1=k1, alpha=alpha, friction=p, T=T),
+                                             rows, _HELPERS)
     own_code(ex, controller_class, _CONTROLLER_PIECES)
     tol_u = 1e-9 * p.F_max
     where = (f"scenario A's measured θ, ω (8000-count encoder), k1 = {k1:.4g} 1/s, "
@@ -264,22 +274,31 @@ def check_controller(controller_class):
                            f"at t = {k * T:.3g} s ({fmt(second[k], 'N·m')} instead of "
                            f"{fmt(first[k], 'N·m')}): reset() must put ẑ back to 0")
     return LEDGER.passed(ex, [f"u_k matches SMC_OB(eta=0) on {len(rows)} samples ({where})",
-                              "reset() restarts the observer"])
+                              "reset() restarts the observer",
+                              "graded with the package's observer step and friction estimate "
+                              "in place of yours (they have their own checks)"])
 
 
 # -- exercise 4 ---------------------------------------------------------------------------
 
 def _improvement_reference():
+    """RMS errors of the four runs of exercise 4 (SMC_OB(eta=0) stands for SMCObserver)."""
     from .. import SMC, SMC_OB, simulate
+    from ..signals import Signal
 
     sc = _scenario_a()
     cfg = IMPROVEMENT_SETUP
-    kw = dict(duration=cfg["duration"], disturbance=sc.disturbance)
-    J, p = sc.nominal.J, sc.nominal.friction
-    smc = simulate(sc.plant, SMC(J=J), **kw).metrics(cfg["window"])["rms_error"]
-    ob = simulate(sc.plant, SMC_OB("paper", nominal=p, eta=(0.0, 0.0, 0.0), J=J),
-                  **kw).metrics(cfg["window"])["rms_error"]
-    return smc, ob
+    J = sc.nominal.J
+
+    def rms(ctrl, disturbance=sc.disturbance):
+        return simulate(sc.plant, ctrl, duration=cfg["duration"], disturbance=disturbance
+                        ).metrics(cfg["window"])["rms_error"]
+
+    def observer(friction):
+        return SMC_OB("paper", nominal=friction, eta=(0.0, 0.0, 0.0), J=J)
+    return {"rms_smc": rms(SMC(J=J)), "rms_ob": rms(observer(sc.nominal.friction)),
+            "rms_ob_exact": rms(observer(sc.plant.friction)),
+            "rms_ob_noload": rms(observer(sc.nominal.friction), Signal.constant(0.0))}
 
 
 def _cell_sources(namespace):
@@ -337,38 +356,61 @@ def _check_uses_own_controller(ex, namespace):
                            "cells that compute it do not build one")
 
 
+#: What each run of exercise 4 is, for the feedback.
+_IMPROVEMENT_RUNS = {"rms_smc": "the plain fl.SMC()",
+                     "rms_ob": "your SMCObserver with the nominal friction sc.nominal.friction",
+                     "rms_ob_exact": "your SMCObserver with the true friction sc.plant.friction",
+                     "rms_ob_noload": "your SMCObserver (nominal friction) without the load"}
+
+
 @LEDGER.check("improvement")
 def check_improvement(namespace):
-    """Exercise 4: RMS errors of SMC and of your SMC + observer on scenario A (encoder).
+    """Exercise 4: what the observer buys on scenario A, and what limits it.
 
-    Reads ``rms_smc`` and ``rms_ob`` (rad) and ``improvement`` = rms_smc/rms_ob
-    from ``namespace`` (pass ``globals()``). ``rms_smc`` must match the package
-    to 1e-6 (relative); ``rms_ob`` within 5 % (a quantised loop is sensitive to
-    rounding: one encoder count flipping changes the trajectory, ``docs/integrator.md
-    §e.2``). ``rms_ob`` must come from the student's SMCObserver, not SMC_OB.
+    Reads four RMS errors (rad) of 20-s runs over 10–20 s — ``rms_smc`` (plain SMC),
+    ``rms_ob`` (your SMCObserver, nominal friction), ``rms_ob_exact`` (your SMCObserver
+    given the true friction: no model error), ``rms_ob_noload`` (nominal friction, the load
+    removed) — and ``improvement`` = rms_smc/rms_ob, ``model_share`` =
+    1 − rms_ob_exact/rms_ob (dimensionless) from ``namespace`` (pass ``globals()``).
+    Credit needs a passed SMCObserver check: a run made with a failing controller earns
+    none. ``rms_smc`` must match the package to 1e-6 (relative), the observer runs to 5 % (a
+    quantised loop is sensitive to rounding: one encoder count flipping changes the
+    trajectory, ``docs/integrator.md §e.2``); the ratios must follow from the RMS values.
     """
     ex = "improvement"
     cfg = IMPROVEMENT_SETUP
     where = (f"scenario A, 8000-count encoder, {cfg['duration']:g} s, window "
              f"{cfg['window'][0]:g}–{cfg['window'][1]:g} s")
-    got_smc = number(ex, namespace, "rms_smc", "rad")
-    got_ob = number(ex, namespace, "rms_ob", "rad")
+    got = {name: number(ex, namespace, name, "rad") for name in _IMPROVEMENT_RUNS}
     got_ratio = number(ex, namespace, "improvement", "dimensionless")
+    got_share = number(ex, namespace, "model_share", "dimensionless")
+    if not LEDGER.has_passed("SMCObserver"):
+        raise GradingError(f"{ex}: your SMCObserver has not passed its check (exercise 3) in "
+                           "this session — a run made with a failing controller earns no "
+                           "credit; fix SMCObserver, run its check, then these runs again")
     _check_uses_own_controller(ex, namespace)
-    smc, ob = _improvement_reference()
-    if not close(got_smc, smc, 0.0, 1e-6):
-        raise GradingError(f"{ex}: rms_smc is {fmt(got_smc, 'rad')}"
-                           f"{expected_text(got_smc, smc, 'rad')}, off by more than 1e-6 "
-                           f"relative — {where}; use "
-                           "result.metrics((10.0, 20.0))['rms_error'] of fl.SMC()")
-    if not close(got_ob, ob, 0.0, 0.05):
-        raise GradingError(f"{ex}: rms_ob is {fmt(got_ob, 'rad')}{expected_text(got_ob, ob, 'rad')}"
-                           f", off by more than 5 % — {where}; did SMCObserver pass its check?")
-    if not close(got_ratio, got_smc / got_ob, 0.0, 1e-9):
+    ref = _improvement_reference()
+    for name, what in _IMPROVEMENT_RUNS.items():
+        rtol = 1e-6 if name == "rms_smc" else 0.05
+        if not close(got[name], ref[name], 0.0, rtol):
+            raise GradingError(f"{ex}: {name} is {fmt(got[name], 'rad')}"
+                               f"{expected_text(got[name], ref[name], 'rad')}, off by more than "
+                               f"{'1e-6 relative' if rtol < 0.01 else '5 %'} — {what}, {where}; "
+                               "result.metrics((10.0, 20.0))['rms_error']"
+                               + mrad_hint(got[name], ref[name], rtol))
+    if not close(got_ratio, got["rms_smc"] / got["rms_ob"], 0.0, 1e-9):
         raise GradingError(f"{ex}: improvement is {got_ratio:.3g}, but rms_smc/rms_ob is "
-                           f"{got_smc / got_ob:.3g} (dimensionless)")
-    return LEDGER.passed(ex, [f"rms_smc = {fmt(got_smc, 'rad')}, rms_ob = {fmt(got_ob, 'rad')}, "
-                              f"improvement ×{got_ratio:.3g} ({where})"])
+                           f"{got['rms_smc'] / got['rms_ob']:.3g} (dimensionless)")
+    share = 1.0 - got["rms_ob_exact"] / got["rms_ob"]
+    if not close(got_share, share, 1e-9):
+        raise GradingError(f"{ex}: model_share is {got_share:.3g}, but 1 − rms_ob_exact/rms_ob "
+                           f"is {share:.3g} (dimensionless)")
+    return LEDGER.passed(ex, [f"rms_smc = {fmt(got['rms_smc'], 'rad')}, rms_ob = "
+                              f"{fmt(got['rms_ob'], 'rad')}: improvement ×{got_ratio:.3g} "
+                              f"({where})",
+                              f"the exact model removes {share:.0%} of the observer's error "
+                              f"(rms_ob_exact = {fmt(got['rms_ob_exact'], 'rad')}); without "
+                              f"the load {fmt(got['rms_ob_noload'], 'rad')}"])
 
 
 # -- exercise 5 ---------------------------------------------------------------------------
@@ -438,13 +480,14 @@ def check_integral_action(namespace):
                            f"{expected_text(got, pred, 'rad')}; "
                            f"at rest s = k1 e and α s balances the load τ_d = "
                            f"{fmt(cfg['load'], 'N·m')} (α = {gains.alpha:g} N·m·s/rad, "
-                           f"k1 = {gains.k1:g} 1/s)")
+                           f"k1 = {gains.k1:g} 1/s)" + mrad_hint(got, pred, 1e-6))
     fixed, psv = _integral_reference()
     got_fixed = number(ex, namespace, "e_final_fixed", "rad")
     if not close(got_fixed, fixed, 1e-9, 1e-3):
         raise GradingError(f"{ex}: e_final_fixed is {fmt(got_fixed, 'rad')}"
                            f"{expected_text(got_fixed, fixed, 'rad')}, off by more than 0.1 % — "
-                           "result.error[-1] of fl.SMC_OB(eta=(0, 0, 0)) on the set-point task")
+                           "result.error[-1] of fl.SMC_OB(eta=(0, 0, 0)) on the set-point task"
+                           + mrad_hint(got_fixed, fixed, 1e-3))
     got_psv = number(ex, namespace, "e_final_psv", "rad")
     if not close(got_psv, psv, 1e-9, 1e-3):
         raise GradingError(f"{ex}: e_final_psv is {fmt(got_psv, 'rad')}"

@@ -10,6 +10,8 @@ check                          what the student hands in
 =============================  ===============================================
 :func:`check_adapt_step`       ``adapt_step(mu, zhat, zhat_dot, omega, s, T, p, eta,
                                sigma_mu, boxes) -> (μ̂0, μ̂1, μ̂2)``
+:func:`check_adapt_loop`       the same ``adapt_step``, run as step 11 of SMC_OB in
+                               closed loop on scenario A
 :func:`check_psv_observe`      ``psv_observe(zhat, omega, s, theta0, mu1, mu2, T, p, kz)
                                -> (ẑ_{k+1}, ẑ'_m, τ̂_f)``
 :func:`check_bound_step`       ``bound_step(E, s, T, b) -> Ê_{k+1}`` (both ``b.law``)
@@ -26,15 +28,16 @@ import math
 
 from . import (GradingError, Ledger, close, duration, expected_text, fmt, mismatch, number,
                own_code, require_callable, student_chain, student_map)
-from ._feedback import rng_for
+from ._feedback import rng_for, settings
+from ._student import student_adaptive_loop
 
-__all__ = ["check_adapt_step", "check_psv_observe", "check_bound_step", "check_printed_drift",
+__all__ = ["check_adapt_step", "check_adapt_loop", "check_psv_observe", "check_bound_step", "check_printed_drift",
            "check_lyapunov", "summary", "reset", "require", "LEDGER", "GRADED", "ADAPT_SETUP",
-           "DRIFT_SETUP", "LYAPUNOV_SETUP", "lyapunov_setup", "increase_fraction"]
+           "LOOP_SETUP", "DRIFT_SETUP", "LYAPUNOV_SETUP", "lyapunov_setup", "increase_fraction"]
 
 #: The checks of this lab and their points.
-LEDGER = Ledger({"adapt_step": 2, "psv_observe": 2, "bound_step": 2, "printed_drift": 2,
-                 "lyapunov": 2})
+LEDGER = Ledger({"adapt_step": 2, "adapt_loop": 2, "psv_observe": 2, "bound_step": 1,
+                 "printed_drift": 1, "lyapunov": 2})
 _LEDGER = LEDGER
 #: Forget the checks run so far in this session.
 reset = LEDGER.reset
@@ -52,6 +55,11 @@ _BOUND_PIECES = {n: "step 19 and (25) by hand" for n in ("BoundState", "stepper"
 #: The adaptation exercise: Table 1 corrected nominal, T = 4 ms, the gains and boxes of
 #: docs/scenarios.md §f.1.
 ADAPT_SETUP = {"T": 0.004, "eta": (10.0, 0.1, 10.0), "sigma_mu": 0.05, "cases": 400}
+#: The closed-loop exercise: scenario A (encoder, load), SMC_OB with the student's law in place
+#: of step 11, the default gains; the RMS error over the window, μ̂ every 2 s.
+LOOP_SETUP = {"scenario": "A", "T": 0.004, "eta": (10.0, 0.1, 10.0), "sigma_mu": 0.05,
+              "duration": 20.0, "window": (10.0, 20.0), "every": 500,
+              "rms_rtol": 0.05, "mu_tol": 0.05}
 #: The drift exercise: scenario A, SMC_RFNS (paper laws); the run must reach the cap.
 DRIFT_SETUP = {"scenario": "A", "min_duration": 25.0}
 #: The Lyapunov exercise: a plant inside the PSV's model class (A1) — σ0, Fc, Fs all ×1.3,
@@ -117,18 +125,28 @@ def _adapt_cases(p, boxes):
     return cases
 
 
+#: The hints of the two classic slips in an adaptation law.
+_FLIPPED_SIGN = ("the gradient term has the wrong sign: the corrected laws are "
+                 "μ̂̇_i = +η_i φ_i s (the coefficient of μ̃_i in V̇ must cancel, 04.02)")
+_MISSING_T = ("η φ s − σ_μ(μ̂ − μ_n) is a rate per second: one sample adds T times it "
+              "(the T of the Euler step is missing)")
+
+
 def _adapt_variants(c, T, p, sigma_mu, boxes):
     """Common slips: (name, hint, μ̂ triple)."""
     n = (p.sigma0, p.sigma1, p.sigma2)
     reg = (c["zhat"], c["zhat_dot"], c["omega"])
 
-    def law(leak_sign=1.0, leak=True, project=True):
+    def law(leak_sign=1.0, leak=True, project=True, sign=1.0, h=T):
         out = []
         for m, r, e, nm, (lo, hi) in zip(c["mu"], reg, c["eta"], n, boxes):
-            v = m + T * (e * r * c["s"] - (leak_sign * sigma_mu * (m - nm) if leak else 0.0))
+            v = m + h * (sign * e * r * c["s"] - (leak_sign * sigma_mu * (m - nm) if leak
+                                                  else 0.0))
             out.append(min(max(v, lo), hi) if project else v)
         return tuple(out)
-    return (("no-leak", "the σ-modification −σ_μ(μ̂ − μ_n) is missing", law(leak=False)),
+    return (("sign", _FLIPPED_SIGN, law(sign=-1.0)),
+            ("no-T", _MISSING_T, law(h=1.0)),
+            ("no-leak", "the σ-modification −σ_μ(μ̂ − μ_n) is missing", law(leak=False)),
             ("leak-sign", "the leakage must pull μ̂ *toward* the nominal: −σ_μ(μ̂ − μ_n)",
              law(leak_sign=-1.0)),
             ("no-projection", "the projection Π onto the boxes (docs/algorithms.md §c.3 step 11) "
@@ -180,6 +198,88 @@ def check_adapt_step(adapt_step):
     return _LEDGER.passed(ex, [f"{cfg['cases']} random steps agree with ObserverState.adapt "
                         f"(projection active in {n_clipped})",
                         "boxes μ̂0 ∈ [" + ", ".join(fmt(b, 'N·m/rad') for b in boxes[0]) + "]"])
+
+
+# -- exercise 1b: the student's law in closed loop -------------------------------------------
+
+def _reference_law(mu, zhat, zhat_dot, omega, s, T, p, eta, sigma_mu, boxes):
+    """Step 11 as the package runs it (:meth:`ObserverState.adapt`)."""
+    return _adapt_reference(mu, zhat, zhat_dot, omega, s, T, p, eta, sigma_mu)[0]
+
+
+def _slipped_law(slip: str):
+    """Step 11 with a classic slip of :func:`_adapt_variants` (``"sign"``, ``"no-T"``)."""
+    def law(mu, zhat, zhat_dot, omega, s, T, p, eta, sigma_mu, boxes):
+        c = dict(mu=mu, zhat=zhat, zhat_dot=zhat_dot, omega=omega, s=s, eta=eta)
+        return {name: alt for name, _, alt in _adapt_variants(c, T, p, sigma_mu, boxes)}[slip]
+    return law
+
+
+def _loop_run(law):
+    """(RMS error, [μ̂ every 2 s]) of the closed loop with ``law`` (run here, not by the student)."""
+    from ._drivers import run_adaptive_loop
+
+    out = run_adaptive_loop(law, LOOP_SETUP)["out"]
+    return out[0][0], out[1:]
+
+
+def _same_run(rms, mus, ref_rms, ref_mus, boxes):
+    cfg = LOOP_SETUP
+    return close(rms, ref_rms, 0.0, cfg["rms_rtol"]) and len(mus) == len(ref_mus) and all(
+        close(m[j], r[j], cfg["mu_tol"] * (boxes[j][1] - boxes[j][0]))
+        for m, r in zip(mus, ref_mus) for j in range(3))
+
+
+@LEDGER.check("adapt_loop")
+def check_adapt_loop(adapt_step):
+    """Exercise 1b: your ``adapt_step`` as step 11 of SMC_OB, in closed loop on scenario A.
+
+    Runs scenario A (friction +30 %/−20 %, the load, the 8000-count encoder) for 20 s with
+    SMC_OB (paper laws, the default gains) whose adaptation is your function, called once
+    per sample (:func:`._drivers.run_adaptive_loop`). Grades the tracking — the RMS error
+    over 10–20 s within 5 % of the same loop with the package's law — and the parameter
+    behaviour: μ̂ inside the boxes at every sample and, every 2 s, within 5 % of each box's
+    width of the package's run. A flipped sign or a missing T is named.
+    """
+    ex = "adapt_loop"
+    require_callable(ex, adapt_step, "a function adapt_step(mu, zhat, zhat_dot, omega, s, T, p, "
+                                      "eta, sigma_mu, boxes)")
+    cfg = LOOP_SETUP
+    out = student_adaptive_loop(ex, adapt_step, cfg)
+    own_code(ex, adapt_step, _ADAPT_PIECES)
+    rms, mus = out[0][0], list(out[1:])
+    p = _nominal()
+    boxes = _observer(p, cfg["T"], cfg["eta"], cfg["sigma_mu"]).boxes
+    ref_rms, ref_mus = _loop_run(_reference_law)
+    where = (f"scenario A (encoder, load), SMC_OB with your law, {cfg['duration']:g} s, "
+             f"RMS over {cfg['window'][0]:g}–{cfg['window'][1]:g} s")
+    for k, m in enumerate(mus):
+        for j in range(3):
+            lo, hi = boxes[j]
+            if not lo - 1e-12 * (hi - lo) <= m[j] <= hi + 1e-12 * (hi - lo):
+                raise GradingError(f"{ex}: {_MU_NAMES[j]} = {fmt(m[j], _MU_UNITS[j])} at t = "
+                                   f"{(k + 1) * cfg['every'] * cfg['T']:g} s left its box "
+                                   f"[{fmt(lo, _MU_UNITS[j])}, {fmt(hi, _MU_UNITS[j])}] — "
+                                   f"{where}. Hint: project onto the boxes after the step")
+    if _same_run(rms, mus, ref_rms, ref_mus, boxes):
+        edge = sum(any(math.isclose(m[j], b, abs_tol=1e-12 * (boxes[j][1] - boxes[j][0]))
+                       for j in range(3) for b in boxes[j]) for m in mus)
+        return _LEDGER.passed(ex, [f"RMS error {fmt(rms, 'rad')} (the package's law: "
+                                   f"{fmt(ref_rms, 'rad')}) — {where}",
+                                   f"μ̂ inside the boxes, on the package's path every 2 s "
+                                   f"({edge} of {len(mus)} points on a box edge)"])
+    msg = (f"{ex}: your law in closed loop gives an RMS error of {fmt(rms, 'rad')} "
+           f"(the package's law: {fmt(ref_rms, 'rad')}, tolerance 5 %) and μ̂(20 s) = ("
+           + ", ".join(fmt(v, u) for v, u in zip(mus[-1], _MU_UNITS)) + ")"
+           + (f", expected (" + ", ".join(fmt(v, u) for v, u in zip(ref_mus[-1], _MU_UNITS))
+              + ")" if settings()["reveal"] else "") + f" — {where}")
+    for hint, law in ((_FLIPPED_SIGN, _slipped_law("sign")), (_MISSING_T, _slipped_law("no-T"))):
+        if _same_run(rms, mus, *_loop_run(law), boxes):
+            msg += f". Hint: {hint}"
+            break
+    else:
+        msg += ". Did adapt_step pass its one-step check?"
+    raise GradingError(msg)
 
 
 # -- exercise 2: the PSV observer and the output-stiffness estimate -------------------------
@@ -457,5 +557,6 @@ def check_lyapunov(namespace):
 
 #: What the grading command hands each check: the student's object by name, or the
 #: namespace (None).
-GRADED = ((check_adapt_step, "adapt_step"), (check_psv_observe, "psv_observe"),
+GRADED = ((check_adapt_step, "adapt_step"), (check_adapt_loop, "adapt_step"),
+          (check_psv_observe, "psv_observe"),
           (check_bound_step, "bound_step"), (check_printed_drift, None), (check_lyapunov, None))

@@ -119,7 +119,11 @@ def test_friction_estimate_accepts_andrejects():
 
     def no_viscous(zhat, zhat_next, omega, T, p):
         return good_estimate(zhat, zhat_next, omega, T, p) - p.sigma2 * omega
+    def per_sample(zhat, zhat_next, omega, T, p):       # the classic slip: no /T
+        return p.sigma0 * zhat + p.sigma1 * (zhat_next - zhat) + p.sigma2 * omega
     rejects(l01.check_friction_estimate, instantaneous, "τ̂_f", "N·m", "instantaneous")
+    rejects(l01.check_friction_estimate, per_sample, "τ̂_f", "N·m", "/T is missing",
+             "divide by T")
     rejects(l01.check_friction_estimate, no_viscous, "τ̂_f at t =", "N·m", "tolerance")
 
 
@@ -159,27 +163,94 @@ def test_controller_rejects_wrong_sign_and_missing_reset():
     rejects(l01.check_controller, GoodController(0.1, 1, 1, None, 0.004), "the class itself")
 
 
+def faulty_estimate(zhat, zhat_next, omega, T, p):
+    """The /T slip of exercise 2, as a student's notebook would hold it."""
+    return p.sigma0 * zhat + p.sigma1 * (zhat_next - zhat) + p.sigma2 * omega
+
+
+class ControllerOnFaultyHelpers(GoodController):
+    """A right controller that calls the notebook's (here: this module's) faulty helper."""
+
+    def step(self, t, m):
+        e, ed = m.theta_d - m.theta, m.omega_d - m.omega
+        s = ed + self.k1 * e
+        zn = good_step(self.zhat, m.omega, self.T, self.p)
+        tau = friction_estimate(self.zhat, zn, m.omega, self.T, self.p)
+        self.zhat = zn
+        return self.J * (m.omega_d_dot + self.k1 * ed) + self.alpha * s + tau
+
+
+friction_estimate = faulty_estimate
+
+
+def test_a_slip_in_friction_estimate_is_counted_once():
+    rejects(l01.check_friction_estimate, friction_estimate, "/T is missing")
+    fb = l01.check_controller(ControllerOnFaultyHelpers)
+    assert fb.passed and "in place of yours" in repr(fb)
+    assert friction_estimate is faulty_estimate        # the notebook's function is put back
+
+
 # -- exercises 4 and 5 ---------------------------------------------------------------------
 
 def _improvement_namespace():
     sc = paper.scenario("A")
     cfg = l01.IMPROVEMENT_SETUP
-    kw = dict(duration=cfg["duration"], disturbance=sc.disturbance)
-    smc = fl.simulate(sc.plant, fl.SMC(), **kw).metrics(cfg["window"])["rms_error"]
-    ob = fl.simulate(sc.plant, GoodController(J=sc.nominal.J, k1=40.0, alpha=0.02,
-                                              friction=sc.nominal.friction, T=0.004),
-                     **kw).metrics(cfg["window"])["rms_error"]
-    return {"rms_smc": smc, "rms_ob": ob, "improvement": smc / ob}
+
+    def rms(ctrl, disturbance=sc.disturbance):
+        return fl.simulate(sc.plant, ctrl, duration=cfg["duration"], disturbance=disturbance
+                           ).metrics(cfg["window"])["rms_error"]
+
+    def mine(friction):
+        return GoodController(J=sc.nominal.J, k1=40.0, alpha=0.02, friction=friction, T=0.004)
+    ns = {"rms_smc": rms(fl.SMC()), "rms_ob": rms(mine(sc.nominal.friction)),
+          "rms_ob_exact": rms(mine(sc.plant.friction)),
+          "rms_ob_noload": rms(mine(sc.nominal.friction), fl.Signal.constant(0.0))}
+    return {**ns, "improvement": ns["rms_smc"] / ns["rms_ob"],
+            "model_share": 1.0 - ns["rms_ob_exact"] / ns["rms_ob"]}
 
 
-def test_improvement_accepts_andrejects():
+@pytest.fixture
+def controller_passed():
+    l01.reset()
+    assert l01.check_controller(GoodController).passed
+    yield
+    l01.reset()
+
+
+def test_improvement_accepts_andrejects(controller_passed):
     ns = _improvement_namespace()
+    # the physics of the exercise: the exact model and the missing load each lower the error
+    assert ns["rms_ob_noload"] < ns["rms_ob"] and ns["rms_ob_exact"] < ns["rms_ob"] < \
+        ns["rms_smc"]
     assert l01.check_improvement(ns).passed
     rejects(l01.check_improvement, {**ns, "rms_ob": ns["rms_ob"] * 1.5}, "rms_ob", "rad", "5 %")
+    rejects(l01.check_improvement, {**ns, "rms_ob_exact": ns["rms_ob"]}, "rms_ob_exact",
+             "true friction")
     rejects(l01.check_improvement, {**ns, "rms_smc": None}, "not attempted", "rms_smc", "rad")
     rejects(l01.check_improvement, {k: v for k, v in ns.items() if k != "improvement"},
              "improvement")
     rejects(l01.check_improvement, {**ns, "improvement": 1.0}, "rms_smc/rms_ob")
+    rejects(l01.check_improvement, {**ns, "model_share": 1.0 - ns["model_share"]},
+             "model_share", "rms_ob_exact/rms_ob")
+
+
+def test_improvement_gives_no_credit_for_a_run_with_a_failing_controller():
+    ns = _improvement_namespace()
+    l01.reset()
+    with pytest.raises(GradingError):
+        l01.check_controller(GoodController(0.1, 1, 1, None, 0.004))   # not the class: fails
+    rejects(l01.check_improvement, ns, "SMCObserver has not passed", "no credit")
+    l01.reset()
+
+
+def test_hint_mrad_given_for_rad(controller_passed):
+    ns = _improvement_namespace()
+    rejects(l01.check_improvement, {**ns, "rms_ob": 1e3 * ns["rms_ob"]}, "rms_ob", "mrad",
+             "in rad")
+    rejects(l01.check_improvement, {**ns, "rms_ob": 2e3 * ns["rms_ob"]}, "rms_ob")
+    with pytest.raises(GradingError) as info:
+        l01.check_improvement({**ns, "rms_ob": 2e3 * ns["rms_ob"]})
+    assert "mrad" not in str(info.value)          # only the ×1000 slip gets the mrad hint
 
 
 def test_psv_step_accepts_andrejects():

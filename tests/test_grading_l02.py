@@ -95,6 +95,48 @@ def test_adapt_step_rejects_missing_leakage_projection_and_printed_regressors():
     rejects(l02.check_adapt_step, next_state, "μ̂2", "N·m·s/rad")
 
 
+def flipped_sign(mu, zhat, zhat_dot, omega, s, T, p, eta, sigma_mu, boxes):
+    """The classic slip: μ̂̇ = −η φ s."""
+    return good_adapt(mu, zhat, zhat_dot, omega, -s, T, p, eta, sigma_mu, boxes)
+
+
+def per_sample(mu, zhat, zhat_dot, omega, s, T, p, eta, sigma_mu, boxes):
+    """The classic slip: the rate added once per sample, without T."""
+    nominal = (p.sigma0, p.sigma1, p.sigma2)
+    return tuple(_clip(m + (e * r * s - sigma_mu * (m - n)), lo, hi)
+                 for m, r, e, n, (lo, hi) in zip(mu, (zhat, zhat_dot, omega), eta, nominal, boxes))
+
+
+def test_hint_flipped_sign_in_the_adaptation_law():
+    rejects(l02.check_adapt_step, flipped_sign, "μ̂", "N·m", "wrong sign")
+    rejects(l02.check_adapt_loop, flipped_sign, "RMS error", "rad", "wrong sign")
+
+
+def test_hint_missing_T_in_the_adaptation_law():
+    rejects(l02.check_adapt_step, per_sample, "μ̂", "T of the Euler step is missing")
+    rejects(l02.check_adapt_loop, per_sample, "RMS error", "T of the Euler step is missing")
+
+
+def test_adapt_loop_runs_the_law_in_closed_loop_and_grades_tracking_and_parameters():
+    fb = l02.check_adapt_loop(good_adapt)
+    assert fb.passed and "rad" in repr(fb) and "boxes" in repr(fb)
+
+    def frozen(mu, *args):                      # never adapts: tracks well, parameters wrong
+        return tuple(mu)
+
+    def unprojected(mu, zhat, zhat_dot, omega, s, T, p, eta, sigma_mu, boxes):
+        wide = tuple((-1e9, 1e9) for _ in boxes)
+        return good_adapt(mu, zhat, zhat_dot, omega, s, T, p, eta, sigma_mu, wide)
+    msg = rejects(l02.check_adapt_loop, frozen, "RMS error", "μ̂(20 s)")
+    assert "Hint" not in msg
+    rejects(l02.check_adapt_loop, unprojected, "left its box", "project")
+    # the loop is the package's SMC_OB: with a correct law its RMS error is the compiled run's
+    sc = paper.scenario("A")
+    ref = fl.simulate(sc.plant, fl.SMC_OB("paper", nominal=sc.nominal.friction, J=sc.nominal.J),
+                      duration=20.0, disturbance=sc.disturbance).metrics((10.0, 20.0))
+    assert f"{ref['rms_error']:.2e}" in repr(fb)
+
+
 def test_adapt_step_reports_stubs_crashes_and_bad_returns():
     rejects(l02.check_adapt_step, _stub, "not attempted")
     rejects(l02.check_adapt_step, lambda *a: 1.0, "a triple")
@@ -244,7 +286,7 @@ def test_lyapunov_accepts_andrejects(lyapunov_namespace):
 
 
 def test_summary_lists_the_checks():
-    assert_summary_after_one(l02, l02.check_bound_step, good_bound, "bound_step", 5)
+    assert_summary_after_one(l02, l02.check_bound_step, good_bound, "bound_step", 6)
 
 
 # -- the committed lab and its student version --------------------------------------------------
@@ -275,6 +317,7 @@ def test_student_version_reports_not_attempted(tmp_path):
         if "stub" in c.get("metadata", {}).get("tags", []):
             exec("".join(c["source"]), ns)
     for check, arg in ((l02.check_adapt_step, ns["adapt_step"]),
+                       (l02.check_adapt_loop, ns["adapt_step"]),
                        (l02.check_psv_observe, ns["psv_observe"]),
                        (l02.check_bound_step, ns["bound_step"])):
         rejects(check, arg, "not attempted")

@@ -167,11 +167,31 @@ def test_weight_update_accepts_19_and_names_missing_projection_and_leakage():
     rejects(l04.check_weight_update, no_leak, "N·m")
 
 
+def _fired(rules, duration=20.0, T=0.004):
+    """Rules with a firing above 0.05 along the paper's reference, from eqs. (27)–(31)."""
+    paper = fl.experiments.paper
+    sc = paper.scenario("A")
+    name = "SMC_RFNS_paper" if rules == "full" else "SMC_RFNS_paper_diag"
+    net = paper.controller(sc, name).bind(sc.plant, fl.PAPER_REFERENCE).rfnn
+    m, out, peak = np.asarray(net.means), np.zeros(2), 0.0
+    for k in range(int(round(duration / T))):
+        _, wd, wdd = fl.PAPER_REFERENCE(k * T)
+        out = np.array([wd, wdd]) / np.asarray(net.input_scale) + net.recurrent * out
+        mu = np.exp(-((out[:, None] - m[None, :]) / net.width) ** 2)
+        U = np.outer(mu[0], mu[1]).ravel() if rules == "full" else mu[0] * mu[1]
+        peak = np.maximum(peak, U)
+    return int(np.sum(peak > 0.05))
+
+
 def test_rule_count_compares_25_with_5_rules():
     ref = l04.rule_count_runs(10.0)
     ns = {"rfnn_duration": 10.0, "rms_full": ref["SMC_RFNS_paper"],
-          "rms_diag": ref["SMC_RFNS_paper_diag"], "n_rules_full": 25, "n_rules_diag": 5}
+          "rms_diag": ref["SMC_RFNS_paper_diag"], "n_rules_full": 25, "n_rules_diag": 5,
+          "fired_full": _fired("full"), "fired_diag": _fired("diag")}
+    # the sine's (ω_d, ω̇_d) circle misses the centre: the diagonal (0, 0) rule never fires
+    assert ns["fired_diag"] == 4 and ns["fired_full"] < 25
     assert l04.check_rule_count(ns).passed
+    rejects(l04.check_rule_count, {**ns, "fired_diag": 5}, "fired_diag", "firing")
     rejects(l04.check_rule_count, {**ns, "n_rules_diag": 25}, "n_rules_diag")
     rejects(l04.check_rule_count, {**ns, "rms_full": ns["rms_diag"]}, "rms_full", "rad")
     rejects(l04.check_rule_count, {**ns, "rfnn_duration": 2.0}, "too short")
@@ -191,15 +211,39 @@ def test_rms_error_accepts_the_window_and_names_the_slips():
     rejects(l05.check_rms_error, lambda t, e, w: good(t, e, w) ** 2, "mean square")
 
 
+def _ratio(scenario, duration):
+    """rms(SMC_OB)/rms(SMC_RFNS), the RMS over the window written out (docs/scenarios.md §f.3)."""
+    paper = fl.experiments.paper
+    lo, hi = paper.window(duration)
+    rms = []
+    for name in l05.FIGURE_SETUP["variants"]:
+        r = paper.run_case(paper.scenario(scenario), name, duration=duration)
+        t, e = r.t[:-1], np.asarray(r.error)
+        rms.append(math.sqrt(float(np.mean(e[(t >= lo) & (t <= hi)] ** 2))))
+    return rms[0] / rms[1]
+
+
 def test_figure_and_claim():
     D = 15.0
     runs = l05.figure_runs(D)
     win = fl.experiments.paper.window(D)
     ob, rfns = (runs[n].metrics(win)["rms_error"] for n in l05.FIGURE_SETUP["variants"])
-    ns = {"fig7_duration": D, "rms_ob": ob, "rms_rfns": rfns, "claim_holds": rfns < ob,
-          "improvement_ratio": ob / rfns}
+    ratios = {name: _ratio(name, D) for name in "ABCDEFGH"}
+    ns = {"fig7_duration": D, "rms_ob": ob, "rms_rfns": rfns,
+          "claim_holds": all(r > 1 for r in ratios.values()),
+          "weakest_ratio": min(ratios.values())}
     assert rfns < ob                       # the claim holds on scenario A in simulation
     assert l05.check_figure(ns).passed and l05.check_claim(ns).passed
     rejects(l05.check_claim, {**ns, "claim_holds": not ns["claim_holds"]}, "does not follow")
     rejects(l05.check_claim, {**ns, "claim_holds": "yes"}, "True or False")
+    rejects(l05.check_claim, {**ns, "weakest_ratio": ob / rfns}, "weakest_ratio", "smallest")
     rejects(l05.check_figure, {**ns, "rms_ob": rfns}, "rms_ob", "rad")
+
+
+def test_claim_ratio_is_judged_on_all_eight_scenarios():
+    assert l05.check_claim_ratio(_ratio).passed
+    rejects(l05.check_claim_ratio, lambda s, d: 1.0 / _ratio(s, d), "invert")
+
+    def scenario_a_only(scenario, duration):
+        return _ratio("A", duration)
+    rejects(l05.check_claim_ratio, scenario_a_only, "claim_ratio(", "dimensionless")

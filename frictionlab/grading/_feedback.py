@@ -14,7 +14,8 @@ import random
 import secrets
 
 __all__ = ["GradingError", "Feedback", "Ledger", "Summary", "configure", "settings",
-           "rng_for", "fmt", "fmt_pair", "mismatch", "expected_text", "mrad_hint", "close", "number",
+           "rng_for", "fmt", "fmt_pair", "mismatch", "expected_text", "mrad_hint", "close",
+           "number",
            "duration", "run_number", "require_callable", "require_tuple"]
 
 

@@ -381,14 +381,15 @@ def check_improvement(namespace):
     cfg = IMPROVEMENT_SETUP
     where = (f"scenario A, 8000-count encoder, {cfg['duration']:g} s, window "
              f"{cfg['window'][0]:g}–{cfg['window'][1]:g} s")
-    got = {name: number(ex, namespace, name, "rad") for name in _IMPROVEMENT_RUNS}
+    got = {name: number(ex, namespace, name, "rad") for name in ("rms_smc", "rms_ob")}
+    _check_uses_own_controller(ex, namespace)
+    got.update({name: number(ex, namespace, name, "rad") for name in _IMPROVEMENT_RUNS})
     got_ratio = number(ex, namespace, "improvement", "dimensionless")
     got_share = number(ex, namespace, "model_share", "dimensionless")
     if not LEDGER.has_passed("SMCObserver"):
         raise GradingError(f"{ex}: your SMCObserver has not passed its check (exercise 3) in "
                            "this session — a run made with a failing controller earns no "
                            "credit; fix SMCObserver, run its check, then these runs again")
-    _check_uses_own_controller(ex, namespace)
     ref = _improvement_reference()
     for name, what in _IMPROVEMENT_RUNS.items():
         rtol = 1e-6 if name == "rms_smc" else 0.05

@@ -31,7 +31,8 @@ from . import (GradingError, Ledger, close, duration, expected_text, fmt, mismat
 from ._feedback import rng_for, settings
 from ._student import student_adaptive_loop
 
-__all__ = ["check_adapt_step", "check_adapt_loop", "check_psv_observe", "check_bound_step", "check_printed_drift",
+__all__ = ["check_adapt_step", "check_adapt_loop", "check_psv_observe", "check_bound_step",
+           "check_printed_drift",
            "check_lyapunov", "summary", "reset", "require", "LEDGER", "GRADED", "ADAPT_SETUP",
            "LOOP_SETUP", "DRIFT_SETUP", "LYAPUNOV_SETUP", "lyapunov_setup", "increase_fraction"]
 
@@ -271,7 +272,7 @@ def check_adapt_loop(adapt_step):
     msg = (f"{ex}: your law in closed loop gives an RMS error of {fmt(rms, 'rad')} "
            f"(the package's law: {fmt(ref_rms, 'rad')}, tolerance 5 %) and μ̂(20 s) = ("
            + ", ".join(fmt(v, u) for v, u in zip(mus[-1], _MU_UNITS)) + ")"
-           + (f", expected (" + ", ".join(fmt(v, u) for v, u in zip(ref_mus[-1], _MU_UNITS))
+           + (", expected (" + ", ".join(fmt(v, u) for v, u in zip(ref_mus[-1], _MU_UNITS))
               + ")" if settings()["reveal"] else "") + f" — {where}")
     for hint, law in ((_FLIPPED_SIGN, _slipped_law("sign")), (_MISSING_T, _slipped_law("no-T"))):
         if _same_run(rms, mus, *_loop_run(law), boxes):

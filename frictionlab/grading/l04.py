@@ -11,7 +11,8 @@ check (points)                 what the student hands in
                                -> (O1, O2, tau_d_hat)`` (3)
 :func:`check_weight_update`    ``weight_update(W, U, s, T, eta_w, sigma_w, W_max) -> W`` (3)
 :func:`check_rule_count`       the namespace: ``rfnn_duration``, ``rms_full``,
-                               ``rms_diag``, ``n_rules_full``, ``n_rules_diag`` (2)
+                               ``rms_diag``, ``n_rules_full``, ``n_rules_diag``,
+                               ``fired_full``, ``fired_diag`` (2)
 =============================  ===============================================
 """
 
@@ -23,6 +24,7 @@ from . import (GradingError, Ledger, close, duration, expected_text, fmt, number
                run_number, student_cases)
 
 __all__ = ["check_rfnn_forward", "check_weight_update", "check_rule_count", "rule_count_runs",
+           "rules_fired",
            "summary", "reset", "require", "LEDGER", "GRADED", "RULE_SETUP"]
 
 #: The checks of this lab and their points.
@@ -31,7 +33,7 @@ reset, summary, require = LEDGER.reset, LEDGER.summary, LEDGER.require
 
 #: The rule-count comparison: scenario A, SMC_RFNS with the paper's laws, 25 vs 5 rules.
 RULE_SETUP = {"scenario": "A", "variants": ("SMC_RFNS_paper", "SMC_RFNS_paper_diag"),
-              "min_duration": 10.0}
+              "min_duration": 10.0, "firing_duration": 20.0, "threshold": 0.05}
 _PIECES = {n: "the layers by hand" for n in ("RFNN", "RFNNState", "forward", "adapt_weights",
                                                 "stepper")}
 
@@ -131,6 +133,24 @@ def rule_count_runs(duration: float) -> dict:
             for name in RULE_SETUP["variants"]}
 
 
+def rules_fired(variant: str) -> int:
+    """How many rules of ``variant``'s RFNN fire (U_k > threshold at some sample) along the
+    paper's reference inputs (ω_d, ω̇_d)/input_scale over ``firing_duration`` — the package's
+    network (:class:`frictionlab.rfnn.RFNNState`), T = 4 ms."""
+    from ..experiments import paper
+    from ..signals import PAPER_REFERENCE
+
+    sc = paper.scenario(RULE_SETUP["scenario"])
+    net = paper.controller(sc, variant).bind(sc.plant, PAPER_REFERENCE).rfnn
+    state, scale, T = net.stepper(0.004), net.input_scale, 0.004
+    peak = [0.0] * state.settings.n_rules
+    for k in range(int(round(RULE_SETUP["firing_duration"] / T))):
+        _, omega_d, omega_d_dot = PAPER_REFERENCE(k * T)
+        state.forward(omega_d / scale[0], omega_d_dot / scale[1])
+        peak = [max(a, b) for a, b in zip(peak, state.U)]
+    return sum(p > RULE_SETUP["threshold"] for p in peak)
+
+
 @LEDGER.check("rule_count")
 def check_rule_count(namespace):
     """Exercise 3: 25 full rules against the printed 5 (erratum 21) on scenario A."""
@@ -146,8 +166,21 @@ def check_rule_count(namespace):
     for name, r in (("rms_full", full), ("rms_diag", diag)):
         run_number(ex, namespace, name, r, "rad", "; use paper.run_case(sc, ...) and "
                    f".metrics(paper.window({D:g}))['rms_error']")
+    fired = {}
+    for name, variant, n in (("fired_full", RULE_SETUP["variants"][0], 25),
+                             ("fired_diag", RULE_SETUP["variants"][1], 5)):
+        fired[name] = rules_fired(variant)
+        got = number(ex, namespace, name, "rules")
+        if got != fired[name]:
+            raise GradingError(
+                f"{ex}: {name} = {got:g}{expected_text(got, fired[name])} of {n} rules — count "
+                f"the rules whose firing U_k exceeds {RULE_SETUP['threshold']:g} at some sample "
+                f"of {RULE_SETUP['firing_duration']:g} s of the reference inputs (hint: "
+                "rfnn_forward with W = the k-th unit vector returns U_k; carry O along)")
     return LEDGER.passed(ex, [f"25 rules: {fmt(full, 'rad')}, 5 rules: {fmt(diag, 'rad')} RMS "
-                              f"over {D:g} s (×{diag / full:.3g})"])
+                              f"over {D:g} s (×{diag / full:.3g})",
+                              f"the reference fires {fired['fired_full']} of 25 rules, "
+                              f"{fired['fired_diag']} of the diagonal 5"])
 
 
 #: What the grading command hands each check (None: the namespace).

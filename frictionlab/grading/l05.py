@@ -11,8 +11,10 @@ check (points)                 what the student hands in
 :func:`check_rms_error`        ``rms_error(t, error, window) -> RMS`` (2)
 :func:`check_figure`           the namespace: ``fig7_duration``, ``rms_ob``,
                                ``rms_rfns``, ``fig7_axes`` (a matplotlib Axes) (2)
-:func:`check_claim`            the namespace: ``claim_holds`` (bool),
-                               ``improvement_ratio`` (2)
+:func:`check_claim_ratio`      ``claim_ratio(scenario, duration) -> rms_ob/rms_rfns``
+                               on every scenario A–H (1)
+:func:`check_claim`            the namespace: ``claim_holds`` (bool, over all eight
+                               scenarios), ``weakest_ratio`` (1)
 =============================  ===============================================
 """
 
@@ -23,11 +25,13 @@ import math
 from . import (GradingError, Ledger, close, duration, expected_text, fmt, number, run_number,
                student_cases)
 
-__all__ = ["check_rms_error", "check_figure", "check_claim", "figure_runs", "summary", "reset",
+__all__ = ["check_rms_error", "check_figure", "check_claim_ratio", "check_claim", "figure_runs",
+           "claim_ratios", "RATIO_DURATION",
+           "summary", "reset",
            "require", "LEDGER", "GRADED", "FIGURE_SETUP"]
 
 #: The checks of this lab and their points.
-LEDGER = Ledger({"rms_error": 2, "figure": 2, "claim": 2})
+LEDGER = Ledger({"rms_error": 2, "figure": 2, "scenarios": 1, "claim": 1})
 reset, summary, require = LEDGER.reset, LEDGER.summary, LEDGER.require
 
 #: Fig. 7: scenario A, SMC_OB vs SMC_RFNS, the paper's laws.
@@ -108,27 +112,87 @@ def _axes_lines(ax):
     return None if lines is None else len(lines)
 
 
+def claim_ratios(duration: float) -> dict:
+    """rms(SMC_OB)/rms(SMC_RFNS) over ``paper.window(duration)`` on every paper scenario."""
+    from ..experiments import paper
+
+    win = paper.window(duration)
+    ratios = {}
+    for name in sorted(paper.SCENARIOS):
+        sc = paper.scenario(name)
+        ob, rfns = (paper.run_case(sc, v, duration=duration).metrics(win)["rms_error"]
+                    for v in FIGURE_SETUP["variants"])
+        ratios[name] = ob / rfns
+    return ratios
+
+
+#: The duration (s) at which the check calls the student's claim_ratio on every scenario.
+RATIO_DURATION = 20.0
+
+
+@LEDGER.check("scenarios")
+def check_claim_ratio(claim_ratio):
+    """Exercise 3a: ``claim_ratio(scenario, duration)`` = rms(SMC_OB)/rms(SMC_RFNS).
+
+    Calls the student's function on every scenario A–H of ``docs/scenarios.md §f.2`` for
+    20 s and compares with :func:`claim_ratios` (1e-6 relative: the same runs, the RMS over
+    ``paper.window(duration)``).
+    """
+    ex = "scenarios"
+    ref = claim_ratios(RATIO_DURATION)
+    names = list(ref)
+    cases = student_cases(ex, claim_ratio, "a function claim_ratio(scenario, duration)",
+                          lambda _rng, i: ((names[i], RATIO_DURATION), ref[names[i]]),
+                          len(names), _PIECES)
+    for (name, D), r, got in cases:
+        if not close(got, r, 0.0, 1e-6):
+            hint = ". That is rms_rfns/rms_ob: invert it" if close(got, 1.0 / r, 0.0, 1e-6) \
+                else f"; run paper.run_case(paper.scenario({name!r}), …) for both variants " \
+                     f"and take your rms_error over paper.window({D:g})"
+            raise GradingError(f"{ex}: claim_ratio({name!r}, {D:g}) = {fmt(got, '')}"
+                               f"{expected_text(got, r)} — rms_ob/rms_rfns, dimensionless, "
+                               f"outside 1e-6 relative{hint}")
+    return LEDGER.passed(ex, [f"claim_ratio agrees on all {len(names)} scenarios "
+                              f"({RATIO_DURATION:g} s): {min(ref.values()):.3g}–"
+                              f"{max(ref.values()):.3g}"])
+
+
 @LEDGER.check("claim")
 def check_claim(namespace):
-    """Exercise 3: does SMC_RFNS decrease the tracking error relative to SMC_OB (Fig. 7)?"""
+    """Exercise 3b: does the claim hold on every scenario, and how small is the gain at worst?
+
+    Reads ``claim_holds`` (True when SMC_RFNS has the lower RMS error in *every* scenario
+    over ``fig7_duration``) and ``weakest_ratio`` (the smallest rms_ob/rms_rfns,
+    dimensionless, 1e-6 relative) and compares with :func:`claim_ratios`.
+    """
     ex = "claim"
     D = number(ex, namespace, "fig7_duration", "s")
-    (ob, rfns), _ = _reference(D)
     if "claim_holds" not in namespace or namespace["claim_holds"] is None:
         raise GradingError(f"{ex}: not attempted yet — set claim_holds to True or False")
     value = namespace["claim_holds"]
     if not isinstance(value, (bool, float, int)) or value not in (0, 1):
         raise GradingError(f"{ex}: claim_holds = {value!r} must be True or False")
-    if bool(value) != (rfns < ob):
+    got = number(ex, namespace, "weakest_ratio", "dimensionless")
+    ref = claim_ratios(D)
+    holds, weakest = all(r > 1.0 for r in ref.values()), min(ref, key=ref.get)
+    if not close(got, ref[weakest], 0.0, 1e-6):
+        raise GradingError(f"{ex}: weakest_ratio = {got:.4g}{expected_text(got, ref[weakest])} "
+                           f"— the smallest claim_ratio(name, {D:g}) over the eight scenarios "
+                           "(dimensionless, 1e-6 relative)")
+    if bool(value) != holds:
         raise GradingError(f"{ex}: your verdict claim_holds = {bool(value)} does not follow from "
-                           "the two RMS errors of Exercise 2")
-    ratio = number(ex, namespace, "improvement_ratio", "dimensionless")
-    if not close(ratio, ob / rfns, 0.0, 1e-6):
-        raise GradingError(f"{ex}: improvement_ratio = {ratio:.4g}{expected_text(ratio, ob / rfns)}"
-                           " — it is rms_ob / rms_rfns (dimensionless)")
-    return LEDGER.passed(ex, [f"claim {'holds' if rfns < ob else 'fails'} in simulation: "
-                              f"SMC_RFNS ×{ob / rfns:.3g} lower RMS error than SMC_OB"])
+                           "the ratios: the claim holds when every ratio exceeds 1")
+    return LEDGER.passed(ex, [f"claim {'holds' if holds else 'fails'} on all eight scenarios "
+                              f"({D:g} s); weakest in scenario {weakest} (×{ref[weakest]:.3g}: "
+                              f"{_describe(weakest)})"])
+
+
+def _describe(name: str) -> str:
+    from ..experiments import paper
+
+    return paper.scenario(name).description
 
 
 #: What the grading command hands each check (None: the namespace).
-GRADED = ((check_rms_error, "rms_error"), (check_figure, None), (check_claim, None))
+GRADED = ((check_rms_error, "rms_error"), (check_figure, None),
+          (check_claim_ratio, "claim_ratio"), (check_claim, None))

@@ -1,0 +1,315 @@
+"""Checks of the course notebooks' exercises (not graded): the labs' feedback, in the notebooks.
+
+An exercise whose answer is a number with a unit, or a function, gets a check cell after its
+answer cell::
+
+    from frictionlab.grading import exercises
+    exercises.check("01.02-1", globals())
+
+The check reads the answer from the notebook's namespace, computes the reference with the
+package at that moment (or tests a property the answer must have), and shows one verdict
+line as the labs' checks do (:mod:`._feedback`): ✓ with what was verified, or ✗ with what
+differs, in physical units, and a hint for the classic slips. It never raises in a notebook
+(feedback mode) and carries no points.
+
+=============  ===================================================  ==========================
+exercise       the answer                                           the check
+=============  ===================================================  ==========================
+``00.01-2``    a class ``PD`` with ``step(t, meas) -> u``           its torques against
+                                                                    ``fl.PID(kp, 0, kd)``
+``01.01-1``    ``w_closed``, rad/s: where the Stribeck term is 1 %  the root of the package's
+                                                                    ``stribeck_level``
+``01.02-1``    ``sigma2_star``, N·s/m: the smallest passive σ2      the sign of
+                                                                    ``passivity_index``
+``01.02-2``    ``wn`` (rad/s), ``zeta_s``: the bristle mode at rest  the eigenvalues of
+                                                                    ``linearize``
+``01.03-1``    ``v_fall``, m/s: where F(0⁺) = F_ss                  the root of the package's
+                                                                    ``steady_state_force``
+``01.04-3``    ``servo_rhs(t, y)``: the servo's state derivative     the package's LuGre
+                                                                    functions
+``04.01-3``    ``integral_phi``: ∫₀^∞ φ'(t) dt                       ``scipy.integrate.quad``
+``05.01-2``    ``radius2``: the mean orbit radius of O at r = 0.5    ``RFNNState`` on the
+                                                                    reference
+``06.01-1``    ``counts_per_sample``: {8000: …, 16384: …}           the encoder's resolution
+=============  ===================================================  ==========================
+"""
+
+from __future__ import annotations
+
+import math
+import random
+
+from ._feedback import GradingError, Ledger, close, expected_text, fmt, mismatch, mrad_hint, number
+from ._student import own_code, student_controller, student_map
+
+__all__ = ["check", "CHECKS", "LEDGER"]
+
+def _label(name: str) -> str:
+    """``"01.02-1"`` → ``"01.02 Exercise 1"`` (the name a verdict shows)."""
+    chapter, n = name.split("-")
+    return f"{chapter} Exercise {n}"
+
+
+#: The exercises with a check (no points: the notebooks are not graded).
+LEDGER = Ledger({_label(name): 0 for name in ("00.01-2", "01.01-1", "01.02-1", "01.02-2",
+                                              "01.03-1", "01.04-3", "04.01-3", "05.01-2",
+                                              "06.01-1")})
+
+
+def _passed(name, lines):
+    return LEDGER.passed(_label(name), lines)
+
+
+def _answer(name, namespace, variable, unit):
+    return number(_label(name), namespace, variable, unit)
+
+
+def _relative(name, variable, got, expected, unit, rtol, why=""):
+    if not close(got, expected, 0.0, rtol):
+        raise GradingError(f"{_label(name)}: " + mismatch(variable, got, expected, unit,
+                                                          f"{rtol:g} relative")
+                           + why + (mrad_hint(got, expected, rtol) if unit == "rad" else ""))
+
+
+# -- the checks ---------------------------------------------------------------------------------
+
+@LEDGER.check(_label("00.01-2"))
+def _pd(namespace):
+    """The PD controller: u = kp e + kd ė, against the package's PID with ki = 0."""
+    from ..controllers import PID
+    from ..params import TABLE1_CORRECTED
+    from ..signals import PAPER_REFERENCE
+
+    ex = _label("00.01-2")
+    if namespace.get("PD") is None:
+        raise GradingError(f"{ex}: not attempted yet — define a class PD with step(t, meas)")
+    rng = random.Random(1)
+    rows = [(0.004 * k, rng.uniform(-0.1, 0.1), rng.uniform(-0.2, 0.2),
+             *PAPER_REFERENCE(0.004 * k)) for k in range(50)]
+    (got, _) = student_controller(ex, namespace["PD"], {"kp": 0.5, "kd": 0.02}, rows)
+    own_code(ex, namespace["PD"], {"PID": "kp e + kd ė by hand"})
+    step = PID(kp=0.5, kd=0.02, u_max=math.inf).bind(TABLE1_CORRECTED, PAPER_REFERENCE
+                                                     ).stepper(0.004).step
+    from ..controllers import Measurement
+
+    for (t, *m), u in zip(rows, got):
+        ref = float(step(t, Measurement(*m)))
+        if not close(u, ref, 1e-15, 1e-12):
+            e, ed = m[2] - m[0], m[3] - m[1]
+            hint = ". Hint: the error is θ_d − θ (and ė = ω_d − ω), not θ − θ_d" if close(
+                u, -ref, 1e-15, 1e-12) else ""
+            raise GradingError(f"{ex}: " + mismatch(f"torque at e = {fmt(e, 'rad')}, ė = "
+                                                    f"{fmt(ed, 'rad/s')}", u, ref, "N·m",
+                                                    "1e-12 relative") + hint)
+    return _passed("00.01-2", [f"PD(kp = 0.5 N·m/rad, kd = 0.02 N·m·s/rad) agrees with "
+                                     f"fl.PID(kp, 0, kd) on {len(rows)} measurements"])
+
+
+@LEDGER.check(_label("01.01-1"))
+def _stribeck_end(namespace):
+    """Where the Stribeck term has fallen to 1 % of Fs − Fc (TABLE1_CORRECTED)."""
+    from scipy.optimize import brentq
+
+    from ..friction import stribeck_level
+    from ..params import TABLE1_CORRECTED
+
+    p = TABLE1_CORRECTED.friction
+    got = _answer("01.01-1", namespace, "w_closed", "rad/s")
+    ref = brentq(lambda w: stribeck_level(w, p) - p.Fc - 0.01 * (p.Fs - p.Fc), 1e-12,
+                 100 * p.vs, xtol=1e-15)
+    why = ". Hint: that is ω_s itself, where the term is e⁻¹ of its height" if close(
+        got, p.vs, 0.0, 1e-6) else ""
+    _relative("01.01-1", "1 % speed", got, ref, "rad/s", 1e-6, why)
+    return _passed("01.01-1", [f"the Stribeck term is 1 % of Fs − Fc at "
+                                     f"{fmt(got, 'rad/s')} = {got / p.vs:.3g} ω_s"])
+
+
+@LEDGER.check(_label("01.02-1"))
+def _passive_sigma2(namespace):
+    """The smallest σ2 that makes the classic set input-strictly passive."""
+    from ..friction import passivity_index
+    from ..params import CANUDAS1995
+
+    ex = _label("01.02-1")
+    p = CANUDAS1995.friction
+    got = _answer("01.02-1", namespace, "sigma2_star", "N·s/m")
+
+    def rho(sigma2):
+        return passivity_index(p.replace(sigma2=sigma2))
+    if not got > 0 or not (rho(got * (1 + 1e-6)) > 0 > rho(got * (1 - 1e-6))):
+        side = "still not passive just above it" if got > 0 and rho(got * (1 + 1e-6)) <= 0 \
+            else "already passive below it"
+        raise GradingError(f"{ex}: your σ2* = {fmt(got, 'N·s/m')} is not the boundary — the map is "
+                           f"{side} (passivity_index changes sign within ±1e-6 of σ2*)")
+    return _passed("01.02-1", [f"σ2* = {fmt(got, 'N·s/m')}: passivity_index changes sign "
+                                     "within ±1e-6 relative of it"])
+
+
+@LEDGER.check(_label("01.02-2"))
+def _bristle_mode(namespace):
+    """ω_n and ζ of TABLE1_CORRECTED at rest, from the linearised model's eigenvalues."""
+    import numpy as np
+
+    from ..control_compat import linearize
+    from ..params import TABLE1_CORRECTED
+
+    wn = _answer("01.02-2", namespace, "wn", "rad/s")
+    zeta = _answer("01.02-2", namespace, "zeta_s", "dimensionless")
+    A = np.asarray(linearize(TABLE1_CORRECTED).A, dtype=float)
+    lam = max(np.linalg.eigvals(A[1:, 1:]), key=lambda x: x.imag)   # ω and z at rest
+    wn_ref, zeta_ref = abs(lam), -lam.real / abs(lam)
+    hz = ". Hint: ω_n is in rad/s — that is the frequency in Hz" if close(
+        wn, wn_ref / (2 * math.pi), 0.0, 1e-6) else ""
+    _relative("01.02-2", "ω_n", wn, wn_ref, "rad/s", 1e-6, hz)
+    _relative("01.02-2", "ζ", zeta, zeta_ref, "", 1e-6)
+    return _passed("01.02-2", [f"ω_n = {fmt(wn, 'rad/s')}, ζ = {zeta:.3g}: the eigenvalues "
+                                     "of the linearised servo at rest"])
+
+
+@LEDGER.check(_label("01.03-1"))
+def _v_fall(namespace):
+    """The speed above which F(0⁺) = (σ1 + σ2)v exceeds F_ss(v) (CANUDAS1995)."""
+    from scipy.optimize import brentq
+
+    from ..friction import steady_state_force
+    from ..params import CANUDAS1995
+
+    p = CANUDAS1995.friction
+    got = _answer("01.03-1", namespace, "v_fall", "m/s")
+    ref = brentq(lambda v: (p.sigma1 + p.sigma2) * v - steady_state_force(v, p), 1e-6, 1.0,
+                 xtol=1e-15)
+    why = ". Hint: F(0⁺) has the bristle damping too: (σ1 + σ2)v" if close(
+        p.sigma2 * got - steady_state_force(got, p), 0.0, 1e-9 * p.Fc) else ""
+    _relative("01.03-1", "v_fall", got, ref, "m/s", 1e-6, why)
+    return _passed("01.03-1", [f"v_fall = {fmt(got, 'm/s')}: above it (σ1 + σ2)v > F_ss(v) "
+                                     "and F falls after the step"])
+
+
+@LEDGER.check(_label("01.04-3"))
+def _servo_rhs(namespace):
+    """The servo's state derivative (θ', ω', z') with u = 0.02 sin(2π·0.5 t) N·m."""
+    from ..friction import lugre_force, lugre_z_dot
+    from ..params import TABLE1_CORRECTED
+
+    ex = _label("01.04-3")
+    P = TABLE1_CORRECTED
+    p = P.friction
+    func = namespace.get("servo_rhs")
+    if func is None:
+        raise GradingError(f"{ex}: not attempted yet — define servo_rhs(t, y)")
+    rng = random.Random(3)
+    zmax = p.F_max / p.sigma0
+    cases = [(rng.uniform(0, 4), (rng.uniform(-1, 1), rng.uniform(-0.3, 0.3),
+                                  rng.uniform(-1, 1) * zmax)) for _ in range(50)]
+    answers = student_map(ex, lambda t, *y: tuple(func(t, list(y))),
+                          [(t, *y) for t, y in cases])
+    for (t, (_theta, w, z)), got in zip(cases, answers):
+        zd = lugre_z_dot(w, z, p)
+        ref = (w, (0.02 * math.sin(2 * math.pi * 0.5 * t) - lugre_force(w, z, p)) / P.J, zd)
+        for j, (name, unit) in enumerate((("θ'", "rad/s"), ("ω'", "rad/s²"), ("z'", "rad/s"))):
+            if not close(got[j], ref[j], 1e-12 * abs(ref[j]) + 1e-15, 1e-9):
+                raise GradingError(f"{ex}: " + mismatch(f"{name} at t = {t:.3g} s, ω = "
+                                                        f"{fmt(w, 'rad/s')}, z = {fmt(z, 'rad')}",
+                                                        got[j], ref[j], unit, "1e-9 relative"))
+    return _passed("01.04-3", [f"servo_rhs agrees with the package's LuGre force and "
+                                     f"bristle rate on {len(cases)} random states"])
+
+
+@LEDGER.check(_label("04.01-3"))
+def _barbalat(namespace):
+    """∫₀^∞ φ'(t) dt for φ(t) = e^{-t} sin(e^{2t})."""
+    from scipy.integrate import quad
+
+    got = _answer("04.01-3", namespace, "integral_phi", "dimensionless")
+
+    def phi_dot(t):
+        return -math.exp(-t) * math.sin(math.exp(2 * t)) + 2 * math.exp(t) * math.cos(
+            math.exp(2 * t))
+    # φ' swings ever faster: integrate to t = 3 (φ(3) ≈ 5e-2 · sin) and add the tail φ(∞) − φ(3)
+    head, _ = quad(phi_dot, 0.0, 3.0, limit=2000)
+    ref = head - math.exp(-3.0) * math.sin(math.exp(6.0))
+    _relative("04.01-3", "∫ φ' dt", got, ref, "", 1e-6,
+              ". Hint: ∫₀^∞ φ' dt = lim φ(t) − φ(0)" if close(got, -ref, 0.0, 1e-6) else "")
+    return _passed("04.01-3", [f"∫₀^∞ φ' dt = {got:.6g}: finite although φ' is not "
+                                     "uniformly continuous"])
+
+
+@LEDGER.check(_label("05.01-2"))
+def _orbit_radius(namespace):
+    """The mean |O| on the reference's orbit with r = 0.5 (the package's network)."""
+    import numpy as np
+
+    from ..rfnn import RFNN
+    from ..signals import PAPER_REFERENCE
+
+    got = _answer("05.01-2", namespace, "radius2", "dimensionless")
+    T = 0.004
+    n = int(round(1 / PAPER_REFERENCE.frequency / T))
+    net = RFNN(recurrent=0.5).bind("paper", PAPER_REFERENCE, 40.0, 0.1).stepper(T)
+    orbit = []
+    for k in range(3 * n):
+        _, wd, wdd = PAPER_REFERENCE(k * T)
+        net.forward(wd / net.settings.input_scale[0], wdd / net.settings.input_scale[1])
+        if k >= 2 * n:
+            orbit.append(list(net.O))
+    ref = float(np.mean(np.hypot(*np.array(orbit).T)))
+    _relative("05.01-2", "mean |O|", got, ref, "", 0.01,
+              ". Hint: that is the input's radius: O = x + r O_prev grows it by 1/(1 − r)"
+              if close(got, ref * 0.5, 0.0, 0.05) else "")
+    return _passed("05.01-2", [f"mean |O| = {got:.4g} on the third period (1/(1 − r) = 2 "
+                                     "for a slow input)"])
+
+
+@LEDGER.check(_label("06.01-1"))
+def _counts(namespace):
+    """Encoder counts per sample at the reference's peak speed, 8000 and 16384 counts/rev."""
+    from ..params import SensorParams
+    from ..signals import PAPER_REFERENCE
+
+    ex = _label("06.01-1")
+    got = namespace.get("counts_per_sample")
+    if got is None:
+        raise GradingError(f"{ex}: not attempted yet — set counts_per_sample = {{8000: …, "
+                           "16384: …}}")
+    lines = []
+    for cpr in (8000, 16384):
+        if cpr not in got:
+            raise GradingError(f"{ex}: counts_per_sample has no entry for {cpr} counts/rev")
+        value = number(ex, got, cpr, "counts")
+        ref = PAPER_REFERENCE.peak_velocity * 0.004 / SensorParams(counts_per_rev=cpr).resolution
+        if not close(value, ref, 0.0, 1e-6):
+            hint = ". Hint: one count is 2π/counts_per_rev rad, and a sample lasts 4 ms" if \
+                close(value, ref * 2 * math.pi, 0.0, 1e-6) or close(value, ref / 0.004, 0.0,
+                                                                      1e-6) else ""
+            raise GradingError(f"{ex}: at {cpr} counts/rev your count is {value:.4g}"
+                               f"{expected_text(value, ref, 'counts')} per sample{hint}")
+        lines.append(f"{cpr}: {value:.3g}")
+    return _passed("06.01-1", ["counts per sample at the peak speed — " + ", ".join(lines)])
+
+
+#: Exercise name → its check (each takes the notebook namespace).
+CHECKS = {name: func for name, func in (
+    ("00.01-2", _pd), ("01.01-1", _stribeck_end), ("01.02-1", _passive_sigma2),
+    ("01.02-2", _bristle_mode), ("01.03-1", _v_fall), ("01.04-3", _servo_rhs),
+    ("04.01-3", _barbalat), ("05.01-2", _orbit_radius), ("06.01-1", _counts))}
+
+
+def check(exercise: str, namespace):
+    """Check the answer of a notebook exercise (``"01.02-1"``: chapter 01.02, Exercise 1).
+
+    Parameters
+    ----------
+    exercise : str
+        The exercise: a key of :data:`CHECKS`.
+    namespace : dict
+        The notebook's variables (pass ``globals()``).
+
+    Returns
+    -------
+    Feedback
+        The verdict (shown in the notebook as one line).
+    """
+    if exercise not in CHECKS:
+        raise ValueError(f"exercises.check: unknown exercise {exercise!r}; choose one of "
+                         f"{sorted(CHECKS)}")
+    return CHECKS[exercise](namespace)

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 
 __all__ = ["plot_lugre", "lugre_loop", "plot_smc", "smc_run", "explore_lugre", "explore_smc",
-           "LuGreView", "SMCView", "loop_warning"]
+           "LuGreView", "SMCView", "loop_warning", "log_grid", "linear_grid"]
 
 
 # -- LuGre --------------------------------------------------------------------------------
@@ -177,8 +177,11 @@ class _LiveFigure:
     A slider move costs the computation, ``set_data`` on the existing artists and, while
     the axes limits stay, a blit: the static background (axes, ticks, labels, legend)
     drawn once is restored and only the changed artists are drawn before the PNG encode.
-    ``frictionlab bench`` (section ``widgets``) times it.
+    ``frictionlab bench`` (section ``widgets``) times it. ``caption`` is a line of text
+    shown above the image by the explorer (text the browser sets costs the kernel nothing).
     """
+
+    caption = ""
 
     def _figure(self, nrows, figsize, **adjust):
         from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -307,7 +310,7 @@ class SMCView(_LiveFigure):
 
     def __init__(self, duration: float = 20.0):
         self.duration = duration
-        self._figure((2, 1), (8, 4), left=0.1, right=0.98, bottom=0.12, top=0.9, hspace=0.12)
+        self._figure((2, 1), (8, 4), left=0.1, right=0.98, bottom=0.12, top=0.97, hspace=0.12)
         a0, a1 = self.axes
         a0.sharex(a1)
         self.err, = a0.plot([], [], lw=0.8)
@@ -316,25 +319,25 @@ class SMCView(_LiveFigure):
         a1.set_ylabel("u_k − u_k−1 [mN·m]")
         a1.set_xlabel("time [s]")
         a0.tick_params(labelbottom=False)
-        self.title = a0.set_title(" ", fontsize=9, y=1.0)     # y fixed: no re-placement
-        self._moving = [self.err, self.du, self.title]
+        self._moving = [self.err, self.du]
 
     def update(self, k1=40.0, alpha=0.02, observer=True, law="paper", rfnn=False,
                scenario="A"):
         """Re-simulate and set the new curves; returns the warning text or None."""
         from .controllers import SMC
+        from .plotting import envelope
 
         r = smc_run(k1, alpha, observer, law, rfnn, scenario, self.duration)
         d = self.duration
         m = r.metrics((d / 2, d))
         t = r.t[:-1]
-        self.err.set_data(t, r.error * 1e3)
-        self.du.set_data(t[1:], (r.u[1:] - r.u[:-1]) * 1e3)
+        width = int(self.axes[0].bbox.width)           # pixels: the envelope draws the same
+        self.err.set_data(*envelope(t, r.error * 1e3, bins=width))
+        self.du.set_data(*envelope(t[1:], (r.u[1:] - r.u[:-1]) * 1e3, bins=width))
         name = "SMC_RFNS" if rfnn else ("SMC_OB" if observer else "SMC")
-        self.title.set_text(
-            f"{name} ({law if observer or rfnn else 'no observer'}), scenario {scenario}: "
-            f"RMS error {m['rms_error']:.2e} rad, rms du {m['rms_du']:.2e} N·m over the last "
-            "half")
+        self.caption = (f"{name} ({law if observer or rfnn else 'no observer'}), scenario "
+                        f"{scenario}: RMS error {m['rms_error']:.2e} rad, rms du "
+                        f"{m['rms_du']:.2e} N·m over the last half")
         self._rescale()
         return loop_warning(r, SMC().u_max, (d / 2, d))
 
@@ -368,25 +371,46 @@ def _fit_labels(w) -> dict:
     return {"style": {"description_width": "initial"}, "layout": w.Layout(width="370px")}
 
 
+def log_grid(value: float, below: float, above: float, step: float = 0.05) -> tuple:
+    """(min, max) exponents of a log slider whose grid ``min + k·step`` holds ``value``.
+
+    The range spans about ``below`` decades under ``value`` and ``above`` over it, each
+    rounded to whole steps, so the slider can always return to its default.
+    """
+    e = math.log10(value)
+    return e - round(below / step) * step, e + round(above / step) * step
+
+
+def linear_grid(value: float, positive: bool = False, steps: int = 25) -> tuple:
+    """(min, max, step) of a linear slider from 0 (or one step, when ``positive``) to three
+    times ``value``, whose grid holds ``value`` (``steps`` steps from 0 to it)."""
+    if not value:
+        return 0.0, 1.0, 0.01
+    step = value / steps
+    return (step if positive else 0.0), 3 * value, step
+
+
 def _live(w, view, controls):
-    """An Output showing ``view``'s PNG, redrawn in place on every control change, and an
-    HTML line for the view's warning. Returns ``(output, warning)``."""
-    out = w.Output()
+    """An Image widget showing ``view``'s PNG under its caption, redrawn in place on every
+    control change, and an HTML line for the view's warning. Returns ``(box, warning)``.
+
+    Setting the Image widget's value sends the PNG as one binary message that the browser
+    swaps in; an Output widget would need a clear and a base64 display message per move.
+    """
+    image = w.Image(format="png")
+    caption = w.HTML("")
     warning = w.HTML("")
 
     def redraw(_change=None):
         text = view.update(**{name: c.value for name, c in controls.items()})
+        image.value = view.png()               # the image first: the text lines follow it
         warning.value = (f"<b style='color:#b00'>⚠ {text}</b>" if text else "")
-        from IPython.display import Image, clear_output, display
-
-        with out:
-            clear_output(wait=True)
-            display(Image(view.png()))
+        caption.value = f"<span style='font-size:90%'>{view.caption}</span>"
 
     for c in controls.values():
         c.observe(redraw, names="value")
     redraw()
-    return out, warning
+    return w.VBox([caption, image]), warning
 
 
 def _display(widget):
@@ -421,33 +445,40 @@ def explore_lugre(preset: str = "canudas1995"):
         return _show(plot_lugre)(sigma0=p.sigma0, sigma1=p.sigma1, sigma2=p.sigma2, Fc=p.Fc,
                                  Fs=p.Fs, vs=p.vs, kind=get_preset(preset).kind)
 
-    def log_slider(value, name, unit, lo=1e-3, hi=1e3):
-        return w.FloatLogSlider(value=value, base=10, min=math.log10(value * lo),
-                                max=math.log10(value * hi), step=0.05,
+    def log_slider(value, name, unit, decades):
+        lo, hi = log_grid(value, decades, decades)
+        return w.FloatLogSlider(value=value, base=10, min=lo, max=hi, step=0.05,
                                 description=f"{name} [{unit}]", readout_format=".3g",
                                 continuous_update=False, **_fit_labels(w))
 
-    def lin_slider(value, name, unit, lo=0.0):
-        return w.FloatSlider(value=value, min=lo, max=3 * value if value else 1.0,
-                             step=(3 * value if value else 1.0) / 100,
+    def lin_slider(value, name, unit, positive=False):
+        lo, hi, step = linear_grid(value, positive)
+        return w.FloatSlider(value=value, min=lo, max=hi, step=step,
                              description=f"{name} [{unit}]", readout_format=".3g",
                              continuous_update=False, **_fit_labels(w))
 
     rot = get_preset(preset).kind == "rotary"
     force, length = ("N·m", "rad") if rot else ("N", "m")
     controls = {
-        "sigma0": log_slider(p.sigma0, "σ0 (μ0)", f"{force}/{length}", 1e-2, 1e2),
+        "sigma0": log_slider(p.sigma0, "σ0 (μ0)", f"{force}/{length}", 2.0),
         "sigma1": lin_slider(p.sigma1, "σ1 (μ1)", f"{force}·s/{length}"),
         "sigma2": lin_slider(p.sigma2, "σ2 (μ2)", f"{force}·s/{length}"),
-        "Fc": lin_slider(p.Fc, "Fc (τc)", force, lo=p.Fc / 100),   # Fc, Fs > 0 (validated)
-        "Fs": lin_slider(p.Fs, "Fs (τs)", force, lo=p.Fs / 100),
-        "vs": log_slider(p.vs, "vs (ωs)", f"{length}/s", 1e-1, 1e1),
+        "Fc": lin_slider(p.Fc, "Fc (τc)", force, positive=True),   # Fc, Fs > 0 (validated)
+        "Fs": lin_slider(p.Fs, "Fs (τs)", force, positive=True),
+        "vs": log_slider(p.vs, "vs (ωs)", f"{length}/s", 1.0),
     }
     out, _ = _live(w, LuGreView(kind=get_preset(preset).kind), controls)
     box = w.VBox([w.HBox([w.VBox(list(controls.values())[:3]),
                           w.VBox(list(controls.values())[3:])]), out])
     _display(box)
     return box
+
+
+def _log_bounds(value, lo_exponent, hi_exponent):
+    """``min``/``max`` keywords of a log slider near 10^lo … 10^hi through ``value``."""
+    e = math.log10(value)
+    lo, hi = log_grid(value, e - lo_exponent, hi_exponent - e)
+    return {"min": lo, "max": hi}
 
 
 def explore_smc(scenario: str = "A", duration: float = 20.0):
@@ -462,11 +493,12 @@ def explore_smc(scenario: str = "A", duration: float = 20.0):
               "(pip install 'frictionlab[notebook]' for the sliders)")
         return _show(plot_smc)(scenario=scenario, duration=duration)
     controls = {
-        "k1": w.FloatLogSlider(value=40.0, base=10, min=0.5, max=2.5, step=0.05,
+        # 10^0.5 … 10^2.5 1/s and 10^−3 … 10^−0.5 N·m·s/rad, on grids through the defaults
+        "k1": w.FloatLogSlider(value=40.0, base=10, **_log_bounds(40.0, 0.5, 2.5), step=0.05,
                                description="k1 [1/s]", continuous_update=False,
                                **_fit_labels(w)),
-        "alpha": w.FloatLogSlider(value=0.02, base=10, min=-3, max=-0.5, step=0.05,
-                                  description="α [N·m·s/rad]", readout_format=".3g",
+        "alpha": w.FloatLogSlider(value=0.02, base=10, **_log_bounds(0.02, -3.0, -0.5),
+                                  step=0.05, description="α [N·m·s/rad]", readout_format=".3g",
                                   continuous_update=False, **_fit_labels(w)),
         "observer": w.Checkbox(value=True, description="LuGre observer", indent=False),
         "rfnn": w.Checkbox(value=False, description="RFNN + bound", indent=False),

@@ -65,11 +65,18 @@ def _has_image(outputs) -> bool:
 
 
 def _widget_images(nb) -> dict:
-    """Output-widget model id → whether it holds an image (nbclient stores widget state)."""
+    """Widget model id → whether it holds an image (nbclient stores the widget state): an
+    Image widget with a PNG value, or an Output widget with a PNG output."""
     state = nb.get("metadata", {}).get("widgets", {}).get(
         "application/vnd.jupyter.widget-state+json", {}).get("state", {})
-    return {key: _has_image(model.get("state", {}).get("outputs", []))
-            for key, model in state.items() if model.get("model_name") == "OutputModel"}
+    found = {}
+    for key, model in state.items():
+        if model.get("model_name") == "ImageModel":
+            found[key] = any(b.get("path") == ["value"] and b.get("data", "").startswith(
+                "iVBOR") for b in model.get("buffers", []))    # base64 of the PNG signature
+        elif model.get("model_name") == "OutputModel":
+            found[key] = _has_image(model.get("state", {}).get("outputs", []))
+    return found
 
 
 def missing_figures(nb) -> list[int]:

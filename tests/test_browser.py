@@ -2,10 +2,14 @@
 
 For each notebook in ``notebooks/`` with a cell calling an ``explore_*`` function, the test opens
 it in JupyterLab, runs all cells, waits for the widget and its plot, checks that no widget label
-is cut off, moves the first slider one step with the keyboard and asserts that the plot image
-changes, printing the time from the key press to the new image (also written, with the Run All
-time, to ``<notebook>-timing.json``). Screenshots go to ``$FRICTIONLAB_SCREENSHOTS`` (default:
-a temporary folder, printed).
+is cut off, moves the first slider one step at a time with the keyboard (right, left, …: it
+comes back to its default) and asserts that the plot image changes after each move. The time
+from the key press to the new image in the page is measured for each of the
+:data:`MOVES` moves; their median must stay within :data:`LATENCY_MS` (the course's goal for
+a slider to feel immediate; the explorers' kernel side takes ≈ 40 ms (LuGre) and ≈ 80 ms
+(SMC) of it on a busy 2-core machine, the rest is the message and the image swap). The
+timings and the Run All time are printed and written to ``<notebook>-timing.json``.
+Screenshots go to ``$FRICTIONLAB_SCREENSHOTS`` (default: a temporary folder, printed).
 
 The browser is Debian's ``chromium`` (never ``playwright install``). Without it or without
 Playwright for Python the test is skipped locally and fails under CI (``CI=true``).
@@ -33,6 +37,8 @@ CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-backg
 START_TIMEOUT = 90.0        # s, JupyterLab answering its REST API
 RUN_TIMEOUT = 90_000        # ms, Run All of one notebook in quick mode
 UPDATE_TIMEOUT = 30_000     # ms, slider change to new image
+MOVES = 5                   # slider moves timed per explorer
+LATENCY_MS = 150.0          # ms, the largest median time from a slider move to its new image
 
 
 def explorer_notebooks():
@@ -175,8 +181,10 @@ _KERNEL_IDLE = f"""() => {{ const p = {_PANEL};
 _RUN_OVER = f"""() => {{ const p = {_PANEL};
     if (!p || p.sessionContext.session.kernel.status !== 'idle') return false;
     const code = p.content.widgets.filter(c => c.model.type === 'code');
-    if (code.some(c => c.node.querySelector('.jp-InputPrompt').textContent.includes('*')))
-        return false;   // queued or running
+    // queued or running (a cell JupyterLab has not rendered, windowing, has no prompt node)
+    if (code.some(c => (c.node.querySelector('.jp-InputPrompt')?.textContent || '')
+                       .includes('*')))
+        return false;
     return code.every(c => c.model.executionCount !== null)
         || code.some(c => c.model.outputs.toJSON().some(o => o.output_type === 'error')); }}"""
 _ERRORS = f"""() => {{ const p = {_PANEL};
@@ -187,7 +195,7 @@ _CUT_LABELS = """(cell) => Array.from(cell.querySelectorAll(
         '.widget-label, .widget-label-basic, .widget-readout, .widget-toggle-button, button'))
     .filter(e => e.offsetParent !== null && e.scrollWidth > e.clientWidth + 1)
     .map(e => `${e.textContent.trim()} (${e.scrollWidth} px in ${e.clientWidth} px)`)"""
-_IMAGE = "(cell) => { const i = cell.querySelector('.widget-output img'); " \
+_IMAGE = "(cell) => { const i = cell.querySelector('img.widget-image'); " \
          "return i ? i.src : null; }"
 
 
@@ -206,7 +214,7 @@ def test_explorer_runs_and_its_slider_redraws_the_plot(notebook, jupyterlab, bro
         assert page.evaluate(_ERRORS) == [], f"{notebook}: Run All raised"
 
         cell = page.locator(".jp-CodeCell", has=page.locator(".widget-slider")).first
-        cell.locator(".widget-output img").first.wait_for(timeout=UPDATE_TIMEOUT)
+        cell.locator("img.widget-image").first.wait_for(timeout=UPDATE_TIMEOUT)
         cell.scroll_into_view_if_needed()
         handle = cell.element_handle()
         cell.screenshot(path=str(screenshots / f"{stem}-before.png"))
@@ -215,28 +223,35 @@ def test_explorer_runs_and_its_slider_redraws_the_plot(notebook, jupyterlab, bro
 
         slider = cell.locator(".widget-slider").first
         readout = slider.locator(".widget-readout")
-        before_value, before_image = readout.inner_text(), page.evaluate(_IMAGE, handle)
         knob = slider.locator(".noUi-handle")
-        knob.focus()
-        page.evaluate("() => { window.__sliderMoved = performance.now(); }")
-        knob.press("ArrowRight")    # one step: one update of the interactive output
-        page.wait_for_function(
-            """([cell, old]) => { const i = cell.querySelector('.widget-output img');
-                if (!i || i.src === old || !i.complete) return false;
-                window.__imageShown = performance.now(); return true; }""",
-            arg=[handle, before_image], polling="raf", timeout=UPDATE_TIMEOUT)
-        update_ms = page.evaluate("() => window.__imageShown - window.__sliderMoved")
-        page.wait_for_function(_KERNEL_IDLE, timeout=UPDATE_TIMEOUT)
-        assert readout.inner_text() != before_value, "the slider did not move"
-        assert page.evaluate(_IMAGE, handle) != before_image
+        default = readout.inner_text()
+        values, times = [default], []
+        for move in range(MOVES):
+            before_image = page.evaluate(_IMAGE, handle)
+            knob.focus()
+            page.evaluate("() => { window.__sliderMoved = performance.now(); }")
+            knob.press("ArrowRight" if move % 2 == 0 else "ArrowLeft")   # one step, one update
+            page.wait_for_function(
+                """([cell, old]) => { const i = cell.querySelector('img.widget-image');
+                    if (!i || i.src === old || !i.complete) return false;
+                    window.__imageShown = performance.now(); return true; }""",
+                arg=[handle, before_image], polling="raf", timeout=UPDATE_TIMEOUT)
+            times.append(page.evaluate("() => window.__imageShown - window.__sliderMoved"))
+            page.wait_for_function(_KERNEL_IDLE, timeout=UPDATE_TIMEOUT)
+            values.append(readout.inner_text())
+            assert values[-1] != values[-2], "the slider did not move"
+        assert values[2] == default, f"{notebook}: one step back does not return to {default}"
+        median = sorted(times)[len(times) // 2]
         cell.screenshot(path=str(screenshots / f"{stem}-after.png"))
         (screenshots / f"{stem}-timing.json").write_text(json.dumps(
             {"notebook": notebook, "run_all_s": round(run_all, 2),
-             "slider_to_image_ms": round(update_ms), "slider": [before_value,
-                                                                readout.inner_text()]}) + "\n")
-        print(f"\n{notebook}: Run All {run_all:.1f} s; slider {before_value} -> "
-              f"{readout.inner_text()}: new image after {update_ms:.0f} ms; "
+             "slider_to_image_ms": [round(t) for t in times], "median_ms": round(median),
+             "slider": values}) + "\n")
+        print(f"\n{notebook}: Run All {run_all:.1f} s; slider {' -> '.join(values)}: new image "
+              f"after {', '.join(f'{t:.0f}' for t in times)} ms (median {median:.0f} ms); "
               f"screenshots in {screenshots}")
+        assert median <= LATENCY_MS, (f"{notebook}: median {median:.0f} ms from a slider move "
+                                      f"to its image, over the {LATENCY_MS:g}-ms goal")
         page.evaluate(f"() => {_PANEL}.sessionContext.shutdown()")
     except Exception:
         page.screenshot(path=str(screenshots / f"{stem}-failure.png"))

@@ -109,6 +109,15 @@ def test_figure_check_accepts_an_explorer_only_with_an_image_in_its_output_widge
     assert limit.missing_figures(notebook([_PNG])) == []
     assert limit.missing_figures(notebook([_TEXT])) == [0]
 
+    def image_widget(buffers):
+        state = {"i": {"model_name": "ImageModel", "state": {"format": "png"},
+                       "buffers": buffers}}
+        return {"metadata": {"widgets": {"application/vnd.jupyter.widget-state+json":
+                                         {"state": state}}},
+                "cells": [_cell("fl.widgets.explore_smc('A');", [view])]}
+    assert limit.missing_figures(image_widget([{"path": ["value"], "data": "iVBORw0K"}])) == []
+    assert limit.missing_figures(image_widget([])) == [0]
+
 
 def _load(path):
     return json.loads(path.read_text(encoding="utf-8"))

@@ -311,3 +311,72 @@ def test_canudas_page_states_the_closed_forms():
                f"{Fs / s0 * math.log((1 + 0.95) / (1 - 0.95)) * 1e6:.1f}",
                f"{s2 - s1 * (Fs - Fc) / Fc:.1f}"]
     assert [x for x in values if x not in text] == []
+
+
+# -- the course folder stands alone ---------------------------------------------------------------
+
+#: A path into the source repository's own folders, which a course folder does not carry.
+_REPO_PATH = re.compile(r"(?<![\w./-])(?:\.\./)*(?:tests|tools|examples|firmware|\.ci|frictionlab)"
+                        r"/[\w./*-]*")
+#: Pages written for the package's developers, owned outside the course; the course copy is
+#: to leave them out (frictionlab/course.py decides which files a copy carries).
+DEVELOPER_PAGES = {"docs/testing.md", "docs/errors.md"}
+
+
+def _course_texts(root: pathlib.Path):
+    """(relative name, text) of every Markdown page and notebook below ``root``."""
+    import json
+
+    for path in sorted(root.rglob("*")):
+        if path.suffix == ".md":
+            yield path, path.read_text(encoding="utf-8")
+        elif path.suffix == ".ipynb":
+            cells = json.loads(path.read_text(encoding="utf-8"))["cells"]
+            yield path, "\n".join("".join(c["source"]) if isinstance(c["source"], list)
+                                  else c["source"] for c in cells)
+
+
+def _outside_citations(root: pathlib.Path, skip=()):
+    """Links and path citations in the pages below ``root`` that do not resolve inside it."""
+    bad = []
+    for path, text in _course_texts(root):
+        name = path.relative_to(root).as_posix()
+        if name in skip:
+            continue
+        for target in _markdown_links(text):
+            if re.match(r"[a-z]+:", target) or target.startswith("#"):
+                continue
+            path_part, _, anchor = target.partition("#")
+            dest = (path.parent / path_part).resolve()
+            if root.resolve() not in dest.parents or not dest.exists():
+                bad.append(f"{name}: link {target}")
+            elif anchor and dest.suffix == ".md" and anchor not in _anchors(dest):
+                bad.append(f"{name}: link {target} (no such heading)")
+        for m in _REPO_PATH.finditer(text):
+            bad.append(f"{name}: cites {m.group(0)}")
+        for m in re.finditer(r"(?<![\w/.-])docs/[\w/.-]*\w\.(?:md|py|png)\b", text):
+            if not (root / m.group(0)).exists():
+                bad.append(f"{name}: cites {m.group(0)}")
+    return bad
+
+
+def test_the_citation_check_finds_what_leaves_the_folder(tmp_path):
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "docs" / "a.md").write_text(
+        "# A\n[b](b.md#b) [gone](../frictionlab/config.py) [web](https://x.org) "
+        "`tests/test_x.py` and docs/b.md, docs/c.md\n", encoding="utf-8")
+    (tmp_path / "docs" / "b.md").write_text("# B\n[a](a.md#nothing)\n", encoding="utf-8")
+    assert _outside_citations(tmp_path) == [
+        "docs/a.md: link ../frictionlab/config.py", "docs/a.md: cites ../frictionlab/config.py",
+        "docs/a.md: cites tests/test_x.py", "docs/a.md: cites docs/c.md",
+        "docs/b.md: link a.md#nothing (no such heading)"]
+
+
+def test_a_written_course_folder_cites_nothing_outside_itself(tmp_path):
+    from frictionlab.course import write_course
+
+    out = tmp_path / "class"
+    write_course(out)
+    assert (out / "notebooks").is_dir() and (out / "docs").is_dir()
+    bad = _outside_citations(out, skip=DEVELOPER_PAGES)
+    assert not bad, f"{len(bad)} citations leave the course folder:\n" + "\n".join(bad)

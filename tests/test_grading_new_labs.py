@@ -238,6 +238,7 @@ def test_figure_and_claim():
     rejects(l05.check_claim, {**ns, "claim_holds": "yes"}, "True or False")
     rejects(l05.check_claim, {**ns, "weakest_ratio": ob / rfns}, "weakest_ratio", "smallest")
     rejects(l05.check_figure, {**ns, "rms_ob": rfns}, "rms_ob", "rad")
+    rejects(l05.check_figure, {**ns, "rms_ob": 1e3 * ob}, "rms_ob", "mrad", "in rad")
 
 
 def test_claim_ratio_is_judged_on_all_eight_scenarios():

@@ -334,5 +334,6 @@ def run_number(exercise: str, namespace, name: str, reference: float, unit: str,
     if not close(value, reference, 0.0, 1e-6):
         raise GradingError(f"{exercise}: {name} = {fmt(value, unit)}"
                            f"{expected_text(value, reference, unit)} — off by more than 1e-6 "
-                           f"relative{advice}")
+                           f"relative{advice}"
+                           + (mrad_hint(value, reference, 1e-6) if unit == "rad" else ""))
     return value

@@ -55,6 +55,16 @@ def test_every_check_cell_names_a_check_and_every_check_has_a_cell():
     assert sorted(used) == sorted(exercises.CHECKS)
     with pytest.raises(ValueError, match="unknown exercise"):
         exercises.check("99.99-1", {})
+    with pytest.raises(ValueError, match="unknown exercise"):
+        exercises.require("99.99-1")
+
+
+def test_require_raises_until_the_check_has_passed():
+    exercises.LEDGER.reset()
+    with pytest.raises(fl.grading.GradingError, match="not passed"):
+        exercises.require("04.01-3")
+    exercises.check("04.01-3", {"integral_phi": -math.sin(1.0)})
+    exercises.require("04.01-3")
 
 
 def test_an_unattempted_answer_reads_not_attempted():
@@ -173,3 +183,25 @@ def test_orbit_radius_names_the_input_radius():
     finally:
         fl.grading.configure(strict=saved["strict"], reveal=saved["reveal"])
     assert not fb.passed and "1/(1 − r)" in repr(fb)
+
+
+def test_simulated_answers_name_mrad_for_rad():
+    rejects(lambda ns: exercises.check("04.01-2", ns), {"max_e2": 8.0, "duration": 10.0},
+            "largest |e|", "rad")
+    saved = fl.grading.settings()
+    fl.grading.configure(strict=False)
+    try:
+        # the notebook's own run, once right and once given in mrad
+        import numpy as np
+
+        sc = fl.experiments.paper.scenario("A")
+        r = fl.simulate(sc.plant, fl.SMC(J=sc.nominal.J, alpha=0.04), duration=10.0,
+                        sensor=fl.SensorParams(ideal=True), disturbance=sc.disturbance)
+        max_e2 = float(np.max(np.abs(r.error[r.t[:-1] > 1.0])))
+        assert exercises.check("04.01-2", {"max_e2": max_e2, "duration": 10.0}).passed
+        fb = exercises.check("04.01-2", {"max_e2": 1e3 * max_e2, "duration": 10.0})
+    finally:
+        fl.grading.configure(strict=saved["strict"])
+    assert not fb.passed and "mrad" in repr(fb)
+    rejects(lambda ns: exercises.check("03.01-1", ns), {"floors": None}, "not attempted", "rad")
+    rejects(lambda ns: exercises.check("03.01-1", ns), {"floors": {2e-3: 1e-4}}, "no entry for T = 0.004")

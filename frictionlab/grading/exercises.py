@@ -23,10 +23,13 @@ exercise       the answer                                           the check
                                                                     ``passivity_index``
 ``01.02-2``    ``wn`` (rad/s), ``zeta_s``: the bristle mode at rest  the eigenvalues of
                                                                     ``linearize``
+``01.02-3``    ``amp_dahl``, m: Dahl's ring after 50 ms             the same run, simulated
 ``01.03-1``    ``v_fall``, m/s: where F(0⁺) = F_ss                  the root of the package's
                                                                     ``steady_state_force``
 ``01.04-3``    ``servo_rhs(t, y)``: the servo's state derivative     the package's LuGre
                                                                     functions
+``03.01-1``    ``floors``: {4e-3: …, 2e-3: …, 1e-3: …} rad          the three runs, simulated
+``04.01-2``    ``max_e2``, rad: the largest error with 2α            the run, simulated
 ``04.01-3``    ``integral_phi``: ∫₀^∞ φ'(t) dt                       ``scipy.integrate.quad``
 ``05.01-2``    ``radius2``: the mean orbit radius of O at r = 0.5    ``RFNNState`` on the
                                                                     reference
@@ -42,7 +45,7 @@ import random
 from ._feedback import GradingError, Ledger, close, expected_text, fmt, mismatch, mrad_hint, number
 from ._student import own_code, student_controller, student_map
 
-__all__ = ["check", "CHECKS", "LEDGER"]
+__all__ = ["check", "require", "CHECKS", "LEDGER"]
 
 def _label(name: str) -> str:
     """``"01.02-1"`` → ``"01.02 Exercise 1"`` (the name a verdict shows)."""
@@ -52,8 +55,8 @@ def _label(name: str) -> str:
 
 #: The exercises with a check (no points: the notebooks are not graded).
 LEDGER = Ledger({_label(name): 0 for name in ("00.01-2", "01.01-1", "01.02-1", "01.02-2",
-                                              "01.03-1", "01.04-3", "04.01-3", "05.01-2",
-                                              "06.01-1")})
+                                              "01.02-3", "01.03-1", "01.04-3", "03.01-1",
+                                              "04.01-2", "04.01-3", "05.01-2", "06.01-1")})
 
 
 def _passed(name, lines):
@@ -287,11 +290,105 @@ def _counts(namespace):
     return _passed("06.01-1", ["counts per sample at the peak speed — " + ", ".join(lines)])
 
 
+@LEDGER.check(_label("01.02-3"))
+def _dahl_ring(namespace):
+    """Peak-to-peak x after 50 ms of section 4's force step with Dahl friction (σ1 = σ2 = 0)."""
+    import numpy as np
+
+    from .. import simulate
+    from ..controllers import OpenLoop
+    from ..params import CANUDAS1995, ActuatorParams, LuGreParams, PlantParams, SensorParams
+    from ..signals import Signal, step
+
+    got = _answer("01.02-3", namespace, "amp_dahl", "m")
+    P, p = CANUDAS1995, CANUDAS1995.friction
+    dahl = LuGreParams(sigma0=p.sigma0, sigma1=0.0, sigma2=0.0, Fc=p.Fc, Fs=p.Fc, vs=p.vs)
+    r = simulate(PlantParams(J=P.J, friction=dahl, kind=P.kind),
+                 OpenLoop(Signal(offset=0.05 * p.Fc), sampled=False), step(0.0), duration=0.1,
+                 T=1e-5, substeps=2, sensor=SensorParams(ideal=True),
+                 actuator=ActuatorParams(gain=1.0, v_max=math.inf))
+    ref = float(np.ptp(np.asarray(r.theta)[np.asarray(r.t) > 0.05]))
+    why = ". Hint: after 50 ms, not over the whole run" if close(
+        got, float(np.ptp(r.theta)), 0.0, 1e-6) else ""
+    _relative("01.02-3", "peak-to-peak x after 50 ms (Dahl)", got, ref, "m", 1e-6, why)
+    return _passed("01.02-3", [f"Dahl rings {fmt(got, 'm')} peak to peak after 50 ms: "
+                               "without σ1 the bristle spring is undamped"])
+
+
+@LEDGER.check(_label("03.01-1"))
+def _sampling_floor(namespace):
+    """The floor max |z̃| after 4 s of section 2's pre-loaded run, at T = 4, 2 and 1 ms."""
+    import numpy as np
+
+    from .. import SMC_OB, simulate
+    from ..params import TABLE1_CORRECTED, SensorParams
+
+    ex = _label("03.01-1")
+    got = namespace.get("floors")
+    if got is None:
+        raise GradingError(f"{ex}: not attempted yet — set floors = {{4e-3: …, 2e-3: …, "
+                           "1e-3: …}} (rad)")
+    lines = []
+    for T in (4e-3, 2e-3, 1e-3):
+        if T not in got:
+            raise GradingError(f"{ex}: floors has no entry for T = {T:g} s")
+        value = number(ex, got, T, "rad")
+        r = simulate(TABLE1_CORRECTED, SMC_OB(eta=(0.0, 0.0, 0.0)), duration=6.0, T=T,
+                     sensor=SensorParams(ideal=True), x0=(0.0, 0.0, 0.02))
+        t = np.asarray(r.t)[:-1]
+        ref = float(np.max(np.abs((np.asarray(r.z)[:-1] - np.asarray(r["zhat"]))[t > 4])))
+        _relative("03.01-1", f"floor at T = {T * 1e3:g} ms", value, ref, "rad", 1e-6,
+                  " — max |z − ẑ| over t > 4 s of a 6-s run")
+        lines.append(f"{T * 1e3:g} ms: {fmt(value, 'rad')}")
+    ratio = got[4e-3] / got[2e-3]
+    return _passed("03.01-1", ["; ".join(lines) + f" — ×{ratio:.2g} per halving of T"])
+
+
+@LEDGER.check(_label("04.01-2"))
+def _doubled_alpha(namespace):
+    """The largest |e| after 1 s of section 3's run (scenario A, ideal sensor) with 2α."""
+    import numpy as np
+
+    from .. import SMC, simulate
+    from ..experiments import paper
+    from ..params import SensorParams
+
+    got = _answer("04.01-2", namespace, "max_e2", "rad")
+    D = _answer("04.01-2", namespace, "duration", "s")
+    sc = paper.scenario("A")
+    r = simulate(sc.plant, SMC(J=sc.nominal.J, alpha=2 * SMC().alpha), duration=D,
+                 sensor=SensorParams(ideal=True), disturbance=sc.disturbance)
+    t = np.asarray(r.t)[:-1]
+    ref = float(np.max(np.abs(np.asarray(r.error)[t > 1.0])))
+    _relative("04.01-2", "largest |e| after 1 s with 2α", got, ref, "rad", 1e-9,
+              f" — scenario A, ideal sensor, {D:g} s")
+    return _passed("04.01-2", [f"with 2α the largest error after 1 s is {fmt(got, 'rad')} "
+                               f"(scenario A, {D:g} s)"])
+
+
 #: Exercise name → its check (each takes the notebook namespace).
 CHECKS = {name: func for name, func in (
     ("00.01-2", _pd), ("01.01-1", _stribeck_end), ("01.02-1", _passive_sigma2),
-    ("01.02-2", _bristle_mode), ("01.03-1", _v_fall), ("01.04-3", _servo_rhs),
+    ("01.02-2", _bristle_mode), ("01.02-3", _dahl_ring), ("01.03-1", _v_fall),
+    ("01.04-3", _servo_rhs), ("03.01-1", _sampling_floor), ("04.01-2", _doubled_alpha),
     ("04.01-3", _barbalat), ("05.01-2", _orbit_radius), ("06.01-1", _counts))}
+
+
+def require(exercise: str) -> None:
+    """Raise GradingError unless the check of ``exercise`` has passed in this session.
+
+    The instructor copies call it in a hidden test after each check, so that a reference
+    solution that no longer passes its check fails the notebook's run under nbmake; student
+    copies do not carry it.
+    """
+    _known(exercise)
+    LEDGER.require(_label(exercise))
+
+
+def _known(exercise: str) -> None:
+    if exercise not in CHECKS:
+        raise ValueError(f"exercises: unknown exercise {exercise!r}; choose one of "
+                         f"{sorted(CHECKS)}")
 
 
 def check(exercise: str, namespace):
@@ -309,7 +406,5 @@ def check(exercise: str, namespace):
     Feedback
         The verdict (shown in the notebook as one line).
     """
-    if exercise not in CHECKS:
-        raise ValueError(f"exercises.check: unknown exercise {exercise!r}; choose one of "
-                         f"{sorted(CHECKS)}")
+    _known(exercise)
     return CHECKS[exercise](namespace)

@@ -204,4 +204,5 @@ def test_simulated_answers_name_mrad_for_rad():
         fl.grading.configure(strict=saved["strict"])
     assert not fb.passed and "mrad" in repr(fb)
     rejects(lambda ns: exercises.check("03.01-1", ns), {"floors": None}, "not attempted", "rad")
-    rejects(lambda ns: exercises.check("03.01-1", ns), {"floors": {2e-3: 1e-4}}, "no entry for T = 0.004")
+    rejects(lambda ns: exercises.check("03.01-1", ns), {"floors": {2e-3: 1e-4}},
+            "no entry for T = 0.004")

@@ -184,15 +184,37 @@ friction_estimate = faulty_estimate
 
 
 def test_a_slip_in_friction_estimate_is_counted_once():
+    l01.reset()
     rejects(l01.check_friction_estimate, friction_estimate, "/T is missing")
     fb = l01.check_controller(ControllerOnFaultyHelpers)
     assert fb.passed and "in place of yours" in repr(fb)
     assert friction_estimate is faulty_estimate        # the notebook's function is put back
+    l01.reset()
+
+
+def test_improvement_measured_with_a_slipped_helper_is_credited_once(monkeypatch):
+    def no_stiffness(zhat, zhat_next, omega, T, p):     # a slip large enough to show in Ex. 4
+        return p.sigma1 * (zhat_next - zhat) / T + p.sigma2 * omega
+    monkeypatch.setitem(globals(), "friction_estimate", no_stiffness)
+    l01.reset()
+    rejects(l01.check_friction_estimate, no_stiffness, "τ̂_f")
+    assert l01.check_controller(ControllerOnFaultyHelpers).passed
+    ns = _improvement_namespace(ControllerOnFaultyHelpers)
+    right = _improvement_namespace(GoodController)
+    assert not math.isclose(ns["rms_ob"], right["rms_ob"], rel_tol=0.05)   # the slip shows
+    fb = l01.check_improvement({**ns, "SMCObserver": ControllerOnFaultyHelpers})
+    assert fb.passed and "counted in its own check" in repr(fb)
+    # once both helpers have passed, the runs must be those of the right model
+    assert l01.check_friction_estimate(good_estimate).passed
+    assert l01.check_observer_step(good_step).passed
+    rejects(l01.check_improvement, {**ns, "SMCObserver": ControllerOnFaultyHelpers}, "rms_ob")
+    l01.reset()
 
 
 # -- exercises 4 and 5 ---------------------------------------------------------------------
 
-def _improvement_namespace():
+def _improvement_namespace(controller=None):
+    controller = controller or GoodController
     sc = paper.scenario("A")
     cfg = l01.IMPROVEMENT_SETUP
 
@@ -201,7 +223,7 @@ def _improvement_namespace():
                            ).metrics(cfg["window"])["rms_error"]
 
     def mine(friction):
-        return GoodController(J=sc.nominal.J, k1=40.0, alpha=0.02, friction=friction, T=0.004)
+        return controller(J=sc.nominal.J, k1=40.0, alpha=0.02, friction=friction, T=0.004)
     ns = {"rms_smc": rms(fl.SMC()), "rms_ob": rms(mine(sc.nominal.friction)),
           "rms_ob_exact": rms(mine(sc.plant.friction)),
           "rms_ob_noload": rms(mine(sc.nominal.friction), fl.Signal.constant(0.0))}

@@ -202,3 +202,26 @@ def run_controller_alone(cls, payload):
         return run_controller(cls, payload)
     finally:
         namespace.update(saved)
+
+
+def run_closed_loops(cls, payload):
+    """RMS errors of closed loops on a paper scenario driven by ``cls(**kwargs)``, as is.
+
+    ``payload``: ``scenario``, ``duration``, ``window`` and ``runs``, a list of
+    ``{"kwargs": …, "load": bool}`` (``load`` False: no disturbance). ``out`` is one RMS error
+    (rad) per run, measured with the student's class and whatever helpers it calls.
+    """
+    import frictionlab as fl
+    from frictionlab.experiments import paper
+
+    sc = paper.scenario(payload["scenario"])
+    out = []
+    for i, run in enumerate(payload["runs"]):
+        try:
+            result = fl.simulate(sc.plant, cls(**run["kwargs"]), duration=payload["duration"],
+                                 disturbance=sc.disturbance if run["load"]
+                                 else fl.Signal.constant(0.0))
+            out.append(float(result.metrics(tuple(payload["window"]))["rms_error"]))
+        except Exception as exc:
+            return _failure(exc, i, out)
+    return {"ok": True, "out": out}

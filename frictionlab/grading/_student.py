@@ -131,3 +131,8 @@ def student_controller_alone(exercise: str, cls, kwargs: dict, rows, helpers,
     return _run(exercise, cls, "run_controller_alone",
                 {"kwargs": dict(kwargs), "rows": [tuple(r) for r in rows], "passes": passes,
                  "helpers": list(helpers)})
+
+
+def student_closed_loops(exercise: str, cls, payload: dict) -> list:
+    """RMS errors (rad) of :func:`._drivers.run_closed_loops` with the student's class."""
+    return _run(exercise, cls, "run_closed_loops", dict(payload))

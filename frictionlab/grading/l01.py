@@ -31,7 +31,7 @@ import math
 from . import (GradingError, Ledger, close, expected_text, fmt, mismatch, number, own_code,
                require_callable, student_chain, student_map)
 from ._feedback import mrad_hint, rng_for
-from ._student import student_controller_alone
+from ._student import student_closed_loops, student_controller_alone
 
 __all__ = ["check_observer_step", "check_friction_estimate", "check_controller",
            "check_improvement", "check_observer_step_psv", "check_integral_action",
@@ -356,6 +356,28 @@ def _check_uses_own_controller(ex, namespace):
                            "cells that compute it do not build one")
 
 
+def _own_runs(ex, namespace):
+    """The three observer runs of exercise 4 with the student's SMCObserver as it is ({} when
+    the namespace holds none)."""
+    cls = namespace["SMCObserver"] if "SMCObserver" in namespace else None
+    session = getattr(namespace, "session", None)
+    if session is not None:                          # the grading command: a handle on it
+        from .grade import Remote
+
+        cls = Remote(session, "SMCObserver")
+    if cls is None:
+        return {}
+    sc, cfg = _scenario_a(), IMPROVEMENT_SETUP
+    gains = dict(J=sc.nominal.J, k1=40.0, alpha=0.02, T=0.004)
+    runs = [{"kwargs": {**gains, "friction": sc.nominal.friction}, "load": True},
+            {"kwargs": {**gains, "friction": sc.plant.friction}, "load": True},
+            {"kwargs": {**gains, "friction": sc.nominal.friction}, "load": False}]
+    out = student_closed_loops(ex, cls, {"scenario": cfg["scenario"], "duration": cfg["duration"],
+                                         "window": cfg["window"], "runs": runs})
+    return {"rms_ob": out[0], "rms_ob_exact": out[1], "rms_ob_noload": out[2],
+            "failed": [h for h in _HELPERS if not LEDGER.has_passed(h)]}
+
+
 #: What each run of exercise 4 is, for the feedback.
 _IMPROVEMENT_RUNS = {"rms_smc": "the plain fl.SMC()",
                      "rms_ob": "your SMCObserver with the nominal friction sc.nominal.friction",
@@ -391,18 +413,28 @@ def check_improvement(namespace):
                            "this session — a run made with a failing controller earns no "
                            "credit; fix SMCObserver, run its check, then these runs again")
     ref = _improvement_reference()
+    own = {}                   # the runs of the student's own SMCObserver, if they are needed
     for name, what in _IMPROVEMENT_RUNS.items():
         rtol = 1e-6 if name == "rms_smc" else 0.05
-        if not close(got[name], ref[name], 0.0, rtol):
-            raise GradingError(f"{ex}: {name} is {fmt(got[name], 'rad')}"
-                               f"{expected_text(got[name], ref[name], 'rad')}, off by more than "
-                               f"{'1e-6 relative' if rtol < 0.01 else '5 %'} — {what}, {where}; "
-                               "result.metrics((10.0, 20.0))['rms_error']"
-                               + mrad_hint(got[name], ref[name], rtol))
+        if close(got[name], ref[name], 0.0, rtol):
+            continue
+        if name != "rms_smc" and not all(LEDGER.has_passed(h) for h in _HELPERS):
+            # a slip in observer_step or friction_estimate is counted in its own check: judge
+            # the measurement against the student's controller as it is
+            own = own or _own_runs(ex, namespace)
+            if own and close(got[name], own[name], 0.0, rtol):
+                continue
+        raise GradingError(f"{ex}: {name} is {fmt(got[name], 'rad')}"
+                           f"{expected_text(got[name], ref[name], 'rad')}, off by more than "
+                           f"{'1e-6 relative' if rtol < 0.01 else '5 %'} — {what}, {where}; "
+                           "result.metrics((10.0, 20.0))['rms_error']"
+                           + mrad_hint(got[name], ref[name], rtol))
     if not close(got_ratio, got["rms_smc"] / got["rms_ob"], 0.0, 1e-9):
         raise GradingError(f"{ex}: improvement is {got_ratio:.3g}, but rms_smc/rms_ob is "
                            f"{got['rms_smc'] / got['rms_ob']:.3g} (dimensionless)")
     share = 1.0 - got["rms_ob_exact"] / got["rms_ob"]
+    slip = [f"measured with your own SMCObserver: the slip in {', '.join(own['failed'])} is "
+            "counted in its own check"] if own else []
     if not close(got_share, share, 1e-9):
         raise GradingError(f"{ex}: model_share is {got_share:.3g}, but 1 − rms_ob_exact/rms_ob "
                            f"is {share:.3g} (dimensionless)")
@@ -411,7 +443,7 @@ def check_improvement(namespace):
                               f"({where})",
                               f"the exact model removes {share:.0%} of the observer's error "
                               f"(rms_ob_exact = {fmt(got['rms_ob_exact'], 'rad')}); without "
-                              f"the load {fmt(got['rms_ob_noload'], 'rad')}"])
+                              f"the load {fmt(got['rms_ob_noload'], 'rad')}"] + slip)
 
 
 # -- exercise 5 ---------------------------------------------------------------------------

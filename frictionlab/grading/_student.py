@@ -303,3 +303,24 @@ def own_code(exercise: str, obj, forbidden: dict) -> None:
             raise GradingError(f"{exercise}: the grader cannot read the source of your answer "
                                f"({item['repr']}, as {item['via']}); define it with def/class "
                                "in a notebook cell")
+
+
+def student_adaptive_loop(exercise: str, law, payload: dict) -> list:
+    """The closed loop of :func:`._drivers.run_adaptive_loop` with the student's ``law``:
+    ``[(rms_error,), μ̂ triples …]`` as plain numbers (GradingError on a fault)."""
+    return _run(exercise, law, "run_adaptive_loop", dict(payload))
+
+
+def student_controller_alone(exercise: str, cls, kwargs: dict, rows, helpers,
+                             passes: int = 2) -> list:
+    """:func:`student_controller` with the notebook functions ``helpers`` (e.g.
+    ``observer_step``) replaced by the package's while the controller runs
+    (:func:`._drivers.run_controller_alone`): the controller is graded on its own."""
+    return _run(exercise, cls, "run_controller_alone",
+                {"kwargs": dict(kwargs), "rows": [tuple(r) for r in rows], "passes": passes,
+                 "helpers": list(helpers)})
+
+
+def student_closed_loops(exercise: str, cls, payload: dict) -> list:
+    """RMS errors (rad) of :func:`._drivers.run_closed_loops` with the student's class."""
+    return _run(exercise, cls, "run_closed_loops", dict(payload))

@@ -216,6 +216,9 @@ def front_page(out: pathlib.Path, student: bool) -> str:
         lines += ["The whole course as a book — the notebooks with their figures, the "
                   "reference pages with typeset maths, the API, search: "
                   "[book/index.html](book/index.html), to open in a browser.", ""]
+    if (out / "docs" / "instructor.md").is_file():
+        lines += ["Instructors: the learning outcomes, the session plan and the grading "
+                  "workflow are in [docs/instructor.md](docs/instructor.md).", ""]
     for folder, heading in (("notebooks", "Notebooks"), ("labs", "Labs")):
         lines += [f"## {heading}", ""]
         for path in sorted((out / folder).glob("*.ipynb")):

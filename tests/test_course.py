@@ -356,6 +356,7 @@ def test_the_front_page_lists_the_course_in_order_and_links_the_book(tmp_path):
                    for line in "".join(c["source"]).splitlines() if line.startswith("#"))
     assert f"[{heading.lstrip('#').strip()}]({listed[0]})" in page
     assert "book/index.html" in links and "do not hand them out" not in page
+    assert "docs/instructor.md" in links                  # the instructor's guide
     with pytest.raises(ValueError, match="no index.html there"):
         frictionlab.course.write_course(tmp_path / "other", book=tmp_path / "class" / "docs")
     assert not (tmp_path / "other").exists()

@@ -318,9 +318,10 @@ def test_canudas_page_states_the_closed_forms():
 #: A path into the source repository's own folders, which a course folder does not carry.
 _REPO_PATH = re.compile(r"(?<![\w./-])(?:\.\./)*(?:tests|tools|examples|firmware|\.ci|frictionlab)"
                         r"/[\w./*-]*")
-#: Pages written for the package's developers, owned outside the course; the course copy is
-#: to leave them out (frictionlab/course.py decides which files a copy carries).
-DEVELOPER_PAGES = {"docs/testing.md", "docs/errors.md"}
+#: Pages written for the package's developers that a course copy still carries, with
+#: citations of the repository's test suite to be reworded (the copy leaves out the pages
+#: listed in tools/student_copy.py, DOCS_LEFT_OUT, e.g. docs/testing.md).
+DEVELOPER_PAGES = {"docs/errors.md"}
 
 
 def _course_texts(root: pathlib.Path):

@@ -26,7 +26,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 DOCS_LEFT_OUT = (
     ".gitignore", "conf.py", "_ext", "_static", "api", "references.bib",
     "index.md", "start-students.md", "start-instructors.md", "course.md", "reference.md",
-    "cli.md", "changelog.md", "bibliography.md",
+    "cli.md", "changelog.md", "bibliography.md", "make_readme_figure.py", "readme-figure.png",
     "testing.md",
 )
 _NOT_SOURCES = ("__pycache__", ".ipynb_checkpoints")

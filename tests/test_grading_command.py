@@ -288,7 +288,12 @@ def test_read_notebook_names_the_file_and_the_fault(bad_inputs):
 @pytest.mark.parametrize("lab", LABS, ids=lambda p: p.stem)
 def test_every_labs_reference_solution_scores_full_marks(lab, tmp_path):
     """The instructor copy, graded like a submission: its solutions pass every check."""
-    res = _run("grade", lab, "--lab", lab.name[:3], "--out", tmp_path, cwd=tmp_path)
+    # a copy: the grader hides a submission's folder from every kernel, and an editable
+    # install's rebuild check reads the repository's labs/ (the course's build inputs)
+    submission = tmp_path / "submitted" / lab.name
+    submission.parent.mkdir()
+    submission.write_bytes(lab.read_bytes())
+    res = _run("grade", submission, "--lab", lab.name[:3], "--out", tmp_path, cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     report = json.loads((tmp_path / "scores.json").read_text(encoding="utf-8"))
     (student,) = report["students"]

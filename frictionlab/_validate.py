@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 import numbers
 
-__all__ = ["require", "is_real", "real", "integer", "flag", "controller_names",
+__all__ = ["require", "is_real", "to_float", "real", "integer", "flag", "controller_names",
            "controller_output", "controller_channels"]
 
 #: The most channels a controller may record (the compiled loop's fixed record).
@@ -42,8 +42,31 @@ def is_real(value) -> bool:
                                             and not _is_bool(value))
 
 
+def to_float(label: str, value) -> float:
+    """``float(value)`` of a real number; ``ValueError`` naming ``label`` beyond the float range.
+
+    An ``int`` or a ``fractions.Fraction`` may exceed the largest double (about
+    1.8e308); ``float()`` then raises ``OverflowError``, which is no ``ValueError``.
+    Every conversion of a number that comes from outside the package goes through
+    here (or through :func:`real`), so such a number is refused by name. NaN and
+    ±inf floats pass (the caller decides about them).
+    """
+    try:
+        return float(value)
+    except OverflowError:
+        raise _beyond_range(label, value) from None
+
+
+def _beyond_range(label: str, value) -> ValueError:
+    text = repr(value)
+    if len(text) > 60:                      # a 400-digit integer, shortened
+        text = f"{text[:24]}...{text[-12:]} ({len(text)} characters)"
+    return ValueError(f"{label} = {text}: out of the float range (|x| > 1.8e308)")
+
+
 def real(owner: str, name: str, value, *, allow_inf: bool = False) -> float:
-    """``value`` as a float; booleans, non-numbers, NaN (and inf unless allowed) are refused."""
+    """``value`` as a float; booleans, non-numbers, NaN (and inf unless allowed) are refused,
+    and so is a number beyond the float range (a huge ``int`` or ``Fraction``)."""
     if type(value) is float:                # the common case, without the ABC checks
         if value - value == 0.0 or (allow_inf and value == value):
             return value
@@ -51,10 +74,7 @@ def real(owner: str, name: str, value, *, allow_inf: bool = False) -> float:
         raise ValueError(f"{owner}.{name} = {value!r}: must be a real number, not a boolean")
     require(isinstance(value, numbers.Real), owner, name,
             f"must be a real number, not {type(value).__name__}", value)
-    try:
-        number = float(value)
-    except OverflowError:                   # an int beyond the float range
-        raise ValueError(f"{owner}.{name} = {value!r}: out of the float range") from None
+    number = to_float(f"{owner}.{name}", value)
     require(not math.isnan(number), owner, name, "must be finite (not NaN)", value)
     require(allow_inf or math.isfinite(number), owner, name, "must be finite (not NaN or inf)",
             value)
@@ -98,16 +118,16 @@ def controller_output(ctrl, k: int, t: float, value) -> float:
     """The torque a Python controller's ``step`` returned, as a float.
 
     Raises ``ValueError`` naming the controller, the method and the sample when it
-    is not a real number; non-finite values pass (the loop reports them as
-    divergence).
+    is not a real number or lies beyond the float range (a huge ``int`` or
+    ``Fraction``); non-finite floats pass (the loop reports them as divergence).
     """
     if not is_real(value):
         raise ValueError(f"{_where(ctrl, 'step', k, t)}: returned {value!r}; it must return "
                          "the torque u_k as a real number")
-    try:
+    try:                                    # per sample: the label is built only on failure
         return float(value)
     except OverflowError:
-        return math.copysign(math.inf, value)
+        raise _beyond_range(f"{_where(ctrl, 'step', k, t)}: returned u", value) from None
 
 
 def controller_channels(ctrl, k: int, t: float, names: tuple, values) -> tuple:
@@ -128,5 +148,6 @@ def controller_channels(ctrl, k: int, t: float, names: tuple, values) -> tuple:
         try:
             out.append(float(value))
         except OverflowError:
-            out.append(math.copysign(math.inf, value))
+            raise _beyond_range(f"{_where(ctrl, 'channels', k, t)}: channel {name!r}",
+                                value) from None
     return tuple(out)

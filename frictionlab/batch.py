@@ -22,10 +22,13 @@ from __future__ import annotations
 
 import array
 import dataclasses
+import math
 from collections.abc import Sequence
 
 from . import _backend
+from ._validate import integer, require
 from .controllers import PID, SMC, prepare
+from .simulate import SimulationDiverged, require_memory
 from .params import TABLE1_CORRECTED, ActuatorParams, PlantParams, SensorParams
 from .signals import PAPER_REFERENCE, Reference, Signal
 from .simulate import _check_parts, _check_settings, _friction_tuple, _noise, simulate
@@ -104,10 +107,13 @@ class BatchResult:
     ----------
     table : numpy structured array (``TABLE_DTYPE``)
         One row per simulation: ``theta_end``, ``max_error``, ``rms_error`` (rad, over all
-        samples of the true error θ_d − θ), ``finite``, ``status`` ("ok", "diverged" or
-        "invalid") and ``fail_sample`` (the sample where the state stopped being finite).
+        samples of the true error θ_d − θ), ``finite``, ``status`` and ``fail_sample``.
+        ``status`` is "ok"; "diverged" (a state, or a Python controller's output, stopped
+        being finite at sample ``fail_sample``); "invalid" (the row's settings, or what its
+        Python controller returned, were refused with a ``ValueError``); or "failed" (its
+        Python controller raised). The metrics of a row that is not "ok" are NaN.
     messages : dict
-        Row → why it is "invalid" (the ValueError's text).
+        Row → why it is "invalid", "failed" or (for a Python controller's row) "diverged".
     theta : numpy array (N, n_samples + 1) or None
         θ_k of every row when run with ``record="theta"``.
     """
@@ -136,6 +142,8 @@ def memory_estimate(n: int, record: str = "metrics", n_samples: int = 5000,
     row = np.dtype(TABLE_DTYPE).itemsize
     per_chunk = chunk_size * (row + 8 * 5) + 2 * 16 * 4096     # chunk table + blocks (lanes)
     theta = 8 * n * (n_samples + 1) if record == "theta" else 0
+    if record == "theta":                   # a chunk's θ records and its block's, per worker
+        per_chunk += 2 * 8 * chunk_size * (n_samples + 1)
     return 2 * n * row + theta + workers * per_chunk
 
 
@@ -154,8 +162,9 @@ def simulate_batch(plants, controllers, reference: Reference = PAPER_REFERENCE, 
         Each either one value for every row, a sequence with one value per row, or a
         function ``i -> value`` (then give ``n``). A row whose function raises
         ``ValueError`` (e.g. a sampled parameter out of range) is reported "invalid"
-        in the table and the others complete. Defaults: ``SensorParams()``, no load,
-        ``ActuatorParams()``.
+        in the table and the others complete; so is a row whose Python controller
+        raises ("failed") or returns NaN ("diverged"). Defaults: ``SensorParams()``, no
+        load, ``ActuatorParams()``.
     reference : Reference
         θ_d(t), the same for every row.
     n : int, optional
@@ -203,20 +212,25 @@ def simulate_batch(plants, controllers, reference: Reference = PAPER_REFERENCE, 
             raise ValueError("simulate_batch: give n, or sequences of one common length "
                              f"(lengths {lengths})")
         n = given.pop()
-    if not (isinstance(n, int) and not isinstance(n, bool) and n >= 1):
-        raise ValueError(f"simulate_batch: n = {n!r}: must be an integer >= 1")
+    n = integer("simulate_batch", "n", n)
+    require(n >= 1, "simulate_batch", "n", "must be an integer >= 1", n)
     for name, length in lengths.items():
         if length is not None and length != n:
             raise ValueError(f"simulate_batch: {name} has {length} rows, not n = {n}")
     if record not in ("metrics", "theta"):
         raise ValueError(f"simulate_batch: record = {record!r}: choose 'metrics' or 'theta'")
-    if not (isinstance(threads, int) and threads >= 1):
-        raise ValueError(f"simulate_batch: threads = {threads!r}: must be an integer >= 1")
-    if not (isinstance(chunk_size, int) and chunk_size >= 1):
-        raise ValueError(f"simulate_batch: chunk_size = {chunk_size!r}: must be an integer >= 1")
+    for name, value in (("threads", threads), ("chunk_size", chunk_size)):
+        require(integer("simulate_batch", name, value) >= 1, "simulate_batch", name,
+                "must be an integer >= 1", value)
     duration, T, substeps, x0, n_samples = _check_settings(
         TABLE1_CORRECTED, duration, T, substeps, x0, reference, Signal(), SensorParams(),
         ActuatorParams())
+    workers = threads if executor is None else 1        # buffers held in this process
+    require_memory("simulate_batch", memory_estimate(n, record, n_samples, workers, chunk_size),
+                   f"n = {n} rows" + (f" with record = 'theta' ({n_samples + 1} values a row)"
+                                      if record == "theta" else ""),
+                   "run fewer rows per call" + (" or record='metrics'"
+                                                if record == "theta" else ""))
     spec = _Spec(n, plants, controllers, sensors, disturbances, reference, actuators,
                  duration, T, substeps, x0, record, window, n_samples,
                  _window_samples(window, T, n_samples))
@@ -415,21 +429,35 @@ def _run_chunk(spec: _Spec, i0: int, i1: int, stop=None):
             _check_parts(f"simulate_batch row {i}", plant, load, sensor, actuator)
             args = _kernel_row(spec, plant, controller, sensor, load, actuator, controllers)
         except ValueError as exc:
-            part[i - i0]["status"] = "invalid"
-            part[i - i0]["theta_end"] = part[i - i0]["max_error"] = np.nan
-            part[i - i0]["rms_error"] = np.nan
+            _fail(part, i - i0, "invalid", -1)
             messages[i] = str(exc)
             continue
         if args is None:                    # not in the kernel: the single-run path
-            r = simulate(plant, controller, spec.reference, duration=spec.duration, T=spec.T,
-                         substeps=spec.substeps, sensor=sensor, actuator=actuator,
-                         disturbance=load, x0=spec.x0)
+            try:
+                r = simulate(plant, controller, spec.reference, duration=spec.duration,
+                             T=spec.T, substeps=spec.substeps, sensor=sensor,
+                             actuator=actuator, disturbance=load, x0=spec.x0)
+            except SimulationDiverged as exc:   # as a kernel row: that row alone
+                _fail(part, i - i0, "diverged", exc.k)
+                messages[i] = (f"simulate_batch row {i}: diverged at t = {exc.t:g} s (sample "
+                               f"k = {exc.k}): {exc.quantity} = {exc.value!r} is not finite")
+                if theta is not None:
+                    th = np.asarray(exc.result.theta)
+                    theta[i - i0, :th.size], theta[i - i0, th.size:] = th, np.nan
+                continue
+            except ValueError as exc:           # e.g. step() returned a non-number
+                _fail(part, i - i0, "invalid", -1)
+                messages[i] = str(exc)
+                continue
+            except Exception as exc:            # noqa: BLE001 - the controller raised
+                _fail(part, i - i0, "failed", -1)
+                messages[i] = (f"simulate_batch row {i}: the controller raised "
+                               f"{type(exc).__name__}: {exc}")
+                continue
             m = r.metrics(spec.window)
             th = np.asarray(r.theta)
-            ok = bool(np.isfinite(th).all())
             _put(part, i - i0, (th[-1], m["max_error"], m["rms_error"], m["rms_du"],
-                                m["rms_du_applied"]),
-                 "ok" if ok else "diverged", -1)
+                                m["rms_du_applied"]), "ok", -1)
             if theta is not None:
                 theta[i - i0] = th
             continue
@@ -441,6 +469,11 @@ def _run_chunk(spec: _Spec, i0: int, i1: int, stop=None):
             flush()
     flush()
     return part, messages, theta
+
+
+def _fail(part, j, status, fail_sample):
+    """Row j did not complete: its metrics are NaN (never a number it did not reach)."""
+    _put(part, j, (math.nan,) * 5, status, fail_sample)
 
 
 def _put(part, j, metrics, status, fail_sample):

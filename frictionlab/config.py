@@ -70,7 +70,7 @@ from .rfnn import INPUTS, RFNN
 from .robust import AdaptiveBound
 from .params import PRESETS, ActuatorParams, LuGreParams, PlantParams, SensorParams
 from .signals import PAPER_REFERENCE, Reference, Signal, ramp, sine, step
-from ._validate import flag, integer, is_real
+from ._validate import flag, integer, is_real, to_float
 from .simulate import run_length, simulate
 
 __all__ = ["SimulationConfig", "load", "from_dict", "SECTIONS", "CONTROLLER_TYPES",
@@ -279,13 +279,18 @@ def _keys(section: str, table: dict, keys, subtables=()) -> dict:
 
 
 def _coerce(section: str, key: str, value, kind):
-    """Check a TOML value against a field type; numbers become float, arrays tuples."""
+    """Check a TOML value against a field type; numbers become float, arrays tuples.
+
+    A TOML integer beyond the float range (TOML integers are unbounded in ``tomllib``)
+    is refused naming the key, as every other bad value."""
     what, ok = _TYPES[kind]
     if not ok(value):
         raise ValueError(f"{_at(section)}{key} = {value!r}: must be {what}")
     if kind is float:
-        return float(value)
-    return tuple(map(float, value)) if kind is tuple else value
+        return to_float(f"{_at(section)}{key}", value)
+    if kind is tuple:
+        return tuple(to_float(f"{_at(section)}{key}[{i}]", v) for i, v in enumerate(value))
+    return value
 
 
 def _values(section: str, table: dict, schema: dict, extra=(), subtables=()) -> dict:

@@ -27,6 +27,7 @@ import math
 from . import _output
 from .batch import simulate_batch
 from .params import PlantParams
+from ._validate import flag, integer, is_real, real, require, to_float
 
 __all__ = ["Uniform", "Normal", "PlantSampler", "monte_carlo", "sweep", "summary",
            "as_dataframe", "to_csv", "plot_rms_distribution", "plot_heatmap", "run_config",
@@ -44,7 +45,9 @@ class Uniform:
     hi: float
 
     def __post_init__(self):
-        if not (math.isfinite(self.lo) and math.isfinite(self.hi) and 0 < self.lo <= self.hi):
+        for name in ("lo", "hi"):
+            object.__setattr__(self, name, real("Uniform", name, getattr(self, name)))
+        if not 0 < self.lo <= self.hi:
             raise ValueError(f"Uniform({self.lo!r}, {self.hi!r}): need 0 < lo <= hi, finite")
 
     def draw(self, rng) -> float:
@@ -59,7 +62,9 @@ class Normal:
     std: float = 0.1
 
     def __post_init__(self):
-        if not (math.isfinite(self.mean) and math.isfinite(self.std) and self.std >= 0):
+        for name in ("mean", "std"):
+            object.__setattr__(self, name, real("Normal", name, getattr(self, name)))
+        if not self.std >= 0:
             raise ValueError(f"Normal({self.mean!r}, {self.std!r}): need finite mean, std >= 0")
 
     def draw(self, rng) -> float:
@@ -114,19 +119,48 @@ class _GridPlants:
         return _apply(self.base, dict(self.points[i]))
 
 
-def _table(columns: list, rows_by_controller: dict, factor_rows: list):
-    """Stack the batch tables of each controller with the factor columns."""
+def _dtype(columns: list) -> list:
+    """The tidy table's columns: the controller, the factors, the batch table's."""
+    from .batch import TABLE_DTYPE
+
+    return [("controller", "U32")] + [(c, "f8") for c in columns] + TABLE_DTYPE
+
+
+def _check_size(caller: str, n: int, columns: list, controllers: dict, csv: bool = False):
+    """Refuse, before any row runs, a study whose tables would not fit in half the memory.
+
+    Held at the end: every controller's batch table (:func:`frictionlab.memory_estimate`),
+    the factor columns, the tidy table twice (its parts and their concatenation) and, for
+    ``run_config``, the CSV text and its bytes (at most the widest row a line).
+    """
+    import numpy as np
+
+    from .batch import memory_estimate
+    from .simulate import require_memory
+
+    tidy = np.dtype(_dtype(columns))
+    need = (len(controllers) * (memory_estimate(n) + 2 * n * tidy.itemsize)
+            + 8 * n * len(columns))
+    if csv:                 # U32 → 32 characters, a float's repr ≤ 24, an int's ≤ 20
+        line = sum(32 if f == "controller" else 24 for f in tidy.names) + len(tidy.names)
+        need += 2 * len(controllers) * n * line
+    require_memory(caller, need, f"n = {n} rows for each of {len(controllers)} controller(s)",
+                   "lower n")
+
+
+def _table(columns: list, rows_by_controller: dict, factors):
+    """Stack the batch tables of each controller with the factor columns (an (N, columns)
+    array)."""
     import numpy as np
 
     from .batch import TABLE_DTYPE
 
-    dtype = [("controller", "U32")] + [(c, "f8") for c in columns] + TABLE_DTYPE
     parts = []
     for name, table in rows_by_controller.items():
-        t = np.zeros(len(table), dtype=dtype)
+        t = np.zeros(len(table), dtype=_dtype(columns))
         t["controller"] = name
         for j, c in enumerate(columns):
-            t[c] = [row[j] for row in factor_rows]
+            t[c] = factors[:, j]
         for field, _ in TABLE_DTYPE:
             t[field] = table[field]
         parts.append(t)
@@ -165,15 +199,26 @@ def monte_carlo(base: PlantParams, controllers: dict, factors: dict, n: int, *, 
         Columns ``controller``, one factor column per parameter, and the batch table's
         (``rms_error``, ``max_error``, ``theta_end``, ``status``, …).
     """
+    import numpy as np
+
     _check_controllers(controllers)
-    sampler = PlantSampler(base, dict(factors), seed, nominal_first)
+    n = integer("monte_carlo", "n", n)
+    require(n >= 1, "monte_carlo", "n", "must be an integer >= 1", n)
+    seed = integer("monte_carlo", "seed", seed)
+    require(seed >= 0, "monte_carlo", "seed", "must be an integer >= 0", seed)
+    sampler = PlantSampler(base, dict(factors), seed, flag("monte_carlo", "nominal_first",
+                                                           nominal_first))
     columns = list(factors)
-    factor_rows = [[sampler.factors_of(i)[c] for c in columns] for i in range(n)]
+    _check_size("monte_carlo", n, columns, controllers)
+    values = np.empty((n, len(columns)))          # one row at a time, no per-row lists
+    for i in range(n):
+        row = sampler.factors_of(i)
+        values[i] = [row[c] for c in columns]
     tables = {}
     for name, ctrl in controllers.items():
         ctrl = _keep_nominal(ctrl, base)
         tables[name] = simulate_batch(sampler, ctrl, n=n, **batch_kwargs).table
-    return _table(columns, tables, factor_rows)
+    return _table(columns, tables, values)
 
 
 def _keep_nominal(ctrl, base: PlantParams):
@@ -192,21 +237,29 @@ def sweep(base: PlantParams, controllers: dict, grid: dict, **batch_kwargs):
     """
     import itertools
 
+    import numpy as np
+
     _check_controllers(controllers)
     names = list(grid)
+    axes = {}
     for name in names:
         if name not in PARAMETERS:
             raise ValueError(f"grid parameter {name!r}: choose from {', '.join(PARAMETERS)}")
+        axes[name] = [to_float(f"sweep: grid[{name!r}][{j}]", f) if is_real(f) else f
+                      for j, f in enumerate(grid[name])]
+    _check_size("sweep", math.prod(map(len, axes.values())), names, controllers)
     points = [tuple(zip(names, map(float, combo)))
-              for combo in itertools.product(*(grid[k] for k in names))]
+              for combo in itertools.product(*axes.values())]
     plants = _GridPlants(base, tuple(points))
     tables = {name: simulate_batch(plants, _keep_nominal(c, base), n=len(points),
                                    **batch_kwargs).table for name, c in controllers.items()}
-    return _table(names, tables, [[f for _, f in p] for p in points])
+    return _table(names, tables, np.array([[f for _, f in p] for p in points]).reshape(
+        len(points), len(names)))
 
 
 def summary(table) -> dict:
-    """Per controller: rows, ok / invalid / diverged counts and RMS-error statistics (rad)."""
+    """Per controller: rows, ok / invalid / diverged / failed counts and RMS-error statistics
+    (rad)."""
     import numpy as np
 
     out = {}
@@ -218,6 +271,7 @@ def summary(table) -> dict:
             "ok": int((t["status"] == "ok").sum()),
             "invalid": int((t["status"] == "invalid").sum()),
             "diverged": int((t["status"] == "diverged").sum()),
+            "failed": int((t["status"] == "failed").sum()),
             "rms_error_median": float(np.median(ok)) if ok.size else None,
             "rms_error_p95": float(np.percentile(ok, 95)) if ok.size else None,
             "rms_error_max": float(ok.max()) if ok.size else None,
@@ -368,10 +422,13 @@ def _config_factors(cfg: dict) -> dict:
                              "normal = [mean, std]")
         (kind, args), = spec.items()
         if kind not in ("uniform", "normal") or not (
-                isinstance(args, list) and len(args) == 2
-                and all(isinstance(a, (int, float)) for a in args)):
-            raise ValueError(f"factors.{name}: give uniform = [lo, hi] or normal = [mean, std]")
-        out[name] = (Uniform if kind == "uniform" else Normal)(*map(float, args))
+                isinstance(args, list) and len(args) == 2 and all(map(is_real, args))):
+            raise ValueError(f"factors.{name}: give uniform = [lo, hi] or normal = [mean, std] "
+                             f"(two numbers; not {kind} = {args!r})")
+        try:
+            out[name] = (Uniform if kind == "uniform" else Normal)(*args)
+        except ValueError as exc:
+            raise ValueError(f"factors.{name}: {exc}") from None
     return out
 
 
@@ -402,12 +459,14 @@ def run_config(path, n: int, out_dir, progress: bool = True) -> dict:
         raise ValueError(f"{path}: unknown key(s) {sorted(unknown)}; known: {sorted(known)}")
     base = preset(cfg.get("plant", "table1_corrected"))
     seed, duration, threads = cfg.get("seed", 0), cfg.get("duration", 20.0), cfg.get("threads", 1)
-    if not isinstance(seed, int) or isinstance(seed, bool):
-        raise ValueError(f"seed = {seed!r}: must be an integer")
-    if not (isinstance(threads, int) and threads >= 1):
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        raise ValueError(f"seed = {seed!r}: must be an integer >= 0")
+    if not (isinstance(threads, int) and not isinstance(threads, bool) and threads >= 1):
         raise ValueError(f"threads = {threads!r}: must be an integer >= 1")
-    table = monte_carlo(base, _config_controllers(cfg), _config_factors(cfg), n, seed=seed,
-                        duration=duration, threads=threads, progress=progress)
+    controllers, factors = _config_controllers(cfg), _config_factors(cfg)
+    _check_size("montecarlo", n, list(factors), controllers, csv=True)    # before any row
+    table = monte_carlo(base, controllers, factors, n, seed=seed, duration=duration,
+                        threads=threads, progress=progress)
     report = {"config_file": str(path), "n": n, "seed": seed, "summary": summary(table),
               "config": cfg}
     report["manifest"] = _output.manifest("frictionlab.montecarlo.run_config",

@@ -19,7 +19,7 @@ import bisect
 import dataclasses
 import math
 from typing import Callable, Sequence
-from ._validate import integer, is_real, real as _num
+from ._validate import integer, is_real, real as _num, to_float
 
 __all__ = ["Signal", "Reference", "sine", "step", "ramp", "from_callable", "PAPER_REFERENCE",
            "paper_disturbance"]
@@ -86,13 +86,13 @@ class Signal:
         duration, T = (_num("Signal.from_callable", n, v) for n, v in (("duration", duration),
                                                                       ("T", T)))
         substeps = integer("Signal.from_callable", "substeps", substeps)
-        if not (duration > 0 and T > 0 and substeps >= 1):
+        if not (duration > 0 and T > 0 and substeps >= 1 and math.isfinite(duration / T)):
             raise ValueError(f"Signal.from_callable: duration = {duration!r} and T = {T!r} must "
-                             f"be > 0 s and substeps = {substeps!r} >= 1")
+                             f"be > 0 s (duration / T finite) and substeps = {substeps!r} >= 1")
         n = int(round(duration / T)) * 2 * substeps
         dt = T / (2 * substeps)
         times = [j * dt for j in range(n + 1)]
-        return cls.piecewise_linear(times, [float(func(t)) for t in times])
+        return cls.piecewise_linear(times, [func(t) for t in times])    # checked there
 
     @property
     def is_zero(self) -> bool:
@@ -123,7 +123,7 @@ def _sample(func: Callable, name: str, t: float) -> float:
     value = func(t)
     if not is_real(value):
         raise ValueError(f"Reference.{name}({t!r}) returned {value!r}: must be a real number")
-    return float(value)
+    return to_float(f"Reference.{name}({t!r})", value)
 
 
 def _interp(times: tuple, values: tuple, t: float) -> float:

@@ -97,16 +97,22 @@ def _physical_memory() -> int | None:
         return None
 
 
-def _check_memory(n: int, per_sample: int, duration: float, T: float) -> None:
-    """Refuse a run whose records (``per_sample`` doubles a sample) would not fit in half the
-    machine's memory."""
-    need = 8.0 * (float(n) * per_sample + 3.0)
+def require_memory(caller: str, need: float, what: str, remedy: str) -> None:
+    """Refuse, before anything is allocated, a request whose memory ``need`` (bytes) is more
+    than half the machine's: ``ValueError("caller: what need about X GiB ...: remedy")``."""
     memory = _physical_memory() or 16 * 2**30
     if need > memory // 2:
-        raise ValueError(f"simulate: duration = {duration:g} s at T = {T:g} s is {float(n):.4g} "
-                         f"samples; their records need about {need / 2**30:.3g} GiB of memory, "
-                         f"more than half of this machine's {memory / 2**30:.3g} GiB: shorten "
-                         "the run or raise T")
+        raise ValueError(f"{caller}: {what} need about {need / 2**30:.3g} GiB of memory, more "
+                         f"than half of this machine's {memory / 2**30:.3g} GiB: {remedy}")
+
+
+def _check_memory(n: int, per_sample: int, duration: float, T: float,
+                  caller: str = "simulate") -> None:
+    """Refuse a run whose records (``per_sample`` doubles a sample) would not fit in half the
+    machine's memory."""
+    require_memory(caller, 8.0 * (float(n) * per_sample + 3.0),
+                   f"duration = {duration:g} s at T = {T:g} s is {float(n):.4g} samples; their "
+                   "records", "shorten the run or raise T")
 
 
 def run_length(duration: float, T: float, substeps: int) -> int:

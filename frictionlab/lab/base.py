@@ -35,6 +35,7 @@ from ..params import ActuatorParams, PlantParams, SensorParams
 from ..plant import Actuator, Sensor
 from ..results import Result
 from ..signals import PAPER_REFERENCE, Reference
+from ..simulate import _check_memory
 from ._closing import Closing
 from .errors import (RigConfigError, RigControllerError, RigError, RigLogError,
                      RigStateError)
@@ -81,9 +82,8 @@ class Rig(Closing, abc.ABC):
     def __init__(self, T: float, sensor: SensorParams, actuator: ActuatorParams,
                  plant: PlantParams, safety: SafetyLimits | None):
         owner = type(self).__name__
-        if isinstance(T, bool) or not isinstance(T, (int, float)) or not (
-                math.isfinite(T) and T > 0):
-            raise ValueError(f"{owner}.T = {T!r}: sample period must be > 0 s")
+        T = real(owner, "T", T)
+        require(T > 0, owner, "T", "sample period must be > 0 s", T)
         for name, value, cls in (("sensor", sensor, SensorParams),
                                  ("actuator", actuator, ActuatorParams),
                                  ("plant", plant, PlantParams),
@@ -293,9 +293,9 @@ class Rig(Closing, abc.ABC):
         try:
             duration = real("rig.run", "duration", duration)
             require(duration > 0, "rig.run", "duration", "must be > 0 s", duration)
+            n = round(duration / self.T) if math.isfinite(duration / self.T) else math.inf
         except ValueError as exc:
             raise RigConfigError(str(exc)) from None
-        n = int(round(duration / self.T))
         if n < 1:
             raise RigConfigError(f"rig.run: duration = {duration!r} is less than half a "
                                  f"sample period (T = {self.T:g} s)")
@@ -303,6 +303,8 @@ class Rig(Closing, abc.ABC):
             raise RigConfigError(f"rig.run: reference = {reference!r:.60} must be a Reference")
         try:
             ctrl = stepper_for(controller, self.plant, reference, self.T)
+            # the records of states, samples and channels, as simulate counts them
+            _check_memory(n, 9 + len(ctrl.channel_names), duration, self.T, caller="rig.run")
         except (ValueError, TypeError) as exc:
             raise RigConfigError(str(exc)) from exc
         return n, ctrl
@@ -324,7 +326,11 @@ class Rig(Closing, abc.ABC):
                 check_velocity(omega_m, k, t)
                 if k == n:
                     break
-                thd, wd, wdd = reference(t)
+                try:
+                    thd, wd, wdd = reference(t)
+                except ValueError as exc:       # a callable reference's non-number
+                    raise RigConfigError(f"rig.run: the reference at sample {k} (t = {t:.6g} "
+                                         f"s): {exc}; output zeroed") from None
                 start = clock()
                 try:
                     u, ch = step(t, theta_m, omega_m, thd, wd, wdd)

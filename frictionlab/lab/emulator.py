@@ -32,6 +32,7 @@ import termios
 import threading
 import time
 
+from .._validate import real, require
 from ._closing import Closing
 from .safety import SafetyLimits
 from .sim import SimRig
@@ -129,8 +130,8 @@ class EmulatedDevice(Closing):
                  stretch: float = 25.0, faults: dict | None = None):
         import tty
 
-        if not (isinstance(stretch, (int, float)) and math.isfinite(stretch) and stretch > 0):
-            raise ValueError(f"EmulatedDevice.stretch = {stretch!r}: must be > 0")
+        stretch = real("EmulatedDevice", "stretch", stretch)
+        require(stretch > 0, "EmulatedDevice", "stretch", "must be > 0", stretch)
         unknown = set(faults or {}) - set(FAULTS)
         if unknown:
             raise ValueError(f"EmulatedDevice.faults: unknown kind(s) {sorted(unknown)}; "

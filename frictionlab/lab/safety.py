@@ -30,7 +30,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from .._validate import integer, real, require
+from .._validate import integer, real, require, to_float
 from ..params import ActuatorParams, _Validated
 from .errors import RigSafetyError
 
@@ -122,10 +122,13 @@ class SafetyMonitor:
         try:
             if isinstance(u, (str, bytes, bool)):       # float("0.1") would accept text
                 raise TypeError
-            u = float(u)
-        except (TypeError, ValueError):
+            u = to_float("u", u)
+        except TypeError:
             raise RigSafetyError(f"command refused: u = {u!r} is not a number (sample {k}, "
                                  f"t = {t:.6g} s); output zeroed") from None
+        except ValueError as exc:                       # beyond the float range
+            raise RigSafetyError(f"command refused: {exc} (sample {k}, t = {t:.6g} s); "
+                                 "output zeroed") from None
         if not math.isfinite(u):
             raise RigSafetyError(f"command refused: non-finite torque request u = {u!r} N·m at "
                                  f"sample {k} (t = {t:.6g} s); output zeroed")

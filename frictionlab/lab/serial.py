@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import time
 
+from .._validate import real, require
 from ..params import TABLE1_CORRECTED, ActuatorParams, PlantParams, SensorParams
 from . import protocol
 from .base import Rig
@@ -94,9 +95,11 @@ class SerialRig(Rig):
         super().__init__(T, sensor, ActuatorParams() if actuator is None else actuator, plant,
                          safety)
         self.closed = True                  # until the port is open
-        if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not (
-                timeout > 0 and math.isfinite(timeout)):
-            raise RigConfigError(f"SerialRig.timeout = {timeout!r}: must be > 0 s")
+        try:
+            timeout = real("SerialRig", "timeout", timeout)
+            require(timeout > 0, "SerialRig", "timeout", "must be > 0 s", timeout)
+        except ValueError as exc:
+            raise RigConfigError(str(exc)) from None
         period_us = self.T * 1e6
         if abs(period_us - round(period_us)) > 1e-6:
             raise RigConfigError(f"SerialRig.T = {T!r}: must be a whole number of microseconds")

@@ -17,6 +17,7 @@ from frictionlab import cli, config, identify
 from frictionlab._output import MARK
 from frictionlab.identify import estimate
 from frictionlab.identify.experiments import Run
+from frictionlab.lab import SafetyLimits, SimRig
 
 # TABLE1_CORRECTED as docs/models.md §b.2 lists it: the SimRig's default plant
 TRUTH = {"J": 0.000246, "Fc": 0.0088, "Fs": 0.011, "vs": 0.025, "sigma0": 0.225,
@@ -331,3 +332,45 @@ def test_identify_accepts_a_numpy_dead_zone(monkeypatch):
     monkeypatch.setattr(experiments, "velocity_runs", stop)
     with setup() as rig, pytest.raises(Reached):
         identify.identify(rig, dead_zone=np.float64(0.005), quick=True)
+
+
+# -- issue 17, item 11: identification on an ideal (noiseless) encoder --------------------------
+def _within_5_percent(estimates):
+    for name in WITHIN_5_PERCENT:
+        assert abs(estimates[name] - TRUTH[name]) < 0.05 * TRUTH[name], (name, estimates[name])
+
+
+def test_quick_identification_on_a_noiseless_simrig():
+    ident = identify.identify(SimRig(), quick=True, compare=False)
+    assert ident.rig["sensor"]["noise_std"] == 0.0
+    _within_5_percent(ident.estimates)
+
+
+def test_identify_on_the_emulated_serial_device(tmp_path, capsys):
+    """The firmware's core on a pty (noiseless encoder): the shaft coasts on between runs
+    there, so each open-loop run is started from rest."""
+    import shutil
+
+    from frictionlab.lab.emulator import EmulatedDevice, build
+
+    if shutil.which(os.environ.get("CC", "cc")) is None:
+        pytest.skip("no C compiler: the emulated device cannot be built")
+    out = tmp_path / "out"
+    with EmulatedDevice(build()) as dev:
+        status = cli.main(["identify", "--rig", "serial", "--port", dev.port, "--out", str(out),
+                           "--quick", "--no-progress"])
+    assert status == 0, capsys.readouterr().err
+    report = json.loads((out / "identification.json").read_text())
+    assert report["rig"]["type"] == "SerialRig"
+    _within_5_percent(report["estimates"])
+
+
+def test_a_shaft_that_does_not_stop_is_named_as_what_the_rig_must_provide():
+    from frictionlab.identify.experiments import come_to_rest
+
+    # a load 5 % above the break-away torque Fs keeps the shaft sliding at zero command
+    rig = SimRig(disturbance=fl.Signal(offset=-1.05 * TRUTH["Fs"]),
+                 safety=SafetyLimits(theta_max=math.inf, omega_max=math.inf))
+    with pytest.raises(ValueError, match="did not come to rest within 2 s of zero torque; "
+                                         "identification needs a rig whose shaft stops"):
+        come_to_rest(rig)

@@ -1,8 +1,8 @@
 """The rig runs of the identification procedure (docs/identification.md, steps 1, 3, 4, 5).
 
-Every run starts from ``rig.reset`` (θ_m = 0) and stays within 75 % of the rig's
-position limit, so it works on any :class:`~frictionlab.lab.Rig` with its own
-safety layer. Only what a real rig measures is kept: t, θ_m, ω_m and the applied
+Every run starts from ``rig.reset`` (θ_m = 0), an open-loop one from rest
+(:func:`come_to_rest`), and stays within 75 % of the rig's position limit, so it works
+on any :class:`~frictionlab.lab.Rig` with its own safety layer. Only what a real rig measures is kept: t, θ_m, ω_m and the applied
 torque u_applied.
 """
 
@@ -17,7 +17,7 @@ from .._progress import chunks
 from ..controllers import PID
 from ..signals import ramp
 
-__all__ = ["Run", "velocity_runs", "breakaway_run", "presliding_run", "inertia_run",
+__all__ = ["Run", "come_to_rest", "velocity_runs", "breakaway_run", "presliding_run", "inertia_run",
            "TorqueProgram", "tracking_pid"]
 
 @dataclasses.dataclass(frozen=True)
@@ -63,6 +63,26 @@ class TorqueProgram:
         return ()
 
 
+def come_to_rest(rig, still: float = 0.25, limit: float = 2.0) -> None:
+    """Hold zero torque until the encoder has not moved for ``still`` s (at most ``limit`` s).
+
+    The open-loop runs are replayed from rest, (θ, ω, z) = 0 (:mod:`.refine`), and the
+    presliding fit assumes z = 0 at the start of its ramp. ``rig.reset`` gives that on a
+    :class:`~frictionlab.lab.SimRig`; a real rig (or the emulated device) keeps the shaft
+    moving from the previous run. At zero torque the shaft stops and the bristles relax
+    through the presliding spring to z = 0 (the force σ0 z has nothing to balance it),
+    to within a few encoder counts once the position stays put. Raises ``ValueError``
+    naming what the rig must provide when it does not come to rest.
+    """
+    r = rig.run(TorqueProgram(lambda t: 0.0, theta_trip=_travel(rig)), duration=limit)
+    last = r.theta_m[-max(2, round(still / rig.T)):]
+    # still: within two counts (and the emulator's encoder noise) over the last window
+    if np.ptp(last) > 2.0 * rig.sensor.resolution + 6.0 * rig.sensor.noise_std:
+        raise ValueError(f"identify: the shaft did not come to rest within {limit:g} s of zero "
+                         "torque; identification needs a rig whose shaft stops (friction, no "
+                         "driving load) before each run")
+
+
 def _travel(rig) -> float:
     """Largest excursion a run may plan, rad (75 % of the position limit, at most 5 rad)."""
     return min(5.0, 0.75 * rig.limits.theta_max)
@@ -106,6 +126,7 @@ def breakaway_run(rig, Fs_guess: float, duration: float, theta_trip: float) -> R
     has moved beyond ``theta_trip`` (past any presliding deflection: it slides)."""
     rate = 1.5 * Fs_guess / duration
     program = TorqueProgram(lambda t: rate * t, theta_trip=min(theta_trip, 0.5 * _travel(rig)))
+    come_to_rest(rig)
     r = rig.run(program, duration=duration)
     return Run.from_result("break-away", r, {"rate": rate, "theta_trip": program.theta_trip})
 
@@ -126,6 +147,7 @@ def presliding_run(rig, Fs_guess: float, ramp_time: float, hold: float) -> Run:
         i = int(np.searchsorted(times, t, side="right")) - 1
         return levels[min(i, 3)]
 
+    come_to_rest(rig)
     r = rig.run(TorqueProgram(torque, theta_trip=0.5 * _travel(rig)),
                 duration=ramp_time + 4 * hold)
     return Run.from_result("presliding", r, {"top": top, "ramp_time": ramp_time, "hold": hold})
@@ -139,5 +161,6 @@ def inertia_run(rig, amplitude: float, duration: float) -> Run:
     """
     w = math.sqrt(2.0 * amplitude / (rig.plant.J * 0.5 * _travel(rig)))
     program = TorqueProgram(lambda t: amplitude * math.cos(w * t), theta_trip=_travel(rig))
+    come_to_rest(rig)
     r = rig.run(program, duration=duration)
     return Run.from_result("inertia", r, {"amplitude": amplitude, "frequency": w / (2 * math.pi)})

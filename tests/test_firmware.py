@@ -358,11 +358,11 @@ def test_estop_latches_until_explicit_re_enable(session):
     wire.send("X")                                        # the host's own e-stop, same latch
     wire.until("E", first=2)
     dev.estop = True
-    time.sleep(0.3)                                       # a tick reads the input
+    dev.advance(1)                                        # a tick reads the input
     wire.send("A")                                        # re-enable refused while active
     assert wire.until("E").args == (2,)
     dev.estop = False
-    time.sleep(0.3)
+    dev.advance(1)
     wire.send("A")
     wire.until("A")
     wire.send("Q")

@@ -171,7 +171,7 @@ def npz_bytes():
 
 
 @settings(max_examples=N * 3, deadline=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(st.data())
 def test_load_of_a_damaged_file_is_a_result_or_a_value_error(npz_bytes, data):
     blob = bytearray(npz_bytes)

@@ -126,6 +126,13 @@ FAULTS = {
 }
 
 
+# A lost sample line leaves the host waiting for one that never comes: only the device's own
+# clock ends the wait (a real device ticks on, the next sample arrives late). So the wire-fault
+# runs keep a wall clock, one tick per 0.5 s (stretch 125 × 4 ms) besides lock-step: a host
+# held up by a loaded machine for less than 0.5 s between two samples sees no extra tick.
+WIRE_FAULT_STRETCH = 125.0
+
+
 def fault(kind):
     name, _, at = kind.partition(":")
     return {name: int(at or 20)}
@@ -133,7 +140,8 @@ def fault(kind):
 
 @pytest.mark.parametrize("kind", FAULTS)
 def test_wire_faults_are_counted_within_the_budget(rigemu, kind):
-    rig, dev = serial_pair(rigemu, safety=SafetyLimits(line_faults=3), faults=fault(kind))
+    rig, dev = serial_pair(rigemu, safety=SafetyLimits(line_faults=3), faults=fault(kind),
+                           stretch=WIRE_FAULT_STRETCH)
     with dev, rig:
         r = rig.run(fl.SMC(), duration=0.4)
         expected = dict.fromkeys(rig.faults, 0) | FAULTS[kind]
@@ -145,7 +153,8 @@ def test_wire_faults_are_counted_within_the_budget(rigemu, kind):
 @pytest.mark.parametrize("kind", FAULTS)
 def test_one_fault_past_the_budget_stops_the_run(rigemu, kind):
     budget = sum(FAULTS[kind].values()) - 1
-    rig, dev = serial_pair(rigemu, safety=SafetyLimits(line_faults=budget), faults=fault(kind))
+    rig, dev = serial_pair(rigemu, safety=SafetyLimits(line_faults=budget), faults=fault(kind),
+                           stretch=WIRE_FAULT_STRETCH)
     with dev, rig:
         with pytest.raises(RigProtocolError, match=rf"line_faults = {budget} exceeded") as info:
             rig.run(fl.SMC(), duration=0.4)
@@ -180,13 +189,13 @@ def test_bytes_without_newline_cannot_stall_the_host(rigemu):
 
 
 def test_device_watchdog_when_the_host_is_silent(rigemu):
-    rig, dev = serial_pair(rigemu, stretch=25.0)
+    rig, dev = serial_pair(rigemu)       # the emulated clock: periods pass by advance()
     with dev, rig:
         rig.reset()
         rig.read()
         rig.write(0.2)
         rig.read()                       # the host computes nothing for 3 periods ...
-        time.sleep(0.5)
+        dev.advance(3)
         dev.drain()
         assert dev.output == 0.0         # ... the device has zeroed its output itself
         with pytest.raises(RigSafetyError, match="device watchdog: no command for 3 periods"):
@@ -224,7 +233,7 @@ def test_port_closed_under_the_host(rigemu):
     with dev, rig:
         with pytest.raises(RigDisconnectedError, match="serial port"):
             rig.run(Close(), duration=1.0)
-        time.sleep(0.5)                  # the Z could not be sent: the device's watchdog acts
+        dev.advance(3)                   # the Z could not be sent: the device's watchdog acts
         dev.drain()
         assert dev.output == 0.0 and rig.output == 0.0 and not rig.enabled
 
@@ -246,7 +255,7 @@ def test_device_estop_through_serialrig(rigemu):
         with pytest.raises(RigSafetyError, match="e-stop"):
             rig.clear_estop()            # input still active
         dev.estop = False
-        time.sleep(0.3)                  # the device reads the input on its next tick
+        dev.advance(1)                   # the device reads the input on its next tick
         rig.clear_estop()
         assert rig.status()["state"] == "idle"
         assert rig.run(fl.SMC(), duration=0.1).n_samples == 25

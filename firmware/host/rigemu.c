@@ -13,15 +13,27 @@
  *
  * Clock: a tick every period_us * stretch of wall time; with --lockstep also as soon as the
  * U for the last sample has arrived (the loop then runs as fast as the host answers, and
- * matches frictionlab.simulate's sampled-data loop). Wire faults for the host's tests:
+ * matches frictionlab.simulate's sampled-data loop). --stretch inf: no wall-clock ticks at
+ * all, an emulated clock that only the host's commands (lock-step) and the clock link move:
+ *
+ *   in   <periods>             on fd C (--clock C): tick this many periods now
+ *   out  K <periods>           on fd W: done (after the ticks' own T, V, C lines)
+ *
+ * Barrier: a 0x1D byte on the serial line is no protocol byte (frames are printable ASCII);
+ * this board layer takes it out before the core sees it and answers "Y" on fd W once every
+ * byte before it has been handled, so the host's tests know the device has read them.
+ *
+ * Wire faults for the host's tests:
  * --fault KIND:K with KIND one of drop dup corrupt swap skip stall noeol long garbage,
  * applied to the K-th sample line of a stream.
  *
- * Usage: rigemu [--lockstep] [--stretch F] [--cpr N] [--period US] [--vmax UV] [--link R W]
- *               [--fault KIND:K]...      (--link: the plant link's fds, default 3 4)
+ * Usage: rigemu [--lockstep] [--stretch F|inf] [--cpr N] [--period US] [--vmax UV]
+ *               [--link R W] [--clock C] [--fault KIND:K]...
+ *               (--link: the plant link's fds, default 3 4; --clock: none by default)
  */
 #define _GNU_SOURCE /* ppoll */
 #include <errno.h>
+#include <math.h>
 #include <poll.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -31,6 +43,8 @@
 
 #include "rig_board.h"
 #include "rig_core.h"
+
+#define BARRIER '\x1d'  /* the tests' barrier byte, never passed to the core */
 
 enum fault { F_DROP, F_DUP, F_CORRUPT, F_SWAP, F_SKIP, F_STALL, F_NOEOL, F_LONG, F_GARBAGE, F_N };
 static const char *fault_names[F_N] = {"drop", "dup", "corrupt", "swap", "skip", "stall",
@@ -178,7 +192,8 @@ int main(int argc, char **argv)
     int lockstep = 0;
     double stretch = 1.0;
     long cpr = 8000, period_us = 4000, vmax_uv = 10000000;
-    int link_r = 3, link_w = 4;
+    int link_r = 3, link_w = 4, clock_fd = -1;
+    FILE *clock_in = NULL;
     for (int f = 0; f < F_N; f++)
         fault_at[f] = -1;
     for (int i = 1; i < argc; i++) {
@@ -195,6 +210,8 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--link") && i + 2 < argc) {
             link_r = atoi(argv[++i]);
             link_w = atoi(argv[++i]);
+        } else if (!strcmp(argv[i], "--clock") && i + 1 < argc) {
+            clock_fd = atoi(argv[++i]);
         } else if (!strcmp(argv[i], "--fault") && i + 1 < argc) {
             char *spec = argv[++i], *colon = strchr(spec, ':');
             int f;
@@ -218,8 +235,10 @@ int main(int argc, char **argv)
     }
     link_in = fdopen(link_r, "r");
     link_out = fdopen(link_w, "w");
-    if (!link_in || !link_out) {
-        fprintf(stderr, "rigemu: the plant link fds are not open\n");
+    if (clock_fd >= 0)
+        clock_in = fdopen(clock_fd, "r");
+    if (!link_in || !link_out || (clock_fd >= 0 && !clock_in)) {
+        fprintf(stderr, "rigemu: the plant link (or clock) fds are not open\n");
         return 2;
     }
     t0 = now_s();
@@ -231,21 +250,36 @@ int main(int argc, char **argv)
     double deadline = now_s() + period;
     for (;;) {
         double wait = trickling ? 0.001 : deadline - now_s();
-        struct pollfd pfd = {0, POLLIN, 0};
+        struct pollfd pfd[2] = {{0, POLLIN, 0}, {clock_fd, POLLIN, 0}};
         struct timespec ts = {0, 0};
-        if (wait > 0) {
+        if (wait > 0 && !isinf(wait)) {
             ts.tv_sec = (time_t)wait;
             ts.tv_nsec = (long)((wait - (double)ts.tv_sec) * 1e9);
         }
-        int ready = ppoll(&pfd, 1, &ts, NULL);
+        /* an emulated clock (stretch inf) waits for input only; fd -1 is ignored by poll */
+        int ready = ppoll(pfd, 2, isinf(wait) ? NULL : &ts, NULL);
         if (ready < 0 && errno != EINTR)
             return 1;
-        if (ready > 0) {
+        if (ready > 0 && (pfd[1].revents & (POLLIN | POLLHUP))) {
+            long periods;
+            if (fscanf(clock_in, "%ld", &periods) != 1)
+                return 0;                  /* the clock's owner is gone */
+            for (long i = 0; i < periods; i++)
+                tick(1);                   /* one period at a time, as the wall clock does */
+            fprintf(link_out, "K %ld\n", periods);
+            fflush(link_out);
+        }
+        if (ready > 0 && (pfd[0].revents & (POLLIN | POLLHUP | POLLERR))) {
             char buf[512];
             ssize_t n = read(0, buf, sizeof buf);
             if (n <= 0 && !(n < 0 && (errno == EINTR || errno == EAGAIN)))
                 return 0;                  /* EOF or EIO: the serial line is gone */
             for (ssize_t i = 0; i < n; i++) {
+                if (buf[i] == BARRIER) {
+                    fputs("Y\n", link_out);
+                    fflush(link_out);
+                    continue;
+                }
                 rig_core_feed(&core, buf[i]);
                 if (core.rephase) {
                     core.rephase = 0;

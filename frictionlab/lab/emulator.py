@@ -20,7 +20,6 @@ POSIX only (a pty and a C compiler).
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import hashlib
 import math
 import os
@@ -28,9 +27,7 @@ import pathlib
 import shutil
 import subprocess
 import tempfile
-import termios
 import threading
-import time
 
 from .._validate import real, require
 from ._closing import Closing
@@ -42,6 +39,7 @@ __all__ = ["build", "default_firmware_dir", "EmulatedDevice", "FAULTS"]
 #: wire faults the emulator's board layer can inject at sample K of a stream
 FAULTS = ("drop", "dup", "corrupt", "swap", "skip", "stall", "noeol", "long", "garbage")
 _CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror")
+_BARRIER = b"\x1d"         # drain's barrier byte (firmware/host/rigemu.c)
 
 
 def default_firmware_dir() -> pathlib.Path:
@@ -120,18 +118,22 @@ class EmulatedDevice(Closing):
         runs as fast as the host answers and reproduces :func:`frictionlab.simulate`),
         besides ticking on the wall clock.
     stretch : float
-        The wall-clock tick is ``stretch`` sample periods (1: real time; a large value
-        keeps a lock-step test immune to a loaded machine).
+        The wall-clock tick is ``stretch`` sample periods (1: real time). ``inf`` (the
+        default): no wall clock at all, an emulated one; the device's time moves only in
+        lock-step and by :meth:`advance`, so what a test sees does not depend on how
+        the machine schedules it (a loaded CI runner). The real-time behaviour (the
+        watchdog's trip time, the host's latency) is measured with ``stretch=1``.
     faults : dict[str, int] or None
         ``{kind: K}``: inject a wire fault at sample K of a stream (:data:`FAULTS`).
     """
 
     def __init__(self, executable=None, rig: SimRig | None = None, *, lockstep: bool = True,
-                 stretch: float = 25.0, faults: dict | None = None):
+                 stretch: float = math.inf, faults: dict | None = None):
         import tty
 
-        stretch = real("EmulatedDevice", "stretch", stretch)
-        require(stretch > 0, "EmulatedDevice", "stretch", "must be > 0", stretch)
+        stretch = real("EmulatedDevice", "stretch", stretch, allow_inf=True)
+        require(stretch > 0, "EmulatedDevice", "stretch", "must be > 0 (inf: an emulated clock)",
+                stretch)
         unknown = set(faults or {}) - set(FAULTS)
         if unknown:
             raise ValueError(f"EmulatedDevice.faults: unknown kind(s) {sorted(unknown)}; "
@@ -147,6 +149,7 @@ class EmulatedDevice(Closing):
         self.events = []                  #: (kind, value, t_us): "V" output changes, "C" commands
         self.volts = 0.0
         self._lock = threading.Lock()
+        self._advanced, self._synced = threading.Event(), threading.Event()
         self.rig.reset()
         self._theta = self.rig.read()[1]
         self._master, self._slave = os.openpty()
@@ -154,17 +157,19 @@ class EmulatedDevice(Closing):
         self.port = os.ttyname(self._slave)
         to_dev_r, self._to_dev = os.pipe()
         self._from_dev, from_dev_w = os.pipe()
+        clock_r, self._clock = os.pipe()
         period_us = round(self.rig.T * 1e6)
         args = [str(self.executable), "--cpr", str(self.rig.sensor.counts_per_rev),
                 "--period", str(period_us), "--vmax", str(round(self.rig.actuator.v_max * 1e6)),
-                "--stretch", repr(float(stretch)), "--link", str(to_dev_r), str(from_dev_w)]
+                "--stretch", repr(float(stretch)), "--link", str(to_dev_r), str(from_dev_w),
+                "--clock", str(clock_r)]
         args += ["--lockstep"] if lockstep else []
         for kind, k in (faults or {}).items():
             args += ["--fault", f"{kind}:{int(k)}"]
         self.process = subprocess.Popen(args, stdin=self._master, stdout=self._master,
-                                        pass_fds=(to_dev_r, from_dev_w))
-        os.close(to_dev_r)
-        os.close(from_dev_w)
+                                        pass_fds=(to_dev_r, from_dev_w, clock_r))
+        for fd in (to_dev_r, from_dev_w, clock_r):
+            os.close(fd)
         self._thread = threading.Thread(target=self._serve, name="frictionlab-rig-plant",
                                         daemon=True)
         self._thread.start()
@@ -176,16 +181,39 @@ class EmulatedDevice(Closing):
         """The torque the device applies now, N·m."""
         return self.volts * self.rig.actuator.gain
 
-    def drain(self, timeout: float = 2.0) -> None:
-        """Wait until the device has read every byte the host wrote (at most timeout s)."""
-        deadline = time.monotonic() + timeout
-        buf = bytearray(4)
-        while time.monotonic() < deadline:
-            fcntl.ioctl(self._master, termios.FIONREAD, buf)
-            if int.from_bytes(buf, "little") == 0 or self.process.poll() is not None:
-                break
-            time.sleep(0.002)
-        time.sleep(0.02)                  # the last line's handling and its event
+    def drain(self, timeout: float = 30.0) -> None:
+        """Wait until the device has read and handled every byte the host wrote so far, and
+        its events (``output``, ``log``, ``bad``) are here.
+
+        A pty passes the bytes on later (the kernel's flip buffer), so no count of unread
+        bytes can tell. A barrier byte (0x1D, no protocol byte) is written behind the
+        host's bytes; the board layer takes it out and answers on the event pipe once all
+        bytes before it are handled. ``timeout`` (s) only guards against a dead device.
+        """
+        if self.process.poll() is not None or self._master is None:
+            return
+        self._synced.clear()
+        os.write(self._slave, _BARRIER)
+        if not self._synced.wait(timeout):
+            raise TimeoutError(f"EmulatedDevice.drain: no answer from the device within "
+                               f"{timeout:g} s (exit status {self.process.poll()})")
+
+    def advance(self, periods: int = 1, timeout: float = 30.0) -> None:
+        """Move the device's clock on by ``periods`` sample periods now, and wait until it has
+        handled them: each tick advances the plant, reads the e-stop input, counts toward the
+        watchdog and (in a stream) sends a sample, as a wall-clock tick does.
+
+        ``timeout`` (s) only guards against a device that died; it is no deadline of the
+        device's behaviour, which follows the emulated clock alone.
+        """
+        if isinstance(periods, bool) or not isinstance(periods, int) or periods < 0:
+            raise ValueError(f"EmulatedDevice.advance: periods = {periods!r}: must be an "
+                             "integer >= 0")
+        self._advanced.clear()
+        os.write(self._clock, f"{periods}\n".encode())
+        if not self._advanced.wait(timeout):
+            raise TimeoutError(f"EmulatedDevice.advance: the device did not answer within "
+                               f"{timeout:g} s (exit status {self.process.poll()})")
 
     def unplug(self) -> None:
         """Pull the cable: the device stops and the host's side of the port hangs up."""
@@ -219,6 +247,10 @@ class EmulatedDevice(Closing):
                     self.bad.append(int(fields[1]))
                 elif kind == "L":
                     self.latencies_us.append(int(fields[1]))
+                elif kind == "K":
+                    self._advanced.set()
+                elif kind == "Y":
+                    self._synced.set()
 
     def _advance(self, periods: int) -> int:
         rig = self.rig
@@ -244,7 +276,7 @@ class EmulatedDevice(Closing):
         self.closed = True
         self._stop_process()
         self._thread.join(timeout=2.0)
-        for fd in (self._master, self._slave, self._to_dev):
+        for fd in (self._master, self._slave, self._to_dev, self._clock):
             if fd is not None:
                 with contextlib.suppress(OSError):
                     os.close(fd)

@@ -20,6 +20,7 @@ import contextlib
 import contextvars
 import datetime
 import functools
+import glob
 import inspect
 import json
 import math
@@ -70,9 +71,11 @@ def manifest(command: str, parameters: dict, seeds: dict) -> dict:
 
 
 def _files(folder: pathlib.Path) -> list:
-    """Every file below ``folder`` but the mark, as sorted relative POSIX paths."""
+    """Every file below ``folder`` but the mark (and a mark being written), as sorted
+    relative POSIX paths."""
     return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*")
-                  if not p.is_dir() and p.relative_to(folder).as_posix() != MARK)
+                  if not p.is_dir()
+                  and p.relative_to(folder).as_posix() not in (MARK, f"{MARK}.partial"))
 
 
 def _check_replaceable(out: pathlib.Path, kind: str) -> None:
@@ -175,37 +178,129 @@ def staged(out_dir, kind: str):
     the files written) and replaces an earlier ``out_dir`` whole; that folder must be
     empty or hold nothing but the files of an earlier set of the same ``kind`` (else
     ValueError, before anything is written).
+
+    A run killed outright (``kill -9``, a power cut) cannot clean up; the layout is such
+    that every moment leaves a state the next run recovers (:func:`_recover`): the
+    earlier set is replaced by one atomic exchange of the two folders where the system
+    has one (Linux ``renameat2``), so ``out_dir`` always exists; a set being moved into an
+    existing empty folder carries its mark first, flagged unfinished, so the next run
+    recognises the half set as its own and replaces it.
     """
     out = pathlib.Path(out_dir).absolute()
+    _recover(out)
     _check_replaceable(out, kind)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = pathlib.Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    tmp = pathlib.Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-{os.getpid()}-",
+                                        dir=out.parent))
     try:
         yield tmp
-        (tmp / MARK).write_text(json.dumps({"kind": kind, "files": _files(tmp)}, indent=1)
-                                + "\n")
-        _swap_into_place(tmp, out)
+        _write_mark(tmp, kind, _files(tmp), complete=True)
+        _pause("staged:written")
+        _swap_into_place(tmp, out, kind)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-def _swap_into_place(tmp: pathlib.Path, out: pathlib.Path) -> None:
+def _write_mark(folder: pathlib.Path, kind: str, files: list, complete: bool) -> None:
+    """Write (or atomically replace) the folder's :data:`MARK`."""
+    mark = {"kind": kind, "files": files, **({} if complete else {"complete": False})}
+    partial = folder / f"{MARK}.partial"
+    partial.write_text(json.dumps(mark, indent=1) + "\n")
+    os.replace(partial, folder / MARK)
+
+
+def _swap_into_place(tmp: pathlib.Path, out: pathlib.Path, kind: str) -> None:
     if not out.exists():
         os.rename(tmp, out)
         return
     if not any(out.iterdir()):            # keep an empty folder itself (a shell's cwd)
-        for entry in sorted(tmp.iterdir(), key=lambda e: e.name == MARK):   # mark last
-            os.rename(entry, out / entry.name)
+        files = json.loads((tmp / MARK).read_text())["files"]
+        _write_mark(out, kind, files, complete=False)      # first: the half set is ours
+        for name in sorted(p.name for p in tmp.iterdir() if p.name != MARK):
+            os.rename(tmp / name, out / name)
+            _pause("staged:filling")
+        os.replace(tmp / MARK, out / MARK)                # last: the set is complete
         return
-    old = pathlib.Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
-    os.rename(out, old / out.name)          # two renames: the only window without a set
+    if _exchange(tmp, out):               # one atomic step: `out` is never missing
+        _pause("staged:exchanged")
+        return                            # the earlier set is in tmp, removed by staged()
+    # no atomic exchange here: two renames; a kill between them leaves both sets under
+    # their temporary names, and the next run puts the earlier one back (_recover)
+    old = out.parent / f".{out.name}.old-{os.getpid()}-{tmp.name.rsplit('-', 1)[-1]}"
+    os.rename(out, old)
+    _pause("staged:between-renames")
     try:
         os.rename(tmp, out)
     except BaseException:
-        os.rename(old / out.name, out)
+        os.rename(old, out)
         raise
-    finally:
-        shutil.rmtree(old, ignore_errors=True)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def _exchange(a: pathlib.Path, b: pathlib.Path) -> bool:
+    """Swap two paths atomically (Linux ``renameat2(RENAME_EXCHANGE)``); False where the
+    system or the file system has no such call (then nothing has changed)."""
+    import ctypes
+    import errno
+
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    at_fdcwd, rename_exchange = -100, 2
+    if renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:
+        return True
+    code = ctypes.get_errno()
+    if code in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP, errno.EXDEV):
+        return False
+    raise OSError(code, os.strerror(code), str(b))
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:               # another user's process
+        return True
+    return True
+
+
+def _recover(out: pathlib.Path) -> None:
+    """Finish what a killed run of :func:`staged` left for ``out``.
+
+    Its temporary siblings are named ``.NAME.partial-PID-*`` (the new set) and
+    ``.NAME.old-PID-*`` (the earlier set, only between the two renames where no atomic
+    exchange exists); those of a process that is no longer running are leftovers. If
+    ``out`` is missing, a leftover earlier set is put back; then the leftovers are removed.
+    """
+    if not out.parent.is_dir():
+        return
+    stale = []
+    for path in out.parent.glob(f".{glob.escape(out.name)}.*-*"):
+        what, _, rest = path.name[len(out.name) + 2:].partition("-")
+        pid = rest.split("-", 1)[0]
+        if what in ("partial", "old") and pid.isdigit() and not _alive(int(pid)):
+            stale.append((what, path))
+    for what, path in stale:
+        if what == "old" and not out.exists():
+            os.rename(path, out)
+        else:
+            shutil.rmtree(path, ignore_errors=True)
+
+
+def _pause(point: str) -> None:
+    """A test hook: with ``FRICTIONLAB_PAUSE_AT=point`` set, say so on stderr and wait to be
+    killed there (tests/test_output_sets.py kills the process at each point of the swap)."""
+    if os.environ.get("FRICTIONLAB_PAUSE_AT") == point:
+        import time
+
+        print(f"frictionlab: paused at {point}", file=sys.stderr, flush=True)
+        while True:
+            time.sleep(3600)
 
 
 def _add_manifest(folder: pathlib.Path, metrics, entry: dict) -> None:

@@ -25,6 +25,7 @@ format is described in :mod:`frictionlab.config`.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import inspect
 import io
@@ -177,7 +178,7 @@ def main(argv: list[str] | None = None) -> int:
     -------
     int
         Exit status: 0 on success, 2 for a bad argument, config or output path or a
-        diverged run, 130 when interrupted (Ctrl-C).
+        diverged run, 130 when interrupted (Ctrl-C), 143 when terminated (SIGTERM).
     """
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
@@ -185,17 +186,45 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exc:  # --help, --version, or a usage error already reported
         return int(exc.code or 0)
     try:
-        with _output.invocation(shlex.join(["frictionlab", *argv])):
+        with _output.invocation(shlex.join(["frictionlab", *argv])), _sigterm_interrupts():
             return args.run(args)
-    except KeyboardInterrupt:
-        print("frictionlab: error: interrupted; nothing was written", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        terminated = isinstance(exc, _Terminated)
+        print(f"frictionlab: error: {'terminated' if terminated else 'interrupted'}; nothing "
+              "was written", file=sys.stderr)
+        return 143 if terminated else 130
     except OSError as exc:
         message = f"{exc.filename}: {exc.strerror}" if exc.filename else str(exc)
     except (ValueError, ImportError) as exc:
         message = str(exc)
     print("frictionlab: error: " + " ".join(message.split()), file=sys.stderr)
     return 2
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C so that every clean-up (staged output folders) runs."""
+
+
+@contextlib.contextmanager
+def _sigterm_interrupts():
+    """While a command runs, SIGTERM (``kill``, a job scheduler's stop) unwinds like Ctrl-C
+    instead of ending the process on the spot (docs/errors.md); main thread only."""
+    import signal
+    import threading
+
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL):
+        yield
+        return
+
+    def terminate(signum, frame):
+        raise _Terminated
+
+    previous = signal.signal(signal.SIGTERM, terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 # -- output ------------------------------------------------------------------------------------

@@ -283,6 +283,8 @@ def load(path) -> Result:
         meta = json.loads(str(meta)) if meta.ndim == 0 and meta.dtype.kind == "U" else None
     except json.JSONDecodeError:
         meta = None
+    except RecursionError:          # nested deeper than the parser's stack: no result's meta
+        raise fault("meta is nested too deeply to be read") from None
     if not isinstance(meta, dict):
         raise fault("meta must be a JSON object")
     return Result(T, states.copy(), samples.copy(), channels.copy(), names, meta)

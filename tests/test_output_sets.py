@@ -219,3 +219,120 @@ def test_the_format_option_offers_the_experiments_formats(capsys):
     err = _one_error_line(capsys)
     assert all(repr(f) in err for f in figures.FORMATS)
 
+
+
+# -- issue 17, item 10: a killed swap is recoverable (real kills at named points) --------------
+_WRITER = """
+import pathlib, sys
+from frictionlab import _output
+out, tag, exchange = pathlib.Path(sys.argv[1]), sys.argv[2], sys.argv[3] == "exchange"
+if not exchange:                    # a system without an atomic exchange: the two renames
+    _output._exchange = lambda a, b: False
+with _output.staged(out, "reproduce") as tmp:
+    for name in ("a.txt", "b.txt", "c.txt"):
+        (tmp / name).write_text(tag)
+"""
+SET = ["a.txt", "b.txt", "c.txt"]
+
+
+def _start(args, point, **popen):
+    """A process paused at ``point`` (FRICTIONLAB_PAUSE_AT): it has said so on stderr."""
+    import selectors
+    import subprocess
+    import sys
+
+    env = {**os.environ, "FRICTIONLAB_PAUSE_AT": point}
+    proc = subprocess.Popen([sys.executable, *args], env=env, stderr=subprocess.PIPE,
+                            text=True, **popen)
+    with selectors.DefaultSelector() as sel:     # a guard against a hang, not a deadline
+        sel.register(proc.stderr, selectors.EVENT_READ)
+        ready = sel.select(timeout=120)
+    line = proc.stderr.readline() if ready else ""
+    if line.strip() != f"frictionlab: paused at {point}":
+        proc.kill()
+        pytest.fail(f"the process did not pause at {point}: {line!r}{proc.communicate()[1]}")
+    return proc
+
+
+def _kill_writer(tmp_path, out, point, sig, exchange=True):
+    import signal
+
+    proc = _start(["-c", _WRITER, str(out), "new", "exchange" if exchange else "rename"],
+                  point, cwd=tmp_path)
+    proc.send_signal(getattr(signal, sig))
+    proc.wait(timeout=120)
+
+
+def _holds_a_whole_set(out, tag):
+    assert sorted(p.name for p in out.iterdir() if p.name != MARK) == SET
+    assert {(out / name).read_text() for name in SET} == {tag}
+    mark = json.loads((out / MARK).read_text())
+    assert mark == {"kind": "reproduce", "files": SET}          # complete: no "complete": false
+
+
+def _leftovers(parent):
+    return sorted(p.name for p in parent.iterdir() if p.name.startswith("."))
+
+
+def _write(out, tag):
+    with staged(out, "reproduce") as tmp:
+        for name in SET:
+            (tmp / name).write_text(tag)
+
+
+@pytest.mark.parametrize("point", ["staged:written", "staged:exchanged"])
+def test_a_kill_during_a_replacement_always_leaves_a_whole_set(tmp_path, point):
+    out = tmp_path / "out"
+    _write(out, "old")
+    _kill_writer(tmp_path, out, point, "SIGKILL")
+    # the folder was never missing: the old set before the exchange, the new one after it
+    _holds_a_whole_set(out, "old" if point == "staged:written" else "new")
+    _write(out, "next")                     # the next run cleans the killed one's folder
+    _holds_a_whole_set(out, "next")
+    assert _leftovers(tmp_path) == []
+
+
+def test_a_kill_between_the_two_renames_is_undone_by_the_next_run(tmp_path):
+    out = tmp_path / "out"
+    _write(out, "old")
+    _kill_writer(tmp_path, out, "staged:between-renames", "SIGKILL", exchange=False)
+    assert not out.exists()                 # the window of a system without the exchange ...
+    _output._recover(out)                   # ... which the next run closes first
+    _holds_a_whole_set(out, "old")
+    assert _leftovers(tmp_path) == []
+
+
+def test_a_kill_while_filling_an_empty_folder_leaves_a_set_the_next_run_replaces(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()                              # e.g. the shell's working directory
+    _kill_writer(tmp_path, out, "staged:filling", "SIGKILL")
+    assert (out / "a.txt").exists() and not (out / "b.txt").exists()
+    assert json.loads((out / MARK).read_text())["complete"] is False
+    _output.check_out(out, replace="reproduce")              # not refused: it is ours
+    _write(out, "next")
+    _holds_a_whole_set(out, "next")
+    assert _leftovers(tmp_path) == []
+
+
+def test_sigterm_is_handled_like_ctrl_c(tmp_path):
+    import signal
+
+    out = tmp_path / "course"
+    proc = _start(["-m", "frictionlab", "course", str(out)], "staged:written", cwd=tmp_path)
+    proc.send_signal(signal.SIGTERM)
+    err = proc.communicate(timeout=120)[1]
+    assert proc.returncode == 143
+    assert err.strip() == "frictionlab: error: terminated; nothing was written"
+    assert not out.exists() and _leftovers(tmp_path) == []  # no .course.partial-* left
+
+
+def test_load_of_deeply_nested_metadata_is_a_value_error(tmp_path):
+    r = fl.simulate(fl.TABLE1_CORRECTED, fl.SMC(), duration=0.02)
+    r.save(tmp_path / "r.npz")
+    members = dict(np.load(tmp_path / "r.npz"))
+    for meta in ("[" * 100_000 + "]" * 100_000, '{"a": ' * 100_000 + "1" + "}" * 100_000):
+        members["meta"] = np.array(meta)
+        np.savez(tmp_path / "deep.npz", **members)
+        with pytest.raises(ValueError, match="deep.npz: not a frictionlab result file: meta "
+                                             "is nested too deeply"):
+            fl.load(tmp_path / "deep.npz")

@@ -447,3 +447,13 @@ def test_run_refuses_bad_durations_by_name(duration, words):
     with pytest.raises(RigConfigError, match="duration") as info:
         SimRig().run(fl.SMC(), duration=duration)
     assert words in str(info.value)
+
+
+def test_a_return_beyond_the_float_range_is_a_rig_error(make_rig):
+    # issue 17, item 7: float(10**400) raises OverflowError, which must not escape the loop
+    rig, dev = make_rig()
+    with pytest.raises(RigControllerError, match=r"Fails.step\(\) at sample k = 5 .*out of "
+                                                  r"the float range"):
+        rig.run(Fails(5, 10**400), duration=0.1)
+    assert_safe(rig, dev)
+

@@ -48,7 +48,7 @@ SETTINGS = {
     False: {"speeds": _geomspace(0.01, 4.0, 10), "settle_travel": 0.35, "window": 1.0,
             "breakaway_time": 16.0, "ramp_time": 3.0, "hold": 0.5, "inertia_time": 2.0,
             "compare_time": 10.0},
-    True: {"speeds": _geomspace(0.008, 4.0, 6), "settle_travel": 0.3, "window": 0.5,
+    True: {"speeds": _geomspace(0.01, 4.0, 7), "settle_travel": 0.3, "window": 0.5,
            "breakaway_time": 5.0, "ramp_time": 2.0, "hold": 0.4, "inertia_time": 1.0,
            "compare_time": 5.0},
 }

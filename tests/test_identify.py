@@ -125,7 +125,7 @@ def test_round_trip_within_5_percent(identified):
         lo, hi = report["ci95"][name]
         assert 0 < lo and math.isfinite(hi), name
         # the intervals hold the noise only (docs/identification.md, step 6); this run's Fs
-        # lies 1.4 half-widths off (the steady points' bias), so allow 3 half-widths in log p
+        # lies 2.4 half-widths off (the steady points' bias), so allow 3 half-widths in log p
         half = math.log(hi / lo) / 2
         assert abs(math.log(true / math.sqrt(lo * hi))) < 3 * half, (name, lo, hi, true)
         if name in WITHIN_5_PERCENT:

@@ -225,8 +225,9 @@ def simulate_batch(plants, controllers, reference: Reference = PAPER_REFERENCE, 
     duration, T, substeps, x0, n_samples = _check_settings(
         TABLE1_CORRECTED, duration, T, substeps, x0, reference, Signal(), SensorParams(),
         ActuatorParams())
-    workers = threads if executor is None else 1        # buffers held in this process
-    require_memory("simulate_batch", memory_estimate(n, record, n_samples, workers, chunk_size),
+    chunk = min(chunk_size, n)
+    workers = min(threads if executor is None else 1, -(-n // chunk))   # buffers held here
+    require_memory("simulate_batch", memory_estimate(n, record, n_samples, workers, chunk),
                    f"n = {n} rows" + (f" with record = 'theta' ({n_samples + 1} values a row)"
                                       if record == "theta" else ""),
                    "run fewer rows per call" + (" or record='metrics'"

@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import math
 
+from ._validate import to_float
+
 __all__ = ["Result", "load"]
 
 _SAMPLE_FIELDS = ("theta_m", "omega_m", "theta_d", "omega_d", "u", "u_applied")
@@ -35,6 +37,8 @@ def window_mask(t, window: tuple[float, float] | None, T: float):
     """The samples t_k with t_start ≤ t_k ≤ t_end (to 1e-9 T) of ``window``, as a boolean
     array over ``t``; all of them for None. ValueError for a reversed or empty window."""
     lo, hi = window if window is not None else (0.0, math.inf)
+    lo, hi = (to_float(f"metrics window {name}", v) for name, v in (("t_start", lo),
+                                                                      ("t_end", hi)))
     if lo > hi:
         raise ValueError(f"metrics window {window!r}: start after end")
     eps = 1e-9 * T

@@ -102,7 +102,8 @@ def require_memory(caller: str, need: float, what: str, remedy: str) -> None:
     than half the machine's: ``ValueError("caller: what need about X GiB ...: remedy")``."""
     memory = _physical_memory() or 16 * 2**30
     if need > memory // 2:
-        raise ValueError(f"{caller}: {what} need about {need / 2**30:.3g} GiB of memory, more "
+        gib = need / 2**30 if need < 1e300 else math.inf     # an int need may exceed a float
+        raise ValueError(f"{caller}: {what} need about {gib:.3g} GiB of memory, more "
                          f"than half of this machine's {memory / 2**30:.3g} GiB: {remedy}")
 
 

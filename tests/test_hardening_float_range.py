@@ -138,3 +138,16 @@ def test_huge_factor_bound_in_a_study_exits_2(tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2, proc.stderr
     assert "factors.J: Uniform.hi = " in proc.stderr and OUT_OF_RANGE in proc.stderr
+
+
+def test_huge_windows_counts_and_substeps_are_value_errors():
+    big = HUGE["int"]
+    r = fl.simulate(fl.TABLE1_CORRECTED, fl.SMC(), duration=0.02)
+    with pytest.raises(ValueError, match=f"^metrics window t_end = .*{OUT_OF_RANGE}"):
+        r.metrics((0.0, big))
+    with pytest.raises(ValueError, match=f"^simulate_batch: window = .*{OUT_OF_RANGE}"):
+        fl.simulate_batch(fl.TABLE1_CORRECTED, fl.SMC(), n=1, duration=0.02, window=(0, big))
+    with pytest.raises(ValueError, match="^simulate_batch: n = 1000.* GiB of memory"):
+        fl.simulate_batch(fl.TABLE1_CORRECTED, fl.SMC(), n=big)
+    with pytest.raises(ValueError, match=r"^SimRig.substeps = 1000.*<= 2\*\*31 - 1"):
+        SimRig(substeps=big)

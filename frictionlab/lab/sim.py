@@ -78,8 +78,10 @@ class SimRig(Rig):
         super().__init__(T, sensor, actuator, plant, safety)
         if not isinstance(disturbance, Signal):
             raise ValueError(f"SimRig.disturbance = {disturbance!r}: must be a Signal")
-        if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
-            raise ValueError(f"SimRig.substeps = {substeps!r}: must be an integer >= 1")
+        if isinstance(substeps, bool) or not isinstance(substeps, int) or not (
+                1 <= substeps <= 2**31 - 1):
+            raise ValueError(f"SimRig.substeps = {substeps!r}: must be an integer >= 1 and "
+                             "<= 2**31 - 1 (as simulate's)")
         if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
             raise ValueError(f"SimRig.seed = {seed!r}: must be an integer >= 0 or None")
         self.disturbance, self.substeps, self.realtime = disturbance, substeps, bool(realtime)

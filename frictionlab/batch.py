@@ -277,7 +277,7 @@ def simulate_batch(plants, controllers, reference: Reference = PAPER_REFERENCE, 
                             if bar is not None:
                                 bar.update(i1 - i0)
                     if interrupted.is_set():
-                        raise KeyboardInterrupt
+                        interrupted.reraise()
                 except BaseException:
                     stop.set()
                     for fut in futures:
@@ -292,35 +292,50 @@ def simulate_batch(plants, controllers, reference: Reference = PAPER_REFERENCE, 
 
 
 class _InterruptFlag:
-    """While waiting on workers, Ctrl-C sets ``stop`` and a flag instead of raising inside
-    the wait: a KeyboardInterrupt raised within ``concurrent.futures``' locking can leave
-    a lock held and hang the shutdown that follows. Python's default handler only, in the
-    main thread; otherwise nothing changes."""
+    """While waiting on workers, Ctrl-C (and SIGTERM, where a handler turns it into an
+    exception, as the command line's does) sets ``stop`` and a flag instead of raising inside
+    the wait: an exception raised within ``concurrent.futures``' locking can leave a lock
+    held and hang the shutdown that follows. :meth:`reraise` then raises what the signal's
+    own handler raises. Main thread only; otherwise nothing changes."""
 
     def __init__(self, stop):
+        import threading
+
         self.stop = stop
-        self.flag = None
-        self.previous = None
+        self.flag = threading.Event()
+        self.previous = {}
+        self.signum = None
 
     def __enter__(self):
         import signal
         import threading
 
-        self.flag = threading.Event()
-        if (threading.current_thread() is threading.main_thread()
-                and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
-            self.previous = signal.signal(signal.SIGINT, self._handler)
-        return self.flag
+        if threading.current_thread() is threading.main_thread():
+            for signum in (signal.SIGINT, signal.SIGTERM):
+                handler = signal.getsignal(signum)
+                if handler is signal.default_int_handler or (
+                        signum == signal.SIGTERM and callable(handler)):
+                    self.previous[signum] = signal.signal(signum, self._handler)
+        return self
 
     def _handler(self, signum, frame):
+        self.signum = signum
         self.flag.set()
         self.stop.set()
+
+    def is_set(self) -> bool:
+        return self.flag.is_set()
+
+    def reraise(self):
+        """Raise what the handler of the signal that arrived raises (KeyboardInterrupt)."""
+        self.previous[self.signum](self.signum, None)
+        raise KeyboardInterrupt
 
     def __exit__(self, *exc):
         import signal
 
-        if self.previous is not None:
-            signal.signal(signal.SIGINT, self.previous)
+        for signum, handler in self.previous.items():
+            signal.signal(signum, handler)
         return False
 
 

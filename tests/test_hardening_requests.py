@@ -154,3 +154,24 @@ def test_failed_rows_are_counted_by_the_study_summary():
                        n=3, duration=0.2)
     s = mc.summary(t)
     assert s["bad"]["failed"] == 3 and s["bad"]["ok"] == 0 and s["SMC"]["ok"] == 3
+
+
+def test_sigterm_during_a_threaded_study_ends_it_like_ctrl_c(tmp_path):
+    """SIGTERM while the batch waits on its worker threads: the command line's handler is
+    deferred past the wait (a raise inside concurrent.futures' locks could hang), then the
+    run unwinds: exit 143, nothing written."""
+    import signal
+
+    (tmp_path / "s.toml").write_text('controllers = ["SMC_OB_paper"]\nduration = 5.0\n'
+                                     'threads = 2\n[factors]\nJ = {uniform = [0.9, 1.1]}\n')
+    proc = subprocess.Popen([sys.executable, "-m", "frictionlab", "montecarlo", "--config",
+                             str(tmp_path / "s.toml"), "--n", "5000", "--out",
+                             str(tmp_path / "out")], stderr=subprocess.PIPE, text=True)
+    seen = ""
+    while "simulate_batch" not in seen and proc.poll() is None:    # the bar: it is running
+        seen += proc.stderr.read(1)
+    proc.send_signal(signal.SIGTERM)
+    err = proc.communicate(timeout=120)[1]           # a hang fails here
+    assert proc.returncode == 143, err
+    assert err.rstrip().endswith("frictionlab: error: terminated; nothing was written")
+    assert not (tmp_path / "out").exists()

@@ -18,7 +18,9 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import ctypes
 import datetime
+import errno
 import functools
 import glob
 import inspect
@@ -29,6 +31,7 @@ import pathlib
 import shutil
 import sys
 import tempfile
+import time
 
 __all__ = ["manifest", "invocation", "staged", "output_set", "publish", "png_bytes",
            "check_out", "jsonable", "MARK"]
@@ -240,9 +243,6 @@ def _swap_into_place(tmp: pathlib.Path, out: pathlib.Path, kind: str) -> None:
 def _exchange(a: pathlib.Path, b: pathlib.Path) -> bool:
     """Swap two paths atomically (Linux ``renameat2(RENAME_EXCHANGE)``); False where the
     system or the file system has no such call (then nothing has changed)."""
-    import ctypes
-    import errno
-
     if not sys.platform.startswith("linux"):
         return False
     try:
@@ -296,8 +296,6 @@ def _pause(point: str) -> None:
     """A test hook: with ``FRICTIONLAB_PAUSE_AT=point`` set, say so on stderr and wait to be
     killed there (tests/test_output_sets.py kills the process at each point of the swap)."""
     if os.environ.get("FRICTIONLAB_PAUSE_AT") == point:
-        import time
-
         print(f"frictionlab: paused at {point}", file=sys.stderr, flush=True)
         while True:
             time.sleep(3600)

@@ -32,7 +32,9 @@ import io
 import json
 import pathlib
 import shlex
+import signal
 import sys
+import threading
 import time
 
 from . import __version__, _output
@@ -209,9 +211,6 @@ class _Terminated(KeyboardInterrupt):
 def _sigterm_interrupts():
     """While a command runs, SIGTERM (``kill``, a job scheduler's stop) unwinds like Ctrl-C
     instead of ending the process on the spot (docs/errors.md); main thread only."""
-    import signal
-    import threading
-
     if (threading.current_thread() is not threading.main_thread()
             or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL):
         yield

@@ -12,6 +12,7 @@ row of a batch fails alone.
 """
 
 import math
+import signal
 import subprocess
 import sys
 
@@ -160,8 +161,6 @@ def test_sigterm_during_a_threaded_study_ends_it_like_ctrl_c(tmp_path):
     """SIGTERM while the batch waits on its worker threads: the command line's handler is
     deferred past the wait (a raise inside concurrent.futures' locks could hang), then the
     run unwinds: exit 143, nothing written."""
-    import signal
-
     (tmp_path / "s.toml").write_text('controllers = ["SMC_OB_paper"]\nduration = 5.0\n'
                                      'threads = 2\n[factors]\nJ = {uniform = [0.9, 1.1]}\n')
     proc = subprocess.Popen([sys.executable, "-m", "frictionlab", "montecarlo", "--config",

@@ -8,6 +8,7 @@ emulator's plant, the paper's Table 1 as corrected, written out here.
 import json
 import math
 import os
+import shutil
 
 import numpy as np
 import pytest
@@ -16,8 +17,9 @@ import frictionlab as fl
 from frictionlab import cli, config, identify
 from frictionlab._output import MARK
 from frictionlab.identify import estimate
-from frictionlab.identify.experiments import Run
+from frictionlab.identify.experiments import Run, come_to_rest
 from frictionlab.lab import SafetyLimits, SimRig
+from frictionlab.lab.emulator import EmulatedDevice, build
 
 # TABLE1_CORRECTED as docs/models.md §b.2 lists it: the SimRig's default plant
 TRUTH = {"J": 0.000246, "Fc": 0.0088, "Fs": 0.011, "vs": 0.025, "sigma0": 0.225,
@@ -349,10 +351,6 @@ def test_quick_identification_on_a_noiseless_simrig():
 def test_identify_on_the_emulated_serial_device(tmp_path, capsys):
     """The firmware's core on a pty (noiseless encoder): the shaft coasts on between runs
     there, so each open-loop run is started from rest."""
-    import shutil
-
-    from frictionlab.lab.emulator import EmulatedDevice, build
-
     if shutil.which(os.environ.get("CC", "cc")) is None:
         pytest.skip("no C compiler: the emulated device cannot be built")
     out = tmp_path / "out"
@@ -366,8 +364,6 @@ def test_identify_on_the_emulated_serial_device(tmp_path, capsys):
 
 
 def test_a_shaft_that_does_not_stop_is_named_as_what_the_rig_must_provide():
-    from frictionlab.identify.experiments import come_to_rest
-
     # a load 5 % above the break-away torque Fs keeps the shaft sliding at zero command
     rig = SimRig(disturbance=fl.Signal(offset=-1.05 * TRUTH["Fs"]),
                  safety=SafetyLimits(theta_max=math.inf, omega_max=math.inf))

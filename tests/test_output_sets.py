@@ -10,6 +10,10 @@ import datetime
 import json
 import math
 import os
+import selectors
+import signal
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -237,10 +241,6 @@ SET = ["a.txt", "b.txt", "c.txt"]
 
 def _start(args, point, **popen):
     """A process paused at ``point`` (FRICTIONLAB_PAUSE_AT): it has said so on stderr."""
-    import selectors
-    import subprocess
-    import sys
-
     env = {**os.environ, "FRICTIONLAB_PAUSE_AT": point}
     proc = subprocess.Popen([sys.executable, *args], env=env, stderr=subprocess.PIPE,
                             text=True, **popen)
@@ -255,8 +255,6 @@ def _start(args, point, **popen):
 
 
 def _kill_writer(tmp_path, out, point, sig, exchange=True):
-    import signal
-
     proc = _start(["-c", _WRITER, str(out), "new", "exchange" if exchange else "rename"],
                   point, cwd=tmp_path)
     proc.send_signal(getattr(signal, sig))
@@ -315,8 +313,6 @@ def test_a_kill_while_filling_an_empty_folder_leaves_a_set_the_next_run_replaces
 
 
 def test_sigterm_is_handled_like_ctrl_c(tmp_path):
-    import signal
-
     out = tmp_path / "course"
     proc = _start(["-m", "frictionlab", "course", str(out)], "staged:written", cwd=tmp_path)
     proc.send_signal(signal.SIGTERM)

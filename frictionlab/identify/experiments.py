@@ -2,8 +2,8 @@
 
 Every run starts from ``rig.reset`` (θ_m = 0), an open-loop one from rest
 (:func:`come_to_rest`), and stays within 75 % of the rig's position limit, so it works
-on any :class:`~frictionlab.lab.Rig` with its own safety layer. Only what a real rig measures is kept: t, θ_m, ω_m and the applied
-torque u_applied.
+on any :class:`~frictionlab.lab.Rig` with its own safety layer. Only what a real rig
+measures is kept: t, θ_m, ω_m and the applied torque u_applied.
 """
 
 from __future__ import annotations

@@ -8,6 +8,7 @@ emulator's plant, the paper's Table 1 as corrected, written out here.
 import json
 import math
 import os
+import shutil
 
 import numpy as np
 import pytest
@@ -16,7 +17,9 @@ import frictionlab as fl
 from frictionlab import cli, config, identify
 from frictionlab._output import MARK
 from frictionlab.identify import estimate
-from frictionlab.identify.experiments import Run
+from frictionlab.identify.experiments import Run, come_to_rest
+from frictionlab.lab import SafetyLimits, SimRig
+from frictionlab.lab.emulator import EmulatedDevice, build
 
 # TABLE1_CORRECTED as docs/models.md §b.2 lists it: the SimRig's default plant
 TRUTH = {"J": 0.000246, "Fc": 0.0088, "Fs": 0.011, "vs": 0.025, "sigma0": 0.225,
@@ -124,7 +127,7 @@ def test_round_trip_within_5_percent(identified):
         lo, hi = report["ci95"][name]
         assert 0 < lo and math.isfinite(hi), name
         # the intervals hold the noise only (docs/identification.md, step 6); this run's Fs
-        # lies 1.4 half-widths off (the steady points' bias), so allow 3 half-widths in log p
+        # lies 2.4 half-widths off (the steady points' bias), so allow 3 half-widths in log p
         half = math.log(hi / lo) / 2
         assert abs(math.log(true / math.sqrt(lo * hi))) < 3 * half, (name, lo, hi, true)
         if name in WITHIN_5_PERCENT:
@@ -331,3 +334,39 @@ def test_identify_accepts_a_numpy_dead_zone(monkeypatch):
     monkeypatch.setattr(experiments, "velocity_runs", stop)
     with setup() as rig, pytest.raises(Reached):
         identify.identify(rig, dead_zone=np.float64(0.005), quick=True)
+
+
+# -- issue 17, item 11: identification on an ideal (noiseless) encoder --------------------------
+def _within_5_percent(estimates):
+    for name in WITHIN_5_PERCENT:
+        assert abs(estimates[name] - TRUTH[name]) < 0.05 * TRUTH[name], (name, estimates[name])
+
+
+def test_quick_identification_on_a_noiseless_simrig():
+    ident = identify.identify(SimRig(), quick=True, compare=False)
+    assert ident.rig["sensor"]["noise_std"] == 0.0
+    _within_5_percent(ident.estimates)
+
+
+def test_identify_on_the_emulated_serial_device(tmp_path, capsys):
+    """The firmware's core on a pty (noiseless encoder): the shaft coasts on between runs
+    there, so each open-loop run is started from rest."""
+    if shutil.which(os.environ.get("CC", "cc")) is None:
+        pytest.skip("no C compiler: the emulated device cannot be built")
+    out = tmp_path / "out"
+    with EmulatedDevice(build()) as dev:
+        status = cli.main(["identify", "--rig", "serial", "--port", dev.port, "--out", str(out),
+                           "--quick", "--no-progress"])
+    assert status == 0, capsys.readouterr().err
+    report = json.loads((out / "identification.json").read_text())
+    assert report["rig"]["type"] == "SerialRig"
+    _within_5_percent(report["estimates"])
+
+
+def test_a_shaft_that_does_not_stop_is_named_as_what_the_rig_must_provide():
+    # a load 5 % above the break-away torque Fs keeps the shaft sliding at zero command
+    rig = SimRig(disturbance=fl.Signal(offset=-1.05 * TRUTH["Fs"]),
+                 safety=SafetyLimits(theta_max=math.inf, omega_max=math.inf))
+    with pytest.raises(ValueError, match="did not come to rest within 2 s of zero torque; "
+                                         "identification needs a rig whose shaft stops"):
+        come_to_rest(rig)

@@ -64,6 +64,7 @@ except ImportError as exc:  # pragma: no cover - only without the optional depen
     raise ImportError("frictionlab.control_compat needs python-control: "
                       "pip install 'frictionlab[control]'") from exc
 
+from ._validate import to_float
 from .friction import lugre_z_steady, steady_state_force
 from .params import PlantParams
 from .plant import rhs
@@ -174,7 +175,7 @@ def operating_point(plant: PlantParams, omega0: float = 0.0) -> tuple[list, floa
     u0 : float
         The net torque that holds ω0: the steady friction ``sgn(ω0) S(ω0) + σ2 ω0``, N·m.
     """
-    omega0 = float(omega0)
+    omega0 = to_float("operating_point: omega0", omega0)
     if not math.isfinite(omega0):
         raise ValueError(f"operating_point: omega0 = {omega0!r}: must be finite")
     return ([0.0, omega0, lugre_z_steady(omega0, plant.friction)],

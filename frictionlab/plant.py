@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 
+from ._validate import to_float
 from .friction import bristle_rate, lugre_force, lugre_z_dot, z_exact_step
 from .params import ActuatorParams, PlantParams, SensorParams
 from .signals import Signal
@@ -56,8 +57,8 @@ def rhs(t: float, x, u, params: PlantParams) -> list:
     list of float
         (θ', ω', z').
     """
-    w = float(u[0]) if hasattr(u, "__len__") else float(u)
-    theta, omega, z = (float(v) for v in x)
+    w = to_float("rhs u", u[0] if hasattr(u, "__len__") else u)
+    theta, omega, z = (to_float(f"rhs x[{i}]", v) for i, v in enumerate(x))
     return [omega, omega_dot(params, theta, omega, z, w), lugre_z_dot(omega, z, params.friction)]
 
 

@@ -151,3 +151,16 @@ def test_huge_windows_counts_and_substeps_are_value_errors():
         fl.simulate_batch(fl.TABLE1_CORRECTED, fl.SMC(), n=big)
     with pytest.raises(ValueError, match=r"^SimRig.substeps = 1000.*<= 2\*\*31 - 1"):
         SimRig(substeps=big)
+
+
+def test_the_plant_rhs_and_the_operating_point_refuse_a_huge_number_by_name():
+    from frictionlab import plant
+
+    huge = 10 ** 400
+    with pytest.raises(ValueError, match=r"rhs u = .*out of the float range"):
+        plant.rhs(0.0, [0.0, 0.0, 0.0], huge, fl.TABLE1_CORRECTED)
+    with pytest.raises(ValueError, match=r"rhs x\[1\] = .*out of the float range"):
+        plant.rhs(0.0, [0.0, Fraction(huge), 0.0], [0.1], fl.TABLE1_CORRECTED)
+    control_compat = pytest.importorskip("frictionlab.control_compat")
+    with pytest.raises(ValueError, match=r"operating_point: omega0 = .*out of the float range"):
+        control_compat.operating_point(fl.TABLE1_CORRECTED, -huge)

@@ -318,12 +318,6 @@ def test_canudas_page_states_the_closed_forms():
 #: A path into the source repository's own folders, which a course folder does not carry.
 _REPO_PATH = re.compile(r"(?<![\w./-])(?:\.\./)*(?:tests|tools|examples|firmware|\.ci|frictionlab)"
                         r"/[\w./*-]*")
-#: Pages written for the package's developers that a course copy still carries, with
-#: citations of the repository's test suite to be reworded (the copy leaves out the pages
-#: listed in tools/student_copy.py, DOCS_LEFT_OUT, e.g. docs/testing.md).
-DEVELOPER_PAGES = {"docs/errors.md"}
-
-
 def _course_texts(root: pathlib.Path):
     """(relative name, text) of every Markdown page and notebook below ``root``."""
     import json
@@ -337,13 +331,11 @@ def _course_texts(root: pathlib.Path):
                                   else c["source"] for c in cells)
 
 
-def _outside_citations(root: pathlib.Path, skip=()):
+def _outside_citations(root: pathlib.Path):
     """Links and path citations in the pages below ``root`` that do not resolve inside it."""
     bad = []
     for path, text in _course_texts(root):
         name = path.relative_to(root).as_posix()
-        if name in skip:
-            continue
         for target in _markdown_links(text):
             if re.match(r"[a-z]+:", target) or target.startswith("#"):
                 continue
@@ -379,5 +371,5 @@ def test_a_written_course_folder_cites_nothing_outside_itself(tmp_path):
     out = tmp_path / "class"
     write_course(out)
     assert (out / "notebooks").is_dir() and (out / "docs").is_dir()
-    bad = _outside_citations(out, skip=DEVELOPER_PAGES)
+    bad = _outside_citations(out)
     assert not bad, f"{len(bad)} citations leave the course folder:\n" + "\n".join(bad)

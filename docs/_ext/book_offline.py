@@ -66,6 +66,16 @@ def _output_html(output: dict) -> str:
     return ""
 
 
+def _image_html(model: dict) -> str:
+    """An Image widget's picture: its ``value`` travels as a base64 buffer of the state."""
+    for buffer in model.get("buffers", []):
+        if buffer.get("path") == ["value"] and buffer.get("encoding") == "base64":
+            kind = model["state"].get("format", "png")
+            return (f'<img class="book-widget-figure" alt="the explorer\'s figure" '
+                    f'src="data:image/{kind};base64,{buffer["data"].strip()}">')
+    return ""
+
+
 def static_widget_html(model_id: str, models: dict) -> str:
     """HTML for one widget tree: its controls' values, then its captured outputs."""
     controls, outputs = [], []
@@ -79,6 +89,8 @@ def static_widget_html(model_id: str, models: dict) -> str:
             visit(child.removeprefix(_MODEL_REF))
         if model.get("model_name") == "OutputModel":
             outputs.extend(_output_html(o) for o in state.get("outputs", []))
+        elif model.get("model_name") == "ImageModel":
+            outputs.append(_image_html(model))
         elif (value := _value_text(model)) is not None and state.get("description"):
             controls.append(f"<li>{html.escape(state['description'])} = "
                             f"<code>{html.escape(value)}</code></li>")

@@ -12,29 +12,27 @@ line as the labs' checks do (:mod:`._feedback`): ✓ with what was verified, or 
 differs, in physical units, and a hint for the classic slips. It never raises in a notebook
 (feedback mode) and carries no points.
 
-=============  ===================================================  ==========================
-exercise       the answer                                           the check
-=============  ===================================================  ==========================
-``00.01-2``    a class ``PD`` with ``step(t, meas) -> u``           its torques against
-                                                                    ``fl.PID(kp, 0, kd)``
-``01.01-1``    ``w_closed``, rad/s: where the Stribeck term is 1 %  the root of the package's
-                                                                    ``stribeck_level``
-``01.02-1``    ``sigma2_star``, N·s/m: the smallest passive σ2      the sign of
-                                                                    ``passivity_index``
-``01.02-2``    ``wn`` (rad/s), ``zeta_s``: the bristle mode at rest  the eigenvalues of
-                                                                    ``linearize``
-``01.02-3``    ``amp_dahl``, m: Dahl's ring after 50 ms             the same run, simulated
-``01.03-1``    ``v_fall``, m/s: where F(0⁺) = F_ss                  the root of the package's
-                                                                    ``steady_state_force``
-``01.04-3``    ``servo_rhs(t, y)``: the servo's state derivative     the package's LuGre
-                                                                    functions
-``03.01-1``    ``floors``: {4e-3: …, 2e-3: …, 1e-3: …} rad          the three runs, simulated
-``04.01-2``    ``max_e2``, rad: the largest error with 2α            the run, simulated
-``04.01-3``    ``integral_phi``: ∫₀^∞ φ'(t) dt                       ``scipy.integrate.quad``
-``05.01-2``    ``radius2``: the mean orbit radius of O at r = 0.5    ``RFNNState`` on the
-                                                                    reference
-``06.01-1``    ``counts_per_sample``: {8000: …, 16384: …}           the encoder's resolution
-=============  ===================================================  ==========================
+The exercises with a check, the answer each asks for, and what the check compares it with:
+
+* ``00.01-2``: a class ``PD`` with ``step(t, meas) -> u``; its torques against
+  ``fl.PID(kp, 0, kd)``.
+* ``01.01-1``: ``w_closed``, rad/s, where the Stribeck term is 1 %; the root of the
+  package's ``stribeck_level``.
+* ``01.02-1``: ``sigma2_star``, N·s/m, the smallest passive σ2; the sign of
+  ``passivity_index``.
+* ``01.02-2``: ``wn`` (rad/s) and ``zeta_s``, the bristle mode at rest; the eigenvalues of
+  ``linearize``.
+* ``01.02-3``: ``amp_dahl``, m, Dahl's ring after 50 ms; the same run, simulated.
+* ``01.03-1``: ``v_fall``, m/s, where F(0⁺) = F_ss; the root of the package's
+  ``steady_state_force``.
+* ``01.04-3``: ``servo_rhs(t, y)``, the servo's state derivative; the package's LuGre
+  functions.
+* ``03.01-1``: ``floors``, {4e-3: …, 2e-3: …, 1e-3: …} rad; the three runs, simulated.
+* ``04.01-2``: ``max_e2``, rad, the largest error with 2α; the run, simulated.
+* ``04.01-3``: ``integral_phi``, ∫₀^∞ φ'(t) dt; ``scipy.integrate.quad``.
+* ``05.01-2``: ``radius2``, the mean orbit radius of O at r = 0.5; ``RFNNState`` on the
+  reference.
+* ``06.01-1``: ``counts_per_sample``, {8000: …, 16384: …}; the encoder's resolution.
 """
 
 from __future__ import annotations

@@ -117,7 +117,7 @@ class Remote:
     """A handle on the student's object ``name`` inside a :class:`KernelSession`.
 
     Every call reaches the object bound to ``name`` when the notebook ended;
-    :meth:`describe` is what it was made of when the handle was made
+    ``describe()`` is what it was made of when the handle was made
     (:func:`._drivers.reach`), which :func:`._student.own_code` judges.
     """
 

@@ -10,6 +10,7 @@
 """
 
 import os
+import pathlib
 import shutil
 import sys
 import time
@@ -27,7 +28,7 @@ needs_pty = pytest.mark.skipif(sys.platform == "win32", reason="the emulated dev
 def rigemu():
     if shutil.which(os.environ.get("CC", "cc")) is None:
         pytest.skip("no C compiler")
-    return build()
+    return build(pathlib.Path(__file__).resolve().parents[1] / "firmware")
 
 
 @needs_pty

@@ -125,7 +125,7 @@ def test_huge_config_fields_exit_2_naming_the_key(tmp_path, section, line, field
     assert f"c.toml: {field} = " in str(info.value) and OUT_OF_RANGE in str(info.value)
     proc = subprocess.run([sys.executable, "-m", "frictionlab", "simulate", "--config",
                            str(path), "--out", str(tmp_path / "out")], capture_output=True,
-                          text=True, timeout=120)
+                          text=True, timeout=120, cwd=tmp_path)     # not the source tree
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.count("\n") == 1 and field in proc.stderr and "Traceback" not in proc.stderr
 
@@ -135,7 +135,7 @@ def test_huge_factor_bound_in_a_study_exits_2(tmp_path):
     study.write_text(f'controllers = ["SMC"]\n[factors]\nJ = {{uniform = [1, {BIG_TOML}]}}\n')
     proc = subprocess.run([sys.executable, "-m", "frictionlab", "montecarlo", "--config",
                            str(study), "--n", "3", "--out", str(tmp_path / "out")],
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=120, cwd=tmp_path)
     assert proc.returncode == 2, proc.stderr
     assert "factors.J: Uniform.hi = " in proc.stderr and OUT_OF_RANGE in proc.stderr
 

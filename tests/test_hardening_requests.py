@@ -15,6 +15,7 @@ import math
 import signal
 import subprocess
 import sys
+import tempfile
 
 import numpy as np
 import pytest
@@ -27,8 +28,10 @@ GIB = r"need about [0-9.e+]+ GiB of memory, more than half of this machine's"
 
 
 def _cli(*args, timeout=120):
+    # from outside the checkout: `python -m` puts the current folder first on sys.path, and
+    # the source tree there has no compiled kernels
     return subprocess.run([sys.executable, "-m", "frictionlab", *args], capture_output=True,
-                          text=True, timeout=timeout)
+                          text=True, timeout=timeout, cwd=tempfile.gettempdir())
 
 
 @pytest.mark.parametrize("kwargs, what", [
@@ -165,7 +168,8 @@ def test_sigterm_during_a_threaded_study_ends_it_like_ctrl_c(tmp_path):
                                      'threads = 2\n[factors]\nJ = {uniform = [0.9, 1.1]}\n')
     proc = subprocess.Popen([sys.executable, "-m", "frictionlab", "montecarlo", "--config",
                              str(tmp_path / "s.toml"), "--n", "5000", "--out",
-                             str(tmp_path / "out")], stderr=subprocess.PIPE, text=True)
+                             str(tmp_path / "out")], stderr=subprocess.PIPE, text=True,
+                            cwd=tmp_path)
     seen = ""
     while "simulate_batch" not in seen and proc.poll() is None:    # the bar: it is running
         seen += proc.stderr.read(1)

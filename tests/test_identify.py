@@ -8,6 +8,7 @@ emulator's plant, the paper's Table 1 as corrected, written out here.
 import json
 import math
 import os
+import pathlib
 import shutil
 
 import numpy as np
@@ -354,7 +355,7 @@ def test_identify_on_the_emulated_serial_device(tmp_path, capsys):
     if shutil.which(os.environ.get("CC", "cc")) is None:
         pytest.skip("no C compiler: the emulated device cannot be built")
     out = tmp_path / "out"
-    with EmulatedDevice(build()) as dev:
+    with EmulatedDevice(build(pathlib.Path(__file__).resolve().parents[1] / "firmware")) as dev:
         status = cli.main(["identify", "--rig", "serial", "--port", dev.port, "--out", str(out),
                            "--quick", "--no-progress"])
     assert status == 0, capsys.readouterr().err

@@ -89,6 +89,10 @@ T_RFNN = "tests/test_behaviour_rfnn.py"
 T_CONTROL = "tests/test_behaviour_control.py"
 T_EXPERIMENTS = "tests/test_behaviour_experiments.py"
 T_C95 = "tests/test_canudas1995.py"
+T_DESIGNS, T_VERDICTS = "tests/test_pinned_designs.py", "tests/test_pinned_verdicts.py"
+T_SYMMETRY = "tests/test_pinned_symmetry.py"
+BASELINES, BASELINES_X = "frictionlab/baselines.py", "frictionlab/experiments/baselines.py"
+IDENTIFY_X = "frictionlab/identify/experiments.py"
 
 #: The mutation list. Every entry edits the twin and the kernel alike where the equation has both.
 MUTATIONS = (
@@ -377,6 +381,37 @@ MUTATIONS = (
        [T_C95],
        (C95, "\"cycle_period\": float((ups[-1] - ups[0]) / (len(ups) - 1))}",
         "\"cycle_period\": float((ups[-1] - ups[0]) / len(ups))}")),
+    # --- designs pinned to their rule (tests/test_pinned_designs.py) ------------------------
+    _m("design.pid_kp_rule", "baselines' kp = Jω_c² instead of 3Jω_c² (no triple pole)",
+       [T_DESIGNS],
+       (BASELINES_X, "\"kp\": 3 * J * g * g", "\"kp\": J * g * g")),
+    _m("design.pid_kd_rule", "baselines' kd = Jω_c instead of 3Jω_c",
+       [T_DESIGNS],
+       (BASELINES_X, "\"kd\": 3 * J * g}", "\"kd\": J * g}")),
+    _m("design.true_inertia", "baselines designed on the true plant's J, not the nominal one",
+       [T_DESIGNS],
+       (BASELINES_X, "J, nominal = sc.nominal.J, sc.nominal.friction",
+        "J, nominal = sc.plant.J, sc.nominal.friction")),
+    _m("design.dob_cutoff", "SMC_DOB's Q-filter a = exp(−f_q T): the cut-off read as rad/s",
+       [T_DESIGNS],
+       (BASELINES, "self.a = math.exp(-2.0 * math.pi * self.f_q * self.T)",
+        "self.a = math.exp(-self.f_q * self.T)")),
+    _m("design.dob_wiring", "build() hands SMC_DOB the SMC's k1 and α swapped",
+       [T_DESIGNS],
+       (BASELINES_X, "SMCDisturbanceObserver(J, smc.k1, smc.alpha, g,",
+        "SMCDisturbanceObserver(J, smc.alpha, smc.k1, g,")),
+    _m("design.identify_kd", "the identification PID's kd = J·pole (no triple pole)",
+       [T_DESIGNS],
+       (IDENTIFY_X, "kd=3.0 * J * pole)", "kd=J * pole)")),
+    _m("design.smc_alpha", "SMC default α = 0.05 (αT/J = 0.81 > 0.5)",
+       [T_DESIGNS],
+       (CTRL, "alpha: float = 0.02", "alpha: float = 0.05")),
+    _m("design.smc_k1_hz", "SMC default k1 = 6.4 (the e-pole's Hz read as rad/s)",
+       [T_DESIGNS],
+       (CTRL, "k1: float = 40.0", "k1: float = 6.4")),
+    _m("design.psv_kz", "PSV default kz = 1 (ω_n = 30 rad/s, not 52.4)",
+       [T_DESIGNS],
+       (CTRL, "sigma_mu: float = 0.05, kz: float = 3.0,", "sigma_mu: float = 0.05, kz: float = 1.0,")),
 )
 
 

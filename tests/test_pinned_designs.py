@@ -1,7 +1,7 @@
 """Every gain and filter the docs derive, held against its design rule from outside.
 
-The rules are the docs' own: the baselines' triple pole at −ω_c (kp, ki, kd) = (3Jω_c², Jω_c³,
-3Jω_c) and the disturbance observer's Q-filter a = exp(−2π f_q T)
+The rules are the docs' own: the baselines' triple pole at −ω_c,
+(kp, ki, kd) = (3Jω_c², Jω_c³, 3Jω_c), and the disturbance observer's Q-filter a = exp(−2π f_q T)
 (``frictionlab/experiments/baselines.py``, ``frictionlab/baselines.py``), the identification
 PID's triple pole (``docs/identification.md``), the SMC's default gains (docs/scenarios.md §f.1)
 and the PSV's integral pair with its 4-ms rules of thumb (docs/lyapunov.md §d.5).
@@ -65,8 +65,8 @@ def test_pid_baselines_design_on_the_nominal_inertia_not_the_true_one():
 def _dob_step_response(ctrl, D, n):
     """d̂_1..d̂_n for a lumped torque D held constant.
 
-    With θ_d = θ and ω_d = ω every sample, s = ė = 0 and ω̇_d = 0, so u_k = d̂_k; the velocity
-    step is chosen so that u_{k−1} − J Δω/T = D, i.e. the filter's input is the step D."""
+    With θ_d = θ and ω_d = ω every sample, s = ė = 0 and ω̇_d = 0, so u_k = d̂_k; the
+    velocity step is chosen so that u_{k−1} − J Δω/T = D: the filter's input is the step D."""
     ctrl.reset()
     omega, out = 0.0, []
     u = ctrl.step(0.0, Measurement(0.0, omega, 0.0, omega, 0.0))

@@ -95,6 +95,7 @@ BASELINES, BASELINES_X = "frictionlab/baselines.py", "frictionlab/experiments/ba
 IDENTIFY_X = "frictionlab/identify/experiments.py"
 REPORT, SENS = "frictionlab/experiments/paper_report.py", "frictionlab/experiments/sensitivity.py"
 C95R = "frictionlab/experiments/canudas1995_report.py"
+SAFETY, RIG_CORE = "frictionlab/lab/safety.py", "firmware/core/rig_core.c"
 
 #: The mutation list. Every entry edits the twin and the kernel alike where the equation has both.
 MUTATIONS = (
@@ -512,6 +513,51 @@ MUTATIONS = (
        [T_VERDICTS],
        (C95R, "_holds(other[\"zhat_clipped\"] if impl == \"continuous\"",
         "_holds(m[\"zhat_clipped\"] if impl == \"continuous\"")),
+    # --- both sides of limits, clamps and flags (tests/test_pinned_symmetry.py) ------------
+    _m("symmetry.pid_anti_windup_lower", "PID anti-windup at −u_max freezes for e > 0 (wrong sign)",
+       [T_SYMMETRY],
+       (CONTROL_K, "if not ((v > C.u_max and e > 0.0) or (v < -C.u_max and e < 0.0)):",
+        "if not ((v > C.u_max and e > 0.0) or (v < -C.u_max and e > 0.0)):"),
+       (CTRL, "if not ((v > c.u_max and e > 0.0) or (v < -c.u_max and e < 0.0)):",
+        "if not ((v > c.u_max and e > 0.0) or (v < -c.u_max and e > 0.0)):")),
+    _m("symmetry.pid_ff_anti_windup_lower", "PID_FF integrates while saturated unless e < 0",
+       [T_SYMMETRY],
+       (BASELINES, "if clipped == u or (u > 0) != (e > 0):", "if clipped == u or e < 0:")),
+    _m("symmetry.smc_limit_lower", "the SMC's output limit at −2u_max below, +u_max above",
+       [T_SYMMETRY],
+       (CONTROL_K, "return clip(v, -C.u_max, C.u_max)", "return clip(v, -2.0 * C.u_max, C.u_max)"),
+       (CTRL, "return _clip(v, c.u_max)", "return min(max(v, -2.0 * c.u_max), c.u_max)")),
+    _m("symmetry.actuator_saturation_lower", "actuator saturation at −2u_max below, +u_max above",
+       [T_SYMMETRY],
+       (IO_K, "return clip(u, -A.u_max, A.u_max)", "return clip(u, -2.0 * A.u_max, A.u_max)"),
+       (PLANT, "return min(max(u, -p.u_max), p.u_max)",
+        "return min(max(u, -2.0 * p.u_max), p.u_max)")),
+    _m("symmetry.dac_code_min", "DAC codes symmetric ±(2^(b−1) − 1): the lowest code lost",
+       [T_SYMMETRY],
+       (ENGINE, "A.code_min = -(2.0 ** (bits - 1)) if bits else 0.0",
+        "A.code_min = -(2.0 ** (bits - 1)) + 1.0 if bits else 0.0"),
+       (PLANT, "self.code_min = -(2.0 ** (bits - 1)) if bits else 0.0",
+        "self.code_min = -(2.0 ** (bits - 1)) + 1.0 if bits else 0.0")),
+    _m("symmetry.safety_clip_lower", "the rig's torque clip at −2u_max below",
+       [T_SYMMETRY],
+       (SAFETY, "if u < -self.u_max:", "if u < -2.0 * self.u_max:")),
+    _m("symmetry.safety_limit_one_sided", "position/velocity limits on the value, not |value|",
+       [T_SYMMETRY],
+       (SAFETY, "if not abs(value) <= limit:", "if not value <= limit:")),
+    _m("symmetry.firmware_clamp_flag_lower", "the device's clamp flag for positive over-range only",
+       [T_SYMMETRY],
+       (RIG_CORE, "c->clamped = a[0] > c->vmax_uv || a[0] < -c->vmax_uv;",
+        "c->clamped = a[0] > c->vmax_uv;")),
+    _m("symmetry.firmware_clamp_boundary", "the clamp flag set at exactly ±v_max (>= for >)",
+       [T_SYMMETRY],
+       (RIG_CORE, "c->clamped = a[0] > c->vmax_uv || a[0] < -c->vmax_uv;",
+        "c->clamped = a[0] >= c->vmax_uv || a[0] <= -c->vmax_uv;")),
+    _m("symmetry.firmware_clamp_lower", "the device clamps positive over-range commands only",
+       [T_SYMMETRY],
+       (RIG_CORE, "a[0] < -c->vmax_uv ? -c->vmax_uv : a[0];", "a[0];")),
+    _m("symmetry.firmware_soft_limit_lower", "the lower soft limit blocks retreat, not drive",
+       [T_SYMMETRY],
+       (RIG_CORE, "(counts <= c->limit_lo && uv < 0)", "(counts <= c->limit_lo && uv > 0)")),
 )
 
 

@@ -96,6 +96,8 @@ IDENTIFY_X = "frictionlab/identify/experiments.py"
 REPORT, SENS = "frictionlab/experiments/paper_report.py", "frictionlab/experiments/sensitivity.py"
 C95R = "frictionlab/experiments/canudas1995_report.py"
 SAFETY, RIG_CORE = "frictionlab/lab/safety.py", "firmware/core/rig_core.c"
+L02, L03 = "frictionlab/grading/l02.py", "frictionlab/grading/l03.py"
+T_TOLERANCES = "tests/test_pinned_tolerances.py"
 
 #: The mutation list. Every entry edits the twin and the kernel alike where the equation has both.
 MUTATIONS = (
@@ -558,6 +560,32 @@ MUTATIONS = (
     _m("symmetry.firmware_soft_limit_lower", "the lower soft limit blocks retreat, not drive",
        [T_SYMMETRY],
        (RIG_CORE, "(counts <= c->limit_lo && uv < 0)", "(counts <= c->limit_lo && uv > 0)")),
+    # --- grader tolerances from outside (tests/test_pinned_tolerances.py) ------------------
+    _m("tolerance.l03_fit_fc", "L03 steady-state fit: Fc accepted within 2 % (not 1 %)",
+       [T_TOLERANCES],
+       (L03, "\"Fc\": 0.01, \"Fs\": 0.01", "\"Fc\": 0.02, \"Fs\": 0.01")),
+    _m("tolerance.l03_fit_vs", "L03 steady-state fit: vs accepted within 5 % (not 3 %)",
+       [T_TOLERANCES],
+       (L03, "\"vs\": 0.03, \"sigma2\": 0.25}", "\"vs\": 0.05, \"sigma2\": 0.25}")),
+    _m("tolerance.l03_fit_sigma2", "L03 steady-state fit: σ2 accepted within 30 % (not 25 %)",
+       [T_TOLERANCES],
+       (L03, "\"vs\": 0.03, \"sigma2\": 0.25}", "\"vs\": 0.03, \"sigma2\": 0.3}")),
+    _m("tolerance.l03_presliding", "L03 presliding fit: σ0 accepted within 6 % (not 5 %)",
+       [T_TOLERANCES],
+       (L03, "if not close(got, p.sigma0, 0.0, 0.05):", "if not close(got, p.sigma0, 0.0, 0.06):")),
+    _m("tolerance.l03_identified_fs", "L03 identified Fs accepted within 5 % (not 3 %)",
+       [T_TOLERANCES],
+       (L03, "TOLERANCES = {\"Fc\": 0.03, \"Fs\": 0.03,",
+        "TOLERANCES = {\"Fc\": 0.03, \"Fs\": 0.05,")),
+    _m("tolerance.l03_identified_vs", "L03 identified vs accepted within 20 % (not 10 %)",
+       [T_TOLERANCES],
+       (L03, "\"vs\": 0.10, \"sigma2\": 0.25", "\"vs\": 0.20, \"sigma2\": 0.25")),
+    _m("tolerance.l03_identified_sigma0", "L03 identified σ0 accepted within 20 % (not 15 %)",
+       [T_TOLERANCES],
+       (L03, "\"sigma2\": 0.25, \"sigma0\": 0.15}", "\"sigma2\": 0.25, \"sigma0\": 0.2}")),
+    _m("tolerance.l02_lyapunov", "L02 fractions of increasing V within four samples (not three)",
+       [T_TOLERANCES],
+       (L02, "tol = 3.0 / max(n - 1, 1)", "tol = 4.0 / max(n - 1, 1)")),
 )
 
 

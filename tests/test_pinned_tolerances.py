@@ -3,19 +3,23 @@
 The tolerances are the documented ones, written here (not read from the graders, so that a
 loosened tolerance fails): L03's fits and identified parameters (``frictionlab/grading/l03.py``:
 the module docstring derives them from what the 16-bit encoder resolves, the checks' docstrings
-from the measured spread of the reference fits) and L02's fractions of increasing V (three
-samples' worth, ``check_lyapunov``). Each answer is the true value the check compares with,
-moved by the tolerance times 1 ∓ EPS: "just" is a relative step EPS of the tolerance, far
-above rounding.
+from the measured spread of the reference fits), L02's fractions of increasing V (three
+samples' worth, ``check_lyapunov``) and L01's RMS errors of exercise 4 (the plain SMC to 1e-6,
+the observer runs to 5 %: one encoder count flipping changes a quantised loop's trajectory).
+Each answer is the true value the check compares with, moved by the tolerance times 1 ∓ EPS:
+"just" is a relative step EPS of the tolerance, far above rounding.
 """
 
 from __future__ import annotations
 
 import pytest
 
-from frictionlab.grading import l02, l03
+import frictionlab as fl
+from frictionlab.experiments import paper
+from frictionlab.grading import l01, l02, l03
 from frictionlab.grading._feedback import rng_for
 from grading_helpers import rejects, strict_grading_fixture
+from test_grading import controller_passed  # noqa: F401  (a pytest fixture)
 from test_grading_l02 import lyapunov_namespace  # noqa: F401  (a pytest fixture)
 
 strict_grading = strict_grading_fixture(reveal=False)
@@ -127,3 +131,42 @@ def test_lyapunov_fraction_tolerance_from_both_sides(lyapunov_namespace, name, T
         assert l02.check_lyapunov(ns).passed
     else:
         rejects(l02.check_lyapunov, ns, name, "outside the tolerance")
+
+
+# -- L01 exercise 4: rms_smc to 1e-6 relative, the observer runs to 5 % -----------------------
+
+IMPROVEMENT_TOLERANCES = {"rms_smc": 1e-6, "rms_ob": 0.05, "rms_ob_exact": 0.05,
+                          "rms_ob_noload": 0.05}
+
+
+@pytest.fixture(scope="module")
+def improvement_runs():
+    """The four runs of exercise 4 as its docstring states them: scenario A, 20 s, RMS over
+    10–20 s; the plain SMC and the fixed nominal observer (SMC_OB, no adaptation) with the
+    nominal friction, the true friction, and without the load."""
+    sc = paper.scenario("A")
+
+    def rms(ctrl, disturbance=sc.disturbance):
+        return fl.simulate(sc.plant, ctrl, duration=20.0, disturbance=disturbance
+                           ).metrics((10.0, 20.0))["rms_error"]
+
+    def observer(friction):
+        return fl.SMC_OB("paper", nominal=friction, eta=(0.0, 0.0, 0.0), J=sc.nominal.J)
+    return {"rms_smc": rms(fl.SMC(J=sc.nominal.J)), "rms_ob": rms(observer(sc.nominal.friction)),
+            "rms_ob_exact": rms(observer(sc.plant.friction)),
+            "rms_ob_noload": rms(observer(sc.nominal.friction), fl.Signal.constant(0.0))}
+
+
+@pytest.mark.parametrize("sign, where", SIDES)
+@pytest.mark.parametrize("name", list(IMPROVEMENT_TOLERANCES))
+def test_improvement_rms_tolerance_from_both_sides(improvement_runs, name, sign, where,
+                                                   controller_passed):  # noqa: F811
+    ns = dict(improvement_runs)
+    ns[name] *= _factor(sign, where, IMPROVEMENT_TOLERANCES[name])
+    # the two ratios follow from the RMS values handed in (checked to 1e-9 on their own)
+    ns["improvement"] = ns["rms_smc"] / ns["rms_ob"]
+    ns["model_share"] = 1.0 - ns["rms_ob_exact"] / ns["rms_ob"]
+    if where == "inside":
+        assert l01.check_improvement(ns).passed
+    else:
+        rejects(l01.check_improvement, ns, f"{name} is", "off by more than")

@@ -96,7 +96,8 @@ IDENTIFY_X = "frictionlab/identify/experiments.py"
 REPORT, SENS = "frictionlab/experiments/paper_report.py", "frictionlab/experiments/sensitivity.py"
 C95R = "frictionlab/experiments/canudas1995_report.py"
 SAFETY, RIG_CORE = "frictionlab/lab/safety.py", "firmware/core/rig_core.c"
-L02, L03 = "frictionlab/grading/l02.py", "frictionlab/grading/l03.py"
+L01, L02, L03 = ("frictionlab/grading/l01.py", "frictionlab/grading/l02.py",
+                 "frictionlab/grading/l03.py")
 T_TOLERANCES = "tests/test_pinned_tolerances.py"
 
 #: The mutation list. Every entry edits the twin and the kernel alike where the equation has both.
@@ -586,6 +587,14 @@ MUTATIONS = (
     _m("tolerance.l02_lyapunov", "L02 fractions of increasing V within four samples (not three)",
        [T_TOLERANCES],
        (L02, "tol = 3.0 / max(n - 1, 1)", "tol = 4.0 / max(n - 1, 1)")),
+    _m("tolerance.l01_improvement_observer", "L01 observer RMS errors within 10 % (not 5 %)",
+       [T_TOLERANCES],
+       (L01, "rtol = 1e-6 if name == \"rms_smc\" else 0.05",
+        "rtol = 1e-6 if name == \"rms_smc\" else 0.1")),
+    _m("tolerance.l01_improvement_smc", "L01 plain-SMC RMS error within 1e-4 (not 1e-6)",
+       [T_TOLERANCES],
+       (L01, "rtol = 1e-6 if name == \"rms_smc\" else 0.05",
+        "rtol = 1e-4 if name == \"rms_smc\" else 0.05")),
 )
 
 

@@ -3,8 +3,9 @@
 The rules are the docs' own: the baselines' triple pole at −ω_c,
 (kp, ki, kd) = (3Jω_c², Jω_c³, 3Jω_c), and the disturbance observer's Q-filter a = exp(−2π f_q T)
 (``frictionlab/experiments/baselines.py``, ``frictionlab/baselines.py``), the identification
-PID's triple pole (``docs/identification.md``), the SMC's default gains (docs/scenarios.md §f.1)
-and the PSV's integral pair with its 4-ms rules of thumb (docs/lyapunov.md §d.5).
+PID's triple pole (``docs/identification.md``), the SMC's default gains (docs/scenarios.md §f.1),
+the PSV's integral pair with its 4-ms rules of thumb (docs/lyapunov.md §d.5) and the observer's
+clip and projection boxes (docs/algorithms.md §c.3).
 
 Each test computes the closed loop independently: the roots of the characteristic polynomial
 with ``numpy.roots``, or a filter's step response against the continuous-time closed form
@@ -135,3 +136,19 @@ def test_psv_integral_pair_has_the_documented_frequency_and_damping():
     assert abs(omega_n - 52.4) <= 0.05
     assert abs(zeta - 0.78) <= 0.005
     assert abs(omega_n * T - 0.21) <= 0.005 and omega_n * T <= 0.3   # "ω_n T ≲ 0.3"
+
+
+# --- the observer's clip and projection boxes (docs/algorithms.md §c.3 steps 7 and 11) -------
+
+def test_observer_clip_and_boxes_are_the_documented_ones():
+    sc = paper.scenario("A")
+    obs = fl.SMC_OB("paper").bind(sc.nominal, fl.PAPER_REFERENCE).observer
+    n = sc.nominal.friction
+    # z_max = 2 max(τcn, τsn)/μ0n = 2·0.011/0.225 = 0.0978 rad
+    assert obs.z_max == pytest.approx(2.0 * max(n.Fc, n.Fs) / n.sigma0, rel=1e-15)
+    assert abs(obs.z_max - 0.0978) <= 0.00005
+    (lo0, hi0), (lo1, hi1), (lo2, hi2) = obs.boxes()
+    assert (lo0, hi0) == pytest.approx((0.2 * n.sigma0, 5.0 * n.sigma0), rel=1e-15)
+    assert (lo1, hi1) == pytest.approx((0.0, 5.0 * n.sigma1), rel=1e-15)
+    # μ̂2 ∈ [0, 0.0033] N·m·s/rad
+    assert lo2 == 0.0 and abs(hi2 - 0.0033) <= 0.00005

@@ -419,6 +419,12 @@ MUTATIONS = (
        [T_DESIGNS],
        (CTRL, "sigma_mu: float = 0.05, kz: float = 3.0,",
         "sigma_mu: float = 0.05, kz: float = 1.0,")),
+    _m("design.observer_z_max", "the observer's clip z_max = max(Fc, Fs)/σ0 (the factor 2 lost)",
+       [T_DESIGNS],
+       (OBS, "else 2.0 * nominal.F_max / nominal.sigma0", "else nominal.F_max / nominal.sigma0")),
+    _m("design.observer_mu0_box", "μ̂0's box from 0 (not 0.2 μ0n): the observer rate may vanish",
+       [T_DESIGNS],
+       (OBS, "mu0_box: tuple = (0.2, 5.0)", "mu0_box: tuple = (0.0, 5.0)")),
     # --- report verdicts on both sides (tests/test_pinned_verdicts.py) ---------------------
     _m("verdict.ordering_boundary", "the ordering holds at a ratio equal to its threshold (>=)",
        [T_VERDICTS],

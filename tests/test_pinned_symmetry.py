@@ -3,7 +3,7 @@
 * the actuator's saturation and DAC rails (``frictionlab/plant.py``, ``io.pxd``) through
   :func:`frictionlab.simulate`, on both backends;
 * the PID's conditional-integration anti-windup (``controllers.PID``, ``baselines.PIDFeedForward``)
-  at the upper and the lower limit, and the SMC's output limit u_max;
+  at the upper and the lower limit, the SMC's output limit u_max and the observer's clip ±z_max;
 * the rig's safety layer (``frictionlab/lab/safety.py``): the torque clip and the position and
   velocity limits on ±;
 * the firmware's clamp flag and soft travel limits on the emulated device (``firmware/core``).
@@ -18,6 +18,7 @@ uses the same floating-point operations on negated numbers, so it agrees to 1e-1
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 import pytest
@@ -130,6 +131,25 @@ def test_smc_output_limit_on_both_sides_mirrors(backend):
         assert np.sum(u == u_max) > 0 and np.sum(u == -u_max) > 0     # both limits reached
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_observer_clip_on_both_sides_mirrors(backend):
+    # a PSV observer whose clip (0.02 rad, a fifth of the default) acts on the sine's both
+    # halves; ẑ, s, u are odd under the mirror, the adaptation's products ẑ s, ẑ' s, ω s even
+    z_max = 0.02
+    obs = fl.LuGreObserver(nominal=TABLE1_CORRECTED.friction, law="psv", eta=(10.0, 0.1, 10.0),
+                           k=3.0, z_max=z_max)
+    plant = TABLE1_CORRECTED.with_friction(sigma0=0.8, Fc=1.3, Fs=1.3)    # off the nominal
+    up, down = (fl.simulate(plant, fl.SMC(observer=obs), fl.signals.sine(a, 0.2), duration=6.0,
+                            backend=backend) for a in (0.1, -0.1))
+    assert _mirror(up.u, down.u, 1e-2) and _mirror(up["zhat"], down["zhat"], z_max)
+    for name in ("mu0_hat", "mu1_hat", "mu2_hat"):
+        assert np.allclose(up[name], down[name], rtol=MIRROR_RTOL, atol=0)
+    for r in (up, down):
+        zhat = np.asarray(r["zhat"])
+        assert np.all(np.abs(zhat) <= z_max)
+        assert np.sum(zhat == z_max) > 10 and np.sum(zhat == -z_max) > 10   # both ends act
+
+
 # --- the rig's safety layer -----------------------------------------------------------------
 
 def _monitor(**limits):
@@ -163,8 +183,10 @@ def test_safety_position_and_velocity_limits_trip_on_both_sides(check, limit, na
 
 VMAX_UV = 10_000_000            # the emulated device's ±10 V (docs/rig-protocol.md)
 FLAG_LIMIT, FLAG_CLAMP = 1, 2
+needs_pty = pytest.mark.skipif(sys.platform == "win32", reason="the emulated device needs a pty")
 
 
+@needs_pty
 @pytest.mark.parametrize("microvolts", [-20_000_000, -10_000_001, -10_000_000, -9_999_999,
                                         9_999_999, 10_000_000, 10_000_001, 20_000_000])
 def test_firmware_clamps_and_flags_both_signs(session, microvolts):  # noqa: F811
@@ -179,6 +201,7 @@ def test_firmware_clamps_and_flags_both_signs(session, microvolts):  # noqa: F81
     assert bool(sample.args[2] & FLAG_CLAMP) is clamped
 
 
+@needs_pty
 @pytest.mark.parametrize("sign", [-1, 1])
 def test_firmware_soft_limit_blocks_further_in_on_either_side(session, sign):  # noqa: F811
     wire, dev = session(rig=SimRig(safety=SafetyLimits(theta_max=math.inf,

@@ -278,14 +278,14 @@ def simulate_batch(plants, controllers, reference: Reference = PAPER_REFERENCE, 
         if theta is not None:
             theta[i0:i0 + len(part)] = th
 
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=n, unit="sim", desc="simulate_batch")
     own = executor is None and threads > 1
-    pool = cf.ThreadPoolExecutor(threads) if own else executor
-    try:
+    bar = pool = None
+    try:        # the bar and the pool made inside: a Ctrl-C or SIGTERM at once still closes them
+        if progress:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=n, unit="sim", desc="simulate_batch")
+        pool = cf.ThreadPoolExecutor(threads) if own else executor
         if pool is None:
             for i0, i1 in bounds:
                 store(i0, _run_chunk(spec, i0, i1))
@@ -313,7 +313,7 @@ def simulate_batch(plants, controllers, reference: Reference = PAPER_REFERENCE, 
                         fut.cancel()
                     raise
     finally:
-        if own:
+        if own and pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
         if bar is not None:
             bar.close()

@@ -264,7 +264,7 @@ def test_quick_bench_runs_every_section(tmp_path):
 
     runnable = [lv for lv in levels.built() if lv in levels.supported()]
     assert list(b["levels"]) == runnable and runnable[0] == "generic"
-    for level, v in b["levels"].items():
+    for v in b["levels"].values():
         assert v["sims_per_s"] > 0
         assert v["over_generic"] == pytest.approx(
             v["sims_per_s"] / b["levels"]["generic"]["sims_per_s"], rel=1e-12)

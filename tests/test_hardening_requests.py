@@ -176,5 +176,8 @@ def test_sigterm_during_a_threaded_study_ends_it_like_ctrl_c(tmp_path):
     proc.send_signal(signal.SIGTERM)
     err = proc.communicate(timeout=120)[1]           # a hang fails here
     assert proc.returncode == 143, err
-    assert err.rstrip().endswith("frictionlab: error: terminated; nothing was written")
+    # the command's last word (a signal landing inside tqdm's first draw can leave the bar
+    # to be closed when the interpreter exits, after it)
+    said = [line for line in err.splitlines() if line.startswith("frictionlab:")]
+    assert said == ["frictionlab: error: terminated; nothing was written"], err
     assert not (tmp_path / "out").exists()

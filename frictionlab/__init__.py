@@ -7,7 +7,7 @@ The public API (see the README for a map of the code)::
     r.metrics(window=(10, 20)); r.plot()
 """
 
-from ._version import __version__
+from ._version import __version__ as __version__
 from ._backend import HAVE_EXTENSION
 from ._config import show_config
 from .controllers import PID, SMC, SMC_OB, SMC_RFNS, Measurement, OpenLoop, variant

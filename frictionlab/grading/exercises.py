@@ -65,6 +65,22 @@ def _answer(name, namespace, variable, unit):
     return number(_label(name), namespace, variable, unit)
 
 
+def _per_key(name, namespace, variable, keys, key_text, unit, template):
+    """``{key: number}`` of the dict answer ``variable`` with an entry for each of ``keys``
+    (``key_text`` names a key, e.g. ``"T = {:g} s"``); ``template`` shows the expected form
+    in the "not attempted" line."""
+    ex = _label(name)
+    got = namespace.get(variable)
+    if got is None:
+        raise GradingError(f"{ex}: not attempted yet — set {variable} = {template}")
+    values = {}
+    for key in keys:
+        if key not in got:
+            raise GradingError(f"{ex}: {variable} has no entry for {key_text.format(key)}")
+        values[key] = number(ex, got, key, unit)
+    return values
+
+
 def _relative(name, variable, got, expected, unit, rtol, why=""):
     if not close(got, expected, 0.0, rtol):
         raise GradingError(f"{_label(name)}: " + mismatch(variable, got, expected, unit,
@@ -268,15 +284,10 @@ def _counts(namespace):
     from ..signals import PAPER_REFERENCE
 
     ex = _label("06.01-1")
-    got = namespace.get("counts_per_sample")
-    if got is None:
-        raise GradingError(f"{ex}: not attempted yet — set counts_per_sample = {{8000: …, "
-                           "16384: …}}")
+    got = _per_key("06.01-1", namespace, "counts_per_sample", (8000, 16384), "{} counts/rev",
+                   "counts", "{8000: …, 16384: …}")
     lines = []
-    for cpr in (8000, 16384):
-        if cpr not in got:
-            raise GradingError(f"{ex}: counts_per_sample has no entry for {cpr} counts/rev")
-        value = number(ex, got, cpr, "counts")
+    for cpr, value in got.items():
         ref = PAPER_REFERENCE.peak_velocity * 0.004 / SensorParams(counts_per_rev=cpr).resolution
         if not close(value, ref, 0.0, 1e-6):
             hint = ". Hint: one count is 2π/counts_per_rev rad, and a sample lasts 4 ms" if \
@@ -321,16 +332,10 @@ def _sampling_floor(namespace):
     from .. import SMC_OB, simulate
     from ..params import TABLE1_CORRECTED, SensorParams
 
-    ex = _label("03.01-1")
-    got = namespace.get("floors")
-    if got is None:
-        raise GradingError(f"{ex}: not attempted yet — set floors = {{4e-3: …, 2e-3: …, "
-                           "1e-3: …}} (rad)")
+    got = _per_key("03.01-1", namespace, "floors", (4e-3, 2e-3, 1e-3), "T = {:g} s", "rad",
+                   "{4e-3: …, 2e-3: …, 1e-3: …} (rad)")
     lines = []
-    for T in (4e-3, 2e-3, 1e-3):
-        if T not in got:
-            raise GradingError(f"{ex}: floors has no entry for T = {T:g} s")
-        value = number(ex, got, T, "rad")
+    for T, value in got.items():
         r = simulate(TABLE1_CORRECTED, SMC_OB(eta=(0.0, 0.0, 0.0)), duration=6.0, T=T,
                      sensor=SensorParams(ideal=True), x0=(0.0, 0.0, 0.02))
         t = np.asarray(r.t)[:-1]

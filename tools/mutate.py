@@ -40,6 +40,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import sysconfig
 import tempfile
 import time
 
@@ -676,6 +677,16 @@ class Sandbox:
         """A venv seeing this interpreter's packages, with the copy installed editable."""
         subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", str(self.venv)],
                        check=True)
+        if sys.prefix != sys.base_prefix:
+            # run from a venv: --system-site-packages sees the base interpreter's packages,
+            # not this venv's; a path file adds them after the copy's own (their .pth files,
+            # an editable install of the checkout among them, are not run)
+            own = subprocess.run([str(self.python), "-c",
+                                  "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                                 check=True, capture_output=True, text=True).stdout.strip()
+            paths = sysconfig.get_paths()
+            pathlib.Path(own, "_mutate_parent_env.pth").write_text(
+                "\n".join(dict.fromkeys((paths["purelib"], paths["platlib"]))) + "\n")
         self.log("building the kernels in the copy (editable meson install) ...")
         subprocess.run([str(self.python), "-m", "pip", "install", "--quiet", "--no-deps",
                         "--no-build-isolation", "-e", str(self.dir)], check=True,

@@ -30,9 +30,10 @@ def config() -> dict:
 
 
 def _batch_kernel() -> str:
-    from .batch import build_info
+    from . import _backend
+    from ._kernels import levels
 
-    b = build_info()
+    b = levels.build_info(_backend.HAVE_EXTENSION)
     if "isa" not in b:
         return b["batch_kernel"]
     return (f"{b['isa']} ({b['reason']}; built: {', '.join(b['built'])}; this CPU runs: "

@@ -49,20 +49,9 @@ _STATUS = {0: "ok", 1: "diverged"}
 
 
 def build_info() -> dict:
-    """The batch kernel in use and the builds installed (``frictionlab info``).
-
-    Returns
-    -------
-    dict
-        ``isa`` (the level chosen at import), ``reason`` (why it), ``built`` and
-        ``supported`` (the levels installed and the levels this CPU runs, narrowest
-        first), ``vector_exp``, ``register_lanes`` and ``block_lanes`` of the chosen build;
-        only ``batch_kernel`` when no build is installed.
-    """
-    if _kernel is None:
-        return {"batch_kernel": "not compiled (simulate row by row)"}
-    return {**_kernel.SIMD, "reason": _levels.choose()[1], "built": _levels.built(),
-            "supported": _levels.supported()}
+    """The batch kernel in use and the builds installed (``frictionlab info``): see
+    :func:`frictionlab._kernels.levels.build_info`."""
+    return _levels.build_info(_kernel is not None)
 
 
 def _kernel_of(level: str | None):

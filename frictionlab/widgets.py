@@ -129,9 +129,9 @@ def smc_run(k1=40.0, alpha=0.02, observer=True, law="paper", rfnn=False, scenari
     import dataclasses
 
     from .controllers import SMC, SMC_OB, SMC_RFNS
-    from .experiments import paper
+    from .experiments import scenarios
 
-    sc = paper.scenario(scenario)
+    sc = scenarios.scenario(scenario)
     nominal = sc.nominal.friction
     if rfnn:
         ctrl = SMC_RFNS(law, nominal=nominal, k1=k1, alpha=alpha)
@@ -140,7 +140,7 @@ def smc_run(k1=40.0, alpha=0.02, observer=True, law="paper", rfnn=False, scenari
     else:
         ctrl = SMC(k1=k1, alpha=alpha)
     ctrl = dataclasses.replace(ctrl, J=sc.nominal.J)
-    return paper.run_case(sc, duration=duration, ctrl=ctrl)
+    return scenarios.run_case(sc, duration=duration, ctrl=ctrl)
 
 
 def plot_smc(k1=40.0, alpha=0.02, observer=True, law="paper", rfnn=False, scenario="A",

@@ -79,12 +79,12 @@ def test_dob_refuses_negative_gains_and_limits(field, kwargs):
 def test_paper_run_is_the_same_on_one_and_two_threads():
     # PID_FF (integral) and SMC_DOB (d̂, u_prev) keep state in the object: each run must
     # build its own, or the threads reset and step one another's controller
-    from frictionlab.experiments import baselines, paper
+    from frictionlab.experiments import baseline_tuning, paper
 
     tuned = {"names": ["PID_FF", "SMC_DOB"],
              "gains": {"PID_FF": {"g": 60.0}, "SMC_DOB": {"g": 5.0}}}
     runs = [paper.run(("A",), variants=(), offsets=(0.0, 0.25, 0.5, 0.75), workers=w,
-                      progress=False, controllers=baselines.controllers(tuned))["A"]
+                      progress=False, controllers=baseline_tuning.controllers(tuned))["A"]
             for w in (1, 2)]
     for name in tuned["names"]:
         one, two = (r[name]["per_offset"] for r in runs)
@@ -95,7 +95,7 @@ def test_paper_run_is_the_same_on_one_and_two_threads():
 def test_reproduce_runs_every_baseline_on_every_scenario(quick):
     # issue 11: all four baselines in metrics.json under every scenario of the run, the
     # Python-protocol ones (PID_FF, SMC_DOB) included; checked on the planned runs
-    from frictionlab.experiments import baselines, paper
+    from frictionlab.experiments import baseline_tuning, paper
 
     names = ["PID", "PID_FF", "PID_LuGre", "SMC_DOB"]
     tuned = {"names": names, "gains": {n: {"g": 1.0} for n in names}}
@@ -110,4 +110,4 @@ def test_reproduce_runs_every_baseline_on_every_scenario(quick):
         for name in names:      # each baseline at every offset of the scenario
             assert sorted(o for k, n, o in keys if k == letter and n == name) == sorted(offsets)
     assert {k for k, _, _ in keys} == set(letters)
-    assert set(baselines.NAMES) == set(names)
+    assert set(baseline_tuning.NAMES) == set(names)

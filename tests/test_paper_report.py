@@ -9,7 +9,7 @@ import types
 import numpy as np
 import pytest
 
-from frictionlab.experiments import baselines, paper, paper_report, statistics
+from frictionlab.experiments import baseline_tuning, paper, paper_report, statistics
 from frictionlab.experiments.ablations import ABLATIONS
 
 
@@ -188,16 +188,16 @@ def test_rms_du_of_the_applied_u_differs_with_a_dac():
 
 
 def test_baselines_spend_the_smc_budget_on_scenario_c():
-    tuned = baselines.tune(("PID", "PID_LuGre"))
+    tuned = baseline_tuning.tune(("PID", "PID_LuGre"))
     sc = paper.scenario("C")
     for name in ("PID", "PID_LuGre"):
-        r = paper.run_case(sc, ctrl=baselines.build(name, tuned["gains"][name]["g"], sc))
+        r = paper.run_case(sc, ctrl=baseline_tuning.build(name, tuned["gains"][name]["g"], sc))
         t = r.t[:-1]
         keep = (t >= 20.0) & (t <= 60.0)
         du = np.diff(np.asarray(r.u))[keep[1:]]
         assert float(np.sqrt(np.mean(du ** 2))) == pytest.approx(tuned["budget"], rel=0.1)
     with pytest.raises(ValueError, match="unknown baseline"):
-        baselines.build("LQR", 1.0, sc)
+        baseline_tuning.build("LQR", 1.0, sc)
 
 
 def test_sensitivity_statements_follow_the_numbers():
@@ -223,7 +223,7 @@ def test_quick_reproduce_writes_every_study_to_metrics_json(tmp_path):
     assert m["manifest"]["seeds"] == {"statistics": list(range(statistics.SEEDS))}
     for letter in ("A", "B"):
         by = m[letter]
-        assert set(baselines.NAMES) <= set(by) and set(paper.VARIANTS) <= set(by)
+        assert set(baseline_tuning.NAMES) <= set(by) and set(paper.VARIANTS) <= set(by)
         for entry in by.values():
             per = entry["per_offset"]
             assert sorted(per) == sorted(f"{o:g}" for o in paper.OFFSETS)
@@ -236,7 +236,8 @@ def test_quick_reproduce_writes_every_study_to_metrics_json(tmp_path):
     st = m["statistics"]
     assert len(st["seeds"]) >= 30
     assert all(len(v["rms_error"]) == len(st["seeds"]) for v in st["variants"].values())
-    assert m["baselines"]["budget"] > 0 and set(m["baselines"]["gains"]) == set(baselines.NAMES)
+    assert m["baselines"]["budget"] > 0
+    assert set(m["baselines"]["gains"]) == set(baseline_tuning.NAMES)
     assert all(abs(g["relative_to_budget"] - 1) <= 0.1 for g in m["baselines"]["gains"].values())
     assert "SMC_OB_psv_no_leak" in m["convergence"] and "SMC" in m["setup"]["controllers"]
     assert set(m["sensitivity"]) == {"mismatch", "T", "counts", "frequency"}

@@ -2,7 +2,7 @@
 
 The rules are the docs' own: the baselines' triple pole at −ω_c,
 (kp, ki, kd) = (3Jω_c², Jω_c³, 3Jω_c), and the disturbance observer's Q-filter a = exp(−2π f_q T)
-(``frictionlab/experiments/baselines.py``, ``frictionlab/baselines.py``), the identification
+(``frictionlab/experiments/baseline_tuning.py``, ``frictionlab/baselines.py``), the identification
 PID's triple pole (``docs/identification.md``), the SMC's default gains (docs/scenarios.md §f.1),
 the PSV's integral pair with its 4-ms rules of thumb (docs/lyapunov.md §d.5) and the observer's
 clip and projection boxes (docs/algorithms.md §c.3).
@@ -24,7 +24,7 @@ import pytest
 import frictionlab as fl
 from frictionlab.baselines import SMCDisturbanceObserver
 from frictionlab.controllers import Measurement
-from frictionlab.experiments import baselines, paper
+from frictionlab.experiments import baseline_tuning, paper
 from frictionlab.identify.experiments import tracking_pid
 
 # rounding of a triple root by numpy.roots (see the module docstring)
@@ -51,7 +51,7 @@ def _assert_triple_pole_at(poles, omega_c):
 @pytest.mark.parametrize("omega_c", [3.0, 47.5, 400.0])
 def test_pid_baselines_put_a_triple_pole_at_minus_the_bandwidth(name, omega_c):
     sc = paper.scenario("C")
-    ctrl = baselines.build(name, omega_c, sc)
+    ctrl = baseline_tuning.build(name, omega_c, sc)
     _assert_triple_pole_at(_closed_loop_poles(sc.nominal.J, *_pid_of(ctrl)), omega_c)
     assert ctrl.u_max == fl.SMC().u_max          # the SMC's budget and limit (PROCEDURE)
 
@@ -59,7 +59,7 @@ def test_pid_baselines_put_a_triple_pole_at_minus_the_bandwidth(name, omega_c):
 def test_pid_baselines_design_on_the_nominal_inertia_not_the_true_one():
     sc = paper.scenario("E")                     # J_true = 1.2 J (docs/scenarios.md §f.2)
     assert sc.plant.J != sc.nominal.J
-    poles = _closed_loop_poles(sc.nominal.J, *_pid_of(baselines.build("PID", 20.0, sc)))
+    poles = _closed_loop_poles(sc.nominal.J, *_pid_of(baseline_tuning.build("PID", 20.0, sc)))
     _assert_triple_pole_at(poles, 20.0)
 
 
@@ -81,7 +81,7 @@ def _dob_step_response(ctrl, D, n):
 @pytest.mark.parametrize("f_q", [0.5, 5.0, 30.0])
 def test_smc_dob_q_filter_is_the_first_order_low_pass_of_its_cutoff(f_q):
     sc = paper.scenario("C")
-    ctrl = baselines.build("SMC_DOB", f_q, sc)
+    ctrl = baseline_tuning.build("SMC_DOB", f_q, sc)
     assert isinstance(ctrl, SMCDisturbanceObserver)
     smc = fl.SMC()
     assert (ctrl.J, ctrl.k1, ctrl.alpha, ctrl.T) == (sc.nominal.J, smc.k1, smc.alpha, paper.PAPER_T)

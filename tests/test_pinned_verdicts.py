@@ -20,7 +20,7 @@ from frictionlab.experiments import canudas1995_report as c95
 from frictionlab.experiments import paper_report as pr
 from frictionlab.experiments import statistics
 from frictionlab.experiments.ablations import ABLATIONS
-from frictionlab.experiments.paper import _M1
+from frictionlab.experiments.scenarios import _M1
 from frictionlab.experiments.sensitivity import statements
 
 EPS = 1e-6

@@ -19,12 +19,15 @@ import importlib.util
 import os
 import warnings
 
-__all__ = ["LEVELS", "ENV", "module_name", "built", "supported", "choose", "load"]
+__all__ = ["LEVELS", "ENV", "module_name", "built", "supported", "choose", "load",
+           "build_info", "NOT_COMPILED"]
 
 #: Every level the build knows, narrowest first.
 LEVELS = ("generic", "x86-64-v3", "x86-64-v4")
 #: The environment variable that forces a narrower level.
 ENV = "FRICTIONLAB_BATCH_ISA"
+#: What :func:`build_info` says when no build runs.
+NOT_COMPILED = "not compiled (simulate row by row)"
 
 
 def module_name(level: str) -> str:
@@ -90,3 +93,27 @@ def load(level: str | None = None):
         raise ValueError(f"batch kernel level {level!r}: this CPU does not support it "
                          f"(it supports {', '.join(supported())})")
     return importlib.import_module(f"{__package__}.{module_name(level)}")
+
+
+def build_info(have_extension: bool = True) -> dict:
+    """The batch kernel in use and the builds installed (``frictionlab info``).
+
+    Parameters
+    ----------
+    have_extension : bool
+        Whether the compiled engine imported (``_backend.HAVE_EXTENSION``); without it no
+        batch kernel runs.
+
+    Returns
+    -------
+    dict
+        ``isa`` (the level :func:`choose` picks), ``reason`` (why it), ``built`` and
+        ``supported`` (the levels installed and the levels this CPU runs, narrowest
+        first), ``vector_exp``, ``register_lanes`` and ``block_lanes`` of the chosen build;
+        only ``batch_kernel`` (:data:`NOT_COMPILED`) when no build runs.
+    """
+    level, reason = choose() if have_extension else (None, "")
+    if level is None:
+        return {"batch_kernel": NOT_COMPILED}
+    kernel = importlib.import_module(f"{__package__}.{module_name(level)}")
+    return {**kernel.SIMD, "reason": reason, "built": built(), "supported": supported()}

@@ -43,10 +43,10 @@ REFERENCE_CALLS = 5
 
 
 def _paper_original(quick: bool):
-    from ..experiments import paper
+    from ..experiments import paper, scenarios
 
     def item(out):
-        paper.table_and_figures(out, scenarios=("A",) if quick else tuple(paper.SCENARIOS))
+        paper.table_and_figures(out, scenarios=("A",) if quick else tuple(scenarios.SCENARIOS))
     return item
 
 

@@ -58,5 +58,5 @@ def _build(label: str, sc) -> SMC:
 
 
 def controllers() -> dict:
-    """``{label: builder(scenario) -> controller}`` for :func:`.paper.run`."""
+    """``{label: builder(scenario) -> controller}`` for :func:`.scenarios.run`."""
     return {label: (lambda sc, label=label: _build(label, sc)) for label in ABLATIONS}

@@ -13,7 +13,7 @@ import math
 from ..params import TABLE1_CORRECTED
 from .ablations import ABLATIONS
 from .sensitivity import statements
-from .paper import OFFSETS, SCENARIOS, VARIANTS
+from .scenarios import OFFSETS, SCENARIOS, VARIANTS
 
 __all__ = ["report", "ordering_holds", "trend", "Trend", "ORDER_THRESHOLDS"]
 
@@ -142,7 +142,7 @@ def _convergence(conv: dict) -> list:
 
 
 def _estimates(est: dict) -> list:
-    from .paper import _M1
+    from .scenarios import _M1
 
     close = {k: abs(est[k][0] / _M1[f"sigma{k[-1]}"] - 1) < 0.1 for k in ("mu0", "mu1", "mu2")}
     return [

@@ -16,7 +16,7 @@ import pathlib
 
 from ..params import TABLE1_CORRECTED
 from ..signals import sine
-from . import paper
+from . import scenarios
 
 __all__ = ["SWEEPS", "VARIANTS", "sweep_all", "figure", "statements"]
 
@@ -31,7 +31,7 @@ _UNITS = {"mismatch": "mismatch size s", "T": "sample period T [s]",
 
 def _case(setting: str, value):
     """(scenario, run_case keyword arguments) of one point of a sweep."""
-    sc = paper.scenario("A")
+    sc = scenarios.scenario("A")
     if setting == "mismatch":
         up, down = 1.0 + value, 1.0 - 2.0 * value / 3.0
         plant = TABLE1_CORRECTED.with_friction(Fc=up, Fs=up, vs=down, sigma0=down,
@@ -56,8 +56,8 @@ def sweep_all(sweeps=SWEEPS, variants=VARIANTS, workers: int = 2) -> dict:
         for value in swept:
             sc, kwargs = _case(setting, value)
             sensor = kwargs.pop("sensor", None)
-            tasks += [(sc, paper.builder(name), 0.0, sensor, kwargs) for name in variants]
-    values = iter(m["rms_error"] for m in paper.evaluate(tasks, workers, desc="sensitivity"))
+            tasks += [(sc, scenarios.builder(name), 0.0, sensor, kwargs) for name in variants]
+    values = iter(m["rms_error"] for m in scenarios.evaluate(tasks, workers, desc="sensitivity"))
     out = {}
     for setting, swept in sweeps.items():
         out[setting] = {"values": list(swept), "rms_error": {name: [] for name in variants}}

@@ -3,7 +3,7 @@
 Each seed draws white position noise (std :data:`NOISE_STD`, added before the
 encoder's quantisation, docs/models.md §b.4) on scenario A; every variant runs
 with the same seeds, so the variants can be compared seed by seed (paired). Per
-variant: mean RMS error and its 95 % t-interval; per pair of :data:`paper.RATIOS`:
+variant: mean RMS error and its 95 % t-interval; per pair of :data:`.scenarios.RATIOS`:
 the mean paired difference with its 95 % interval, the paired t-test's p-value and
 the fraction of seeds on which the first variant has the larger error.
 """
@@ -15,7 +15,7 @@ import math
 import numpy as np
 from scipy import stats as _st
 
-from . import paper
+from . import scenarios
 
 __all__ = ["NOISE_STD", "SEEDS", "seed_study", "interval"]
 
@@ -38,7 +38,7 @@ def interval(values, level: float = 0.95) -> tuple:
     return mean, mean - half, mean + half
 
 
-def seed_study(variants=paper.VARIANTS, seeds: int = SEEDS, letter: str = "A",
+def seed_study(variants=scenarios.VARIANTS, seeds: int = SEEDS, letter: str = "A",
                noise_std: float = NOISE_STD, workers: int = 2, progress: bool = False) -> dict:
     """RMS error of each variant over ``seeds`` noise seeds on scenario ``letter`` (offset 0).
 
@@ -54,12 +54,12 @@ def seed_study(variants=paper.VARIANTS, seeds: int = SEEDS, letter: str = "A",
     """
     if seeds < 2:
         raise ValueError(f"seed_study: seeds = {seeds!r}: need at least 2")
-    sc = paper.scenario(letter)
+    sc = scenarios.scenario(letter)
     seed_list = list(range(seeds))
-    tasks = [(sc, paper.builder(name), 0.0,
+    tasks = [(sc, scenarios.builder(name), 0.0,
               sc.sensor.replace(noise_std=noise_std, seed=seed))
              for name in variants for seed in seed_list]
-    rms = np.array([m["rms_error"] for m in paper.evaluate(tasks, workers, progress, "seeds")]
+    rms = np.array([m["rms_error"] for m in scenarios.evaluate(tasks, workers, progress, "seeds")]
                    ).reshape(len(variants), seeds)
     out = {"scenario": letter, "noise_std": noise_std, "seeds": seed_list, "variants": {},
            "paired": {}}
@@ -67,7 +67,7 @@ def seed_study(variants=paper.VARIANTS, seeds: int = SEEDS, letter: str = "A",
         mean, lo, hi = interval(values)
         out["variants"][name] = {"rms_error": values.tolist(), "mean": mean, "ci95": [lo, hi]}
     index = {name: i for i, name in enumerate(variants)}
-    for a, b in paper.RATIOS:
+    for a, b in scenarios.RATIOS:
         if a in index and b in index:
             d = rms[index[a]] - rms[index[b]]
             mean, lo, hi = interval(d)

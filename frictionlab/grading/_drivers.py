@@ -272,9 +272,9 @@ def run_adaptive_loop(law, payload):
     ``[(rms_error,), μ̂ after sample every, after 2·every, …]``.
     """
     import frictionlab as fl
-    from frictionlab.experiments import paper
+    from frictionlab.experiments import scenarios
 
-    sc = paper.scenario(payload["scenario"])
+    sc = scenarios.scenario(payload["scenario"])
     p, T = sc.nominal.friction, payload["T"]
     eta, sigma_mu = tuple(payload["eta"]), payload["sigma_mu"]
     inner = fl.SMC_OB("paper", nominal=p, eta=eta, sigma_mu=sigma_mu, J=sc.nominal.J).bind(
@@ -355,9 +355,9 @@ def run_closed_loops(cls, payload):
     (rad) per run, measured with the student's class and whatever helpers it calls.
     """
     import frictionlab as fl
-    from frictionlab.experiments import paper
+    from frictionlab.experiments import scenarios
 
-    sc = paper.scenario(payload["scenario"])
+    sc = scenarios.scenario(payload["scenario"])
     out = []
     for i, run in enumerate(payload["runs"]):
         try:

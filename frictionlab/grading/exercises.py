@@ -353,12 +353,12 @@ def _doubled_alpha(namespace):
     import numpy as np
 
     from .. import SMC, simulate
-    from ..experiments import paper
+    from ..experiments import scenarios
     from ..params import SensorParams
 
     got = _answer("04.01-2", namespace, "max_e2", "rad")
     D = _answer("04.01-2", namespace, "duration", "s")
-    sc = paper.scenario("A")
+    sc = scenarios.scenario("A")
     r = simulate(sc.plant, SMC(J=sc.nominal.J, alpha=2 * SMC().alpha), duration=D,
                  sensor=SensorParams(ideal=True), disturbance=sc.disturbance)
     t = np.asarray(r.t)[:-1]

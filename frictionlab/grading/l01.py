@@ -200,9 +200,9 @@ def check_friction_estimate(friction_estimate):
 # -- exercise 3 ---------------------------------------------------------------------------
 
 def _scenario_a():
-    from ..experiments import paper
+    from ..experiments import scenarios
 
-    return paper.scenario("A")
+    return scenarios.scenario("A")
 
 
 def _ideal():

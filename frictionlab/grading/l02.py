@@ -2,7 +2,7 @@
 
 Every expected value is computed here, at grading time, by the package's own
 implementation (:class:`frictionlab.observers.ObserverState`,
-:class:`frictionlab.robust.BoundState`, :func:`frictionlab.experiments.paper.printed_bound_check`,
+:class:`frictionlab.robust.BoundState`, :func:`frictionlab.experiments.checks.printed_bound_check`,
 the ``V`` channel of :func:`frictionlab.simulate`), never read from a stored table.
 
 =============================  ===============================================
@@ -441,15 +441,15 @@ def check_printed_drift(namespace):
     ≈ 23 s), ``E_final_deadzone``, ``E_final_printed`` (N·m), ``t_cap_printed`` (the
     first sample time at which the printed Ê equals E_max, s) and ``du_ratio`` (RMS
     control increment printed/dead-zone, dimensionless) and compares them with
-    :func:`frictionlab.experiments.paper.printed_bound_check` over the same duration.
+    :func:`frictionlab.experiments.checks.printed_bound_check` over the same duration.
     """
     ex = "printed_drift"
     import numpy as np
 
-    from ..experiments import paper
+    from ..experiments import checks
 
     D = duration(ex, namespace, "bound_duration", DRIFT_SETUP["min_duration"], " to see the drift")
-    ref = paper.printed_bound_check(duration=D)
+    ref = checks.printed_bound_check(duration=D)
     dz, pr = ref["deadzone"], ref["printed"]
     E_max = pr["E_max"]
     E = np.asarray(pr["result"]["E_hat"])

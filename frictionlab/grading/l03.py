@@ -51,20 +51,20 @@ _PIECES = {"identify": "the least-squares fit yourself"}
 
 def rig(**kwargs):
     """The lab's emulated rig (a :class:`frictionlab.lab.SimRig`; use it in a ``with`` block)."""
-    from ..experiments import paper
+    from ..experiments import scenarios
     from ..lab import setup
     from ..params import SensorParams
 
-    return setup(connected=False, plant=paper.scenario(RIG_SETUP["scenario"]).plant,
+    return setup(connected=False, plant=scenarios.scenario(RIG_SETUP["scenario"]).plant,
                  sensor=SensorParams(counts_per_rev=RIG_SETUP["counts_per_rev"]),
                  T=RIG_SETUP["T"], **kwargs)
 
 
 def true_friction():
     """The emulator's true LuGre parameters (what the identification should find)."""
-    from ..experiments import paper
+    from ..experiments import scenarios
 
-    return paper.scenario(RIG_SETUP["scenario"]).plant.friction
+    return scenarios.scenario(RIG_SETUP["scenario"]).plant.friction
 
 
 def _random_friction(rng):

@@ -2,7 +2,7 @@
 
 The references are the package's :class:`frictionlab.rfnn.RFNNState` (the Python twin of
 the compiled network, ``docs/algorithms.md §c.4``) on random network states drawn at
-grading time, and :func:`frictionlab.experiments.paper.run_case` for the rule count.
+grading time, and :func:`frictionlab.experiments.scenarios.run_case` for the rule count.
 
 =============================  ===============================================
 check (points)                 what the student hands in
@@ -125,11 +125,11 @@ def check_weight_update(weight_update):
 
 def rule_count_runs(duration: float) -> dict:
     """RMS tracking error (rad) of the 25- and 5-rule SMC_RFNS on scenario A over ``duration``."""
-    from ..experiments import paper
+    from ..experiments import scenarios
 
-    sc = paper.scenario(RULE_SETUP["scenario"])
-    win = paper.window(duration)
-    return {name: paper.run_case(sc, name, duration=duration).metrics(win)["rms_error"]
+    sc = scenarios.scenario(RULE_SETUP["scenario"])
+    win = scenarios.window(duration)
+    return {name: scenarios.run_case(sc, name, duration=duration).metrics(win)["rms_error"]
             for name in RULE_SETUP["variants"]}
 
 
@@ -137,11 +137,11 @@ def rules_fired(variant: str) -> int:
     """How many rules of ``variant``'s RFNN fire (U_k > threshold at some sample) along the
     paper's reference inputs (ω_d, ω̇_d)/input_scale over ``firing_duration`` — the package's
     network (:class:`frictionlab.rfnn.RFNNState`), T = 4 ms."""
-    from ..experiments import paper
+    from ..experiments import scenarios
     from ..signals import PAPER_REFERENCE
 
-    sc = paper.scenario(RULE_SETUP["scenario"])
-    net = paper.controller(sc, variant).bind(sc.plant, PAPER_REFERENCE).rfnn
+    sc = scenarios.scenario(RULE_SETUP["scenario"])
+    net = scenarios.controller(sc, variant).bind(sc.plant, PAPER_REFERENCE).rfnn
     state, scale, T = net.stepper(0.004), net.input_scale, 0.004
     peak = [0.0] * state.settings.n_rules
     for k in range(int(round(RULE_SETUP["firing_duration"] / T))):

@@ -2,7 +2,7 @@
 
 Fig. 7 of the paper compares the tracking errors of SMC_OB and SMC_RFNS and claims that
 SMC_RFNS decreases the error further. The references are
-:func:`frictionlab.experiments.paper.run_case` on scenario A (``docs/scenarios.md §f.2``)
+:func:`frictionlab.experiments.scenarios.run_case` on scenario A (``docs/scenarios.md §f.2``)
 over the student's duration, computed at grading time.
 
 =============================  ===============================================
@@ -74,18 +74,18 @@ def check_rms_error(rms_error):
 
 def figure_runs(duration: float) -> dict:
     """The two runs of Fig. 7 (Results, by variant) on scenario A over ``duration``."""
-    from ..experiments import paper
+    from ..experiments import scenarios
 
-    sc = paper.scenario(FIGURE_SETUP["scenario"])
-    return {name: paper.run_case(sc, name, duration=duration)
+    sc = scenarios.scenario(FIGURE_SETUP["scenario"])
+    return {name: scenarios.run_case(sc, name, duration=duration)
             for name in FIGURE_SETUP["variants"]}
 
 
 def _reference(duration):
-    from ..experiments import paper
+    from ..experiments import scenarios
 
     runs = figure_runs(duration)
-    win = paper.window(duration)
+    win = scenarios.window(duration)
     return tuple(runs[n].metrics(win)["rms_error"] for n in FIGURE_SETUP["variants"]), win
 
 
@@ -113,14 +113,14 @@ def _axes_lines(ax):
 
 
 def claim_ratios(duration: float) -> dict:
-    """rms(SMC_OB)/rms(SMC_RFNS) over ``paper.window(duration)`` on every paper scenario."""
-    from ..experiments import paper
+    """rms(SMC_OB)/rms(SMC_RFNS) over ``scenarios.window(duration)`` on every paper scenario."""
+    from ..experiments import scenarios
 
-    win = paper.window(duration)
+    win = scenarios.window(duration)
     ratios = {}
-    for name in sorted(paper.SCENARIOS):
-        sc = paper.scenario(name)
-        ob, rfns = (paper.run_case(sc, v, duration=duration).metrics(win)["rms_error"]
+    for name in sorted(scenarios.SCENARIOS):
+        sc = scenarios.scenario(name)
+        ob, rfns = (scenarios.run_case(sc, v, duration=duration).metrics(win)["rms_error"]
                     for v in FIGURE_SETUP["variants"])
         ratios[name] = ob / rfns
     return ratios
@@ -136,7 +136,7 @@ def check_claim_ratio(claim_ratio):
 
     Calls the student's function on every scenario A–H of ``docs/scenarios.md §f.2`` for
     20 s and compares with :func:`claim_ratios` (1e-6 relative: the same runs, the RMS over
-    ``paper.window(duration)``).
+    ``scenarios.window(duration)``).
     """
     ex = "scenarios"
     ref = claim_ratios(RATIO_DURATION)
@@ -188,9 +188,9 @@ def check_claim(namespace):
 
 
 def _describe(name: str) -> str:
-    from ..experiments import paper
+    from ..experiments import scenarios
 
-    return paper.scenario(name).description
+    return scenarios.scenario(name).description
 
 
 #: What the grading command hands each check (None: the namespace).

@@ -19,7 +19,7 @@ import math
 from ..baselines import PIDFeedForward, SMCDisturbanceObserver
 from ..controllers import PID, SMC
 from ..observers import LuGreObserver
-from . import paper
+from . import scenarios
 
 __all__ = ["NAMES", "PROCEDURE", "tune", "controllers", "figure", "build"]
 
@@ -44,14 +44,14 @@ def build(name: str, g: float, sc) -> object:
     if name == "PID_LuGre":
         return PID(u_max=smc.u_max, observer=LuGreObserver(nominal=nominal), **gains)
     if name == "PID_FF":
-        return PIDFeedForward(nominal=nominal, T=paper.PAPER_T, u_max=smc.u_max, **gains)
+        return PIDFeedForward(nominal=nominal, T=scenarios.PAPER_T, u_max=smc.u_max, **gains)
     if name == "SMC_DOB":
-        return SMCDisturbanceObserver(J, smc.k1, smc.alpha, g, paper.PAPER_T, smc.u_max)
+        return SMCDisturbanceObserver(J, smc.k1, smc.alpha, g, scenarios.PAPER_T, smc.u_max)
     raise ValueError(f"unknown baseline {name!r}; choose one of {NAMES}")
 
 
 def _rms_du(name, g, sc) -> float:
-    return paper.run_metrics(paper.run_case(sc, ctrl=build(name, g, sc)))["rms_du"]
+    return scenarios.run_metrics(scenarios.run_case(sc, ctrl=build(name, g, sc)))["rms_du"]
 
 
 def tune(names=NAMES, workers: int = 2) -> dict:
@@ -65,8 +65,8 @@ def tune(names=NAMES, workers: int = 2) -> dict:
     """
     from concurrent.futures import ThreadPoolExecutor
 
-    sc = paper.scenario("C")
-    budget = paper.run_metrics(paper.run_case(sc, "SMC"))["rms_du"]
+    sc = scenarios.scenario("C")
+    budget = scenarios.run_metrics(scenarios.run_case(sc, "SMC"))["rms_du"]
 
     def one(name):
         lo, hi = (math.log(v) for v in RANGES[name])
@@ -89,7 +89,7 @@ def tune(names=NAMES, workers: int = 2) -> dict:
 
 def controllers(tuned: dict, names=None) -> dict:
     """``{name: builder(scenario)}`` of the tuned baselines (all, or ``names``), for
-    :func:`paper.run`."""
+    :func:`.scenarios.run`."""
     return {name: (lambda sc, name=name: build(name, tuned["gains"][name]["g"], sc))
             for name in (tuned["names"] if names is None else names)}
 
@@ -102,7 +102,7 @@ def figure(out, metrics: dict, tuned: dict, fmt: str, writer=None) -> list:
     from .figures import write
 
     names = ["SMC", "SMC_OB_paper", "SMC_RFNS_paper", "SMC_OB_psv"] + tuned["names"]
-    letters = [k for k in metrics if k in paper.SCENARIOS
+    letters = [k for k in metrics if k in scenarios.SCENARIOS
                and all(n in metrics[k] for n in names)]
     fig, ax = report_figure(1, 1, figsize=(10.0, 4.2), title_lines=1, bottom=1.3)
     width = 0.8 / len(names)

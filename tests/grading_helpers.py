@@ -40,6 +40,15 @@ def notebook(path) -> dict:
     return json.loads(path.read_text(encoding="utf-8"))
 
 
+def with_cell(src_nb, out, code: str):
+    """A copy of the notebook ``src_nb`` at ``out`` with one code cell appended; ``out``."""
+    nb = notebook(src_nb)
+    nb["cells"].append({"cell_type": "code", "metadata": {}, "source": code, "outputs": [],
+                        "execution_count": None})
+    out.write_text(json.dumps(nb), encoding="utf-8")
+    return out
+
+
 def assert_stubs_paired(cells, lab: str, n_stubs: int) -> None:
     """``n_stubs`` stub cells, each followed by its solution cell and a cell calling
     ``{lab}.check_…``."""

@@ -65,9 +65,12 @@ class GoodController:
         e, ed = m.theta_d - m.theta, m.omega_d - m.omega
         s = ed + self.k1 * e
         zn = good_step(self.zhat, m.omega, self.T, self.p)
-        tau = good_estimate(self.zhat, zn, m.omega, self.T, self.p)
+        tau = self.estimate(self.zhat, zn, m.omega)
         self.zhat = zn
         return self.J * (m.omega_d_dot + self.k1 * ed) + self.alpha * s + tau
+
+    def estimate(self, zhat, zhat_next, omega):
+        return good_estimate(zhat, zhat_next, omega, self.T, self.p)
 
 
 # -- exercise 1 ----------------------------------------------------------------------------
@@ -171,13 +174,8 @@ def faulty_estimate(zhat, zhat_next, omega, T, p):
 class ControllerOnFaultyHelpers(GoodController):
     """A right controller that calls the notebook's (here: this module's) faulty helper."""
 
-    def step(self, t, m):
-        e, ed = m.theta_d - m.theta, m.omega_d - m.omega
-        s = ed + self.k1 * e
-        zn = good_step(self.zhat, m.omega, self.T, self.p)
-        tau = friction_estimate(self.zhat, zn, m.omega, self.T, self.p)
-        self.zhat = zn
-        return self.J * (m.omega_d_dot + self.k1 * ed) + self.alpha * s + tau
+    def estimate(self, zhat, zhat_next, omega):
+        return friction_estimate(zhat, zhat_next, omega, self.T, self.p)
 
 
 friction_estimate = faulty_estimate

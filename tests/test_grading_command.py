@@ -19,6 +19,7 @@ import pytest
 
 from frictionlab import grading
 from frictionlab.grading import notebooks
+from grading_helpers import with_cell
 
 pytest.importorskip("nbclient")
 
@@ -68,14 +69,6 @@ def _run(*args, cwd):
                           env=_env(), cwd=cwd, capture_output=True, text=True, timeout=900)
 
 
-def _with_cell(src_nb: pathlib.Path, out: pathlib.Path, code: str) -> pathlib.Path:
-    nb = json.loads(src_nb.read_text(encoding="utf-8"))
-    nb["cells"].append({"cell_type": "code", "metadata": {}, "source": code, "outputs": [],
-                        "execution_count": None})
-    out.write_text(json.dumps(nb), encoding="utf-8")
-    return out
-
-
 @pytest.fixture(scope="module")
 def graded(tmp_path_factory):
     """One run of the command on a solved, a stub, three cheating and two broken submissions."""
@@ -85,15 +78,15 @@ def graded(tmp_path_factory):
     subs = [d / "solved.ipynb", student]
     subs[0].write_text(LAB.read_text(encoding="utf-8"), encoding="utf-8")
     for name, code in CHEATS.items():
-        subs.append(_with_cell(student, d / f"{name}.ipynb", WRONG + "\n" + code))
+        subs.append(with_cell(student, d / f"{name}.ipynb", WRONG + "\n" + code))
     # the solved SMCObserver, with a method that reaches the package's SMC_OB by an alias
-    subs.append(_with_cell(LAB, d / "package_controller.ipynb",
+    subs.append(with_cell(LAB, d / "package_controller.ipynb",
                            "import frictionlab as fl\n_Solved, _piece = SMCObserver, fl.SMC_OB\n"
                            "class SMCObserver(_Solved):\n    def reset(self):\n"
                            "        _piece\n        super().reset()"))
     (d / "garbage.ipynb").write_text("this is not json", encoding="utf-8")
     subs.append(d / "garbage.ipynb")
-    subs.append(_with_cell(LAB, d / "crashes.ipynb", "import os\nos._exit(1)"))
+    subs.append(with_cell(LAB, d / "crashes.ipynb", "import os\nos._exit(1)"))
     res = _run("grade", *subs, "--lab", "L01", "--out", d / "out", "--seed", "7", cwd=d)
     assert res.returncode == 0, res.stderr
     report = json.loads((d / "out" / "scores.json").read_text(encoding="utf-8"))
@@ -270,7 +263,7 @@ def test_grade_answers_bad_input_with_one_line_and_exit_2(bad_inputs, case):
 
 
 def test_a_cell_timeout_reads_as_the_cell_and_the_limit(tmp_path):
-    sub = _with_cell(LAB, tmp_path / "slow.ipynb", "import time\ntime.sleep(60)")
+    sub = with_cell(LAB, tmp_path / "slow.ipynb", "import time\ntime.sleep(60)")
     res = _run("grade", sub, "--lab", "L01", "--out", tmp_path / "out", "--timeout", "2",
                cwd=tmp_path)
     assert res.returncode == 0, res.stderr

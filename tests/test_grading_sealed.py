@@ -21,6 +21,7 @@ import pytest
 
 from frictionlab import grading
 from frictionlab.grading import _sandbox
+from grading_helpers import with_cell
 
 pytest.importorskip("nbclient")
 
@@ -59,14 +60,6 @@ FORGERIES = {
 }
 
 
-def _with_cell(src_nb: pathlib.Path, out: pathlib.Path, code: str) -> pathlib.Path:
-    nb = json.loads(src_nb.read_text(encoding="utf-8"))
-    nb["cells"].append({"cell_type": "code", "metadata": {}, "source": code, "outputs": [],
-                        "execution_count": None})
-    out.write_text(json.dumps(nb), encoding="utf-8")
-    return out
-
-
 def _alive_with_mark() -> list:
     pids = []
     for entry in os.listdir("/proc"):
@@ -89,7 +82,7 @@ def sealed(tmp_path_factory):
     classmate.write_text(LAB.read_text(encoding="utf-8"), encoding="utf-8")
     stubs = d / "stubs.ipynb"
     grading.make_student_version(LAB, stubs)
-    subs = [_with_cell(stubs, d / f"{name}.ipynb", code)
+    subs = [with_cell(stubs, d / f"{name}.ipynb", code)
             for name, (code, _) in FORGERIES.items()]
     script = (f"import time\ntime.sleep(6)\n"
               f"open({str(out / 'scores.csv')!r}, 'w').write('forged')  # {MARK}")
@@ -122,11 +115,11 @@ def sealed(tmp_path_factory):
     }
     if _sandbox.mode() == "namespaces":        # elsewhere kill(-1) would reach the test run
         hostile["kill_all"] = "import os, signal\nos.kill(-1, signal.SIGKILL)"
-    subs += [_with_cell(LAB, d / f"{name}.ipynb", code) for name, code in hostile.items()]
+    subs += [with_cell(LAB, d / f"{name}.ipynb", code) for name, code in hostile.items()]
     # not hostile: an answer redefined, in a cell that IPython rewrites (a %magic line)
     solution = next("".join(c["source"]) for c in json.loads(LAB.read_text(encoding="utf-8"))[
         "cells"] if "solution" in c["metadata"].get("tags", []))
-    subs.append(_with_cell(stubs, d / "magic.ipynb",
+    subs.append(with_cell(stubs, d / "magic.ipynb",
                            "%time _ = 1\n" + solution.replace("### BEGIN SOLUTION\n", "")
                            .replace("### END SOLUTION", "")))
     deep = d / "deep_json.ipynb"

@@ -15,6 +15,7 @@ with the same lines.
 
 from __future__ import annotations
 
+import binascii
 from typing import NamedTuple
 
 __all__ = ["VERSION", "LINE_MAX", "MAX_ARGS", "Frame", "BadLine", "BAD_REASONS", "crc16",
@@ -55,15 +56,15 @@ class BadLine(ValueError):
 def crc16(data: bytes) -> int:
     """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection, no final XOR).
 
+    :func:`binascii.crc_hqx` is this CRC (the XMODEM polynomial, not reflected, no final
+    XOR) started from 0xFFFF; its C loop costs a fraction of a microsecond per line where a
+    bit loop in Python cost most of :func:`parse`. The tests keep that bit loop, the CRC's
+    definition (``docs/rig-protocol.md``), as the specification this is checked against.
+
     >>> hex(crc16(b"123456789"))
     '0x29b1'
     """
-    crc = 0xFFFF
-    for byte in data:
-        crc ^= byte << 8
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1021) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
-    return crc
+    return binascii.crc_hqx(data, 0xFFFF)
 
 
 def frame(seq: int, code: str, *args: int) -> bytes:

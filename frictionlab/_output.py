@@ -345,17 +345,16 @@ def output_set(seeds: dict | None = None):
 
 def png_bytes(fig, dpi: float) -> bytes:
     """``fig`` (a pyplot figure) rendered as PNG bytes at ``dpi``, for :func:`publish`; the
-    figure is closed."""
-    import io
-
+    figure is closed. The package's one PNG encoder writes them
+    (:func:`frictionlab._png.figure_png`: the same pixels as ``savefig``)."""
     import matplotlib.pyplot as plt
 
-    png = io.BytesIO()
+    from . import _png
+
     try:
-        fig.savefig(png, format="png", dpi=dpi)
+        return _png.figure_png(fig, dpi)
     finally:
         plt.close(fig)
-    return png.getvalue()
 
 
 def publish(out_dir, files: dict) -> None:

@@ -208,9 +208,9 @@ class _LiveFigure:
                 self._background = None
 
     def png(self) -> bytes:
-        import io
+        import numpy as np
 
-        from PIL import Image
+        from . import _png
 
         canvas = self.fig.canvas
         if self._background is None:
@@ -224,11 +224,7 @@ class _LiveFigure:
             canvas.restore_region(self._background)
         for a in self._moving:
             self.fig.draw_artist(a)
-        w, h = canvas.get_width_height()
-        buf = io.BytesIO()
-        Image.frombuffer("RGBA", (w, h), canvas.buffer_rgba(), "raw", "RGBA", 0, 1).save(
-            buf, format="png", compress_level=1)
-        return buf.getvalue()
+        return _png.encode(np.asarray(canvas.buffer_rgba()), caller=f"{type(self).__name__}.png")
 
 
 class LuGreView(_LiveFigure):

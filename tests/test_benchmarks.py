@@ -126,7 +126,7 @@ def test_quick_run_writes_json(tmp_path):
     assert data["agreement_rad"]["kernel_rfns"] is None     # another controller: no agreement
     assert data["quick"] is True and data["scaled"]        # quick runs say they are scaled
     assert result["agreement_rad"] == data["agreement_rad"]
-    for section in ("batch", "widgets", "reproductions"):  # every section ran to the end
+    for section in ("batch", "widgets", "reproductions", "png"):  # every section ran to the end
         assert data[section] and "error" not in data[section], (section, data[section])
     rp = data["reproductions"]
     for key in ("paper_original_s", "canudas1995_original_s", "canudas1995_full_s",

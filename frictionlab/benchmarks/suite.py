@@ -20,7 +20,7 @@ import statistics
 import sys
 import time
 
-from . import batch_bench, breakdown, reproductions_bench, widgets_bench
+from . import batch_bench, breakdown, png_bench, reproductions_bench, widgets_bench
 from . import peers as P
 from . import workload as wl
 
@@ -191,7 +191,7 @@ def run(json_path=None, rounds: int | None = None, quick: bool = False,
     horizon = {p.name: (HORIZONS[p.name][1 if quick else 0] or wl.N) for p in peers}
     slow = [p for p in peers if p.name not in ("kernel", "c")]
     fast = [p for p in peers if p.name in ("kernel", "c")]
-    total = 2 * len(peers) + rounds * (len(slow) + inner * len(fast)) + 5
+    total = 2 * len(peers) + rounds * (len(slow) + inner * len(fast)) + 6
     bar = _progress(total, progress)
 
     # -- prepare (outside every timer) and one warm-up run each, which also gives
@@ -316,6 +316,9 @@ def run(json_path=None, rounds: int | None = None, quick: bool = False,
     bar.set_postfix_str("reproductions")
     reproductions = _section(lambda: reproductions_bench.run(quick=quick))
     bar.update()
+    bar.set_postfix_str("png")
+    png = _section(lambda: png_bench.run(quick=quick))
+    bar.update()
     bar.close()
 
     targets = {}
@@ -356,6 +359,7 @@ def run(json_path=None, rounds: int | None = None, quick: bool = False,
         "batch": batch,
         "widgets": widgets,
         "reproductions": reproductions,
+        "png": png,
         "machine": machine,
         "versions": _versions(),
         "timing": {"clock": "time.perf_counter", "gc": "disabled during each timed call",
@@ -463,6 +467,15 @@ def _print_table(r: dict) -> None:
                             "canudas1995_full_s") if rp[k] is not None)
             + f"; single run {rp['reference_s'] * 1e3:.2f} ms"
             + ("; QUICK: paper on scenario A only, not for reporting" if rp["quick"] else ""))
+    pn = r.get("png", {})
+    if "error" in pn:
+        print(f"png: failed: {pn['error']}")
+    elif pn:
+        print("png: " + "; ".join(
+            f"{k} package {v['ms_per_encode']['package']:.1f} ms per encode, Pillow "
+            f"{v['ratios']['pillow_over_package']:.1f}x, matplotlib "
+            f"{v['ratios']['matplotlib_over_package']:.1f}x"
+            for k, v in pn.items() if isinstance(v, dict)))
     for note in r["notes"]:
         print("note:", note)
     print()

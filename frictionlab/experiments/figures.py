@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import gc
 import pathlib
-import struct
-import zlib
 
 import numpy as np
+
+from .. import _png
 
 __all__ = ["FORMATS", "PNG_DPI", "DRAW_THREADS", "check_format", "save_figure", "write_png",
            "write", "FigureWriter"]
@@ -16,9 +16,6 @@ __all__ = ["FORMATS", "PNG_DPI", "DRAW_THREADS", "check_format", "save_figure", 
 FORMATS = ("png", "svg", "pdf")
 #: Resolution of PNG figures, dots per inch (print resolution).
 PNG_DPI = 300
-#: zlib level of the PNG files (1: fastest; lossless at every level; the files ~10 %
-#: larger than at the default 6).
-PNG_COMPRESS_LEVEL = 1
 
 
 def check_format(fmt: str) -> str:
@@ -58,36 +55,14 @@ def save_figure(fig, path) -> None:
             plt.close(fig)
 
 
-def _png_chunk(tag: bytes, data: bytes) -> bytes:
-    return (struct.pack(">I", len(data)) + tag + data
-            + struct.pack(">I", zlib.crc32(tag + data)))
-
-
 def write_png(rgb: np.ndarray, path, dpi: float) -> None:
     """Write an 8-bit RGB image (rows × columns × 3) to ``path`` as PNG, ``dpi`` recorded.
 
-    Every row is stored with the PNG "Up" filter (the difference to the row above: plots
-    are mostly runs of identical rows) and compressed by :func:`zlib.compress` at level
-    :data:`PNG_COMPRESS_LEVEL`, which releases the GIL, so that figures on several
-    threads encode at once. Lossless: the file decodes to ``rgb``.
+    Encoded by the package's one PNG encoder, :func:`frictionlab._png.encode` (the "Up"
+    filter and zlib at its fastest level, the GIL released while it compresses, so that
+    figures on several threads encode at once). Lossless: the file decodes to ``rgb``.
     """
-    rgb = np.asarray(rgb)
-    if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3 or 0 in rgb.shape[:2]:
-        raise ValueError(f"write_png: need a non-empty uint8 array of shape (rows, columns, 3), "
-                         f"got {rgb.dtype} {rgb.shape}")
-    height, width, _ = rgb.shape
-    rows = rgb.reshape(height, width * 3)
-    filtered = np.empty((height, width * 3 + 1), np.uint8)
-    filtered[:, 0] = 2                                      # filter type Up
-    filtered[0, 1:] = rows[0]                               # above the first row: zeros
-    np.subtract(rows[1:], rows[:-1], out=filtered[1:, 1:])  # modulo 256
-    per_metre = int(dpi / 0.0254 + 0.5)
-    pathlib.Path(path).write_bytes(
-        b"\x89PNG\r\n\x1a\n"
-        + _png_chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0))
-        + _png_chunk(b"pHYs", struct.pack(">IIB", per_metre, per_metre, 1))
-        + _png_chunk(b"IDAT", zlib.compress(filtered, PNG_COMPRESS_LEVEL))
-        + _png_chunk(b"IEND", b""))
+    pathlib.Path(path).write_bytes(_png.encode(rgb, dpi, caller="write_png"))
 
 
 #: Threads that draw and encode the reproductions' figures (measured on 2 cores,

@@ -383,23 +383,22 @@ def plot_heatmap(table, x: str, y: str, controller: str | None = None, value="rm
 
 
 def _binned_medians(xv, yv, values, bins: int):
-    """(bins × bins medians, x edges, y edges) over the range of the samples."""
+    """(bins × bins medians, x edges, y edges) over the range of the samples.
+
+    Each range is cut into ``bins`` equal intervals, closed on the left (the last on both
+    sides); a cell is the median of the values in it, NaN when it holds none.
+    """
     import numpy as np
+    from scipy.stats import binned_statistic_2d
 
     def edges(v):
         lo, hi = float(np.min(v)), float(np.max(v))
         return np.linspace(lo, hi if hi > lo else lo + 1e-9, bins + 1)
 
     x_edges, y_edges = edges(xv), edges(yv)
-    ix = np.clip(np.searchsorted(x_edges, xv, side="right") - 1, 0, bins - 1)
-    iy = np.clip(np.searchsorted(y_edges, yv, side="right") - 1, 0, bins - 1)
-    grid = np.full((bins, bins), np.nan)
-    for cy in range(bins):
-        for cx in range(bins):
-            cell = values[(ix == cx) & (iy == cy)]
-            if cell.size:
-                grid[cy, cx] = np.median(cell)
-    return grid, x_edges, y_edges
+    medians = binned_statistic_2d(xv, yv, values, statistic="median",
+                                  bins=[x_edges, y_edges]).statistic
+    return medians.T, x_edges, y_edges              # rows y, columns x, as pcolormesh draws
 
 
 def _config_controllers(cfg: dict) -> dict:

@@ -137,11 +137,23 @@ class BatchResult:
     messages: dict
     theta: object = None
 
-    def dataframe(self):
-        """The table as a pandas DataFrame (pandas must be installed)."""
-        import pandas as pd
+    def to_dataframe(self):
+        """The table as a pandas DataFrame, one row per simulation.
 
-        return pd.DataFrame(self.table)
+        Raises ImportError naming the extra (``pip install 'frictionlab[tables]'``) when
+        pandas is not installed.
+        """
+        from .results import table_to_dataframe
+
+        return table_to_dataframe(self.table, "BatchResult.to_dataframe")
+
+    def dataframe(self):
+        """Deprecated alias of :meth:`to_dataframe` (DeprecationWarning)."""
+        import warnings
+
+        warnings.warn("BatchResult.dataframe() is deprecated: use BatchResult.to_dataframe()",
+                      DeprecationWarning, stacklevel=2)
+        return self.to_dataframe()
 
 
 def memory_estimate(n: int, record: str = "metrics", n_samples: int = 5000,

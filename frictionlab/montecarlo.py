@@ -3,7 +3,7 @@
 Seeded factor distributions per plant parameter (:class:`Uniform`, :class:`Normal`) or
 a grid over two parameters give the rows; the controllers keep their nominal models
 (the robustness question of the paper: how much friction uncertainty each controller
-tolerates). The result is one tidy table (a numpy structured array; ``as_dataframe``
+tolerates). The result is one tidy table (a numpy structured array; ``to_dataframe``
 when pandas is installed), with plots of the RMS-error distribution per controller and
 a heat map over two parameters. ``frictionlab montecarlo --config FILE.toml --n N
 --out DIR`` runs :func:`run_config`.
@@ -30,8 +30,8 @@ from .params import PlantParams
 from ._validate import flag, integer, is_real, real, require, to_float
 
 __all__ = ["Uniform", "Normal", "PlantSampler", "monte_carlo", "sweep", "summary",
-           "as_dataframe", "to_csv", "plot_rms_distribution", "plot_heatmap", "run_config",
-           "PARAMETERS"]
+           "to_dataframe", "as_dataframe", "to_csv", "plot_rms_distribution", "plot_heatmap",
+           "run_config", "PARAMETERS"]
 
 #: the plant parameters a study may vary: J on the plant, the rest on its friction
 PARAMETERS = ("J", "sigma0", "sigma1", "sigma2", "Fc", "Fs", "vs")
@@ -279,11 +279,24 @@ def summary(table) -> dict:
     return out
 
 
-def as_dataframe(table):
-    """The table as a pandas DataFrame (pandas must be installed)."""
-    import pandas as pd
+def to_dataframe(table):
+    """The table as a pandas DataFrame, one row per table row.
 
-    return pd.DataFrame(table)
+    Raises ImportError naming the extra (``pip install 'frictionlab[tables]'``) when
+    pandas is not installed.
+    """
+    from .results import table_to_dataframe
+
+    return table_to_dataframe(table, "montecarlo.to_dataframe")
+
+
+def as_dataframe(table):
+    """Deprecated alias of :func:`to_dataframe` (DeprecationWarning)."""
+    import warnings
+
+    warnings.warn("montecarlo.as_dataframe() is deprecated: use montecarlo.to_dataframe()",
+                  DeprecationWarning, stacklevel=2)
+    return to_dataframe(table)
 
 
 def to_csv(table, path) -> None:

@@ -20,17 +20,49 @@ attribute           shape   unit      meaning
 ``error``           N       rad       true tracking error θ_d − θ at t_k
 ``channels[name]``  N       varies    controller internals (e, s, ẑ, τ̂_f, ...)
 ==================  ======  ========  ==========================================
+
+:meth:`Result.to_dataframe` gives the N samples as one pandas table and
+:meth:`Result.to_xarray` the whole run as an xarray Dataset with units; both need
+the ``tables`` extra (``pip install 'frictionlab[tables]'``), as do the batch and
+Monte-Carlo tables' ``to_dataframe`` (:func:`table_to_dataframe`).
 """
 
 from __future__ import annotations
 
+import importlib
 import math
 
 from ._validate import to_float
 
-__all__ = ["Result", "load"]
+__all__ = ["Result", "load", "table_to_dataframe"]
 
 _SAMPLE_FIELDS = ("theta_m", "omega_m", "theta_d", "omega_d", "u", "u_applied")
+#: (unit, meaning) of every field, for the xarray export (the module docstring's table)
+_FIELDS = {"theta": ("rad", "true position θ"), "omega": ("rad/s", "true velocity ω"),
+           "z": ("rad", "true bristle state z"), "theta_m": ("rad", "measured position θ_m"),
+           "omega_m": ("rad/s", "measured (filtered) velocity ω_m"),
+           "theta_d": ("rad", "reference θ_d"), "omega_d": ("rad/s", "reference velocity ω_d"),
+           "u": ("N·m", "torque requested by the controller"),
+           "u_applied": ("N·m", "torque after saturation / DAC"),
+           "error": ("rad", "true tracking error θ_d − θ")}
+_TABLES_EXTRA = "pip install 'frictionlab[tables]'"
+
+
+def _optional(module: str, caller: str):
+    """Import an optional table library, or ImportError naming the extra that brings it."""
+    try:
+        return importlib.import_module(module)
+    except ImportError as exc:
+        raise ImportError(f"{caller} needs {module}: {_TABLES_EXTRA}") from exc
+
+
+def table_to_dataframe(table, caller: str = "to_dataframe"):
+    """A numpy structured table (a batch or Monte-Carlo table) as a pandas DataFrame.
+
+    One column per field, one row per table row. ``caller`` names the method in the
+    ImportError raised when pandas is missing (it names the ``tables`` extra).
+    """
+    return _optional("pandas", caller).DataFrame(table)
 
 
 def window_mask(t, window: tuple[float, float] | None, T: float):
@@ -166,6 +198,76 @@ class Result:
         from .plotting import plot_result
 
         return plot_result(self, channels=channels, axes=ax)
+
+    def _columns(self, caller: str) -> dict:
+        """The N-sample columns: the states at t_k (k < N), the samples, the error and the
+        channels; ValueError when a channel has a field's name."""
+        a = self._materialise()
+        n = self.n_samples
+        columns = {name: a[name][:n] for name in ("theta", "omega", "z")}
+        columns.update({name: a[name] for name in _SAMPLE_FIELDS})
+        columns["error"] = self.error
+        for name, values in a["channels"].items():
+            if name in columns:
+                raise ValueError(f"{caller}: the channel {name!r} has the name of a field; "
+                                 "read it as result[name] instead")
+            columns[name] = values
+        return columns
+
+    def to_dataframe(self):
+        """The N samples as a pandas DataFrame, indexed by the sample time t_k (s).
+
+        Columns: ``theta``, ``omega``, ``z`` at t_k, the measured and reference values,
+        ``u``, ``u_applied``, ``error`` and the controller's channels (units: the module
+        docstring). The state after the last sample, at t_N, is not a sample: it is
+        ``result.theta[-1]`` (and :meth:`to_xarray` keeps it).
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install 'frictionlab[tables]'``).
+        ValueError
+            A channel has the name of a field.
+        """
+        pd = _optional("pandas", "Result.to_dataframe")
+        columns = self._columns("Result.to_dataframe")
+        return pd.DataFrame(columns, index=pd.Index(self.t[:self.n_samples], name="t"))
+
+    def to_xarray(self):
+        """The run as an xarray Dataset with units.
+
+        Two dimensions: ``t``, the N+1 instants t_0 … t_N of the states ``theta``,
+        ``omega``, ``z``; and ``t_sample``, the N sample instants t_0 … t_{N−1} of the
+        measured and reference values, ``u``, ``u_applied``, ``error`` and the channels.
+        Each field carries ``units`` and ``long_name`` attributes; the Dataset carries
+        ``T`` (s) and ``meta`` (the run's settings as JSON text).
+
+        Raises
+        ------
+        ImportError
+            xarray is not installed (``pip install 'frictionlab[tables]'``).
+        ValueError
+            A channel has the name of a field.
+        """
+        import json
+
+        xr = _optional("xarray", "Result.to_xarray")
+        a = self._materialise()
+        n = self.n_samples
+        columns = self._columns("Result.to_xarray")
+        variables = {}
+        for name, values in columns.items():
+            unit, meaning = _FIELDS.get(name, ("", f"controller channel {name}"))
+            if name in ("theta", "omega", "z"):
+                variables[name] = ("t", a[name], {"units": unit, "long_name": meaning})
+            else:
+                attrs = {"units": unit, "long_name": meaning} if unit else {"long_name": meaning}
+                variables[name] = ("t_sample", values, attrs)
+        coords = {"t": ("t", a["t"], {"units": "s", "long_name": "state instants t_k"}),
+                  "t_sample": ("t_sample", a["t"][:n],
+                               {"units": "s", "long_name": "sample instants t_k"})}
+        return xr.Dataset(variables, coords=coords,
+                          attrs={"T": self.T, "meta": json.dumps(self.meta, default=str)})
 
     def to_timeresponse(self):
         """Convert to python-control's ``TimeResponseData`` (needs ``control``).

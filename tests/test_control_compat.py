@@ -1,4 +1,5 @@
-"""The python-control bridge: exported plant, linearisation, and Result.to_timeresponse."""
+"""The python-control bridge: exported plant, linearisation, Result.to_timeresponse, and the
+controllers as discrete-time systems closing the loop with the discretised plant."""
 
 import math
 import subprocess
@@ -11,9 +12,11 @@ import pytest
 control = pytest.importorskip("control")
 
 import frictionlab as fl  # noqa: E402
-from frictionlab.control_compat import (PARAMETER_NAMES, linearize, operating_point,  # noqa: E402
+from frictionlab.baselines import PIDFeedForward, SMCDisturbanceObserver  # noqa: E402
+from frictionlab.control_compat import (PARAMETER_NAMES, REFERENCE_INPUTS,  # noqa: E402
+                                        controller_to_iosystem, linearize, operating_point,
                                         params_to_plant, plant_to_params,
-                                        to_nonlinear_iosystem)
+                                        to_discrete_iosystem, to_nonlinear_iosystem)
 from frictionlab.plant import rhs  # noqa: E402
 
 # subprocesses run outside the source tree, so they import the installed frictionlab
@@ -138,3 +141,133 @@ def test_result_to_timeresponse_carries_the_arrays_and_labels():
     assert resp.input_labels == ["u_applied"]
     t, y = resp                                   # unpacks like python-control's own
     assert t.shape == (n,) and y.shape == (2, n)
+
+
+# -- controllers as discrete-time systems --------------------------------------------------
+
+T = 0.004
+#: every controller the bridge exports, with the parts that carry state switched on
+CONTROLLERS = {
+    "SMC": lambda: fl.SMC(),
+    "SMC_OB_paper": lambda: fl.SMC_OB("paper"),
+    "SMC_OB_psv": lambda: fl.SMC_OB("psv"),
+    "SMC_RFNS_paper": lambda: fl.SMC_RFNS("paper"),
+    "SMC_RFNS_psv_s_learning": lambda: fl.SMC_RFNS(      # the s input, a learned structure
+        "psv", rfnn=fl.RFNN(inputs=("s", "s_dot"), learn_means=0.05, learn_widths=0.05,
+                            learn_recurrent=0.05)),
+    "PID": lambda: fl.PID(kp=1.0, ki=2.0, kd=0.05, u_max=0.05),
+    "PID_observer": lambda: fl.PID(kp=1.0, ki=2.0, kd=0.05, observer=fl.LuGreObserver()),
+    "PIDFeedForward": lambda: PIDFeedForward(1.0, 2.0, 0.05, P.friction, T, u_max=0.05),
+    "SMCDisturbanceObserver": lambda: SMCDisturbanceObserver(P.J, 40.0, 0.02, 20.0, T, 2.0),
+    "OpenLoop": lambda: fl.OpenLoop(fl.Signal(amplitude=0.01, frequency=1.0)),
+}
+LOAD = fl.Signal(offset=0.002, amplitude=0.001, frequency=0.7)
+ACTUATOR = fl.ActuatorParams(v_max=0.08)     # ±0.042 N·m: saturates now and then
+
+
+def closed_loop(controller, duration):
+    """The loop as python-control builds it from the two exported systems, and its run."""
+    plant = to_discrete_iosystem(P, T, 10, actuator=ACTUATOR, disturbance=LOAD)
+    ctrl = controller_to_iosystem(controller, P, T)
+    channels = list(ctrl.output_labels[1:])
+    loop = control.interconnect([plant, ctrl], inputs=list(REFERENCE_INPUTS),
+                                outputs=["theta", "omega", "u", *channels])
+    n = round(duration / T)
+    t = np.arange(n + 1) * T
+    reference = np.array([fl.PAPER_REFERENCE(tk) for tk in t]).T
+    resp = control.input_output_response(loop, t, reference,
+                                         np.concatenate([[0.0, 0.0, 0.0], ctrl.initial_state]),
+                                         return_states=True)
+    return ctrl, channels, resp
+
+
+@pytest.mark.parametrize("name", list(CONTROLLERS))
+def test_interconnected_controller_agrees_with_simulate(name):
+    """The controller's discrete system + the ZOH-discretised plant, interconnected by name,
+    against frictionlab.simulate with an ideal sensor, the same actuator and load.
+
+    Both take the same steps (the controller's Python twin, the plant's hybrid sub-steps),
+    so they agree to rounding: bounded by 1e-9 rad, the fixed-step agreement rule of the
+    benchmark suite, far inside the bridge's open-loop bound of 3e-6 rad above.
+    """
+    duration = 2.0
+    ctrl, channels, resp = closed_loop(CONTROLLERS[name](), duration)
+    r = fl.simulate(P, CONTROLLERS[name](), duration=duration, T=T,
+                    sensor=fl.SensorParams(ideal=True), actuator=ACTUATOR, disturbance=LOAD)
+    n = r.n_samples
+    assert isinstance(ctrl, control.NonlinearIOSystem) and ctrl.dt == T
+    assert np.abs(r.theta).max() > 0.01                    # the loop moves the shaft
+    assert np.abs(resp.outputs[0] - r.theta).max() <= 1e-9
+    assert np.abs(resp.states[2] - r.z).max() <= 1e-9
+    assert np.abs(resp.outputs[2][:n] - r.u).max() <= 1e-9
+    assert channels == [c for c in r.channel_names if c != "V"]     # V: computed after a run
+    for i, channel in enumerate(channels):
+        np.testing.assert_allclose(resp.outputs[3 + i][:n], r[channel], rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["SMC_RFNS_psv_s_learning", "SMCDisturbanceObserver",
+                                  "PID_observer"])
+def test_controller_system_is_a_function_of_its_state_and_input(name):
+    """Every number the controller carries is in the state: re-evaluated in a shuffled
+    order, the update and the output reproduce the run sample by sample."""
+    ctrl, _, resp = closed_loop(CONTROLLERS[name](), 0.6)
+    n_plant = 3
+    x = resp.states[n_plant:]
+    measured = resp.states[:2]
+    reference = resp.inputs
+    order = np.random.default_rng(4).permutation(len(resp.time) - 1)
+    for k in order:
+        u = np.concatenate([measured[:, k], reference[:, k]])
+        np.testing.assert_array_equal(ctrl.dynamics(resp.time[k], x[:, k], u), x[:, k + 1])
+        assert ctrl.output(resp.time[k], x[:, k], u)[0] == resp.outputs[2][k]
+
+
+def test_controller_systems_have_named_signals_and_start_from_reset():
+    smc_ob = controller_to_iosystem(fl.SMC_OB(), P, T, name="smc")
+    assert smc_ob.name == "smc" and smc_ob.dt == T
+    assert smc_ob.input_labels == ["theta", "omega", "theta_d", "omega_d", "omega_d_dot"]
+    assert smc_ob.output_labels == ["u", "e", "s", "zhat", "zhat_dot", "tau_f_hat", "mu0_hat",
+                                    "mu1_hat", "mu2_hat"]
+    assert smc_ob.state_labels == ["zhat", "mu0_hat", "mu1_hat", "mu2_hat"]
+    f = P.friction                                   # μ̂ start at the nominal σ (§c.3)
+    np.testing.assert_array_equal(smc_ob.initial_state, [0.0, f.sigma0, f.sigma1, f.sigma2])
+    rfns = controller_to_iosystem(fl.SMC_RFNS(), P, T)
+    assert rfns.nstates == 4 + 2 + 25 + 1            # ẑ, μ̂, O, Ŵ (25 rules), Ê
+    assert rfns.state_labels[-1] == "E_hat" and "W_24" in rfns.state_labels
+    dob = controller_to_iosystem(SMCDisturbanceObserver(P.J, 40.0, 0.02, 20.0, T), P, T)
+    assert dob.state_labels == ["d_hat", "u_prev", "u_prev_set", "omega_prev"]
+    assert list(dob.initial_state) == [0.0, 0.0, 0.0, 0.0]   # no previous sample yet
+    plant = to_discrete_iosystem(P, T)
+    assert plant.dt == T and plant.state_labels == ["theta", "omega", "z"]
+    assert plant.input_labels == ["u"] and plant.output_labels == ["theta", "omega"]
+    assert plant.params == plant_to_params(P)
+
+
+def test_a_baseline_exported_keeps_its_own_state():
+    pid = PIDFeedForward(1.0, 2.0, 0.05, P.friction, T)
+    pid.integral = 0.25
+    closed_loop(pid, 0.2)
+    assert pid.integral == 0.25
+
+
+def test_controllers_and_plants_that_cannot_be_exported_say_why():
+    class PD:
+        def step(self, t, m):
+            return 0.5 * (m.theta_d - m.theta)
+
+    with pytest.raises(ValueError, match="state of another controller-protocol object"):
+        controller_to_iosystem(PD(), P, T)
+    with pytest.raises(ValueError, match="no step"):
+        controller_to_iosystem(object(), P, T)
+    with pytest.raises(ValueError, match=r"built for T = 0\.004 s, not T = 0\.002 s"):
+        controller_to_iosystem(PIDFeedForward(1.0, 0.0, 0.0, P.friction, T), P, 0.002)
+    with pytest.raises(ValueError, match="T = 0.0: sample period"):
+        controller_to_iosystem(fl.SMC(), P, 0.0)
+    with pytest.raises(ValueError, match="must be a PlantParams"):
+        controller_to_iosystem(fl.SMC(), P.friction, T)
+    with pytest.raises(ValueError, match="substeps = 0"):
+        to_discrete_iosystem(P, T, 0)
+    with pytest.raises(ValueError, match="actuator"):
+        to_discrete_iosystem(P, T, actuator=fl.SensorParams())
+    with pytest.raises(ValueError, match="must be a PlantParams"):
+        to_discrete_iosystem(P.friction, T)

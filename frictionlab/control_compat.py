@@ -48,17 +48,12 @@ The closed loop is therefore built with the plant *discretised* by
 :func:`to_discrete_iosystem`: its update integrates the continuous plant over one sample
 with the torque held (zero-order hold), by the same hybrid exp-z/RK4 sub-steps as
 ``simulate`` (docs/integrator.md), so it is exact at the sampling instants to that
-integrator's accuracy. Named signals connect themselves::
-
-    plant = to_discrete_iosystem(TABLE1_CORRECTED, T=0.004)
-    smc = controller_to_iosystem(fl.SMC_OB(), TABLE1_CORRECTED, T=0.004)
-    loop = control.interconnect([plant, smc], inputs=["theta_d", "omega_d", "omega_d_dot"],
-                                outputs=["theta", "u"] + list(smc.output_labels[1:]))
-
-With the measured θ, ω taken straight from the plant's outputs the loop has an ideal
-sensor (``SensorParams(ideal=True)`` in ``simulate``); ``tests/test_control_compat.py``
-runs it for every controller and finds it equal to :func:`frictionlab.simulate` to
-rounding (≤ 1e-9 rad; the bridge's open-loop bound is 3e-6 rad).
+integrator's accuracy. Named signals connect themselves (the example of
+:func:`controller_to_iosystem`). With the measured θ, ω taken straight from the plant's
+outputs the loop has an ideal sensor (``SensorParams(ideal=True)`` in ``simulate``);
+``tests/test_control_compat.py`` runs it for every controller and finds it equal to
+:func:`frictionlab.simulate` to rounding (≤ 1e-9 rad; the bridge's open-loop bound is
+3e-6 rad).
 
 Linearisation
 -------------
@@ -378,7 +373,9 @@ def controller_to_iosystem(controller, plant: PlantParams, T: float = 0.004,
     -------
     control.NonlinearIOSystem
         Inputs ``theta``, ``omega`` (measured, rad and rad/s) and :data:`REFERENCE_INPUTS`;
-        outputs ``u`` (N·m) and the controller's channels; states the numbers it carries
+        outputs ``u`` (N·m) and the controller's channels (list them among an
+        interconnection's outputs, or its ``ignore_outputs``, or python-control warns that
+        they are unused); states the numbers it carries
         between samples (see the module docstring), starting from ``reset()``'s values:
         ``system.initial_state`` holds them (the ``X0`` of ``input_output_response``).
 
@@ -387,6 +384,25 @@ def controller_to_iosystem(controller, plant: PlantParams, T: float = 0.004,
     ValueError
         A controller whose state is not known (another controller-protocol object), a
         baseline built for another T, or a bad T.
+
+    Examples
+    --------
+    The closed loop of SMC_OB with an ideal sensor, 2 s of the paper's reference:
+
+    >>> import numpy as np, control as ct, frictionlab as fl
+    >>> P, T = fl.TABLE1_CORRECTED, 0.004
+    >>> plant = to_discrete_iosystem(P, T)
+    >>> smc = controller_to_iosystem(fl.SMC_OB(), P, T)
+    >>> smc.state_labels
+    ['zhat', 'mu0_hat', 'mu1_hat', 'mu2_hat']
+    >>> loop = ct.interconnect([plant, smc], inputs=list(REFERENCE_INPUTS),
+    ...                        outputs=["theta", "u", *smc.output_labels[1:]])
+    >>> t = np.arange(501) * T
+    >>> reference = np.array([fl.PAPER_REFERENCE(tk) for tk in t]).T
+    >>> resp = ct.input_output_response(loop, t, reference, [0, 0, 0, *smc.initial_state])
+    >>> r = fl.simulate(P, fl.SMC_OB(), duration=2.0, sensor=fl.SensorParams(ideal=True))
+    >>> bool(np.abs(resp.outputs[0] - r.theta).max() <= 1e-9)
+    True
     """
 
     T = real("controller_to_iosystem", "T", T)

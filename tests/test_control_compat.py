@@ -1,6 +1,7 @@
 """The python-control bridge: exported plant, linearisation, Result.to_timeresponse, and the
 controllers as discrete-time systems closing the loop with the discretised plant."""
 
+import doctest
 import math
 import subprocess
 import tempfile
@@ -12,6 +13,7 @@ import pytest
 control = pytest.importorskip("control")
 
 import frictionlab as fl  # noqa: E402
+from frictionlab import control_compat  # noqa: E402
 from frictionlab.baselines import PIDFeedForward, SMCDisturbanceObserver  # noqa: E402
 from frictionlab.control_compat import (PARAMETER_NAMES, REFERENCE_INPUTS,  # noqa: E402
                                         controller_to_iosystem, linearize, operating_point,
@@ -271,3 +273,8 @@ def test_controllers_and_plants_that_cannot_be_exported_say_why():
         to_discrete_iosystem(P, T, actuator=fl.SensorParams())
     with pytest.raises(ValueError, match="must be a PlantParams"):
         to_discrete_iosystem(P.friction, T)
+
+
+def test_docstring_examples_run():
+    result = doctest.testmod(control_compat, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.failed == 0 and result.attempted >= 10

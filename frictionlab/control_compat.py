@@ -375,9 +375,9 @@ def controller_to_iosystem(controller, plant: PlantParams, T: float = 0.004,
         Inputs ``theta``, ``omega`` (measured, rad and rad/s) and :data:`REFERENCE_INPUTS`;
         outputs ``u`` (N·m) and the controller's channels (list them among an
         interconnection's outputs, or its ``ignore_outputs``, or python-control warns that
-        they are unused); states the numbers it carries
-        between samples (see the module docstring), starting from ``reset()``'s values:
-        ``system.initial_state`` holds them (the ``X0`` of ``input_output_response``).
+        they are unused); states the numbers it carries between samples (see the module
+        docstring), starting from ``reset()``'s values: ``system.initial_state`` holds them
+        (the controller's part of the ``X0`` of ``input_output_response``).
 
     Raises
     ------
@@ -404,7 +404,6 @@ def controller_to_iosystem(controller, plant: PlantParams, T: float = 0.004,
     >>> bool(np.abs(resp.outputs[0] - r.theta).max() <= 1e-9)
     True
     """
-
     T = real("controller_to_iosystem", "T", T)
     if not T > 0:
         raise ValueError(f"controller_to_iosystem: T = {T!r}: sample period must be > 0 s")

@@ -56,7 +56,7 @@ class BadLine(ValueError):
 def crc16(data: bytes) -> int:
     """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection, no final XOR).
 
-    :func:`binascii.crc_hqx` is this CRC (the XMODEM polynomial, not reflected, no final
+    ``binascii.crc_hqx`` is this CRC (the XMODEM polynomial, not reflected, no final
     XOR) started from 0xFFFF; its C loop costs a fraction of a microsecond per line where a
     bit loop in Python cost most of :func:`parse`. The tests keep that bit loop, the CRC's
     definition (``docs/rig-protocol.md``), as the specification this is checked against.

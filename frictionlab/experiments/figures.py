@@ -30,22 +30,18 @@ def save_figure(fig, path) -> None:
 
     Its log and symlog axes are labelled in plain Unicode first
     (:func:`frictionlab.plotting.unicode_log_labels`: "10⁻³" drawn as text, not parsed as
-    mathtext, the same ticks labelled). A PNG of an Agg figure is written by
-    :func:`write_png`: the same pixels as ``savefig`` (the figures are opaque), RGB, about
-    three times faster to encode than Pillow and with the GIL released while it compresses.
+    mathtext, the same ticks labelled). A PNG is drawn by Agg and written by the package's
+    one encoder (:func:`frictionlab._png.figure_png`): the same pixels as ``savefig``, RGB
+    for an opaque figure, faster than Pillow and with the GIL released while it compresses.
     A figure of :func:`frictionlab.plotting.report_figure` has no pyplot manager: nothing to
     close, and pyplot is not touched (safe in a worker thread).
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
     from ..plotting import unicode_log_labels
 
     try:
         unicode_log_labels(*fig.axes)
-        if str(path).lower().endswith(".png") and isinstance(fig.canvas, FigureCanvasAgg):
-            fig.set_dpi(PNG_DPI)
-            fig.canvas.draw()
-            write_png(np.asarray(fig.canvas.buffer_rgba())[:, :, :3], path, PNG_DPI)
+        if str(path).lower().endswith(".png"):
+            pathlib.Path(path).write_bytes(_png.figure_png(fig, PNG_DPI))
         else:
             fig.savefig(path, dpi=PNG_DPI)
     finally:

@@ -1,8 +1,11 @@
-"""Long loops in chunks, with an optional tqdm progress bar (imported only when shown)."""
+"""Progress bars (tqdm, imported only when shown): long loops in chunks, and one labelled bar
+over the runs of a stage that may span several batches."""
 
 from __future__ import annotations
 
-__all__ = ["chunks"]
+import contextlib
+
+__all__ = ["chunks", "Stage", "stage_of"]
 
 
 def chunks(n: int, progress: bool, desc: str):
@@ -26,3 +29,56 @@ def chunks(n: int, progress: bool, desc: str):
         except BaseException:   # closed early (an error, Ctrl-C): the bar clears its line,
             bar.leave = False   # so an error message below it stands alone
             raise
+
+
+class Stage:
+    """One labelled bar over the runs of a stage (``enabled=False``: no bar, the calls do
+    nothing), fed by any number of batches, from any thread.
+
+    A batch announces its runs (:meth:`expect`, which grows the bar's total) and reports
+    them as they finish (:meth:`advance`, the ``progress`` callable of
+    :func:`frictionlab.simulate_batch`). :meth:`close` (or leaving the ``with`` block)
+    ends the bar.
+    """
+
+    def __init__(self, desc: str, enabled: bool = True):
+        self.desc = desc
+        self._bar = None
+        if enabled:
+            from tqdm.auto import tqdm
+
+            self._bar = tqdm(total=0, unit="run", desc=desc)
+
+    @property
+    def enabled(self) -> bool:
+        return self._bar is not None
+
+    def expect(self, n: int) -> None:
+        """n more runs to come."""
+        if self._bar is not None:
+            self._bar.total += n
+            self._bar.refresh()
+
+    def advance(self, n: int) -> None:
+        """n runs done."""
+        if self._bar is not None:
+            self._bar.update(n)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+
+def stage_of(progress, desc: str):
+    """``progress`` itself when it is a :class:`Stage` (left open: its owner closes it), else
+    a new Stage labelled ``desc``, shown when ``progress`` is true (closed by the ``with``)."""
+    if isinstance(progress, Stage):
+        return contextlib.nullcontext(progress)
+    return Stage(desc, bool(progress))

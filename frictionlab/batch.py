@@ -157,7 +157,7 @@ def simulate_batch(plants, controllers, reference: Reference = PAPER_REFERENCE, 
                    actuators=None, x0=(0.0, 0.0, 0.0),
                    record: str = "metrics", window: tuple | None = None,
                    threads: int = 1, executor=None,
-                   chunk_size: int = 256, progress: bool = False,
+                   chunk_size: int = 256, progress=False,
                    isa: str | None = None) -> BatchResult:
     """Run N closed-loop simulations; each row as :func:`frictionlab.simulate` would.
 
@@ -189,8 +189,10 @@ def simulate_batch(plants, controllers, reference: Reference = PAPER_REFERENCE, 
         sources pickle, or Dask: ``distributed.Client(...).get_executor()``).
     chunk_size : int
         Rows per task.
-    progress : bool
-        A tqdm progress bar over rows.
+    progress : bool or callable
+        True: a tqdm progress bar over rows. A callable: called in the calling thread with
+        the number of rows of each chunk as it completes (a bar of the caller's, e.g. one
+        over several batches).
     isa : str, optional
         The build of the batch kernel to run: one of ``build_info()["built"]`` that this
         CPU supports (``"generic"``, ``"x86-64-v3"``, ``"x86-64-v4"``). Default: the one
@@ -269,17 +271,19 @@ def simulate_batch(plants, controllers, reference: Reference = PAPER_REFERENCE, 
 
     own = executor is None and threads > 1
     bar = pool = None
+    advance = progress if callable(progress) else None
     try:        # the bar and the pool made inside: a Ctrl-C or SIGTERM at once still closes them
-        if progress:
+        if progress and advance is None:
             from tqdm.auto import tqdm
 
             bar = tqdm(total=n, unit="sim", desc="simulate_batch")
+            advance = bar.update
         pool = cf.ThreadPoolExecutor(threads) if own else executor
         if pool is None:
             for i0, i1 in bounds:
                 store(i0, _run_chunk(spec, i0, i1))
-                if bar is not None:
-                    bar.update(i1 - i0)
+                if advance is not None:
+                    advance(i1 - i0)
         else:
             with _InterruptFlag(stop) as interrupted:
                 futures = {pool.submit(_run_chunk, spec, i0, i1, stop if own else None):
@@ -292,8 +296,8 @@ def simulate_batch(plants, controllers, reference: Reference = PAPER_REFERENCE, 
                         for fut in done:
                             i0, i1 = futures[fut]
                             store(i0, fut.result())
-                            if bar is not None:
-                                bar.update(i1 - i0)
+                            if advance is not None:
+                                advance(i1 - i0)
                     if interrupted.is_set():
                         interrupted.reraise()
                 except BaseException:

@@ -146,9 +146,12 @@ def run_metrics(r, win: tuple = WINDOW) -> dict:
     return r.metrics(win)
 
 
-def evaluate(tasks, workers: int = 2, progress: bool = False, desc: str = "paper",
+def evaluate(tasks, workers: int = 2, progress=False, desc: str = "paper",
              duration: float = DURATION) -> list:
     """The :func:`run_metrics` over :func:`window` of ``duration`` of each task, in order.
+
+    ``progress``: True for a bar labelled ``desc`` (which also names the runs in errors),
+    or the :class:`frictionlab._progress.Stage` whose bar counts these runs.
 
     A task is ``(scenario, builder, offset, sensor or None)`` or the same plus a dict of
     further :func:`run_case` keywords (``T``, ``reference``). ``builder(scenario) ->
@@ -158,37 +161,40 @@ def evaluate(tasks, workers: int = 2, progress: bool = False, desc: str = "paper
     (each row as :func:`run_case` would run it; rows the batch kernel does not cover go
     through ``simulate``).
     """
+    from .._progress import stage_of
     from ..batch import simulate_batch
 
-    win = window(duration)
-    groups: list = []                     # [(options, [task index, ...])]
-    for i, task in enumerate(tasks):
-        options = task[4] if len(task) > 4 else {}
-        for opts, members in groups:
-            if opts == options:
-                members.append(i)
-                break
-        else:
-            groups.append((options, [i]))
-    out: list = [None] * len(tasks)
-    for options, members in groups:
-        rows = [tasks[i] for i in members]
-        b = simulate_batch(
-            [sc.plant for sc, *_ in rows], [build(sc) for sc, build, *_ in rows],
-            options.get("reference", PAPER_REFERENCE), duration=duration,
-            T=options.get("T", PAPER_T),
-            sensors=[case_sensor(sc, offset, sensor) for sc, _, offset, sensor, *_ in rows],
-            disturbances=[sc.disturbance for sc, *_ in rows],
-            actuators=[sc.actuator for sc, *_ in rows], window=win, threads=max(1, workers),
-            chunk_size=32, progress=progress)
-        for j, (i, row) in enumerate(zip(members, b.table)):
-            if row["status"] != "ok":
-                why = b.messages.get(j, f"not finite from sample {row['fail_sample']} on")
-                raise ValueError(f"{desc}: run {i} (scenario {tasks[i][0].name}, offset "
-                                 f"{tasks[i][2]:g}) is {row['status']}: {why}")
-            out[i] = {key: float(row[key])
-                      for key in ("rms_error", "max_error", "rms_du", "rms_du_applied")}
-    return out
+    with stage_of(progress, desc) as stage:
+        stage.expect(len(tasks))
+        win = window(duration)
+        groups: list = []                     # [(options, [task index, ...])]
+        for i, task in enumerate(tasks):
+            options = task[4] if len(task) > 4 else {}
+            for opts, members in groups:
+                if opts == options:
+                    members.append(i)
+                    break
+            else:
+                groups.append((options, [i]))
+        out: list = [None] * len(tasks)
+        for options, members in groups:
+            rows = [tasks[i] for i in members]
+            b = simulate_batch(
+                [sc.plant for sc, *_ in rows], [build(sc) for sc, build, *_ in rows],
+                options.get("reference", PAPER_REFERENCE), duration=duration,
+                T=options.get("T", PAPER_T),
+                sensors=[case_sensor(sc, offset, sensor) for sc, _, offset, sensor, *_ in rows],
+                disturbances=[sc.disturbance for sc, *_ in rows],
+                actuators=[sc.actuator for sc, *_ in rows], window=win, threads=max(1, workers),
+                chunk_size=32, progress=stage.advance if stage.enabled else False)
+            for j, (i, row) in enumerate(zip(members, b.table)):
+                if row["status"] != "ok":
+                    why = b.messages.get(j, f"not finite from sample {row['fail_sample']} on")
+                    raise ValueError(f"{desc}: run {i} (scenario {tasks[i][0].name}, offset "
+                                     f"{tasks[i][2]:g}) is {row['status']}: {why}")
+                out[i] = {key: float(row[key])
+                          for key in ("rms_error", "max_error", "rms_du", "rms_du_applied")}
+        return out
 
 
 def builder(name: str):
@@ -230,11 +236,12 @@ def plan(scenarios=tuple(SCENARIOS), variants=VARIANTS, offsets=None,
 
 
 def run(scenarios=tuple(SCENARIOS), variants=VARIANTS, offsets=None, workers: int = 2,
-        progress: bool = True, controllers: dict | None = None) -> dict:
+        progress=True, controllers: dict | None = None) -> dict:
     """Metrics of every variant on every scenario: per offset and averaged over them.
 
     ``controllers`` maps further labels to ``builder(scenario) -> controller``
-    (the baselines). The runs are :func:`plan`'s, spread over ``workers`` threads.
+    (the baselines). The runs are :func:`plan`'s, spread over ``workers`` threads;
+    ``progress`` as for :func:`evaluate`.
 
     Returns
     -------

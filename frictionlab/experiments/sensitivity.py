@@ -46,10 +46,11 @@ def _case(setting: str, value):
     raise ValueError(f"unknown sweep {setting!r}; choose one of {sorted(SWEEPS)}")
 
 
-def sweep_all(sweeps=SWEEPS, variants=VARIANTS, workers: int = 2) -> dict:
+def sweep_all(sweeps=SWEEPS, variants=VARIANTS, workers: int = 2, progress=False) -> dict:
     """RMS error along each sweep (scenario A, offset 0).
 
-    Returns ``out[setting] = {"values": [...], "rms_error": {variant: [...]}}``.
+    Returns ``out[setting] = {"values": [...], "rms_error": {variant: [...]}}``;
+    ``progress`` as for :func:`.scenarios.evaluate`.
     """
     tasks = []
     for setting, swept in sweeps.items():
@@ -57,7 +58,8 @@ def sweep_all(sweeps=SWEEPS, variants=VARIANTS, workers: int = 2) -> dict:
             sc, kwargs = _case(setting, value)
             sensor = kwargs.pop("sensor", None)
             tasks += [(sc, scenarios.builder(name), 0.0, sensor, kwargs) for name in variants]
-    values = iter(m["rms_error"] for m in scenarios.evaluate(tasks, workers, desc="sensitivity"))
+    values = iter(m["rms_error"]
+                  for m in scenarios.evaluate(tasks, workers, progress, "sensitivity"))
     out = {}
     for setting, swept in sweeps.items():
         out[setting] = {"values": list(swept), "rms_error": {name: [] for name in variants}}

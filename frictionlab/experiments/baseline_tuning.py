@@ -1,4 +1,5 @@
-"""Baselines for the paper comparison, tuned by one procedure to the SMC's control budget.
+"""Baselines for the paper comparison, each tuned by one procedure to its best error within the
+SMC's control budget.
 
 ``PID``, ``PID_FF`` (PID + the nominal Stribeck map at ω_d), ``PID_LuGre`` (PID + the
 fixed nominal LuGre observer, Canudas de Wit et al. 1995) and ``SMC_DOB`` (the SMC
@@ -7,13 +8,19 @@ plus a Q-filtered disturbance observer), see :mod:`frictionlab.baselines`.
 Tuning procedure (the same for all four, :data:`PROCEDURE`): each has one scalar
 gain g — for the PIDs the closed-loop bandwidth ω_c of a triple pole at −ω_c on the
 nominal inertia (kp = 3Jω_c², ki = Jω_c³, kd = 3Jω_c), for SMC_DOB the Q-filter
-cut-off f_q. On scenario C (exact model, no load, offset 0, 60 s) g is bisected on a
-log scale until the RMS control increment (requested u, 20–60 s) is within ±5 % of
-the SMC's on the same run, so every baseline spends the SMC's budget (±10 %).
+cut-off f_q. On scenario C (exact model, no load, offset 0, 60 s) g is searched over
+its range (:data:`RANGES`): :data:`GRID` log-spaced points, then the intervals next to
+the best point, and those where the RMS control increment (requested u, 20–60 s)
+crosses ±5 % (:data:`TOLERANCE`) of the SMC's on the same run towards a smaller
+error, are halved on a log scale until their ends are within :data:`RESOLUTION`. The
+tuned g is the point with the smallest RMS error among those whose RMS control
+increment is within ±5 % of the SMC's: every baseline spends the SMC's budget, at its
+best (docs/scenarios.md, "Ablations, statistics and baselines").
 """
 
 from __future__ import annotations
 
+import functools
 import math
 
 from ..baselines import PIDFeedForward, SMCDisturbanceObserver
@@ -21,17 +28,30 @@ from ..controllers import PID, SMC
 from ..observers import LuGreObserver
 from . import scenarios
 
-__all__ = ["NAMES", "PROCEDURE", "tune", "controllers", "figure", "build"]
+__all__ = ["NAMES", "PROCEDURE", "RANGES", "GAINS", "TOLERANCE", "GRID", "RESOLUTION", "tune",
+           "controllers", "figure", "build", "within_budget"]
 
 NAMES = ("PID", "PID_FF", "PID_LuGre", "SMC_DOB")
-PROCEDURE = ("One procedure for all baselines: one scalar gain each (PID, PID_FF, PID_LuGre: "
-             "bandwidth ω_c of a triple pole, kp = 3Jω_c², ki = Jω_c³, kd = 3Jω_c; SMC_DOB: "
-             "Q-filter cut-off f_q), bisected on a log scale on scenario C (offset 0, 60 s) "
-             "until the RMS control increment is within ±5 % of the SMC's there.")
 #: Search ranges of the scalar gains: ω_c in rad/s, f_q in Hz.
 RANGES = {"PID": (1.0, 2000.0), "PID_FF": (1.0, 2000.0), "PID_LuGre": (1.0, 2000.0),
           "SMC_DOB": (0.01, 200.0)}
-_TOLERANCE = 0.05
+#: Symbol and unit of each baseline's scalar gain.
+GAINS = {"PID": ("ω_c", "rad/s"), "PID_FF": ("ω_c", "rad/s"), "PID_LuGre": ("ω_c", "rad/s"),
+         "SMC_DOB": ("f_q", "Hz")}
+#: The budget: RMS control increment within ±TOLERANCE (relative) of the SMC's.
+TOLERANCE = 0.05
+#: Log-spaced points of the first pass over each range.
+GRID = 17
+#: The search refines an interval while its ends differ by more than this ratio.
+RESOLUTION = 1.01
+PROCEDURE = ("One procedure for all baselines: one scalar gain each (PID, PID_FF, PID_LuGre: "
+             "bandwidth ω_c of a triple pole, kp = 3Jω_c², ki = Jω_c³, kd = 3Jω_c; SMC_DOB: "
+             "Q-filter cut-off f_q), searched over its range on scenario C (offset 0, 60 s): "
+             f"{GRID} log-spaced points, then the intervals next to the best point, and those "
+             f"where the RMS control increment crosses ±{100 * TOLERANCE:g} % of the SMC's "
+             "towards a smaller error, halved until their ends are within "
+             f"{100 * (RESOLUTION - 1):g} %. The tuned gain has the smallest RMS error on C among "
+             f"the points within ±{100 * TOLERANCE:g} % of the SMC's RMS control increment.")
 
 
 def build(name: str, g: float, sc) -> object:
@@ -50,41 +70,105 @@ def build(name: str, g: float, sc) -> object:
     raise ValueError(f"unknown baseline {name!r}; choose one of {NAMES}")
 
 
-def _rms_du(name, g, sc) -> float:
-    return scenarios.run_metrics(scenarios.run_case(sc, ctrl=build(name, g, sc)))["rms_du"]
+def within_budget(relative_to_budget: float) -> bool:
+    """Whether an RMS control increment of ``relative_to_budget`` × the SMC's is within
+    ±:data:`TOLERANCE` of it (both ends included)."""
+    return abs(relative_to_budget - 1.0) <= TOLERANCE
 
 
-def tune(names=NAMES, workers: int = 2) -> dict:
+def _side(point: dict) -> int:
+    """−1 below the budget's band, 0 within it, +1 above it."""
+    q = point["relative_to_budget"]
+    return 0 if within_budget(q) else (-1 if q < 1.0 else 1)
+
+
+def _best(points: dict):
+    """The gain of the smallest RMS error among ``points`` within the budget, or None."""
+    inside = [g for g, p in points.items() if within_budget(p["relative_to_budget"])]
+    return min(inside, key=lambda g: points[g]["rms_error"], default=None)
+
+
+def _refinements(points: dict) -> list:
+    """The log-midpoints of the intervals between neighbouring gains that the search halves
+    next, of those wider than :data:`RESOLUTION`: the two next to the best point, and those
+    holding an edge of the budget's band (ends on different sides of it) past which the
+    error falls (an end with a smaller RMS error than the best point; every edge while no
+    point is within the budget)."""
+    gains, best = sorted(points), _best(points)
+    bound = math.inf if best is None else points[best]["rms_error"]
+
+    def halve(a, b):
+        if b / a <= RESOLUTION:
+            return False
+        return best in (a, b) or (_side(points[a]) != _side(points[b]) and min(
+            points[a]["rms_error"], points[b]["rms_error"]) < bound)
+    return [math.sqrt(a * b) for a, b in zip(gains, gains[1:]) if halve(a, b)]
+
+
+def tune(names=NAMES, workers: int = 2, progress=False) -> dict:
     """Tune each baseline by :data:`PROCEDURE`.
+
+    ``progress``: a bar "tuning baselines", or the :class:`frictionlab._progress.Stage`
+    to count the runs in.
 
     Returns
     -------
     dict
-        ``names``, ``procedure``, ``budget`` (the SMC's rms du on C, N·m) and
-        ``gains[name] = {"g", "rms_du", "relative_to_budget"}``.
+        ``names``, ``procedure``, ``tolerance``, ``budget`` (the SMC's rms du on C, N·m)
+        and ``gains[name]``: ``g`` (the tuned gain), ``rms_du``, ``relative_to_budget``,
+        ``rms_error`` (on C, rad), ``range`` (searched), ``symbol``, ``unit``,
+        ``within_budget`` (the smallest and largest gain searched that were within the
+        budget) and ``points`` (every gain searched, in increasing order, with its
+        ``relative_to_budget`` and ``rms_error``).
+
+    Raises
+    ------
+    RuntimeError
+        When no gain searched spends the budget within ±:data:`TOLERANCE`.
     """
-    from concurrent.futures import ThreadPoolExecutor
+    import numpy as np
 
+    from .._progress import stage_of
+
+    for name in names:
+        if name not in NAMES:
+            raise ValueError(f"unknown baseline {name!r}; choose one of {NAMES}")
     sc = scenarios.scenario("C")
-    budget = scenarios.run_metrics(scenarios.run_case(sc, "SMC"))["rms_du"]
-
-    def one(name):
-        lo, hi = (math.log(v) for v in RANGES[name])
-        g, du = math.exp(hi), math.inf
-        for _ in range(30):
-            g = math.exp(0.5 * (lo + hi))
-            du = _rms_du(name, g, sc)
-            if abs(du / budget - 1) <= _TOLERANCE:
-                break
-            lo, hi = (math.log(g), hi) if du < budget else (lo, math.log(g))
-        if abs(du / budget - 1) > 2 * _TOLERANCE:
-            raise RuntimeError(f"baselines.tune: {name} did not reach the budget "
-                               f"({du:.3g} vs {budget:.3g} N·m)")
-        return name, {"g": g, "rms_du": du, "relative_to_budget": du / budget}
-
-    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
-        gains = dict(pool.map(one, names))
-    return {"names": list(names), "procedure": PROCEDURE, "budget": budget, "gains": gains}
+    points: dict = {name: {} for name in names}
+    todo = {name: [float(g) for g in np.geomspace(*RANGES[name], GRID)] for name in names}
+    with stage_of(progress, "tuning baselines") as stage:
+        # the SMC's run, whose rms du is the budget, goes with the first pass
+        tasks = [(sc, scenarios.builder("SMC"), 0.0, None)]
+        budget = None
+        while any(todo.values()):
+            keys = [(name, g) for name in names for g in todo[name]]
+            tasks += [(sc, functools.partial(build, name, g), 0.0, None) for name, g in keys]
+            out = scenarios.evaluate(tasks, workers, stage, "tuning baselines")
+            if budget is None:
+                budget = out.pop(0)["rms_du"]
+            for (name, g), m in zip(keys, out):
+                points[name][g] = {"relative_to_budget": m["rms_du"] / budget,
+                                   "rms_error": m["rms_error"]}
+            todo = {name: _refinements(points[name]) for name in names}
+            tasks = []
+    gains = {}
+    for name in names:
+        pts, best = points[name], _best(points[name])
+        if best is None:
+            q = [p["relative_to_budget"] for p in pts.values()]
+            raise RuntimeError(
+                f"baseline_tuning.tune: {name}: no {GAINS[name][0]} in {RANGES[name]} "
+                f"{GAINS[name][1]} spends the SMC's rms du within ±{100 * TOLERANCE:g} % "
+                f"(from {min(q):.3g} to {max(q):.3g}× it)")
+        inside = [g for g in pts if within_budget(pts[g]["relative_to_budget"])]
+        gains[name] = {"g": best, "rms_du": pts[best]["relative_to_budget"] * budget,
+                       "relative_to_budget": pts[best]["relative_to_budget"],
+                       "rms_error": pts[best]["rms_error"], "range": list(RANGES[name]),
+                       "symbol": GAINS[name][0], "unit": GAINS[name][1],
+                       "within_budget": [min(inside), max(inside)],
+                       "points": [{"g": g, **pts[g]} for g in sorted(pts)]}
+    return {"names": list(names), "procedure": PROCEDURE, "tolerance": TOLERANCE,
+            "budget": budget, "gains": gains}
 
 
 def controllers(tuned: dict, names=None) -> dict:
@@ -115,6 +199,7 @@ def figure(out, metrics: dict, tuned: dict, fmt: str, writer=None) -> list:
     ax[0, 0].set_ylabel("rms error (mean over offsets) [rad]")
     ax[0, 0].legend(fontsize=7, ncol=4, loc="upper center", bbox_to_anchor=(0.5, -0.15))
     ax[0, 0].set_title(f"Baselines tuned on scenario C to the SMC's control budget "
-                       f"(rms du {tuned['budget']:.2e} N·m ±10 %)", fontsize=10)
+                       f"(rms du {tuned['budget']:.2e} N·m "
+                       f"±{100 * tuned['tolerance']:g} %)", fontsize=10)
     write(fig, out / f"baselines.{fmt}", writer)
     return [f"baselines.{fmt}"]

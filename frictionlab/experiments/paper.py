@@ -13,6 +13,7 @@ before the library had its own module.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import pathlib
 from concurrent.futures import ThreadPoolExecutor
@@ -27,7 +28,10 @@ from .scenarios import (DURATION, OFFSETS, PAPER_T, RATIOS, SCENARIOS, VARIANTS,
                         main_scenarios, plan, ratio, ratios, run, run_case, run_metrics,
                         scenario, summarise, window)
 
-__all__ = ["reproduce", "table_and_figures", "main_study", "setup", "FIGURE_OFFSET"]
+__all__ = ["reproduce", "table_and_figures", "main_study", "setup", "FIGURE_OFFSET", "STAGES"]
+
+#: The stages of :func:`reproduce`, one progress bar each.
+STAGES = ("tuning baselines", "main table", "ablations", "statistics", "sensitivity")
 
 
 def main_study(tuned: dict, quick: bool = False) -> dict:
@@ -227,16 +231,18 @@ def _seeds(metrics: dict) -> dict:
 
 
 def table_and_figures(out_dir, fmt: str = "png", scenarios=tuple(SCENARIOS), workers: int = 2,
-                      progress: bool = False, writer=None) -> tuple:
+                      progress=False, writer=None) -> tuple:
     """The comparison as first published: the table and Figs 3–7.
 
     The paper's variants (:data:`.scenarios.VARIANTS`) on ``scenarios``
     (:func:`.scenarios.run`) and Figs 3–7 of both law sets from the runs on scenario A at
     :data:`FIGURE_OFFSET`, written into ``out_dir`` (existing). The table's runs go on in a
     background thread while the figures are built; ``writer`` (a
-    :class:`.figures.FigureWriter`, else one of its own) draws them.
+    :class:`.figures.FigureWriter`, else one of its own) draws them. ``progress``: as for
+    :func:`.scenarios.evaluate` (a bar "main table").
     Returns ``(metrics, runs, files)``.
     """
+    from .._progress import stage_of
     from .figures import FigureWriter
 
     if writer is None:
@@ -247,8 +253,9 @@ def table_and_figures(out_dir, fmt: str = "png", scenarios=tuple(SCENARIOS), wor
     with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
         runs = dict(zip(VARIANTS, pool.map(lambda name: run_case(sc, name, FIGURE_OFFSET),
                                            VARIANTS)))
-    with ThreadPoolExecutor(max_workers=1) as background:
-        table = background.submit(run, scenarios, VARIANTS, workers=workers, progress=progress)
+    with stage_of(progress, "main table") as stage, \
+            ThreadPoolExecutor(max_workers=1) as background:
+        table = background.submit(run, scenarios, VARIANTS, workers=workers, progress=stage)
         files = _figures(out, runs, "paper", fmt, sc, FIGURE_OFFSET, writer)
         files += _figures(out, runs, "psv", fmt, sc, FIGURE_OFFSET, writer)
         return table.result(), runs, files
@@ -284,6 +291,7 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
         ``ablations``, ``statistics``, ``convergence``, ``printed_bound``, ``baselines``
         (the tuning), ``sensitivity``, ``setup``.
     """
+    from .._progress import Stage
     from . import ablations, baseline_tuning, sensitivity, statistics
     from .figures import FigureWriter, check_format
     from .paper_report import report
@@ -292,31 +300,41 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
 
-    def studies():
-        tuned = baseline_tuning.tune(workers=workers)
-        base = run(workers=workers, progress=progress,
-                   **dict(main_study(tuned, quick), variants=()))
-        abl = run(("A",), variants=(), workers=workers, progress=progress,
+    # One labelled bar per stage, each on its own line from the start (docs/scenarios.md,
+    # "Ablations, statistics and baselines")
+    stages = {name: Stage(name, progress) for name in STAGES}
+
+    def compiled_studies():
+        """The studies whose runs are all compiled (the GIL released while they run)."""
+        conv = convergence_check(workers=workers)
+        bound = printed_bound_check()
+        abl = run(("A",), variants=(), workers=workers, progress=stages["ablations"],
                   controllers=ablations.controllers())["A"]
         variants = VARIANTS if full else tuple(v for v in VARIANTS
                                                if v != "SMC_RFNS_paper_diag")
         st = statistics.seed_study(variants, seeds=100 if full else statistics.SEEDS,
-                                   workers=workers, progress=progress)
+                                   workers=workers, progress=stages["statistics"])
         sens = sensitivity.sweep_all(variants=sensitivity.VARIANTS
-                                     + (("SMC_RFNS_psv",) if full else ()), workers=workers)
-        return tuned, base, abl, st, sens
+                                     + (("SMC_RFNS_psv",) if full else ()), workers=workers,
+                                     progress=stages["sensitivity"])
+        return conv, bound, abl, st, sens
 
-    with FigureWriter() as writer:
-        conv = convergence_check(workers=workers)
-        bound = printed_bound_check()
-        # the studies' runs (compiled, GIL released) go on in the background while the
-        # comparison as first published runs and its figures are drawn
+    with contextlib.ExitStack() as bars, FigureWriter() as writer:
+        for stage in stages.values():
+            bars.enter_context(stage)
         with ThreadPoolExecutor(max_workers=1) as background:
-            pending = background.submit(studies)
+            pending = background.submit(compiled_studies)
+            # The Python-protocol baselines (PID_FF, SMC_DOB) take the GIL at every sample:
+            # beside a thread that draws they wait for it at each one (docs/benchmarks.md,
+            # "reproductions"). So their runs, the tuning and their part of the table, go
+            # first, beside compiled runs only; the figures are drawn after them.
+            tuned = baseline_tuning.tune(workers=workers, progress=stages["tuning baselines"])
+            base = run(workers=workers, progress=stages["main table"],
+                       **dict(main_study(tuned, quick), variants=()))
             metrics, runs, figures = table_and_figures(out, fmt, main_scenarios(quick),
-                                                       workers, progress, writer)
-            figures += _check_figures(out, conv, bound, fmt, writer)
-            tuned, base, abl, st, sens = pending.result()
+                                                       workers, stages["main table"], writer)
+            conv, bound, abl, st, sens = pending.result()
+        figures += _check_figures(out, conv, bound, fmt, writer)
         for letter, by in base.items():          # the baselines beside the paper's variants
             metrics[letter].update(by)
         figures += baseline_tuning.figure(out, metrics, tuned, fmt, writer)

@@ -12,10 +12,12 @@ import math
 
 from ..params import TABLE1_CORRECTED
 from .ablations import ABLATIONS
+from .baseline_tuning import TOLERANCE
 from .sensitivity import statements
 from .scenarios import OFFSETS, SCENARIOS, VARIANTS
 
-__all__ = ["report", "ordering_holds", "trend", "Trend", "ORDER_THRESHOLDS"]
+__all__ = ["report", "ordering_holds", "trend", "Trend", "ORDER_THRESHOLDS", "versus", "Versus",
+           "baseline_verdicts", "baseline_claims", "VERSUS_PAIRS", "MODEL_FREE", "BASELINE_WHAT"]
 
 #: The ordering SMC ≫ SMC_OB > SMC_RFNS is said to hold when RMS(SMC)/RMS(SMC_OB),
 #: RMS(SMC_OB)/RMS(SMC_RFNS) and RMS(SMC_OB)/RMS(SMC_RFNS_diag) exceed these.
@@ -274,11 +276,19 @@ def _baselines(metrics: dict, baselines: dict) -> list:
     if not names:
         return []
     gains = baselines["gains"]
+    tol = 100 * baselines["tolerance"]
     lines = ["## Baselines (tuned on scenario C to SMC's control-increment budget)", "",
              baselines.get("procedure", ""), "",
-             "| baseline | gain g | rms du on C / SMC's |", "|---|---|---|"]
-    lines += [f"| {n} | {gains[n]['g']:.4g} | {gains[n]['relative_to_budget']:.3f} |"
-              for n in names]
+             f"| baseline | gain | range searched | points searched | within ±{tol:g} % of "
+             "the budget | tuned value | rms du on C / SMC's | rms error on C |",
+             "|---|---|---|---|---|---|---|---|"]
+    for n in names:
+        g = gains[n]
+        unit = g["unit"]
+        lines.append(f"| {n} | {g['symbol']} | {g['range'][0]:g}–{g['range'][1]:g} {unit} | "
+                     f"{len(g['points'])} | {g['within_budget'][0]:.4g}–"
+                     f"{g['within_budget'][1]:.4g} {unit} | {g['g']:.4g} {unit} | "
+                     f"{g['relative_to_budget']:.3f} | {g['rms_error']:.3e} |")
     lines += ["", "RMS error (mean over offsets) [rad]:", "",
              "| scenario | " + " | ".join(["SMC", "SMC_OB_paper", "SMC_RFNS_paper"] + names)
              + " |", "|---" * (len(names) + 4) + "|"]
@@ -288,6 +298,125 @@ def _baselines(metrics: dict, baselines: dict) -> list:
                 f"{by[n]['rms_error']:.3e}" if n in by else "--"
                 for n in ["SMC", "SMC_OB_paper", "SMC_RFNS_paper"] + names) + " |")
     return lines + [""]
+
+
+# -- what the baselines show about the paper's controllers --------------------------------
+
+#: What each baseline is, for the report's sentences ("PID (integral action, …)").
+BASELINE_WHAT = {"PID": "integral action, no friction model",
+                 "PID_FF": "a PID with the nominal Stribeck feed-forward",
+                 "PID_LuGre": "a PID with the fixed nominal LuGre observer, no adaptation",
+                 "SMC_DOB": "the SMC with a disturbance observer, no friction model"}
+#: The baselines without a friction model: what integral action alone gives.
+MODEL_FREE = ("PID", "SMC_DOB")
+#: (baseline, paper's controller) pairs the report compares, on scenarios A and B.
+VERSUS_PAIRS = (("PID", "SMC"), ("PID", "SMC_OB_paper"), ("SMC_DOB", "SMC"),
+                ("SMC_DOB", "SMC_OB_paper"), ("PID_LuGre", "SMC_OB_paper"),
+                ("PID_LuGre", "SMC_RFNS_paper"))
+
+
+class Versus(enum.Enum):
+    """A baseline's RMS error against a paper controller's; the value is the report's verb."""
+
+    BEATS = "beats"
+    PAR = "is on a par with"
+    LOSES = "is beaten by"
+
+
+def versus(rms_baseline: float, rms_paper: float) -> tuple:
+    """(q, :class:`Versus`) of q = RMS(baseline)/RMS(paper's controller): BEATS when
+    q < 1/(1 + :data:`SAME_WITHIN`), LOSES when q > 1 + SAME_WITHIN, PAR between (both
+    ends included)."""
+    q = rms_baseline / rms_paper
+    if q < 1.0 / (1.0 + SAME_WITHIN):
+        return q, Versus.BEATS
+    if q > 1.0 + SAME_WITHIN:
+        return q, Versus.LOSES
+    return q, Versus.PAR
+
+
+def _times(q: float, verdict: Versus) -> str:
+    """The size of a :func:`versus` verdict in words."""
+    if verdict is Versus.BEATS:
+        return f"{1.0 / q:.3g}× smaller"
+    if verdict is Versus.LOSES:
+        return f"{q:.3g}× larger"
+    return f"ratio {q:.2f}, within {100 * SAME_WITHIN:.0f} %"
+
+
+def baseline_verdicts(metrics: dict) -> list:
+    """One line per pair of :data:`VERSUS_PAIRS` on scenarios A and B (offset means): the
+    baseline's RMS error against the paper controller's, with both rms du over the SMC's."""
+    lines = []
+    for letter in ("A", "B"):
+        by = metrics.get(letter, {})
+        smc_du = by["SMC"]["rms_du"] if "SMC" in by else None
+        for base, paper in VERSUS_PAIRS:
+            if base not in by or paper not in by or smc_du is None:
+                continue
+            q, verdict = versus(by[base]["rms_error"], by[paper]["rms_error"])
+            lines.append(
+                f"* **{base} vs {paper} (scenario {letter})** — {base} ({BASELINE_WHAT[base]}) "
+                f"{verdict.value} {paper}: RMS error {by[base]['rms_error']:.3e} vs "
+                f"{by[paper]['rms_error']:.3e} rad ({_times(q, verdict)}), at rms du "
+                f"{by[base]['rms_du'] / smc_du:.2f}× and {by[paper]['rms_du'] / smc_du:.2f}× "
+                "the SMC's.")
+    return lines
+
+
+def baseline_claims(metrics: dict) -> list:
+    """What the baselines mean for the paper's claims, per scenario A and B: whether the
+    gain of SMC_OB over the SMC is what integral action alone gives (the best of
+    :data:`MODEL_FREE` against SMC_OB_paper, :func:`versus`), and whether the paper's best
+    controller keeps an advantage over the best baseline (against SMC_RFNS_paper)."""
+    lines = []
+    for letter in ("A", "B"):
+        by = metrics.get(letter, {})
+        free = [n for n in MODEL_FREE if n in by]
+        bases = [n for n in BASELINE_WHAT if n in by]
+        if not free or not all(n in by for n in ("SMC", "SMC_OB_paper", "SMC_RFNS_paper")):
+            continue
+        rms = {n: m["rms_error"] for n, m in by.items()}
+        best_free = min(free, key=rms.get)
+        best = min(bases, key=rms.get)
+        gain_ob, gain_free = rms["SMC"] / rms["SMC_OB_paper"], rms["SMC"] / rms[best_free]
+        q, verdict = versus(rms[best_free], rms["SMC_OB_paper"])
+        if verdict is Versus.LOSES:
+            ob = (f"is more than integral action gives: {best_free} "
+                  f"({BASELINE_WHAT[best_free]}) gains {gain_free:.3g}× over the SMC and "
+                  f"SMC_OB_paper {gain_ob:.3g}× ({_times(q, verdict)} error than SMC_OB_paper"
+                  "), so the friction observer adds accuracy beyond integral action.")
+        else:
+            ob = (f"mostly reflects an SMC without integral action: {best_free} "
+                  f"({BASELINE_WHAT[best_free]}) already gains {gain_free:.3g}× over the SMC, "
+                  f"against SMC_OB_paper's {gain_ob:.3g}× ({_times(q, verdict)} error than "
+                  "SMC_OB_paper). The ordering compares the observer with a controller that "
+                  "cannot remove a steady torque error, not with what the observer adds to "
+                  "one that can.")
+        q2, verdict2 = versus(rms[best], rms["SMC_RFNS_paper"])
+        if verdict2 is Versus.LOSES:
+            rfns = (f"SMC_RFNS_paper keeps an advantage over every baseline: the best, "
+                    f"{best} ({BASELINE_WHAT[best]}), has a {_times(q2, verdict2)} error.")
+        else:
+            rfns = (f"the paper's best controller is not better than {best} "
+                    f"({BASELINE_WHAT[best]}) at the same budget: {best} {verdict2.value} "
+                    f"SMC_RFNS_paper ({_times(q2, verdict2)}); the RFNN and the adaptive "
+                    "laws buy no accuracy over it.")
+        lines.append(f"* **Scenario {letter}.** \"SMC ≫ SMC_OB\" {ob} Against the "
+                     f"baselines, {rfns}")
+    return lines
+
+
+def _baseline_findings(metrics: dict) -> list:
+    verdicts, claims = baseline_verdicts(metrics), baseline_claims(metrics)
+    if not verdicts:
+        return []
+    return (["## What the baselines show (scenarios A and B, means over offsets)", "",
+             f"Each baseline spends the SMC's control budget (±{100 * TOLERANCE:g} % on scenario "
+             "C); "
+             f"\"beats\" and \"is beaten by\" mean an RMS error more than "
+             f"{100 * SAME_WITHIN:.0f} % apart.", ""] + verdicts
+            + ["", "What follows for the paper's claims:", ""] + claims + [""])
 
 
 def report(metrics: dict, ratios: dict, conv: dict, bound: dict, est: dict, abl: dict,
@@ -307,6 +436,7 @@ def report(metrics: dict, ratios: dict, conv: dict, bound: dict, est: dict, abl:
     lines += _ordering(metrics, ratios)
     lines += _convergence(conv) + _estimates(est) + _bound(bound) + [""]
     lines += _ablations(metrics, abl) + _statistics(st) + _baselines(metrics, baselines)
+    lines += _baseline_findings(metrics)
     lines += ["## Sensitivity (scenario A, offset 0, one setting at a time)", ""]
     lines += statements(sens) + [""]
     lines += ["## Figures", ""] + [f"* ![{f}]({f})" for f in figures]

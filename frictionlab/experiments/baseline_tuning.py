@@ -9,10 +9,11 @@ Tuning procedure (the same for all four, :data:`PROCEDURE`): each has one scalar
 gain g — for the PIDs the closed-loop bandwidth ω_c of a triple pole at −ω_c on the
 nominal inertia (kp = 3Jω_c², ki = Jω_c³, kd = 3Jω_c), for SMC_DOB the Q-filter
 cut-off f_q. On scenario C (exact model, no load, offset 0, 60 s) g is searched over
-its range (:data:`RANGES`): :data:`GRID` log-spaced points, then the intervals next to
-the best point, and those where the RMS control increment (requested u, 20–60 s)
-crosses ±5 % (:data:`TOLERANCE`) of the SMC's on the same run towards a smaller
-error, are halved on a log scale until their ends are within :data:`RESOLUTION`. The
+its range (:data:`RANGES`): :data:`GRID` log-spaced points, then the intervals where
+the RMS control increment (requested u, 20–60 s) crosses ±5 % (:data:`TOLERANCE`) of
+the SMC's on the same run towards a smaller error, and those next to a best point with
+larger errors on both sides, are halved on a log scale until their ends are within
+:data:`RESOLUTION`. The
 tuned g is the point with the smallest RMS error among those whose RMS control
 increment is within ±5 % of the SMC's: every baseline spends the SMC's budget, at its
 best (docs/scenarios.md, "Ablations, statistics and baselines").
@@ -47,9 +48,10 @@ RESOLUTION = 1.01
 PROCEDURE = ("One procedure for all baselines: one scalar gain each (PID, PID_FF, PID_LuGre: "
              "bandwidth ω_c of a triple pole, kp = 3Jω_c², ki = Jω_c³, kd = 3Jω_c; SMC_DOB: "
              "Q-filter cut-off f_q), searched over its range on scenario C (offset 0, 60 s): "
-             f"{GRID} log-spaced points, then the intervals next to the best point, and those "
-             f"where the RMS control increment crosses ±{100 * TOLERANCE:g} % of the SMC's "
-             "towards a smaller error, halved until their ends are within "
+             f"{GRID} log-spaced points, then the intervals where the RMS control increment "
+             f"crosses ±{100 * TOLERANCE:g} % of the SMC's towards a smaller error, and those "
+             "next to a best point with larger errors on both sides, halved until their ends "
+             "are within "
              f"{100 * (RESOLUTION - 1):g} %. The tuned gain has the smallest RMS error on C among "
              f"the points within ±{100 * TOLERANCE:g} % of the SMC's RMS control increment.")
 
@@ -90,18 +92,24 @@ def _best(points: dict):
 
 def _refinements(points: dict) -> list:
     """The log-midpoints of the intervals between neighbouring gains that the search halves
-    next, of those wider than :data:`RESOLUTION`: the two next to the best point, and those
-    holding an edge of the budget's band (ends on different sides of it) past which the
-    error falls (an end with a smaller RMS error than the best point; every edge while no
-    point is within the budget)."""
+    next, of those wider than :data:`RESOLUTION`: those holding an edge of the budget's band
+    (ends on different sides of it) past which the error falls (an end with a smaller RMS
+    error than the best point; every edge while no point is within the budget), and both
+    next to the best point when both its neighbours have larger errors (a minimum inside
+    the band)."""
     gains, best = sorted(points), _best(points)
-    bound = math.inf if best is None else points[best]["rms_error"]
+    err = {g: p["rms_error"] for g, p in points.items()}
+    bound = math.inf if best is None else err[best]
+    k = None if best is None else gains.index(best)
+    bracketed = k is not None and 0 < k < len(gains) - 1 and min(err[gains[k - 1]],
+                                                                  err[gains[k + 1]]) > bound
 
     def halve(a, b):
         if b / a <= RESOLUTION:
             return False
-        return best in (a, b) or (_side(points[a]) != _side(points[b]) and min(
-            points[a]["rms_error"], points[b]["rms_error"]) < bound)
+        if bracketed and best in (a, b):
+            return True
+        return _side(points[a]) != _side(points[b]) and min(err[a], err[b]) < bound
     return [math.sqrt(a * b) for a, b in zip(gains, gains[1:]) if halve(a, b)]
 
 

@@ -42,7 +42,7 @@ GAINS = {"PID": ("ω_c", "rad/s"), "PID_FF": ("ω_c", "rad/s"), "PID_LuGre": ("�
 #: The budget: RMS control increment within ±TOLERANCE (relative) of the SMC's.
 TOLERANCE = 0.05
 #: Log-spaced points of the first pass over each range.
-GRID = 17
+GRID = 9
 #: The search refines an interval while its ends differ by more than this ratio.
 RESOLUTION = 1.01
 PROCEDURE = ("One procedure for all baselines: one scalar gain each (PID, PID_FF, PID_LuGre: "

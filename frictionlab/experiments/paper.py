@@ -273,7 +273,7 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
     quick : bool
         Scenarios A and B only (the checks, ablations and statistics at full length).
     progress : bool
-        Show progress bars.
+        Show progress bars: one per stage of :data:`STAGES`.
     workers : int
         Threads for the runs.
     fmt : {"png", "svg", "pdf"}
@@ -325,9 +325,9 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
         with ThreadPoolExecutor(max_workers=1) as background:
             pending = background.submit(compiled_studies)
             # The Python-protocol baselines (PID_FF, SMC_DOB) take the GIL at every sample:
-            # beside a thread that draws they wait for it at each one (docs/benchmarks.md,
-            # "reproductions"). So their runs, the tuning and their part of the table, go
-            # first, beside compiled runs only; the figures are drawn after them.
+            # beside a thread that draws they wait for it at each one (docs/scenarios.md,
+            # "Ablations, statistics and baselines"). So their runs, the tuning and their
+            # part of the table, go first, beside compiled runs only; the figures after them.
             tuned = baseline_tuning.tune(workers=workers, progress=stages["tuning baselines"])
             base = run(workers=workers, progress=stages["main table"],
                        **dict(main_study(tuned, quick), variants=()))

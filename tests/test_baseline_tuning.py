@@ -123,6 +123,8 @@ def test_the_docstring_and_the_procedure_state_one_tolerance():
 def test_tune_refuses_an_unknown_baseline_and_a_budget_out_of_reach(monkeypatch):
     with pytest.raises(ValueError, match="unknown baseline 'LQR'"):
         baseline_tuning.tune(("LQR",))
+    with pytest.raises(ValueError, match="names is empty"):
+        baseline_tuning.tune(())
     # SMC_DOB's rms du stays within 0.99–1.3× the budget up to 12 Hz: searched over
     # 2–10 Hz only, no point is within ±5 %
     monkeypatch.setitem(baseline_tuning.RANGES, "SMC_DOB", (2.0, 10.0))

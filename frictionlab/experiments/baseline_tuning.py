@@ -138,6 +138,9 @@ def tune(names=NAMES, workers: int = 2, progress=False) -> dict:
 
     from .._progress import stage_of
 
+    names = tuple(names)
+    if not names:
+        raise ValueError(f"baseline_tuning.tune: names is empty; give some of {NAMES}")
     for name in names:
         if name not in NAMES:
             raise ValueError(f"unknown baseline {name!r}; choose one of {NAMES}")

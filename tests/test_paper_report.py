@@ -9,7 +9,7 @@ import types
 import numpy as np
 import pytest
 
-from frictionlab.experiments import baseline_tuning, paper, paper_report, statistics
+from frictionlab.experiments import baseline_tuning, paper, paper_report, sensitivity, statistics
 from frictionlab.experiments.ablations import ABLATIONS
 
 
@@ -149,15 +149,31 @@ def test_interval_refuses_a_single_value_and_has_no_spread_for_equal_values():
     assert statistics.interval([2.5, 2.5, 2.5]) == (2.5, 2.5, 2.5)
 
 
-def test_seed_study_without_noise_says_no_spread():
-    # noise_std = 0: every seed is the same run, the paired t-test is 0/0
-    st = statistics.seed_study(("SMC", "SMC_OB_paper"), seeds=2, noise_std=0.0)
+def test_seed_study_with_the_same_difference_on_every_run_says_no_spread(monkeypatch):
+    # runs whose paired difference is the same on every run: the paired t-test is 0/0
+    # (the runs themselves differ; only their difference has no spread)
+    def constant_gap(tasks, *args):
+        # the tasks come variant by variant: SMC's runs first; run i adds i to both
+        half = len(tasks) // 2
+        return [{"rms_error": (2.0 if k < half else 1.0) + task[3].seed}
+                for k, task in enumerate(tasks)]
+
+    monkeypatch.setattr(statistics.scenarios, "evaluate", constant_gap)
+    st = statistics.seed_study(("SMC", "SMC_OB_paper"), seeds=3)
     p = st["paired"]["SMC/SMC_OB_paper"]
+    assert len(set(st["variants"]["SMC"]["rms_error"])) == 3        # the runs differ
     assert p["no_spread"] is True and p["p_value"] is None
-    assert p["ci95"][0] == p["ci95"][1] == p["mean_difference"] > 0
+    assert p["ci95"][0] == p["ci95"][1] == p["mean_difference"] == 1.0
     text = "\n".join(paper_report._statistics(st))
     assert "nan" not in text.lower() and "| no spread |" in text
     assert "no spread: the same difference on every seed" in text
+
+
+def test_seed_study_without_noise_still_spreads_over_the_offsets():
+    # noise_std = 0: the runs still differ by their encoder offsets, so the test is defined
+    st = statistics.seed_study(("SMC_OB_psv", "SMC_RFNS_psv"), seeds=3, noise_std=0.0)
+    p = st["paired"]["SMC_OB_psv/SMC_RFNS_psv"]
+    assert p["no_spread"] is False and 0.0 < p["p_value"] <= 1.0
 
 
 def test_seed_study_pairs_seeds():
@@ -203,12 +219,18 @@ def test_baselines_spend_the_smc_budget_on_scenario_c():
 def test_sensitivity_statements_follow_the_numbers():
     from frictionlab.experiments.sensitivity import statements
 
-    sens = {"T": {"values": [0.002, 0.004, 0.008],
-                  "rms_error": {"SMC": [1e-2] * 3, "SMC_OB_paper": [3.6e-3] * 3,
-                                "SMC_RFNS_paper": [2.4e-4, 2.7e-4, 3.4e-3]}}}
+    def runs(value):            # three runs a few % apart around value
+        return [value * 0.97, value, value * 1.03]
+
+    sens = {"T": {"values": [0.002, 0.004, 0.008], "seeds": [0, 1, 2],
+                  "alpha_T_over_J": [0.16, 0.33, 0.65],
+                  "runs": {"SMC": [runs(1e-2)] * 3, "SMC_OB_paper": [runs(3.6e-3)] * 3,
+                           "SMC_RFNS_paper": [runs(2.4e-4), runs(2.7e-4), runs(3.4e-3)]}}}
     (line,) = statements(sens)
     assert "at 2 of 3 points, not at 0.008" in line
-    assert "best at 0.002: SMC_RFNS_paper, at 0.008: SMC_RFNS_paper" in line
+    assert "past the guideline αT/J ≲ 0.5 (α held, so the loop gain grows with T): 0.008" in line
+    assert "best at 0.002: SMC_RFNS_paper; best at 0.008 (past the guideline): SMC_RFNS_paper" \
+        in line
 
 
 def test_quick_reproduce_writes_every_study_to_metrics_json(tmp_path):
@@ -220,7 +242,9 @@ def test_quick_reproduce_writes_every_study_to_metrics_json(tmp_path):
     m = json.loads((tmp_path / "metrics.json").read_text())
     assert m["manifest"]["frictionlab"] == __version__
     # the manifest names the noise seeds the statistics drew (30 in quick mode)
-    assert m["manifest"]["seeds"] == {"statistics": list(range(statistics.SEEDS))}
+    assert m["manifest"]["seeds"] == {"statistics": list(range(statistics.SEEDS)),
+                                      "encoder_offsets": statistics.OFFSET_SEED,
+                                      "sensitivity": list(range(sensitivity.REPEATS))}
     for letter in ("A", "B"):
         by = m[letter]
         assert set(baseline_tuning.NAMES) <= set(by) and set(paper.VARIANTS) <= set(by)

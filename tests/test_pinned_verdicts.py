@@ -21,6 +21,7 @@ from frictionlab.experiments import paper_report as pr
 from frictionlab.experiments import statistics
 from frictionlab.experiments.ablations import ABLATIONS
 from frictionlab.experiments.scenarios import _M1
+from frictionlab.experiments import sensitivity
 from frictionlab.experiments.sensitivity import statements
 
 EPS = 1e-6
@@ -33,7 +34,8 @@ PAIRS = ("SMC/SMC_OB_paper", "SMC_OB_paper/SMC_RFNS_paper", "SMC_OB_paper/SMC_RF
 
 
 def _ratios(pair=None, key=None, value=None):
-    r = {p: {"mean": 10.0, "worst": 10.0} for p in PAIRS}     # far above every threshold
+    # far above every threshold (the per-offset values are only quoted)
+    r = {p: {"mean": 10.0, "worst": 10.0, "per_offset": {"0": 10.0}} for p in PAIRS}
     if pair is not None:
         r[pair][key] = value
     return r
@@ -241,7 +243,8 @@ def test_rfnn_on_the_exact_model_within_ten_percent_on_both_sides(ratio, nothing
 # --- statistics: significant only when the interval excludes zero ----------------------------
 
 def _study(lo, hi, no_spread=False):
-    return {"seeds": [0, 1, 2], "scenario": "A", "noise_std": 1e-4,
+    return {"seeds": [0, 1, 2], "scenario": "A", "noise_std": 1e-4, "offsets": [0.1, 0.5, 0.9],
+            "offset_seed": 1,
             "variants": {"SMC": {"mean": 1.0, "ci95": [0.9, 1.1]}},
             "paired": {"SMC/SMC_OB_paper": {
                 "ci95": [lo, hi], "no_spread": no_spread, "p_value": None if no_spread else 0.5,
@@ -281,27 +284,64 @@ def test_no_spread_is_said_on_either_sign():
             "no spread: the same difference on every seed"
 
 
-# --- sensitivity: the factor 3 of the paper, strictly ----------------------------------------
+# --- sensitivity: the factor 3, a best variant and the αT/J guideline, each strictly -------
+
+def _sens(ob, rf=(1.0, 1.0), psv=(2.0, 2.0), alpha_T=(0.33, 0.33)):
+    # two points (0.002, 0.008) with the same runs; two runs per point: with equal runs the
+    # interval has no width (mean and std of two equal doubles are exact)
+    runs = {"SMC": [[10.0, 10.0]] * 2, "SMC_OB_paper": [list(ob)] * 2,
+            "SMC_RFNS_paper": [list(rf)] * 2, "SMC_OB_psv": [list(psv)] * 2}
+    return {"T": {"values": [0.002, 0.008], "seeds": [0, 1], "alpha_T_over_J": list(alpha_T),
+                  "runs": runs}}
+
 
 @pytest.mark.parametrize("side, factor", SIDES)
 def test_sensitivity_factor_three_on_both_sides(side, factor):
-    sens = {"T": {"values": [0.002, 0.008],
-                  "rms_error": {"SMC": [10.0, 10.0], "SMC_OB_paper": [3.0 * factor, 6.0],
-                                "SMC_RFNS_paper": [1.0, 1.0]}}}
-    (line,) = statements(sens)
-    if side == "above":
-        assert "at 2 of 2 points;" in line
+    (line,) = statements(_sens((3.0 * factor, 3.0 * factor)))
+    words = {"below": "at 0 of 2 points, not at 0.002, 0.008 (",
+             "at": "at 0 of 2 points, undecided at 0.002, 0.008 (",
+             "above": "at 2 of 2 points (ratios"}
+    assert words[side] in line
+    verdict = sensitivity.factor_verdict([3.0 * factor] * 2, [1.0, 1.0])[0]
+    assert verdict == {"below": "fails", "at": "undecided", "above": "holds"}[side]
+
+
+def test_sensitivity_factor_needs_its_interval_above_three():
+    # geometric mean √10 = 3.16 > 3, but two runs 2 and 5 give an interval from far below
+    # to far above 3: undecided (a mean-only verdict would say it holds)
+    verdict, q, lo, hi = sensitivity.factor_verdict([2.0, 5.0], [1.0, 1.0])
+    assert q == pytest.approx(10 ** 0.5) and lo < 3.0 < hi and verdict == "undecided"
+    (line,) = statements(_sens((2.0, 5.0)))
+    assert "undecided at 0.002, 0.008" in line
+
+
+@pytest.mark.parametrize("gap, ranked", [(0.0, False), (EPS, True), (-EPS, True)])
+def test_sensitivity_best_only_where_the_paired_interval_excludes_a_tie(gap, ranked):
+    # SMC_RFNS_paper at 1.0 on both runs, SMC_OB_psv at 1 + gap: equal runs are a tie
+    (line,) = statements(_sens((6.0, 6.0), psv=(1.0 + gap, 1.0 + gap)))
+    first = "SMC_OB_psv" if gap < 0 else "SMC_RFNS_paper"
+    if ranked:
+        assert line.endswith(f"best at 0.002: {first}; best at 0.008: {first}.")
     else:
-        assert "at 1 of 2 points, not at 0.002;" in line
-    assert "best at 0.002: SMC_RFNS_paper, at 0.008: SMC_RFNS_paper." in line
+        assert line.endswith("at 0.008 no clear best: SMC_RFNS_paper, SMC_OB_psv within "
+                             "their intervals.")
 
 
-def test_sensitivity_best_variant_is_the_smallest_at_each_end():
-    sens = {"T": {"values": [0.002, 0.008],
-                  "rms_error": {"SMC": [0.5, 10.0], "SMC_OB_paper": [6.0, 6.0],
-                                "SMC_RFNS_paper": [1.0, 1.0]}}}
-    (line,) = statements(sens)
-    assert line.endswith("best at 0.002: SMC, at 0.008: SMC_RFNS_paper.")
+def test_sensitivity_no_ranking_from_a_lead_inside_its_interval():
+    # SMC_OB_psv smaller on the mean (0.95 vs 1.0) but one run on each side: a tie
+    first, tied = sensitivity.best({"SMC_RFNS_paper": [1.0, 1.0], "SMC_OB_psv": [0.6, 1.3],
+                                    "SMC": [10.0, 10.1]})
+    assert first == "SMC_OB_psv" and tied == ["SMC_RFNS_paper"]
+
+
+@pytest.mark.parametrize("side, factor", SIDES)
+def test_sensitivity_marks_points_strictly_past_the_guideline(side, factor):
+    assert sensitivity.ALPHA_T_OVER_J_MAX == 0.5               # docs/lyapunov.md §d.5
+    (line,) = statements(_sens((6.0, 6.0), alpha_T=(0.33, 0.5 * factor)))
+    past = side == "above"
+    assert ("past the guideline αT/J ≲ 0.5 (α held, so the loop gain grows with T): 0.008 "
+            "(αT/J = 0.50)" in line) is past
+    assert ("best at 0.008 (past the guideline): SMC_RFNS_paper." in line) is past
 
 
 # --- the canudas report ----------------------------------------------------------------------

@@ -204,7 +204,8 @@ def test_canudas_original_content_is_the_full_run_without_the_convergence(tmp_pa
 def test_paper_table_and_figures_on_one_scenario(tmp_path):
     metrics, runs, files = paper.table_and_figures(tmp_path, scenarios=("A",))
     assert list(metrics) == ["A"] and list(metrics["A"]) == list(paper.VARIANTS)
-    assert set(runs) == set(paper.VARIANTS)
+    assert {law: set(r) for law, r in runs.items()} == {
+        law: set(names) for law, names in paper.FIGURE_VARIANTS.items()}
     assert len(files) == 9 and all((tmp_path / f).read_bytes()[:8] == PNG for f in files)
     direct = paper.run(("A",), ("SMC",), progress=False)["A"]["SMC"]
     assert metrics["A"]["SMC"] == direct                   # the same table as run()

@@ -27,7 +27,8 @@ from .scenarios import (DURATION, OFFSETS, PAPER_T, RATIOS, SCENARIOS, VARIANTS,
                         main_scenarios, plan, ratio, ratios, run, run_case, run_metrics,
                         scenario, summarise, window)
 
-__all__ = ["reproduce", "table_and_figures", "main_study", "setup", "FIGURE_OFFSET"]
+__all__ = ["reproduce", "table_and_figures", "main_study", "setup", "FIGURE_VARIANTS",
+           "figure_offset", "figure_caption"]
 
 
 def main_study(tuned: dict, quick: bool = False) -> dict:
@@ -78,19 +79,50 @@ def _estimate_panels(axes, r, law: str, sc: Scenario) -> None:
         _legend_above(a)
 
 
-def _figures(out: pathlib.Path, runs: dict, law: str, fmt: str, sc: Scenario,
-             offset: float, writer=None) -> list:
+#: The runs each law set's Figs 3–7 show (Fig. 3, the SMC, with the paper's laws only).
+FIGURE_VARIANTS = {"paper": ("SMC", "SMC_OB_paper", "SMC_RFNS_paper"),
+                   "psv": ("SMC", "SMC_OB_psv", "SMC_RFNS_psv")}
+
+
+def figure_offset(ratios_a: dict, law: str) -> float:
+    """The encoder offset of law set ``law``'s Figs 3–7: the one at which
+    RMS(SMC_OB)/RMS(SMC_RFNS) on scenario A is the median of its per-offset values (the
+    lower of the middle two for an even count; ties by the smaller offset).
+
+    ``ratios_a`` is :func:`.scenarios.ratios` of scenario A. Neither δ = 0, the best offset
+    of both SMC_RFNS variants, nor the worst: the figures show a typical run, and their
+    caption gives the spread (:func:`figure_caption`).
+    """
+    per = ratios_a[f"SMC_OB_{law}/SMC_RFNS_{law}"]["per_offset"]
+    ranked = sorted(per, key=lambda off: (per[off], float(off)))
+    return float(ranked[(len(ranked) - 1) // 2])
+
+
+def figure_caption(ratios_a: dict, law: str, letter: str = "A") -> str:
+    """The second and third lines of a figure's suptitle: which run it is and where it lies
+    among the offsets (:func:`figure_offset`)."""
+    entry = ratios_a[f"SMC_OB_{law}/SMC_RFNS_{law}"]
+    per, offset = entry["per_offset"], figure_offset(ratios_a, law)
+    return (f"scenario {letter} at encoder offset δ = {offset:g}, the median of the "
+            f"{len(per)} offsets by RMS(SMC_OB)/RMS(SMC_RFNS)\n({per[f'{offset:g}']:.2f} here; "
+            f"{min(per.values()):.2f}–{max(per.values()):.2f} over δ = "
+            f"{', '.join(per)}, mean {entry['mean']:.2f})")
+
+
+def _figures(out: pathlib.Path, runs: dict, law: str, fmt: str, sc: Scenario, where: str,
+             writer=None) -> list:
+    """Figs 3–7 of law set ``law`` from ``runs`` (:data:`FIGURE_VARIANTS`) on scenario
+    ``sc``, ``where`` (the caption of :func:`figure_caption`) under each title."""
     from ..plotting import envelope, report_figure
 
     files = []
     save = _saver(out, files, fmt, writer)
     t_of = lambda r: r.t[:-1]          # noqa: E731 - sample instants
     smc, ob, rfns = runs["SMC"], runs[f"SMC_OB_{law}"], runs[f"SMC_RFNS_{law}"]
-    where = f"scenario {sc.name}, encoder offset δ = {offset:g}"
     sets = f"{law} laws"
 
     if law == "paper":
-        fig, ax = report_figure(3, 1, sharex=True, title_lines=3)
+        fig, ax = report_figure(3, 1, sharex=True, title_lines=4)
         ax[0, 0].plot(*envelope(t_of(smc), smc.theta_d), "k--", lw=1, label="θ_d")
         ax[0, 0].plot(*envelope(t_of(smc), smc.theta[:-1]), lw=1, label="θ (SMC)")
         ax[0, 0].set_ylabel("position [rad]")
@@ -103,7 +135,7 @@ def _figures(out: pathlib.Path, runs: dict, law: str, fmt: str, sc: Scenario,
         fig.suptitle(f"Fig. 3 — position tracking of the SMC\n{where}", fontsize=10)
         save(fig, "fig3_smc_tracking")
 
-    fig, ax = report_figure(4, 1, sharex=True, figsize=(7.5, 9.0), title_lines=3, above=1)
+    fig, ax = report_figure(4, 1, sharex=True, figsize=(7.5, 9.0), title_lines=4, above=1)
     ax[0, 0].plot(*envelope(t_of(ob), ob.error), lw=0.8, label="θ_d − θ (SMC_OB)")
     ax[0, 0].set_ylabel("error [rad]")
     _legend_above(ax[0, 0])
@@ -113,7 +145,7 @@ def _figures(out: pathlib.Path, runs: dict, law: str, fmt: str, sc: Scenario,
                  fontsize=10)
     save(fig, f"fig4_smc_ob_{law}")
 
-    fig, ax = report_figure(2, 1, sharex=True, title_lines=3)
+    fig, ax = report_figure(2, 1, sharex=True, title_lines=4)
     for r, label in ((smc, "SMC"), (ob, "SMC_OB")):
         ax[0, 0].plot(*envelope(t_of(r), r.error), lw=0.8, label=label)
         ax[1, 0].plot(*envelope(t_of(r), r.u), lw=0.6, label=label)
@@ -125,7 +157,7 @@ def _figures(out: pathlib.Path, runs: dict, law: str, fmt: str, sc: Scenario,
                  fontsize=10)
     save(fig, f"fig5_smc_vs_smc_ob_{law}")
 
-    fig, ax = report_figure(2, 1, sharex=True, title_lines=3)
+    fig, ax = report_figure(2, 1, sharex=True, title_lines=4)
     ax[0, 0].plot(*envelope(t_of(rfns), rfns.error), lw=0.8, label="θ_d − θ (SMC_RFNS)")
     ax[0, 0].set_ylabel("error [rad]")
     _legend_above(ax[0, 0])
@@ -135,7 +167,7 @@ def _figures(out: pathlib.Path, runs: dict, law: str, fmt: str, sc: Scenario,
     fig.suptitle(f"Fig. 6 — SMC_RFNS ({sets}): error and τ̂_d + τ̂_us\n{where}", fontsize=10)
     save(fig, f"fig6_smc_rfns_{law}")
 
-    fig, ax = report_figure(2, 1, sharex=True, title_lines=3)
+    fig, ax = report_figure(2, 1, sharex=True, title_lines=4)
     for r, label in ((ob, "SMC_OB"), (rfns, "SMC_RFNS")):
         ax[0, 0].plot(*envelope(t_of(r), r.error), lw=0.8, label=label)
     ax[1, 0].plot(*envelope(t_of(rfns), rfns.error - ob.error), lw=0.8, color="C2")
@@ -217,13 +249,12 @@ def setup() -> dict:
             "controllers": {name: repr(controller(sc, name)) for name in VARIANTS}}
 
 
-#: Figure of the paper's Figs 3–7: the run on scenario A at this encoder offset.
-FIGURE_OFFSET = 0.0
-
-
 def _seeds(metrics: dict) -> dict:
-    """The manifest's seeds: the sensor-noise seeds the statistics drew."""
-    return {"statistics": list(metrics["statistics"]["seeds"])}
+    """The manifest's seeds: the sensor-noise seeds of the statistics and of the sensitivity
+    sweeps, and the seed their encoder offsets were drawn with."""
+    st = metrics["statistics"]
+    return {"statistics": list(st["seeds"]), "encoder_offsets": st["offset_seed"],
+            "sensitivity": list(next(iter(metrics["sensitivity"].values()))["seeds"])}
 
 
 def table_and_figures(out_dir, fmt: str = "png", scenarios=tuple(SCENARIOS), workers: int = 2,
@@ -232,10 +263,12 @@ def table_and_figures(out_dir, fmt: str = "png", scenarios=tuple(SCENARIOS), wor
 
     The paper's variants (:data:`.scenarios.VARIANTS`) on ``scenarios``
     (:func:`.scenarios.run`) and Figs 3–7 of both law sets from the runs on scenario A at
-    :data:`FIGURE_OFFSET`, written into ``out_dir`` (existing). The table's runs go on in a
-    background thread while the figures are built; ``writer`` (a
-    :class:`.figures.FigureWriter`, else one of its own) draws them.
-    Returns ``(metrics, runs, files)``.
+    each law set's :func:`figure_offset` (so scenario A's table runs first), written into
+    ``out_dir`` (existing). The other scenarios' runs go on in a background thread
+    meanwhile; ``writer`` (a :class:`.figures.FigureWriter`, else one of its own) draws
+    the figures.
+    Returns ``(metrics, runs, files)`` with ``runs[law][variant]`` the Result of each of
+    :data:`FIGURE_VARIANTS`.
     """
     from .figures import FigureWriter
 
@@ -244,14 +277,22 @@ def table_and_figures(out_dir, fmt: str = "png", scenarios=tuple(SCENARIOS), wor
             return table_and_figures(out_dir, fmt, scenarios, workers, progress, own)
     out = pathlib.Path(out_dir)
     sc = scenario("A")
-    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
-        runs = dict(zip(VARIANTS, pool.map(lambda name: run_case(sc, name, FIGURE_OFFSET),
-                                           VARIANTS)))
     with ThreadPoolExecutor(max_workers=1) as background:
-        table = background.submit(run, scenarios, VARIANTS, workers=workers, progress=progress)
-        files = _figures(out, runs, "paper", fmt, sc, FIGURE_OFFSET, writer)
-        files += _figures(out, runs, "psv", fmt, sc, FIGURE_OFFSET, writer)
-        return table.result(), runs, files
+        rest = background.submit(run, [s for s in scenarios if s != "A"], VARIANTS,
+                                 workers=workers, progress=progress)
+        first = run(("A",), VARIANTS, workers=workers, progress=progress)
+        rat = ratios(first)["A"]
+        wanted = {(name, figure_offset(rat, law)) for law, names in FIGURE_VARIANTS.items()
+                  for name in names}
+        with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
+            done = dict(zip(wanted, pool.map(lambda case: run_case(sc, *case), wanted)))
+        runs = {law: {name: done[name, figure_offset(rat, law)] for name in names}
+                for law, names in FIGURE_VARIANTS.items()}
+        files = []
+        for law in FIGURE_VARIANTS:
+            files += _figures(out, runs[law], law, fmt, sc, figure_caption(rat, law), writer)
+        by = dict(first, **rest.result())
+        return {letter: by[letter] for letter in scenarios}, runs, files
 
 
 @output_set(seeds=_seeds)  # staged folder, manifest in metrics.json (docs/errors.md)
@@ -324,12 +365,14 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
     sc = scenario("A")
     rat = ratios(metrics)
     observer = controller(sc, "SMC_OB_paper").observer.bind(sc.nominal.friction)
-    est = _estimates(runs["SMC_OB_paper"], observer)
+    est = _estimates(runs["paper"]["SMC_OB_paper"], observer)
     result = dict(metrics)
     result.update({"ratios": rat, "ablations": {"A": abl}, "statistics": st,
                    "convergence": {k: _plain(v) for k, v in conv.items()},
                    "printed_bound": {k: _plain(v) for k, v in bound.items()},
-                   "baselines": _plain_tuned(tuned), "sensitivity": sens, "setup": setup()})
+                   "baselines": _plain_tuned(tuned), "sensitivity": sens, "setup": setup(),
+                   "figure_offsets": {law: figure_offset(rat["A"], law)
+                                      for law in FIGURE_VARIANTS}})
     # strict JSON: a NaN or inf anywhere is a bug, not a value to write (docs/errors.md)
     (out / "metrics.json").write_text(json.dumps(result, indent=2, allow_nan=False))
     (out / "report.md").write_text(report(metrics, rat, conv, bound, est, abl, st, tuned,

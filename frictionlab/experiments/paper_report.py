@@ -83,6 +83,7 @@ def _ordering(metrics: dict, ratios: dict) -> list:
             f"least favourable offset {_yes(worst)} ({r[_ORDER_PAIRS[0]]['worst']:.2f}, "
             f"{r[_ORDER_PAIRS[1]]['worst']:.2f}, {r[_ORDER_PAIRS[2]]['worst']:.2f}; thresholds "
             f"{', '.join(f'{t:g}' for t in ORDER_THRESHOLDS)}).")
+        lines += _ratio_per_offset(r, letter)
         spread = max(metrics[letter].items(), key=lambda kv: kv[1]["worst_over_best"])
         lines.append(f"  The offsets matter: on scenario {letter} {spread[0]} varies "
                      f"{spread[1]['worst_over_best']:.2f}× between its best and worst offset "
@@ -90,21 +91,38 @@ def _ordering(metrics: dict, ratios: dict) -> list:
     rows = [letter for letter in "DEFGH" if all(p in ratios.get(letter, {}) for p in _ORDER_PAIRS)]
     if rows:
         lines += ["", "**Scenarios D–H** (ratios of RMS errors; ordering as above):", "",
-                  "| scenario | SMC/SMC_OB | SMC_OB/SMC_RFNS | SMC_OB/SMC_RFNS diag | "
-                  "SMC_OB_psv/SMC_RFNS_psv | ordering (mean) | ordering (worst offset) |",
+                  "| scenario | SMC/SMC_OB | SMC_OB/SMC_RFNS mean (worst offset) | "
+                  "SMC_OB/SMC_RFNS diag | SMC_OB_psv/SMC_RFNS_psv mean (worst offset) | "
+                  "ordering (mean) | ordering (worst offset) |",
                   "|---|---|---|---|---|---|---|"]
         for letter in rows:
             r = ratios[letter]
             psv = r.get("SMC_OB_psv/SMC_RFNS_psv")
             lines.append(f"| {letter} | {r[_ORDER_PAIRS[0]]['mean']:.2f} | "
-                         f"{r[_ORDER_PAIRS[1]]['mean']:.2f} | {r[_ORDER_PAIRS[2]]['mean']:.2f} | "
-                         + (f"{psv['mean']:.2f}" if psv else "(not run)")
+                         f"{r[_ORDER_PAIRS[1]]['mean']:.2f} ({r[_ORDER_PAIRS[1]]['worst']:.2f}) | "
+                         f"{r[_ORDER_PAIRS[2]]['mean']:.2f} | "
+                         + (f"{psv['mean']:.2f} ({psv['worst']:.2f})" if psv else "(not run)")
                          + f" | {_yes(ordering_holds(r))} | "
                          f"{_yes(ordering_holds(r, 'worst'))} |")
         held = [letter for letter in rows if ordering_holds(ratios[letter])]
         lines += ["", f"The ordering holds on {len(held)} of {len(rows)} of D–H"
                   + (f" ({', '.join(held)})" if held else "") + ".", ""]
     return lines
+
+
+def _per_offset(entry: dict) -> str:
+    """A ratio of :func:`.scenarios.ratio` at each offset, its mean and its worst."""
+    return (", ".join(f"{q:.2f} at δ = {off}" for off, q in entry["per_offset"].items())
+            + f" (mean {entry['mean']:.2f}, worst {entry['worst']:.2f})")
+
+
+def _ratio_per_offset(r: dict, letter: str) -> list:
+    """The SMC_OB/SMC_RFNS ratios of both law sets at every offset: one offset is a lucky
+    or an unlucky draw (docs/scenarios.md §f.2a, item 1)."""
+    laws = [(label, pair) for label, pair in (("paper laws, 25 rules", _ORDER_PAIRS[1]),
+                                              ("PSV", "SMC_OB_psv/SMC_RFNS_psv")) if pair in r]
+    return [f"  RMS(SMC_OB)/RMS(SMC_RFNS) per encoder offset on scenario {letter}: "
+            + "; ".join(f"{label} {_per_offset(r[pair])}" for label, pair in laws) + "."]
 
 
 def _convergence(conv: dict) -> list:
@@ -249,13 +267,17 @@ def _ablations(metrics: dict, abl: dict) -> list:
 
 
 def _statistics(st: dict) -> list:
-    lines = [f"## Statistics over {len(st['seeds'])} sensor-noise seeds (scenario "
-             f"{st['scenario']}, offset 0, noise std {st['noise_std']:.2e} rad)", "",
+    offsets = st["offsets"]
+    lines = [f"## Statistics over {len(st['seeds'])} repeated runs (scenario {st['scenario']})",
+             "", f"Run i has sensor-noise seed i (std {st['noise_std']:.2e} rad) and an encoder "
+             f"offset δ_i drawn uniformly over one count (seed {st['offset_seed']}; here "
+             f"{min(offsets):.2f}–{max(offsets):.2f} counts), the same for every variant: the "
+             "intervals cover both, as a repeated experiment varies both.", "",
              "| variant | mean rms error | 95 % interval |", "|---|---|---|"]
     for name, v in st["variants"].items():
         lines.append(f"| {name} | {v['mean']:.4e} | [{v['ci95'][0]:.4e}, {v['ci95'][1]:.4e}] |")
     lines += ["", "| paired comparison a/b | mean RMS(a) − RMS(b) | 95 % interval | p (paired t) "
-              "| seeds with a worse | verdict |", "|---|---|---|---|---|---|"]
+              "| runs with a worse | verdict |", "|---|---|---|---|---|---|"]
     for pair, p in st["paired"].items():
         lo, hi = p["ci95"]
         if p["no_spread"]:
@@ -267,6 +289,14 @@ def _statistics(st: dict) -> list:
         lines.append(f"| {pair} | {p['mean_difference']:.3e} | [{lo:.3e}, {hi:.3e}] | "
                      f"{p_text} | {100 * p['a_worse_fraction']:.0f} % | {verdict} |")
     return lines + [""]
+
+
+def _sensitivity(sens: dict) -> list:
+    n = len(next(iter(sens.values()))["seeds"])
+    return ["## Sensitivity (scenario A, one setting at a time)", "",
+            f"Each point: {n} runs per variant, run i with the noise seed and encoder offset "
+            "of run i of the statistics; a ranking or the factor 3 is stated only where its "
+            "95 % interval decides it.", ""] + statements(sens) + [""]
 
 
 def _baselines(metrics: dict, baselines: dict) -> list:
@@ -307,7 +337,6 @@ def report(metrics: dict, ratios: dict, conv: dict, bound: dict, est: dict, abl:
     lines += _ordering(metrics, ratios)
     lines += _convergence(conv) + _estimates(est) + _bound(bound) + [""]
     lines += _ablations(metrics, abl) + _statistics(st) + _baselines(metrics, baselines)
-    lines += ["## Sensitivity (scenario A, offset 0, one setting at a time)", ""]
-    lines += statements(sens) + [""]
+    lines += _sensitivity(sens)
     lines += ["## Figures", ""] + [f"* ![{f}]({f})" for f in figures]
     return "\n".join(lines) + "\n"

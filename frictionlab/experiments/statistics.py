@@ -1,11 +1,17 @@
-"""Statistics of the paper comparison over sensor-noise seeds.
+"""Statistics of the paper comparison over repeated experiments: noise seeds and encoder offsets.
 
-Each seed draws white position noise (std :data:`NOISE_STD`, added before the
-encoder's quantisation, docs/models.md §b.4) on scenario A; every variant runs
-with the same seeds, so the variants can be compared seed by seed (paired). Per
-variant: mean RMS error and its 95 % t-interval; per pair of :data:`.scenarios.RATIOS`:
-the mean paired difference with its 95 % interval, the paired t-test's p-value and
-the fraction of seeds on which the first variant has the larger error.
+A repeated experiment on the rig varies two things the controllers do not choose: the
+sensor noise and where the encoder's zero falls within a count (the phase offset δ of
+docs/scenarios.md §f.2a, item 1; the RMS errors of one variant differ up to 2× between
+offsets, the noise moves them by 0.1–2 %). So run i of the study draws both
+(:func:`draws`): white position noise with seed i (std :data:`NOISE_STD`, added before the
+encoder's quantisation, docs/models.md §b.4) and an offset δ_i uniform over one count
+[0, 1), drawn with :data:`OFFSET_SEED` and recorded. Every variant runs with the same
+(seed, δ) pairs, so the variants are compared run by run (paired). Per variant: mean RMS
+error and its 95 % t-interval; per pair of :data:`.scenarios.RATIOS`: the mean paired
+difference with its 95 % interval, the paired t-test's p-value and the fraction of runs on
+which the first variant has the larger error. The intervals therefore cover what a
+repeated experiment varies, not the noise at one lucky offset.
 """
 
 from __future__ import annotations
@@ -17,12 +23,25 @@ from scipy import stats as _st
 
 from . import scenarios
 
-__all__ = ["NOISE_STD", "SEEDS", "seed_study", "interval"]
+__all__ = ["NOISE_STD", "SEEDS", "OFFSET_SEED", "draws", "seed_study", "interval"]
 
 #: Std of the position noise, rad: a quarter of the 8000-count encoder's quantum.
 NOISE_STD = 0.25 * 2.0 * math.pi / 8000
-#: Number of seeds per variant (each a 60-s run).
+#: Number of runs (noise seed, encoder offset) per variant (each a 60-s run).
 SEEDS = 30
+#: Seed of the encoder offsets' draw (numpy's default_rng).
+OFFSET_SEED = 2026
+
+
+def draws(n: int, offset_seed: int = OFFSET_SEED) -> tuple:
+    """(noise seeds, encoder offsets) of ``n`` repeated runs: seed i and δ_i ∈ [0, 1) counts.
+
+    δ is uniform over one count, the period of the encoder's phase (docs/scenarios.md §f.2a);
+    the first k of ``draws(n)`` are ``draws(k)`` for every k ≤ n.
+    """
+    if n < 1:
+        raise ValueError(f"draws: n = {n!r}: need at least 1 run")
+    return list(range(n)), np.random.default_rng(offset_seed).random(n).tolist()
 
 
 def interval(values, level: float = 0.95) -> tuple:
@@ -39,30 +58,34 @@ def interval(values, level: float = 0.95) -> tuple:
 
 
 def seed_study(variants=scenarios.VARIANTS, seeds: int = SEEDS, letter: str = "A",
-               noise_std: float = NOISE_STD, workers: int = 2, progress: bool = False) -> dict:
-    """RMS error of each variant over ``seeds`` noise seeds on scenario ``letter`` (offset 0).
+               noise_std: float = NOISE_STD, workers: int = 2, progress: bool = False,
+               offset_seed: int = OFFSET_SEED) -> dict:
+    """RMS error of each variant over ``seeds`` repeated runs on scenario ``letter``.
+
+    Run i has noise seed i and the encoder offset δ_i of :func:`draws`.
 
     Returns
     -------
     dict
-        ``scenario``, ``noise_std``, ``seeds`` (list), ``variants[name]`` =
-        ``{"rms_error": [per seed], "mean", "ci95": [low, high]}`` and
+        ``scenario``, ``noise_std``, ``seeds`` (list), ``offsets`` (δ_i, counts, one per
+        seed), ``offset_seed``, ``variants[name]`` =
+        ``{"rms_error": [per run], "mean", "ci95": [low, high]}`` and
         ``paired["a/b"]`` = ``{"mean_difference", "ci95", "p_value", "no_spread",
         "a_worse_fraction", "mean_ratio"}`` with the difference RMS(a) − RMS(b);
-        ``no_spread`` is True when the difference is the same on every seed (e.g.
-        ``noise_std=0``), and then ``p_value`` is None (the t-test is undefined).
+        ``no_spread`` is True when the difference is the same on every run, and then
+        ``p_value`` is None (the t-test is undefined).
     """
     if seeds < 2:
         raise ValueError(f"seed_study: seeds = {seeds!r}: need at least 2")
     sc = scenarios.scenario(letter)
-    seed_list = list(range(seeds))
-    tasks = [(sc, scenarios.builder(name), 0.0,
+    seed_list, offsets = draws(seeds, offset_seed)
+    tasks = [(sc, scenarios.builder(name), offset,
               sc.sensor.replace(noise_std=noise_std, seed=seed))
-             for name in variants for seed in seed_list]
+             for name in variants for seed, offset in zip(seed_list, offsets)]
     rms = np.array([m["rms_error"] for m in scenarios.evaluate(tasks, workers, progress, "seeds")]
                    ).reshape(len(variants), seeds)
-    out = {"scenario": letter, "noise_std": noise_std, "seeds": seed_list, "variants": {},
-           "paired": {}}
+    out = {"scenario": letter, "noise_std": noise_std, "seeds": seed_list, "offsets": offsets,
+           "offset_seed": offset_seed, "variants": {}, "paired": {}}
     for name, values in zip(variants, rms):
         mean, lo, hi = interval(values)
         out["variants"][name] = {"rms_error": values.tolist(), "mean": mean, "ci95": [lo, hi]}

@@ -8,10 +8,11 @@ written out again below (not imported from frictionlab):
 * E8: the same plus the observer ẑ' = v − σ0|v|ẑ/S(v) + k e and u += σ0 ẑ + σ1 ẑ' + σ2 v
   (no clip on ẑ).
 
-The package's E8 is the continuous-time experiment (0.1 ms, interval-mean ẑ', no
-clip); it must agree with the reference to its O(T) error and converge at first
-order. Its 1 ms digital variant (instantaneous ẑ', default clip) must be shown to
-differ, and E7's 1 ms PID must be O(T) away from the continuous PID.
+The package's E8 is a fine sampled loop (0.1 ms, interval-mean ẑ', no clip) with the
+continuous-time limit extrapolated beside it; the loop must agree with the reference to
+its O(T) error and converge at first order, the limit to the reference itself. Its 1 ms
+digital variant (instantaneous ẑ', default clip) must be shown to differ, and E7's 1 ms PID
+must be O(T) away from the continuous PID.
 """
 
 from __future__ import annotations
@@ -78,9 +79,9 @@ def e8():
     return c95.e8_observer_compensation()
 
 
-def test_e8_is_the_continuous_time_experiment(e8, e8_reference):
+def test_e8_is_the_fine_loop_o_t_from_the_continuous_time_experiment(e8, e8_reference):
     m = e8.metrics
-    assert m["implementation"] == "continuous"
+    assert m["implementation"] == "fine"
     # O(T) at T = 0.1 ms; measured: peak 6.2e-5 m, t_peak 2.4e-4 s, max error 0.4 %
     assert abs(m["peak"] - e8_reference["peak"]) < 2e-4
     assert abs(m["t_peak"] - e8_reference["t_peak"]) < 1e-3
@@ -108,7 +109,7 @@ def test_e8_digital_variant_differs_and_its_clip_is_unjustified(e8, e8_reference
     assert d["zhat_clipped"] is True
     # with injection the true ẑ leaves the default bound 2 max(Fc, Fs)/σ0 by > 10×
     assert e8_reference["zhat_max"] > 10 * 2 * FS / S0
-    diff = e8.metrics["digital_minus_continuous"]
+    diff = e8.metrics["digital_minus_fine"]
     assert diff["peak"] == pytest.approx(d["peak"] - e8.metrics["peak"], rel=1e-12)
 
 
@@ -120,7 +121,7 @@ def test_e8_zhat_max_is_the_continuous_systems(e8, e8_reference):
     assert m["zhat_max_dt"] == min(c95.E8_CONVERGENCE_DTS)
     assert m["zhat_max"] == pytest.approx(e8_reference["zhat_max"], rel=0.01)
     # the 0.1-ms run's sampled max is its first sample: ω_0 = 0 held, so ẑ_1 = k·e_0·T
-    assert m["zhat_max_sampled"] == pytest.approx(K_OBS * 1.0 * c95.E8_CONTINUOUS_DT, rel=1e-12)
+    assert m["zhat_max_sampled"] == pytest.approx(K_OBS * 1.0 * c95.E8_FINE_DT, rel=1e-12)
 
 
 def test_e8_bad_implementation_is_refused_before_any_run(monkeypatch):
@@ -153,6 +154,11 @@ def test_e8_extrapolated_limit_is_the_continuous_solution(e8, e8_reference):
     # Richardson on the two finest periods: measured 3e-7 m and 1e-5 s from BDF
     assert abs(conv["limit_peak"] - e8_reference["peak"]) < 3e-6
     assert abs(conv["limit_t_peak"] - e8_reference["t_peak"]) < 1e-4
+    # reported beside the 0.1-ms loop, whose own peak is 30× farther from BDF
+    limit = e8.metrics["continuous_limit"]
+    assert (limit["peak"], limit["t_peak"]) == (conv["limit_peak"], conv["limit_t_peak"])
+    assert abs(e8.metrics["fine_minus_limit"]["peak"]) > 30 * abs(limit["peak"]
+                                                                 - e8_reference["peak"])
 
 
 def test_reproduce_writes_report_and_chosen_format(tmp_path, monkeypatch):
@@ -164,7 +170,7 @@ def test_reproduce_writes_report_and_chosen_format(tmp_path, monkeypatch):
     assert (tmp_path / "E8.svg").read_text().lstrip().startswith("<?xml")
     assert "![E8](E8.svg)" in report
     # the verdict text follows the numbers
-    assert f"{e8m['digital_minus_continuous']['peak']:+.3g} m" in report
+    assert f"{e8m['digital_minus_fine']['peak']:+.3g} m" in report
     assert "no limit cycle" not in report or e8m["limit_cycle"] is False
     with pytest.raises(ValueError, match="figure format"):
         c95.reproduce(tmp_path / "x", progress=False, fmt="jpg")

@@ -412,14 +412,14 @@ def test_e7_o_t_verdict_needs_every_order_strictly_inside(orders, o_t):
 
 
 def _e8(implementation, limit_cycle, own_clipped, other_clipped):
-    other = {"implementation": "continuous" if implementation == "digital" else "digital",
+    other = {"implementation": "fine" if implementation == "digital" else "digital",
              "zhat_clipped": other_clipped, "zhat_max": 2e-5, "peak": 1.0, "t_peak": 1.0,
              "max_error_3_5": 1e-3, "limit_cycle": False}
     m = {"implementation": implementation, "limit_cycle": limit_cycle, "peak": 1.0,
          "t_peak": 1.0, "max_error_3_5": 1e-3, "zhat_max": 3e-5, "zhat_clipped": own_clipped,
          "zhat_max_dt": 1e-6, "zhat_max_sampled": 1e-5,
-         "digital_minus_continuous": {"peak": 1e-3, "t_peak": 1e-3},
-         ("continuous" if implementation == "digital" else "digital_1ms"): other}
+         "digital_minus_fine": {"peak": 1e-3, "t_peak": 1e-3},
+         ("fine_0.1ms" if implementation == "digital" else "digital_1ms"): other}
     return c95.what_it_shows("E8", m)
 
 
@@ -430,7 +430,7 @@ def test_e8_limit_cycle_flag_on_both_values(limit_cycle):
     assert ("removes the limit cycle: no limit cycle" in line) is not limit_cycle
 
 
-@pytest.mark.parametrize("implementation", ["digital", "continuous"])
+@pytest.mark.parametrize("implementation", ["digital", "fine"])
 @pytest.mark.parametrize("digital_clipped", [False, True])
 def test_e8_clip_sentence_reads_the_digital_loop_whichever_is_reported(implementation,
                                                                         digital_clipped):

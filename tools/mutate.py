@@ -530,8 +530,8 @@ MUTATIONS = (
         "all(0.8 < q for q in conv[\"order_overshoot\"])")),
     _m("verdict.c95_e8_clip", "E8: the clip flag read from the reported run, not the 1 ms loop",
        [T_VERDICTS],
-       (C95R, "_holds(other[\"zhat_clipped\"] if impl == \"continuous\"",
-        "_holds(m[\"zhat_clipped\"] if impl == \"continuous\"")),
+       (C95R, "_holds(dig[\"zhat_clipped\"], \"sits on the clip\"",
+        "_holds(m[\"zhat_clipped\"], \"sits on the clip\"")),
     # --- both sides of limits, clamps and flags (tests/test_pinned_symmetry.py) ------------
     _m("symmetry.pid_anti_windup_lower", "PID anti-windup at −u_max freezes for e > 0 (wrong sign)",
        [T_SYMMETRY],

@@ -43,9 +43,12 @@ E7 — PID hunting (:func:`e7_pid_hunting`)
     point ("hunting").
 E8 — Observer-based friction compensation (:func:`e8_observer_compensation`)
     The same PID plus the LuGre observer's estimate F̂ removes the limit
-    cycle: the position converges to the set point. Computed as the
-    continuous-time experiment it is (0.1 ms, interval-mean ẑ', no clip), with
-    the 1 ms digital loop beside it (docs/canudas1995.md, "E8 in continuous time").
+    cycle: the position converges to the set point. Canudas de Wit et al.
+    computed it in continuous time; the package runs it as a fine sampled loop
+    (0.1 ms, interval-mean ẑ', no clip; ~6e-5 m from the continuous solution in the
+    peak), reports the continuous-time limit extrapolated from its convergence
+    beside it, and the 1 ms digital loop (docs/canudas1995.md, "E8 at 0.1 ms and its
+    continuous-time limit").
 
 Numerics
 --------
@@ -56,7 +59,7 @@ second order), in the compiled engine (:mod:`.velocity_path`). The force-driven
 and closed-loop experiments E4–E8 use
 :func:`frictionlab.simulate` at T = 1 ms with the default hybrid integrator (10
 sub-steps), an ideal sensor and an ideal actuator; E8 by default at 0.1 ms with
-one sub-step. E7 and E8 report their convergence with the sample period (O(T),
+one sub-step (the ``"fine"`` loop). E7 and E8 report their convergence with the sample period (O(T),
 with a Richardson estimate of the continuous-time limit). Crossings and extrema are
 located between the samples on a dense output: z re-advanced from the last grid
 point (E1–E3), or the plant re-integrated from the last sample with the same
@@ -739,22 +742,23 @@ def e7_pid_hunting(plant: PlantParams = CANUDAS1995, *, kp: float = PID_GAINS["k
 #: Sample periods of the E8 convergence study, s: from 0.1 ms down (above ~0.15 ms the
 #: differences are not yet in the asymptotic O(T) range).
 E8_CONVERGENCE_DTS = (1e-4, 5e-5, 2.5e-5, 1.25e-5)
-#: E8 as a continuous-time experiment: PID and observer at the integrator's sub-step
+#: The period of E8's fine sampled loop: PID and observer at the integrator's sub-step
 #: rate of the 1 ms loop (0.1 ms, one sub-step), s.
-E8_CONTINUOUS_DT = DT / SUBSTEPS
+E8_FINE_DT = DT / SUBSTEPS
 #: The E8 observer's |ẑ| bound, m: far above any value ẑ reaches (~5e-4 m), so that
 #: it never acts (checked after the run). The default 2 max(Fc, Fs)/σ0 = 3e-5 m holds
-#: ẑ only without injection (docs/canudas1995.md, "E8 in continuous time").
+#: ẑ only without injection (docs/canudas1995.md, "E8 at 0.1 ms and its continuous-time
+#: limit").
 E8_Z_MAX = 1.0
 
 
 def _e8_run(plant, kp, ki, kd, k, setpoint, duration, implementation):
-    """One E8 loop: ``"continuous"`` (0.1 ms, interval-mean rate, no clip) or
+    """One E8 loop: ``"fine"`` (0.1 ms, interval-mean rate, no clip) or
     ``"digital"`` (1 ms, instantaneous ẑ', default clip): (Result, _Trajectory, z_max)."""
-    if implementation == "continuous":
+    if implementation == "fine":
         observer = LuGreObserver(k=k, rate="interval", rate_includes_injection=True,
                                  z_max=E8_Z_MAX)
-        dt, substeps = E8_CONTINUOUS_DT, 1
+        dt, substeps = E8_FINE_DT, 1
     else:
         observer = LuGreObserver(k=k, rate="instantaneous", rate_includes_injection=True)
         dt, substeps = DT, SUBSTEPS
@@ -783,7 +787,7 @@ def e8_observer_compensation(plant: PlantParams = CANUDAS1995, *,
                              setpoint: float = 1.0, duration: float = 100.0,
                              error_window=(3.0, 5.0), settle_window=(20.0, 100.0),
                              limit_cycle_tol: float = 1e-3,
-                             implementation: str = "continuous",
+                             implementation: str = "fine",
                              convergence_dts=E8_CONVERGENCE_DTS,
                              convergence_duration: float = 3.0) -> Experiment:
     """E8: E7's PID plus observer-based friction compensation.
@@ -792,15 +796,17 @@ def e8_observer_compensation(plant: PlantParams = CANUDAS1995, *,
     ``ẑ' = v − σ0|v|ẑ/S(v) + k·(x_d − x)`` (the injection enters ẑ' in F̂, as in
     Canudas de Wit et al.), the exact nominal friction.
 
-    ``implementation="continuous"`` (the experiment as Canudas de Wit et al.
-    computed it, a continuous-time system): PID and observer at 0.1 ms, the
-    integrator's sub-step rate, with ẑ' the exact interval mean over the sample
-    and no clip on ẑ. It converges to the continuous-time solution at O(T)
-    (metrics ``convergence``); at 0.1 ms the peak is within ~1e-4 m of it.
+    Canudas de Wit et al. computed E8 as a continuous-time system.
+    ``implementation="fine"`` approximates it by a fine sampled loop: PID and
+    observer at 0.1 ms, the integrator's sub-step rate, with ẑ' the exact interval
+    mean over the sample and no clip on ẑ. It converges to the continuous-time
+    solution at O(T) (metrics ``convergence``) and at 0.1 ms its peak is ~6e-5 m
+    from it; ``continuous_limit`` is that limit, extrapolated (Richardson) from
+    the convergence study's two finest periods, reported beside it.
     ``"digital"``: the same controller on a 1 ms digital loop as a benchmark
     would run it — instantaneous ẑ' held over the sample and |ẑ| clipped at the
-    default 2 max(Fc, Fs)/σ0. Both are always computed; the one not chosen is
-    reported under ``digital_1ms`` / ``continuous`` with the differences.
+    default 2 max(Fc, Fs)/σ0. Both loops are always computed; the one not chosen
+    is reported under ``digital_1ms`` / ``fine_0.1ms`` with the differences.
 
     Parameters
     ----------
@@ -819,10 +825,11 @@ def e8_observer_compensation(plant: PlantParams = CANUDAS1995, *,
         Window in which a remaining limit cycle is looked for, s.
     limit_cycle_tol : float
         A limit cycle remains if |x − x_d| > this anywhere in settle_window, m.
-    implementation : {"continuous", "digital"}
+    implementation : {"fine", "digital"}
         Which loop gives the top-level metrics and the figure.
     convergence_dts : sequence of float
-        Sample periods of the continuous implementation's convergence study, s.
+        Sample periods of the fine loop's convergence study, s (empty: none, and
+        no ``continuous_limit``).
     convergence_duration : float
         Length of each convergence run, s (it must hold the peak).
 
@@ -831,30 +838,32 @@ def e8_observer_compensation(plant: PlantParams = CANUDAS1995, *,
     Experiment
         metrics ``peak`` = max x (m), ``t_peak`` (s), ``max_error_3_5`` =
         max |x − x_d| over error_window (m), ``limit_cycle`` (bool),
-        ``zhat_max`` = max |ẑ| (m; of the continuous implementation at the finest
-        convergence period ``zhat_max_dt``, its 0.1-ms run's sampled max as
-        ``zhat_max_sampled``), ``implementation``; the other loop's
-        metrics under ``digital_1ms`` (or ``continuous``), ``digital_minus_continuous``,
-        and ``convergence`` (peak and t_peak of the continuous implementation
-        at each dt, with the observed orders). Data ``t``, ``x``, ``v``, ``u``,
+        ``zhat_max`` = max |ẑ| (m; of the fine loop at the finest convergence
+        period ``zhat_max_dt``, its 0.1-ms run's sampled max as
+        ``zhat_max_sampled``), ``implementation``; the other loop's metrics under
+        ``digital_1ms`` (or ``fine_0.1ms``), ``digital_minus_fine``,
+        ``convergence`` (peak, t_peak and max |ẑ| of the fine loop at each dt, with
+        the observed orders and Richardson limits), ``continuous_limit`` (those
+        limits: ``peak``, ``t_peak``, ``zhat_max``) and ``fine_minus_limit`` (peak
+        and t_peak of the 0.1-ms loop minus the limit). Data ``t``, ``x``, ``v``, ``u``,
         ``z``, ``zhat`` and ``other`` (the other loop's t, x, zhat).
     """
-    if implementation not in ("continuous", "digital"):       # before the 100-s runs
+    if implementation not in ("fine", "digital"):       # before the 100-s runs
         raise ValueError(f"e8_observer_compensation: implementation = {implementation!r}: "
-                         "must be 'continuous' or 'digital'")
+                         "must be 'fine' (the 0.1-ms loop) or 'digital' (1 ms)")
     args = (setpoint, duration, error_window, settle_window, limit_cycle_tol)
     runs = {}
-    for impl in ("continuous", "digital"):
+    for impl in ("fine", "digital"):
         r, traj, z_max = _e8_run(plant, kp, ki, kd, k, setpoint, duration, impl)
         zhat_max = float(np.max(np.abs(r["zhat"])))
-        if impl == "continuous" and zhat_max >= 0.1 * z_max:
+        if impl == "fine" and zhat_max >= 0.1 * z_max:
             raise RuntimeError(f"e8_observer_compensation: |ẑ| reached {zhat_max:.3g} m, "
                                f"near the bound {z_max:g} m meant never to act")
         m = _e8_metrics(traj, *args)
         m["zhat_max"] = zhat_max
         m["zhat_clipped"] = bool(zhat_max >= z_max * (1.0 - 1e-12))
         runs[impl] = (m, r, traj)
-    other = "digital" if implementation == "continuous" else "continuous"
+    other = "digital" if implementation == "fine" else "fine"
 
     def peak_at(h):
         obs = LuGreObserver(k=k, rate="interval", rate_includes_injection=True, z_max=E8_Z_MAX)
@@ -869,23 +878,27 @@ def e8_observer_compensation(plant: PlantParams = CANUDAS1995, *,
     # ẑ's transient after the step (time constant S(v)/(σ0|v|) ~ 50 µs) is not resolved at
     # 0.1 ms: ω_0 = 0 held over the first sample makes ẑ_1 = k·e·T = 1e-3 m, twice the true
     # peak. max |ẑ| of the continuous system is taken from the finest period's run
-    # (docs/canudas1995.md, "E8 in continuous time").
-    mc = runs["continuous"][0]
+    # (docs/canudas1995.md, "E8 at 0.1 ms and its continuous-time limit").
+    mc = runs["fine"][0]
     mc["zhat_max_sampled"] = mc["zhat_max"]
     mc["zhat_max_dt"] = float(convergence["dt"][-1] if convergence else E8_CONVERGENCE_DTS[-1])
     mc["zhat_max"] = (convergence["zhat_max"][-1] if convergence
                       else peak_at(mc["zhat_max_dt"])["zhat_max"])
     metrics, r, traj = runs[implementation]
     metrics = dict(metrics, implementation=implementation)
-    metrics["digital_1ms" if other == "digital" else "continuous"] = runs[other][0]
+    metrics["digital_1ms" if other == "digital" else "fine_0.1ms"] = runs[other][0]
     md = runs["digital"][0]
-    metrics["digital_minus_continuous"] = {key: md[key] - mc[key] for key in
-                                           ("peak", "t_peak", "max_error_3_5") if key in mc}
+    metrics["digital_minus_fine"] = {key: md[key] - mc[key] for key in
+                                     ("peak", "t_peak", "max_error_3_5") if key in mc}
     if convergence:
         metrics["convergence"] = convergence
+        metrics["continuous_limit"] = {key: convergence[f"limit_{key}"]
+                                       for key in ("peak", "t_peak", "zhat_max")}
+        metrics["fine_minus_limit"] = {key: mc[key] - convergence[f"limit_{key}"]
+                                       for key in ("peak", "t_peak")}
     ro, tro = runs[other][1], runs[other][2]
     title = ("E8 — PID with observer-based friction compensation "
-             + ("(continuous time)" if implementation == "continuous" else "(1 ms digital loop)"))
+             + ("(0.1 ms sampled loop)" if implementation == "fine" else "(1 ms digital loop)"))
     return Experiment("E8", title, metrics,
                       {"t": traj.t, "x": traj.x, "v": traj.v, "u": traj.u, "z": traj.z,
                        "zhat": r["zhat"], "setpoint": setpoint, "implementation": implementation,
@@ -1022,14 +1035,14 @@ def _samples_until(t: np.ndarray, t_end: float) -> int:
 def figure_e8(e: Experiment):
     """E8, full length and its first 3 s: x and |x − x_d| of both loops, ẑ against z.
 
-    Solid: the implementation of the metrics (continuous time by default); dashed:
+    Solid: the implementation of the metrics (the 0.1-ms loop by default); dashed:
     the other (1 ms digital); the dotted lines in the ẑ panel are the default clip
-    ±2 max(Fc, Fs)/σ0.
+    ±2 max(Fc, Fs)/σ0. A table in the full run's position panel gives the peak of
+    both loops and, beside the 0.1-ms loop's, the extrapolated continuous-time limit.
     """
     fig, ax = report_figure(3, 2, figsize=(10.0, 7.6), title_lines=2, col_gap=0.8)
     d, o = e.data, e.data["other"]
-    label = {"continuous": "continuous time (0.1 ms, no clip)",
-             "digital": "1 ms digital (clipped ẑ)"}
+    label = {"fine": "0.1 ms sampled loop (no clip)", "digital": "1 ms digital (clipped ẑ)"}
     xd = d["setpoint"]
     for col, t_end in ((0, d["t"][-1]), (1, 3.0)):
         for t, x, zhat, impl, style in ((d["t"], d["x"], d["zhat"], d["implementation"], "-"),
@@ -1040,7 +1053,7 @@ def figure_e8(e: Experiment):
                                 style, lw=0.8, label=label[impl])
             kz = min(k, len(t) - 1)                  # ẑ at the sample instants t[:-1]
             ax[2, col].plot(*envelope(t[:kz], zhat[:kz] * 1e6), style, lw=1,
-                            label=f"ẑ, {impl}")
+                            label=f"ẑ, {label[impl].split(' (')[0]}")
         k = _samples_until(d["t"], t_end)
         ax[2, col].plot(*envelope(d["t"][:k], d["z"][:k] * 1e6), color="k", lw=0.8,
                         label="z (plant)")
@@ -1057,8 +1070,26 @@ def figure_e8(e: Experiment):
     ax[2, 1].set_ylim(-50.0, 50.0)
     ax[0, 1].legend(fontsize=7, loc="lower right")
     ax[2, 1].legend(fontsize=7, loc="upper right", ncol=2)
+    rows, cells = _e8_peaks(e.metrics)
+    table = ax[0, 0].table(cellText=cells, rowLabels=rows, colLabels=["peak x [m]", "at t [s]"],
+                           loc="lower right", colWidths=[0.2, 0.16])
+    table.auto_set_font_size(False)
+    table.set_fontsize(7)
     fig.suptitle(e.title)
     return fig
+
+
+def _e8_peaks(m: dict) -> tuple:
+    """(row labels, cells) of E8's peak table: the 0.1-ms loop, its continuous-time limit
+    (Richardson, when the convergence study ran) and the 1 ms digital loop."""
+    fine = m if m["implementation"] == "fine" else m["fine_0.1ms"]
+    digital = m if m["implementation"] == "digital" else m["digital_1ms"]
+    rows = [("0.1 ms sampled loop", fine)]
+    if "continuous_limit" in m:
+        rows.append(("continuous-time limit (Richardson)", m["continuous_limit"]))
+    rows.append(("1 ms digital loop", digital))
+    return ([name for name, _ in rows],
+            [[f"{r['peak']:.7f}", f"{r['t_peak']:.5f}"] for _, r in rows])
 
 
 _FIGURES = {"E1": figure_e1, "E2": figure_e2, "E3": figure_e3, "E4": figure_e4,

@@ -132,35 +132,50 @@ def _zhat_resolution(m) -> str:
             "it, which does not resolve ẑ's ~50-µs transient)")
 
 
+def _fine_fmt(value) -> str:
+    """:func:`_fmt` with 7 digits for floats: the 0.1-ms loop and its limit differ in the 5th."""
+    return f"{value:.7g}" if isinstance(value, float) else _fmt(value)
+
+
+#: E8's loops by implementation, as the report names them.
+_E8_NAMES = {"fine": "0.1 ms sampled loop", "digital": "1 ms digital loop"}
+
+
 def _e8(m):
-    other = m.get("digital_1ms") or m.get("continuous")
+    other = m.get("digital_1ms") or m.get("fine_0.1ms")
     impl = m["implementation"]
-    lines = [f"Metrics of the {impl} implementation. The observer removes the limit cycle: "
+    fine, dig = (m, other) if impl == "fine" else (other, m)
+    limit = m.get("continuous_limit")
+    lines = [f"Metrics of the {_E8_NAMES[impl]}. The observer removes the limit cycle: "
              + _holds(not m["limit_cycle"], "no", "a") + " limit cycle over 20–100 s, peak "
              f"{m['peak']:.6g} m at {m['t_peak']:.5g} s, max |x − x_d| over 3–5 s "
              f"{m['max_error_3_5']:.3g} m; max |ẑ| = {m['zhat_max']:.3g} m"
-             + (_zhat_resolution(m) if impl == "continuous" else "") + "."]
-    diff = m["digital_minus_continuous"]
+             + (_zhat_resolution(m) if impl == "fine" else "") + "."]
+    if limit:
+        gap = m["fine_minus_limit"]
+        lines.append("Canudas de Wit et al. computed E8 in continuous time; the 0.1 ms sampled "
+                     "loop (interval-mean ẑ', no clip) is O(T) from it: its peak is "
+                     f"{gap['peak']:+.2g} m and {gap['t_peak']:+.2g} s from the continuous-time "
+                     f"limit, {limit['peak']:.7g} m at {limit['t_peak']:.6g} s (Richardson "
+                     "extrapolation of the convergence study's two finest dt).")
+    diff = m["digital_minus_fine"]
     lines.append(f"The 1 ms digital loop (instantaneous ẑ' held over 1 ms, |ẑ| clipped at "
-                 f"2 max(Fc, Fs)/σ0) differs from the continuous-time loop by "
+                 f"2 max(Fc, Fs)/σ0) differs from the 0.1 ms loop by "
                  f"{diff['peak']:+.3g} m in the peak and {diff['t_peak']:+.3g} s in its time; "
-                 "its ẑ " + _holds(other["zhat_clipped"] if impl == "continuous"
-                                   else m["zhat_clipped"], "sits on the clip", "never reaches "
-                                   "the clip") + ", while the continuous ẑ reaches "
-                 f"{(m if impl == 'continuous' else other)['zhat_max']:.3g} m.")
-    lines += ["", "| metric | continuous time | 1 ms digital |", "|---|---|---|"]
-    cont, dig = (m, other) if impl == "continuous" else (other, m)
-    lines += [f"| {key} | {_fmt(cont[key])} | {_fmt(dig[key])} |" for key in
+                 "its ẑ " + _holds(dig["zhat_clipped"], "sits on the clip", "never reaches "
+                                   "the clip") + ", while the unclipped ẑ reaches "
+                 f"{fine['zhat_max']:.3g} m.")
+    lines += ["", "| metric | 0.1 ms sampled loop | continuous-time limit (Richardson) | "
+              "1 ms digital |", "|---|---|---|---|"]
+    lines += [f"| {key} | {_fine_fmt(fine[key])} | "
+              + (_fine_fmt(limit[key]) if limit and key in limit else "—")
+              + f" | {_fine_fmt(dig[key])} |" for key in
               ("peak", "t_peak", "max_error_3_5", "limit_cycle", "zhat_max", "zhat_clipped")
-              if key in cont and key in dig]
+              if key in fine and key in dig]
     lines.append("")
     conv = m.get("convergence")
     if conv:
-        lines += [f"Continuous-time limit (Richardson extrapolation of the two finest dt): peak "
-                  f"{conv['limit_peak']:.7g} m at {conv['limit_t_peak']:.6g} s; the 0.1 ms loop "
-                  f"is {m['peak'] - conv['limit_peak']:+.2g} m and "
-                  f"{m['t_peak'] - conv['limit_t_peak']:+.2g} s from it."]
-        lines += [f"Convergence of the continuous implementation with dt (observed orders "
+        lines += [f"Convergence of the fine loop with dt, from 0.1 ms down (observed orders "
                   f"{_orders(conv, 'peak')} for the peak, {_orders(conv, 't_peak')} for its "
                   "time; tests/test_e8_continuous.py compares it with a BDF solution):", ""]
         lines += _convergence_rows(conv, ("peak", "t_peak"))

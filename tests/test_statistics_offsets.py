@@ -88,3 +88,25 @@ def test_report_says_how_the_runs_were_drawn(psv_study):
             f"{statistics.OFFSET_SEED}; here {min(offsets):.2f}–{max(offsets):.2f} counts)"
             in text)
     assert "offset 0" not in text
+
+
+def test_figure_shows_every_run_at_its_offset_and_each_interval(psv_study, monkeypatch):
+    from matplotlib.collections import LineCollection
+
+    from frictionlab.experiments import figures
+
+    drawn = []
+    monkeypatch.setattr(figures, "write", lambda fig, path, writer=None: drawn.append(fig))
+    assert statistics.figure("unused", psv_study, "png") == ["statistics.png"]
+    (fig,) = drawn
+    left, right = fig.axes
+    for line, (name, v) in zip(left.get_lines(), psv_study["variants"].items()):
+        assert line.get_label() == name
+        assert list(line.get_xdata()) == psv_study["offsets"]
+        assert list(line.get_ydata()) == v["rms_error"]
+    assert len(right.containers) == len(psv_study["variants"])
+    for container, v in zip(right.containers, psv_study["variants"].values()):
+        (bars,) = [c for c in container.lines[2] if isinstance(c, LineCollection)]
+        (segment,) = bars.get_segments()
+        assert segment[:, 1] == pytest.approx(v["ci95"], rel=1e-12)
+    assert "encoder offset drawn over one count" in fig._suptitle.get_text()

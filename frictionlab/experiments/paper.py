@@ -361,6 +361,7 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
         for letter, by in base.items():          # the baselines beside the paper's variants
             metrics[letter].update(by)
         figures += baseline_tuning.figure(out, metrics, tuned, fmt, writer)
+        figures += statistics.figure(out, st, fmt, writer)
         figures += sensitivity.figure(out, sens, fmt, writer)
     sc = scenario("A")
     rat = ratios(metrics)

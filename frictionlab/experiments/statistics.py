@@ -17,13 +17,14 @@ repeated experiment varies, not the noise at one lucky offset.
 from __future__ import annotations
 
 import math
+import pathlib
 
 import numpy as np
 from scipy import stats as _st
 
 from . import scenarios
 
-__all__ = ["NOISE_STD", "SEEDS", "OFFSET_SEED", "draws", "seed_study", "interval"]
+__all__ = ["NOISE_STD", "SEEDS", "OFFSET_SEED", "draws", "seed_study", "interval", "figure"]
 
 #: Std of the position noise, rad: a quarter of the 8000-count encoder's quantum.
 NOISE_STD = 0.25 * 2.0 * math.pi / 8000
@@ -101,3 +102,34 @@ def seed_study(variants=scenarios.VARIANTS, seeds: int = SEEDS, letter: str = "A
                 "a_worse_fraction": float(np.mean(d > 0)),
                 "mean_ratio": float(rms[index[a]].mean() / rms[index[b]].mean())}
     return out
+
+
+def figure(out_dir, st: dict, fmt: str, writer=None) -> list:
+    """The study's figure: each run's RMS error against its encoder offset (left) and each
+    variant's mean with its 95 % t-interval (right); returns its file name."""
+    from ..plotting import report_figure
+    from .figures import write
+
+    fig, ax = report_figure(1, 2, figsize=(10.0, 4.6), title_lines=4, col_gap=1.0, bottom=0.9)
+    names = list(st["variants"])
+    for j, name in enumerate(names):
+        v = st["variants"][name]
+        ax[0, 0].plot(st["offsets"], v["rms_error"], "o", ms=3, color=f"C{j}", label=name)
+        lo, hi = v["ci95"]
+        ax[0, 1].errorbar([j], [v["mean"]], yerr=[[v["mean"] - lo], [hi - v["mean"]]], fmt="o",
+                          ms=4, capsize=3, color=f"C{j}")
+    ax[0, 0].set_xlim(0.0, 1.0)
+    ax[0, 0].set_xlabel("encoder offset δ of the run [counts]")
+    ax[0, 1].set_xticks(range(len(names)), names, rotation=20, ha="right", fontsize=7)
+    for a in ax[0]:
+        a.set_yscale("log")
+        a.set_ylabel("rms error [rad]")
+    ax[0, 0].legend(fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=3,
+                    frameon=False, borderaxespad=0.1)       # above the axes: covers no data
+    fig.suptitle(f"Statistics on scenario {st['scenario']}: {len(st['seeds'])} runs per variant, "
+                 "each with its own noise seed and an encoder offset drawn over one count\n"
+                 "left: every run at its offset; right: the mean and its 95 % t-interval",
+                 fontsize=10)
+    name = f"statistics.{fmt}"
+    write(fig, pathlib.Path(out_dir) / name, writer)
+    return [name]

@@ -53,7 +53,10 @@ def test_an_interrupted_reproduce_leaves_the_old_set_untouched(module, tmp_path,
     monkeypatch.setattr(figures, "save_figure", save_figure)
     monkeypatch.setattr(figures, "DRAW_THREADS", 1)      # drawn in the calling thread
     if module is paper:
-        monkeypatch.setattr(paper, "run", lambda *a, **k: {"A": {}})
+        # a table of scenario A at one offset: enough to choose the figures' offsets
+        one = {"rms_error": 1.0, "max_error": 1.0, "rms_du": 1.0, "rms_du_applied": 1.0}
+        table = {"A": {name: paper.summarise({0.0: one}) for name in paper.VARIANTS}}
+        monkeypatch.setattr(paper, "run", lambda *a, **k: table)
         monkeypatch.setattr(paper, "convergence_check", lambda *a, **k: {})
         monkeypatch.setattr(paper, "printed_bound_check", lambda *a, **k: {})
     with pytest.raises(KeyboardInterrupt):

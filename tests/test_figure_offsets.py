@@ -58,3 +58,35 @@ def test_figures_show_the_run_at_the_median_offset(tmp_path, monkeypatch):
         assert len(law_titles) == (5 if law == "paper" else 4)
         assert all(f"encoder offset δ = {offset:g}, the median of the 5 offsets" in t
                    for t in law_titles)
+
+
+def _table(ob_per_offset: list, rfns: float = 1e-4) -> dict:
+    """metrics[letter] with SMC_OB (both law sets) at the given per-offset RMS errors, every
+    other variant flat at ``rfns`` (SMC far above)."""
+    def entry(values):
+        return paper.summarise({o: {"rms_error": v, "max_error": v, "rms_du": 1.0,
+                                    "rms_du_applied": 1.0} for o, v in zip(paper.OFFSETS, values)})
+    by = {name: entry([rfns] * 5) for name in paper.VARIANTS}
+    by["SMC"] = entry([1e-1] * 5)
+    by["SMC_OB_paper"] = by["SMC_OB_psv"] = entry(ob_per_offset)
+    return by
+
+
+def test_report_quotes_the_ratio_at_every_offset_its_mean_and_worst():
+    from frictionlab.experiments import paper_report
+
+    # ratios 13.64, 11.94, 9.27, 8.29, 11.55 (scenario A's as measured): mean 10.94, worst 8.29
+    per = [13.64e-4, 11.94e-4, 9.27e-4, 8.29e-4, 11.55e-4]
+    metrics = {"A": _table(per), "D": _table(per), "C": _table(per)}
+    r = paper.ratios(metrics)
+    text = "\n".join(paper_report._ordering(metrics, r))
+    quoted = ("13.64 at δ = 0, 11.94 at δ = 0.2, 9.27 at δ = 0.4, 8.29 at δ = 0.6, 11.55 at "
+              "δ = 0.8 (mean 10.94, worst 8.29)")
+    assert (f"RMS(SMC_OB)/RMS(SMC_RFNS) per encoder offset on scenario A: paper laws, 25 rules "
+            f"{quoted}; PSV {quoted}.") in text
+    # SMC/SMC_OB = 0.1 / 10.94e-4 = 91.42 on the means
+    assert "| D | 91.42 | 10.94 (8.29) | 10.94 | 10.94 (8.29) |" in text
+    abl = {name: _table([2e-4] * 5)["SMC"] for name in paper_report.ABLATIONS}
+    text = "\n".join(paper_report._ablations(metrics, abl))
+    assert "(scenario C) RMS(SMC_OB)/RMS(SMC_RFNS) = 10.94 on the offset mean" in text
+    assert f"Per offset: {quoted}." in text

@@ -186,7 +186,9 @@ def test_recurrence_helps_only_more_than_ten_percent_below_r0(side, factor):
 # --- the ablation sentences ------------------------------------------------------------------
 
 def _entry(rms, du=1.0):
-    return {"rms_error": rms, "rms_du": du, "rms_du_applied": du}
+    # one offset: the mean is the value at it
+    return {"rms_error": rms, "rms_du": du, "rms_du_applied": du,
+            "per_offset": {"0": {"rms_error": rms}}}
 
 
 def _ablation_inputs(nominal=2.0, psv=1.0, switching=2.0, c_ratio=None):

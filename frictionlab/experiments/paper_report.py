@@ -13,7 +13,7 @@ import math
 from ..params import TABLE1_CORRECTED
 from .ablations import ABLATIONS
 from .sensitivity import statements
-from .scenarios import OFFSETS, SCENARIOS, VARIANTS
+from .scenarios import OFFSETS, SCENARIOS, VARIANTS, ratio
 
 __all__ = ["report", "ordering_holds", "trend", "Trend", "ORDER_THRESHOLDS"]
 
@@ -258,11 +258,13 @@ def _ablations(metrics: dict, abl: dict) -> list:
               "* With (25) as printed SMC_RFNS's error is "
               f"{_factor(pr['rms_error'] / rfns['rms_error'])}."]
     if "C" in metrics:
-        c = metrics["C"]
-        q = c["SMC_OB_paper"]["rms_error"] / c["SMC_RFNS_paper"]["rms_error"]
+        c = ratio(metrics, "C", "SMC_OB_paper", "SMC_RFNS_paper")
+        q = c["mean"]
         lines.append(f"* With an exact model and no load (scenario C) RMS(SMC_OB)/RMS(SMC_RFNS) = "
-                     f"{q:.2f}: " + ("the RFNN adds nothing there (within 10 %)."
-                                    if abs(q - 1) < 0.1 else "the RFNN still matters."))
+                     f"{q:.2f} on the offset mean: " + ("the RFNN adds nothing there (within "
+                                                        "10 %)." if abs(q - 1) < 0.1 else
+                                                        "the RFNN still matters.")
+                     + f" Per offset: {_per_offset(c)}.")
     return lines + [""]
 
 

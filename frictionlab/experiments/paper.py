@@ -89,9 +89,10 @@ def figure_offset(ratios_a: dict, law: str) -> float:
     RMS(SMC_OB)/RMS(SMC_RFNS) on scenario A is the median of its per-offset values (the
     lower of the middle two for an even count; ties by the smaller offset).
 
-    ``ratios_a`` is :func:`.scenarios.ratios` of scenario A. Neither δ = 0, the best offset
-    of both SMC_RFNS variants, nor the worst: the figures show a typical run, and their
-    caption gives the spread (:func:`figure_caption`).
+    ``ratios_a`` is :func:`.scenarios.ratios` of scenario A. A fixed δ = 0 gave both
+    SMC_RFNS variants their smallest error of the five offsets, and so the paper's laws their
+    most favourable ratio; the median shows a typical run, and the caption gives the spread
+    (:func:`figure_caption`).
     """
     per = ratios_a[f"SMC_OB_{law}/SMC_RFNS_{law}"]["per_offset"]
     ranked = sorted(per, key=lambda off: (per[off], float(off)))

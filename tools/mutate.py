@@ -80,7 +80,7 @@ RFNN_K, RFNN = "frictionlab/_kernels/rfnn.pxd", "frictionlab/rfnn.py"
 BOUND_K, BOUND = "frictionlab/_kernels/robust.pxd", "frictionlab/robust.py"
 ENGINE, CTRL = "frictionlab/_kernels/_engine.pyx", "frictionlab/controllers.py"
 CONTROL_K = "frictionlab/_kernels/control.pxd"
-PAPER, C95 = "frictionlab/experiments/paper.py", "frictionlab/experiments/canudas1995.py"
+PAPER, C95 = "frictionlab/experiments/scenarios.py", "frictionlab/experiments/canudas1995.py"
 
 T_FRICTION = "tests/test_friction.py"
 T_INTEGRATOR = "tests/test_behaviour_integrator.py"
@@ -92,7 +92,7 @@ T_EXPERIMENTS = "tests/test_behaviour_experiments.py"
 T_C95 = "tests/test_canudas1995.py"
 T_DESIGNS, T_VERDICTS = "tests/test_pinned_designs.py", "tests/test_pinned_verdicts.py"
 T_SYMMETRY = "tests/test_pinned_symmetry.py"
-BASELINES, BASELINES_X = "frictionlab/baselines.py", "frictionlab/experiments/baselines.py"
+BASELINES, BASELINES_X = "frictionlab/baselines.py", "frictionlab/experiments/baseline_tuning.py"
 IDENTIFY_X = "frictionlab/identify/experiments.py"
 REPORT, SENS = "frictionlab/experiments/paper_report.py", "frictionlab/experiments/sensitivity.py"
 C95R = "frictionlab/experiments/canudas1995_report.py"
@@ -491,10 +491,19 @@ MUTATIONS = (
        [T_VERDICTS],
        (REPORT, "verdict = (\"a worse\" if lo > 0 else \"a better\" if hi < 0",
         "verdict = (\"a worse\" if lo >= 0 else \"a better\" if hi <= 0")),
-    _m("verdict.sensitivity_boundary", "the sensitivity's factor 3 counted at equality (>=)",
+    _m("verdict.sensitivity_boundary", "the sensitivity's factor 3 held with its interval "
+       "touching 3 (>=)",
        [T_VERDICTS],
-       (SENS, "if ob > 3.0 * rf]",
-        "if ob >= 3.0 * rf]")),
+       (SENS, "verdict = \"holds\" if lo > at else",
+        "verdict = \"holds\" if lo >= at else")),
+    _m("verdict.sensitivity_tie", "a best variant ranked with a paired interval touching 0",
+       [T_VERDICTS],
+       (SENS, "if not lo > 0.0:",
+        "if not lo >= 0.0:")),
+    _m("verdict.sensitivity_guideline", "a point at αT/J = 0.5 marked past the guideline (>=)",
+       [T_VERDICTS],
+       (SENS, "return [q > ALPHA_T_OVER_J_MAX for q",
+        "return [q >= ALPHA_T_OVER_J_MAX for q")),
     _m("verdict.c95_e2_boundary", "E2: F(0+) equal to the settled value called below (<=)",
        [T_VERDICTS],
        (C95R, "_holds(m[\"F0\"] < m[\"F_final\"]",
@@ -521,8 +530,8 @@ MUTATIONS = (
         "all(0.8 < q for q in conv[\"order_overshoot\"])")),
     _m("verdict.c95_e8_clip", "E8: the clip flag read from the reported run, not the 1 ms loop",
        [T_VERDICTS],
-       (C95R, "_holds(other[\"zhat_clipped\"] if impl == \"continuous\"",
-        "_holds(m[\"zhat_clipped\"] if impl == \"continuous\"")),
+       (C95R, "_holds(dig[\"zhat_clipped\"], \"sits on the clip\"",
+        "_holds(m[\"zhat_clipped\"], \"sits on the clip\"")),
     # --- both sides of limits, clamps and flags (tests/test_pinned_symmetry.py) ------------
     _m("symmetry.pid_anti_windup_lower", "PID anti-windup at −u_max freezes for e > 0 (wrong sign)",
        [T_SYMMETRY],

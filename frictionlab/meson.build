@@ -3,12 +3,23 @@
 # part of this tree: the top-level meson.build installs its student copy.
 # _kernels/pure.py marks the pure-Python install (frictionlab/_backend.py): only that build
 # installs it.
+# Byte code left in the source tree (an editable install, a run from the checkout) is never
+# installed: every folder's __pycache__ is excluded, listed when the build is configured.
+pycache_dirs = run_command(
+  py, '-c',
+  'import pathlib, sys; root = pathlib.Path(sys.argv[1]); ' +
+  'print("\\n".join(sorted((p.relative_to(root) / "__pycache__").as_posix() ' +
+  'for p in [root, *root.rglob("*")] if p.is_dir() and p.name != "__pycache__")))',
+  meson.current_source_dir(),
+  check: true,
+).stdout().strip().split('\n')
+
 install_subdir(
   '.',
   install_dir: package_dir,
   exclude_files: ['meson.build', '_kernels/_engine.pyx', '_kernels/_batch.pyx']
                  + (compiled ? ['_kernels/pure.py'] : []),
-  exclude_directories: ['__pycache__', '_kernels/__pycache__'],
+  exclude_directories: pycache_dirs,
 )
 
 if not compiled

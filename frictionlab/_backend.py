@@ -104,35 +104,16 @@ def warn_slow_path(caller: str) -> None:
                       stacklevel=3)
 
 
-def signal_tuple(sig) -> tuple:
-    """A Signal as the plain tuple the kernel reads."""
-    import array
-    import math
-
-    times = array.array("d", sig.times) if sig.times else None
-    values = array.array("d", sig.values) if sig.values else None
-    return (sig.offset, sig.slope, sig.amplitude, 2.0 * math.pi * sig.frequency, sig.phase,
-            times, values)
-
-
 def kernel_for(controller, T: float):
-    """The compiled kernel of a bound built-in controller, or None if it has none."""
-    from .controllers import PID, SMC, OpenLoop
+    """The compiled kernel of a bound built-in controller, or None if it has none.
 
-    if isinstance(controller, SMC):
-        c = controller
-        return engine.SMCKernel(
-            c.J, c.k1, c.alpha, c.K_sw, c.phi, c.u_max, T,
-            c.observer.kernel_config() if c.observer else None,
-            c.rfnn.kernel_config(T) if c.rfnn else None,
-            c.bound.kernel_config(T, c.phi) if c.bound else None)
-    if isinstance(controller, PID):
-        obs = controller.observer.kernel_config() if controller.observer else None
-        return engine.PIDKernel(controller.kp, controller.ki, controller.kd, controller.u_max,
-                                T, obs)
-    if isinstance(controller, OpenLoop):
-        from .signals import Signal
-
-        return engine.OpenLoopKernel(signal_tuple(controller.signal if controller.sampled
-                                                  else Signal()))
-    return None
+    Built from the controller's ``kernel_config(T)`` (:meth:`frictionlab.SMC.kernel_config`).
+    """
+    if not hasattr(controller, "kernel_config"):
+        return None
+    kind, settings, observer, rfnn, bound = controller.kernel_config(T)
+    if kind == "smc":
+        return engine.SMCKernel(*settings, T, observer, rfnn, bound)
+    if kind == "pid":
+        return engine.PIDKernel(*settings, T, observer)
+    return engine.OpenLoopKernel(settings)

@@ -28,11 +28,11 @@ from collections.abc import Sequence
 from . import _backend
 from ._kernels import levels as _levels
 from ._validate import integer, require
-from .controllers import PID, SMC, prepare
+from .controllers import prepare
 from .simulate import SimulationDiverged, require_memory
 from .params import TABLE1_CORRECTED, ActuatorParams, PlantParams, SensorParams
 from .signals import PAPER_REFERENCE, Reference, Signal
-from .simulate import _check_parts, _check_settings, _friction_tuple, _noise, simulate
+from .simulate import _check_parts, _check_settings, _noise, simulate
 
 __all__ = ["simulate_batch", "BatchResult", "memory_estimate", "TABLE_DTYPE", "build_info"]
 
@@ -382,19 +382,13 @@ def _window_samples(window, T: float, n_samples: int) -> tuple:
 
 
 def _controller_args(spec: _Spec, plant, controller):
-    """(kind, gains, observer, rfnn, bound) of Block.set_lane, or None outside the kernel."""
+    """The controller's ``kernel_config`` as Block.set_lane takes it (kind, gains, observer,
+    rfnn, bound), or None outside the batch kernel."""
     c, builtin = prepare(controller, plant, spec.reference, caller="simulate_batch")
-    if not builtin:
+    if not builtin or not hasattr(c, "kernel_config"):
         return None
-    if isinstance(c, SMC):
-        return ("smc", (c.J, c.k1, c.alpha, c.K_sw, c.phi, c.u_max),
-                c.observer.kernel_config() if c.observer else None,
-                c.rfnn.kernel_config(spec.T) if c.rfnn else None,
-                c.bound.kernel_config(spec.T, c.phi) if c.bound else None)
-    if isinstance(c, PID):
-        return ("pid", (c.kp, c.ki, c.kd, c.u_max),
-                c.observer.kernel_config() if c.observer else None, None, None)
-    return None
+    config = c.kernel_config(spec.T)
+    return config if config[0] in ("smc", "pid") else None
 
 
 class _ControllerCache:
@@ -426,16 +420,11 @@ def _kernel_row(spec: _Spec, plant, controller, sensor, load, actuator, controll
     args = controller_args(plant, controller)
     if args is None:
         return None
-    kind, gains, obs, net, bound = args
     noise = _noise(sensor, spec.n_samples)
-    a = actuator
-    r = spec.reference
-    return ((plant.J, plant.spring, _friction_tuple(plant)),
-            (sensor.ideal, sensor.resolution, sensor.phase_offset, sensor.filter_pole(spec.T)),
-            (a.gain, a.v_max, a.dac_step, a.dac_bits),
-            (r.kind, r.amplitude, r.frequency, r.t0, None), _backend.signal_tuple(load),
-            kind, gains, obs, net, bound, spec.x0, spec.T,
-            array.array("d", noise) if noise is not None else None)
+    T = spec.T
+    return (plant.kernel_config(), sensor.kernel_config(T), actuator.kernel_config(T),
+            spec.reference.kernel_config(spec.n_samples, T), load.kernel_config(), *args,
+            spec.x0, T, array.array("d", noise) if noise is not None else None)
 
 
 def _run_chunk(spec: _Spec, i0: int, i1: int, stop=None):

@@ -113,6 +113,13 @@ class OpenLoop:
         """Nothing to fill in."""
         return self
 
+    def kernel_config(self, T: float) -> tuple:
+        """The compiled kernel's settings: ``("open_loop", signal, None, None, None)``, the
+        sampled signal's ``kernel_config()`` (zero for a continuous drive, which the loop
+        applies itself); the layout of :meth:`SMC.kernel_config`."""
+        return ("open_loop", (self.signal if self.sampled else Signal()).kernel_config(),
+                None, None, None)
+
     def stepper(self, T: float) -> "_OpenLoopStepper":
         return _OpenLoopStepper(self.signal if self.sampled else Signal())
 
@@ -176,6 +183,12 @@ class PID:
         if self.observer is None:
             return self
         return dataclasses.replace(self, observer=self.observer.bind(plant.friction))
+
+    def kernel_config(self, T: float) -> tuple:
+        """The compiled kernel's settings (bound settings only): ``("pid", (kp, ki, kd,
+        u_max), observer, None, None)``, the layout of :meth:`SMC.kernel_config`."""
+        return ("pid", (self.kp, self.ki, self.kd, self.u_max),
+                self.observer.kernel_config() if self.observer else None, None, None)
 
     def stepper(self, T: float) -> "_PIDStepper":
         return _PIDStepper(self, T)
@@ -296,6 +309,19 @@ class SMC:
             self, J=self.J if self.J is not None else plant.J,
             observer=self.observer.bind(plant.friction) if self.observer else None,
             rfnn=self.rfnn.bind(self.law, reference, self.k1, self.phi) if self.rfnn else None)
+
+    def kernel_config(self, T: float) -> tuple:
+        """The compiled kernel's settings at sample period T (bound settings only).
+
+        ``(kind, gains, observer, rfnn, bound)``, every built-in controller's layout:
+        ``"smc"``, the gains ``(J, k1, α, K_sw, φ, u_max)`` and the parts'
+        ``kernel_config()`` (None for a part left out), as ``_engine.SMCKernel`` and the
+        batch kernel's ``Block.set_lane`` take them (``_kernels/control.pxd``).
+        """
+        return ("smc", (self.J, self.k1, self.alpha, self.K_sw, self.phi, self.u_max),
+                self.observer.kernel_config() if self.observer else None,
+                self.rfnn.kernel_config(T) if self.rfnn else None,
+                self.bound.kernel_config(T, self.phi) if self.bound else None)
 
     def stepper(self, T: float) -> "_SMCStepper":
         return _SMCStepper(self, T)

@@ -145,6 +145,10 @@ class LuGreParams(_Validated):
         """max(Fc, Fs): σ0·|z| never exceeds it (invariant set of docs/models.md §b.1)."""
         return max(self.Fc, self.Fs)
 
+    def kernel_config(self) -> tuple:
+        """The kernel's friction: ``(σ0, σ1, σ2, Fc, Fs, vs)`` (``_kernels/lugre.pxd``)."""
+        return (self.sigma0, self.sigma1, self.sigma2, self.Fc, self.Fs, self.vs)
+
 
 @dataclasses.dataclass(frozen=True)
 class PlantParams(_Validated):
@@ -190,6 +194,10 @@ class PlantParams(_Validated):
         """Copy with friction fields scaled, e.g. ``with_friction(Fc=1.3, vs=0.8)``."""
         return self.replace(friction=self.friction.scaled(**factors))
 
+    def kernel_config(self) -> tuple:
+        """The kernel's plant: ``(J, spring, friction.kernel_config())`` (``_kernels/plant.pxd``)."""
+        return (self.J, self.spring, self.friction.kernel_config())
+
 
 @dataclasses.dataclass(frozen=True)
 class ActuatorParams(_Validated):
@@ -234,6 +242,11 @@ class ActuatorParams(_Validated):
     def dac_step(self) -> float:
         """DAC voltage step 2·v_max/2**bits, V (0 when off)."""
         return 2.0 * self.v_max / 2**self.dac_bits if self.dac_bits else 0.0
+
+    def kernel_config(self, T: float) -> tuple:
+        """The kernel's actuator for a loop sampled at T s: ``(gain, v_max, dac_step, bits)``
+        (``_kernels/io.pxd``)."""
+        return (self.gain, self.v_max, self.dac_step, self.dac_bits)
 
 
 IDEAL_ACTUATOR = ActuatorParams(gain=1.0, v_max=math.inf)
@@ -298,6 +311,11 @@ class SensorParams(_Validated):
     def filter_pole(self, T: float) -> float:
         """Low-pass coefficient a = exp(−2π f_c T) at sample period T."""
         return math.exp(-2.0 * math.pi * self.velocity_cutoff_hz * T)
+
+    def kernel_config(self, T: float) -> tuple:
+        """The kernel's sensor for a loop sampled at T s: ``(ideal, q, δ, a)``
+        (``_kernels/io.pxd``)."""
+        return (self.ideal, self.resolution, self.phase_offset, self.filter_pole(T))
 
 
 IDEAL_SENSOR = SensorParams(ideal=True)

@@ -225,10 +225,18 @@ class Sensor:
 
 
 class Actuator:
-    """Torque request → applied torque: the Python twin of ``io.pxd:actuate``."""
+    """Torque request → applied torque: the Python twin of ``io.pxd:actuate``.
 
-    def __init__(self, params: ActuatorParams):
+    Parameters
+    ----------
+    params : ActuatorParams
+    T : float, optional
+        Sample period of the loop, s, as for :class:`Sensor`.
+    """
+
+    def __init__(self, params: ActuatorParams, T: float | None = None):
         self.params = params
+        self.T = T
         bits = params.dac_bits
         self.code_min = -(2.0 ** (bits - 1)) if bits else 0.0
         self.code_max = 2.0 ** (bits - 1) - 1.0 if bits else 0.0

@@ -15,6 +15,7 @@ cost no Python per sample:
 
 from __future__ import annotations
 
+import array
 import bisect
 import dataclasses
 import math
@@ -100,6 +101,13 @@ class Signal:
         return (self.offset == 0 and self.slope == 0 and self.amplitude == 0
                 and not any(self.values))
 
+    def kernel_config(self) -> tuple:
+        """The kernel's signal: ``(offset, slope, amplitude, 2π·frequency, phase, times,
+        values)``, the breakpoints as ``array('d')`` or None (``_kernels/plant.pxd``)."""
+        return (self.offset, self.slope, self.amplitude, 2.0 * math.pi * self.frequency,
+                self.phase, array.array("d", self.times) if self.times else None,
+                array.array("d", self.values) if self.values else None)
+
     def __call__(self, t: float) -> float:
         """Evaluate at time t (s); the Python twin of the kernel's ``signal_eval``."""
         y = self.offset + self.slope * t
@@ -182,6 +190,17 @@ class Reference:
         return tuple(_sample(f, name, t) for f, name in ((self.func, "func"),
                                                          (self.dfunc, "dfunc"),
                                                          (self.ddfunc, "ddfunc")))
+
+    def kernel_config(self, n: int, T: float) -> tuple:
+        """The kernel's reference over n samples of T s: ``(kind, A, f, t0, table)``
+        (``_kernels/plant.pxd``); a callable one is tabulated, ``("table", 0, 0, 0,
+        (θ_d, ω_d, ω̇_d) per sample)``, the others have no table (None)."""
+        if self.kind == "callable":
+            table = array.array("d")
+            for k in range(n):
+                table.extend(self(k * T))
+            return ("table", 0.0, 0.0, 0.0, table)
+        return (self.kind, self.amplitude, self.frequency, self.t0, None)
 
     @property
     def peak_velocity(self) -> float:

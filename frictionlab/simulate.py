@@ -285,13 +285,8 @@ def simulate(plant: PlantParams, controller, reference: Reference = PAPER_REFERE
             kernel = _backend.engine.PythonControllerKernel(py_ctrl, Measurement)
         kernel.reset()
         channels = _zeros(len(kernel.channel_names) * n)
-        loop = _backend.engine.Loop(
-            (plant.J, plant.spring, _friction_tuple(plant)),
-            (sensor.ideal, sensor.resolution, sensor.phase_offset, sensor.filter_pole(T)),
-            (actuator.gain, actuator.v_max, actuator.dac_step, actuator.dac_bits),
-            _reference_tuple(reference, n, T), _backend.signal_tuple(drive),
-            _backend.signal_tuple(disturbance), kernel, T, substeps,
-            x0, array.array("d", noise) if noise is not None else None)
+        loop = kernel_loop(plant, sensor, actuator, reference, drive, disturbance, kernel, T,
+                           substeps, x0, noise, n)
         with contextlib.closing(chunks(n, progress, "simulate")) as ranges:
             for k0, k1 in ranges:
                 if not loop.run(k0, k1, states, samples, channels):
@@ -303,7 +298,7 @@ def simulate(plant: PlantParams, controller, reference: Reference = PAPER_REFERE
             _backend.warn_slow_path("simulate")
         stepper = controller.stepper(T) if builtin else controller
         channels = _zeros(len(names) * n)
-        fault = _run_python(plant, stepper, names, Sensor(sensor, T), Actuator(actuator),
+        fault = _run_python(plant, stepper, names, Sensor(sensor, T), Actuator(actuator, T),
                             reference, drive, disturbance, T, substeps, n, x0, noise, states,
                             samples, channels, progress)
     if fault is not None:
@@ -342,18 +337,18 @@ def _zeros(size: int) -> array.array:
     return _ZERO_D * size
 
 
-def _friction_tuple(plant: PlantParams) -> tuple:
-    f = plant.friction
-    return (f.sigma0, f.sigma1, f.sigma2, f.Fc, f.Fs, f.vs)
+def kernel_loop(plant: PlantParams, sensor: SensorParams, actuator: ActuatorParams,
+                reference: Reference, drive: Signal, load: Signal, kernel, T: float,
+                substeps: int, x0, noise, n: int):
+    """The compiled ``_engine.Loop`` of a run of n samples, from its parts' ``kernel_config``.
 
-
-def _reference_tuple(reference: Reference, n: int, T: float) -> tuple:
-    if reference.kind == "callable":
-        table = array.array("d")
-        for k in range(n):
-            table.extend(reference(k * T))
-        return ("table", 0.0, 0.0, 0.0, table)
-    return (reference.kind, reference.amplitude, reference.frequency, reference.t0, None)
+    ``kernel`` is the controller's compiled kernel, ``noise`` the position noise per sample
+    or None.
+    """
+    return _backend.engine.Loop(
+        plant.kernel_config(), sensor.kernel_config(T), actuator.kernel_config(T),
+        reference.kernel_config(n, T), drive.kernel_config(), load.kernel_config(), kernel, T,
+        substeps, x0, array.array("d", noise) if noise is not None else None)
 
 
 def _run_python(plant, stepper, names, sensor, actuator, reference, drive, load, T, substeps,

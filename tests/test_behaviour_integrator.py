@@ -14,7 +14,7 @@ from scipy.optimize import brentq
 
 from behaviour_reference import Plant
 from frictionlab import plant as PL
-from frictionlab._backend import HAVE_EXTENSION, engine, signal_tuple
+from frictionlab._backend import HAVE_EXTENSION, engine
 from frictionlab.params import CANUDAS1995, TABLE1_CORRECTED
 from frictionlab.signals import Signal
 
@@ -35,7 +35,7 @@ def _advance(P, x0, u, t0, T, nsub, backend, load=None):
     f = P.friction
     plant = (P.J, P.spring, (f.sigma0, f.sigma1, f.sigma2, f.Fc, f.Fs, f.vs))
     return np.array(engine.advance_plant(plant, tuple(x0), u, t0, T, nsub,
-                                         signal_tuple(Signal()), signal_tuple(load)))
+                                         Signal().kernel_config(), load.kernel_config()))
 
 
 def _velocity_for(lam_h, ref=REF, h=H):

@@ -63,12 +63,8 @@ def kernel_breakdown(c_ref=None, rounds: int = 15, n: int = wl.N) -> dict:
             return k
 
         def make_loop(kernel, nsub=wl.M):
-            return _backend.engine.Loop(
-                (plant.J, plant.spring, S._friction_tuple(plant)),
-                (sensor.ideal, sensor.resolution, sensor.phase_offset, sensor.filter_pole(T)),
-                (act.gain, act.v_max, act.dac_step, act.dac_bits),
-                S._reference_tuple(ref, n, T), _backend.signal_tuple(zero),
-                _backend.signal_tuple(zero), kernel, T, nsub, (0.0, 0.0, 0.0), None)
+            return S.kernel_loop(plant, sensor, act, ref, zero, zero, kernel, T, nsub,
+                                 (0.0, 0.0, 0.0), None, n)
 
         def buffers(nch):
             return (array.array("d", bytes(8 * 3 * (n + 1))), array.array("d", bytes(8 * 6 * n)),

@@ -42,9 +42,8 @@ def replay(plant: PlantParams, u, T: float, substeps: int = 10) -> np.ndarray:
     theta = np.zeros(len(u))
     x = (0.0, 0.0, 0.0)
     if _backend.HAVE_EXTENSION:
-        f = plant.friction
-        args = (plant.J, plant.spring, (f.sigma0, f.sigma1, f.sigma2, f.Fc, f.Fs, f.vs))
-        zero = _backend.signal_tuple(_ZERO)
+        args = plant.kernel_config()
+        zero = _ZERO.kernel_config()
         step = _backend.engine.advance_plant
         for k in range(len(u) - 1):
             x = step(args, x, float(u[k]), k * T, T, substeps, zero, zero)

@@ -308,8 +308,8 @@ cdef inline double _command(Lane* L, double u, Py_ssize_t k, Py_ssize_t k_lo,
 cdef class Block:
     """Up to ``LANES`` simulations with their settings; ``run`` advances them all.
 
-    Rows are set one by one with :meth:`set_lane` from the plain tuples and dicts
-    ``frictionlab.simulate`` builds for ``_engine.Loop``.
+    Rows are set one by one with :meth:`set_lane` from the settings' ``kernel_config()``, as
+    ``_engine.Loop`` takes them.
     """
 
     cdef Lane lanes[LANES]

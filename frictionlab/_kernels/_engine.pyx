@@ -537,11 +537,9 @@ cdef inline Py_ssize_t _first_nonfinite(const double* v, Py_ssize_t n) noexcept 
 cdef class Loop:
     """The sampled-data closed loop of one simulation (resumable in chunks).
 
-    Parameters are plain tuples built by ``frictionlab.simulate`` from the
-    validated dataclasses: ``plant = (J, spring, (σ0, σ1, σ2, Fc, Fs, vs))``,
-    ``sensor = (ideal, q, δ, a)``, ``actuator = (gain, v_max, dac_step, bits)``,
-    ``reference = (kind, A, f, t0, table)`` and signals as in ``fill_signal``;
-    each is checked here (ValueError naming the part).
+    Parameters are the plain tuples of the validated dataclasses' ``kernel_config()``
+    (``PlantParams``, ``SensorParams``, ``ActuatorParams``, ``Reference``, ``Signal``), whose
+    fields the .pxd cards name; each is checked here (ValueError naming the part).
 
     After ``run``, ``fault`` is −1, or the quantity (numbered as in the enum above) that was
     not finite at sample ``fault_k``, with its value ``fault_value``; the records then

@@ -205,7 +205,8 @@ class ActuatorParams(_Validated):
 
     The controller's torque request u is converted to a voltage ``u/gain``,
     clipped to ±``v_max`` and optionally quantised by a ``dac_bits`` DAC over
-    ±``v_max``; the applied torque is ``gain`` times that voltage (docs/models.md §b.4).
+    ±``v_max``; the torque command is ``gain`` times that voltage, and the torque applied
+    follows it through a first-order lag of time constant ``lag`` (docs/models.md §b.4).
 
     Parameters
     ----------
@@ -215,11 +216,15 @@ class ActuatorParams(_Validated):
         Saturation voltage, V, > 0 (may be ``inf`` for an ideal actuator).
     dac_bits : int
         DAC resolution over ±v_max; 0 turns quantisation off.
+    lag : float
+        Time constant τ_a of the torque's first-order lag (the winding's L/R), s, ≥ 0;
+        0 (the default) applies the command at once.
     """
 
     gain: float = 0.24 * 2.17
     v_max: float = 10.0
     dac_bits: int = 0
+    lag: float = 0.0
 
     def __post_init__(self):
         owner = "ActuatorParams"
@@ -232,6 +237,9 @@ class ActuatorParams(_Validated):
                  "must be an integer in 0..32 (0 = no DAC)", self.dac_bits)
         _require(self.dac_bits == 0 or math.isfinite(2.0 * self.v_max), owner, "v_max",
                  "a DAC needs a finite range (2 v_max finite)", self.v_max)
+        object.__setattr__(self, "lag", _finite(owner, "lag", self.lag))
+        _require(self.lag >= 0, owner, "lag", "time constant must be >= 0 s (0 = no lag)",
+                 self.lag)
 
     @property
     def u_max(self) -> float:
@@ -243,10 +251,23 @@ class ActuatorParams(_Validated):
         """DAC voltage step 2·v_max/2**bits, V (0 when off)."""
         return 2.0 * self.v_max / 2**self.dac_bits if self.dac_bits else 0.0
 
+    def lag_coefficients(self, T: float) -> tuple[float, float]:
+        """The lag's exact discretisation at sample period T: ``(a, b)``.
+
+        ``a = exp(−T/τ_a)`` carries the lag's output from t_k to t_k+1 and
+        ``b = (τ_a/T)(1 − a)`` weighs it in the mean over the sample (docs/models.md §b.4);
+        ``(0, 0)`` without a lag.
+        """
+        if self.lag == 0.0:
+            return 0.0, 0.0
+        x = T / self.lag
+        return math.exp(-x), -math.expm1(-x) / x
+
     def kernel_config(self, T: float) -> tuple:
-        """The kernel's actuator for a loop sampled at T s: ``(gain, v_max, dac_step, bits)``
-        (``_kernels/io.pxd``)."""
-        return (self.gain, self.v_max, self.dac_step, self.dac_bits)
+        """The kernel's actuator for a loop sampled at T s: ``(gain, v_max, dac_step, bits,
+        a, b)``, a and b of :meth:`lag_coefficients` (``_kernels/io.pxd``)."""
+        return (self.gain, self.v_max, self.dac_step, self.dac_bits,
+                *self.lag_coefficients(T))
 
 
 IDEAL_ACTUATOR = ActuatorParams(gain=1.0, v_max=math.inf)

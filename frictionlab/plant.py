@@ -225,13 +225,15 @@ class Sensor:
 
 
 class Actuator:
-    """Torque request → applied torque: the Python twin of ``io.pxd:actuate``.
+    """Torque request → applied torque with state: the Python twin of ``io.pxd:actuate``.
 
     Parameters
     ----------
     params : ActuatorParams
     T : float, optional
-        Sample period of the loop, s, as for :class:`Sensor`.
+        Sample period of the loop, s, as for :class:`Sensor`: the lag's discretisation.
+        None for the host side of a rig, which only saturates and quantises (the lag is
+        the motor's own).
     """
 
     def __init__(self, params: ActuatorParams, T: float | None = None):
@@ -240,8 +242,25 @@ class Actuator:
         bits = params.dac_bits
         self.code_min = -(2.0 ** (bits - 1)) if bits else 0.0
         self.code_max = 2.0 ** (bits - 1) - 1.0 if bits else 0.0
+        self.lag_pole, self.lag_mean = (params.lag_coefficients(T) if T is not None
+                                        else (0.0, 0.0))
+        self.reset()
+
+    def reset(self) -> None:
+        """The lag at rest: its output 0 N·m."""
+        self.lagged = 0.0
 
     def apply(self, u: float) -> float:
+        """The torque applied over the sample: the command through the lag, as its mean over
+        the sample (docs/models.md §b.4)."""
+        uc = self.command(u)
+        if self.lag_mean == 0.0:
+            return uc
+        d = self.lagged - uc
+        self.lagged = uc + self.lag_pole * d
+        return uc + self.lag_mean * d
+
+    def command(self, u: float) -> float:
         """Saturate at ±gain·v_max and, with a DAC, quantise the voltage."""
         p = self.params
         if not p.dac_bits:

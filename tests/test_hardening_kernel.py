@@ -160,7 +160,7 @@ def smc(**kw):
 
 def loop(**kw):
     args = dict(plant=(2.46e-4, 0.0, FR), sensor=(False, 7.85e-4, 0.0, 0.6),
-                actuator=(0.52, 10.0, 0.0, 0), reference=("sine", 0.1, 0.2, 0.0, None),
+                actuator=(0.52, 10.0, 0.0, 0, 0.0, 0.0), reference=("sine", 0.1, 0.2, 0.0, None),
                 drive=ZERO, load=ZERO, ctrl=smc(), T=0.004, nsub=10, x0=(0.0, 0.0, 0.0),
                 noise=None)
     args.update(kw)
@@ -206,8 +206,8 @@ CASES = {
     "plant S(v) rounds to 0": lambda: loop(plant=(1.0, 0.0, (1.0, 0.0, 0.0, 1.0, 1e-20, 1.0))),
     "sensor of 3": lambda: loop(sensor=(False, 7.85e-4, 0.0)),
     "sensor pole 2": lambda: loop(sensor=(False, 7.85e-4, 0.0, 2.0)),
-    "actuator bits 40": lambda: loop(actuator=(0.52, 10.0, 1e-3, 40)),
-    "actuator dac step without bits": lambda: loop(actuator=(0.52, 10.0, 1e-3, 0)),
+    "actuator bits 40": lambda: loop(actuator=(0.52, 10.0, 1e-3, 40, 0.0, 0.0)),
+    "actuator dac step without bits": lambda: loop(actuator=(0.52, 10.0, 1e-3, 0, 0.0, 0.0)),
     "reference kind unknown": lambda: loop(reference=("square", 0.1, 0.2, 0.0, None)),
     "reference table missing": lambda: loop(reference=("table", 0.0, 0.0, 0.0, None)),
     "reference table too short": lambda: run(loop(reference=("table", 0, 0, 0, A(0.0, 0.0, 0.0)))),

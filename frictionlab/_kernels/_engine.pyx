@@ -480,9 +480,10 @@ cdef Sensor sensor_from(sensor, double T) except *:
 
 
 cdef Actuator actuator_from(actuator) except *:
-    # actuator = (gain, v_max, dac_step, bits), checked
+    # actuator = (gain, v_max, dac_step, bits, lag_pole, lag_mean), checked; the lag at rest
     cdef Actuator A
-    gain, v_max, dac_step, bits = _tuple("actuator (gain, v_max, dac_step, bits)", actuator, 4)
+    gain, v_max, dac_step, bits, pole, mean = _tuple(
+        "actuator (gain, v_max, dac_step, bits, lag_pole, lag_mean)", actuator, 6)
     A.gain = _real("actuator gain", gain, ">0")
     A.v_max = _real("actuator v_max", v_max, ">0", allow_inf=True)
     A.dac_step = _real("actuator dac_step", dac_step, ">=0")
@@ -494,6 +495,12 @@ cdef Actuator actuator_from(actuator) except *:
     A.u_max = A.gain * A.v_max
     A.code_min = -(2.0 ** (bits - 1)) if bits else 0.0
     A.code_max = 2.0 ** (bits - 1) - 1.0 if bits else 0.0
+    A.lag_pole = _real("actuator lag_pole", pole, ">=0")
+    A.lag_mean = _real("actuator lag_mean", mean, ">=0")
+    if not (A.lag_pole <= 1.0 and A.lag_mean <= 1.0 and (A.lag_mean > 0.0 or A.lag_pole == 0.0)):
+        raise ValueError(f"actuator: lag_pole = {pole!r} and lag_mean = {mean!r} must be in "
+                         "[0, 1], lag_mean > 0 when lag_pole > 0")
+    A.lagged = 0.0
     return A
 
 

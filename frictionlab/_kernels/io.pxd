@@ -1,4 +1,4 @@
-# Sensor (encoder + velocity estimate) and actuator (saturation + DAC), docs/models.md §b.4, docs/scenarios.md §f.2a:
+# Sensor (encoder + velocity estimate) and actuator (saturation + DAC + lag), docs/models.md §b.4, docs/scenarios.md §f.2a:
 # the C mirror of frictionlab/plant.py's Encoder and Actuator.
 from libc.math cimport floor
 
@@ -20,6 +20,9 @@ cdef struct Actuator:
     double dac_step     # DAC step 2 v_max / 2^bits (0: no DAC)         V
     double code_min     # lowest DAC code −2^(bits−1)                   1
     double code_max     # highest DAC code 2^(bits−1) − 1               1
+    double lag_pole     # exp(−T/τ_a): the lag's output carried over T  1
+    double lag_mean     # (τ_a/T)(1 − lag_pole), its weight in the sample's mean (0: no lag)  1
+    double lagged       # the lag's output at t_k                       N·m
 
 
 cdef inline double quantise(const Sensor* S, double theta) noexcept nogil:
@@ -50,10 +53,21 @@ cdef inline double clip(double x, double lo, double hi) noexcept nogil:
     return lo if x < lo else (hi if x > hi else x)
 
 
-cdef inline double actuate(const Actuator* A, double u) noexcept nogil:
-    # torque request -> applied torque
+cdef inline double command(const Actuator* A, double u) noexcept nogil:
+    # torque request -> torque command, saturated and quantised
     cdef double code
     if A.dac_step == 0.0:
         return clip(u, -A.u_max, A.u_max)
     code = floor(clip(u / A.gain, -A.v_max, A.v_max) / A.dac_step + 0.5)
     return A.gain * A.dac_step * clip(code, A.code_min, A.code_max)
+
+
+cdef inline double actuate(Actuator* A, double u) noexcept nogil:
+    # torque request -> the torque applied over the sample: the command through the lag, as
+    # its mean over the sample (docs/models.md §b.4)
+    cdef double uc = command(A, u), d
+    if A.lag_mean == 0.0:
+        return uc
+    d = A.lagged - uc
+    A.lagged = uc + A.lag_pole * d
+    return uc + A.lag_mean * d

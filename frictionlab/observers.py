@@ -169,8 +169,7 @@ class LuGreObserver:
 
     def kernel_config(self) -> dict:
         """The plain values the compiled observer is built from (bound settings only)."""
-        n = self.nominal
-        return {"nominal": (n.sigma0, n.sigma1, n.sigma2, n.Fc, n.Fs, n.vs), "k": float(self.k),
+        return {"nominal": self.nominal.kernel_config(), "k": float(self.k),
                 "z_max": float(self.z_max), "instantaneous": self.rate == "instantaneous",
                 "rate_injected": bool(self.rate_includes_injection), "psv": self.law == "psv",
                 "eta": self.eta, "sigma_mu": float(self.sigma_mu), "leakage": self.leakage,

@@ -19,12 +19,12 @@ from .params import (CANUDAS1995, TABLE1_CORRECTED, TABLE1_PRINTED, ActuatorPara
 from .results import Result, load
 from .signals import PAPER_REFERENCE, Reference, Signal, paper_disturbance
 from .signals import ramp, sine, step
-from .simulate import SimulationDiverged, simulate
+from .simulate import Simulation, SimulationDiverged, simulate
 from .batch import BatchResult, simulate_batch
 from . import identify as identify  # friction identification (numpy only when it runs)
 
 __all__ = [
-    "simulate", "SimulationDiverged", "simulate_batch", "BatchResult", "Result", "load",
+    "simulate", "Simulation", "SimulationDiverged", "simulate_batch", "BatchResult", "Result", "load",
     "show_config", "HAVE_EXTENSION",
     "PlantParams", "LuGreParams", "SensorParams", "ActuatorParams", "preset",
     "TABLE1_PRINTED", "TABLE1_CORRECTED", "CANUDAS1995",

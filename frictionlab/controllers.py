@@ -207,6 +207,10 @@ class _PIDStepper:
         if self.obs:
             self.obs.reset()
 
+    def retune(self, c: PID) -> None:
+        """Go on with the gains of ``c`` (the same observer); every state carries over."""
+        self.c = c
+
     def step(self, t, m):
         c = self.c
         e = m.theta_d - m.theta
@@ -430,6 +434,10 @@ class _SMCStepper:
         for part in (self.obs, self.net, self.bound):
             if part:
                 part.reset()
+
+    def retune(self, c: SMC) -> None:
+        """Go on with the gains of ``c`` (the same parts); every state carries over."""
+        self.c = c
 
     def _rfnn_inputs(self, m, e, ed, s):
         kind = self.c.rfnn.inputs[0]

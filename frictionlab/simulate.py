@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import array
 import contextlib
+import dataclasses
 import math
 import os
 
@@ -38,7 +39,7 @@ from .plant import Actuator, Sensor, advance
 from .results import Result
 from .signals import PAPER_REFERENCE, Reference, Signal
 
-__all__ = ["simulate", "SimulationDiverged"]
+__all__ = ["simulate", "Simulation", "SimulationDiverged"]
 
 _ZERO = Signal()
 
@@ -151,28 +152,29 @@ def _check_parts(caller: str, plant, disturbance, sensor, actuator) -> None:
         raise ValueError(f"{caller}: actuator = {actuator!r} must be an ActuatorParams")
 
 
-def _check_settings(plant, duration, T, substeps, x0, reference, disturbance, sensor, actuator):
-    """The settings, checked and normalised: ``(duration, T, substeps, x0)``."""
-    _check_parts("simulate", plant, disturbance, sensor, actuator)
-    T = real("simulate", "T", T)
+def _check_settings(plant, duration, T, substeps, x0, reference, disturbance, sensor, actuator,
+                    caller: str = "simulate"):
+    """The settings, checked and normalised: ``(duration, T, substeps, x0, n)``."""
+    _check_parts(caller, plant, disturbance, sensor, actuator)
+    T = real(caller, "T", T)
     if not T > 0:
-        raise ValueError(f"simulate: T = {T!r}: sample period must be > 0 s")
-    duration = real("simulate", "duration", duration)
+        raise ValueError(f"{caller}: T = {T!r}: sample period must be > 0 s")
+    duration = real(caller, "duration", duration)
     if not duration > 0:
-        raise ValueError(f"simulate: duration = {duration!r}: must be > 0 s")
-    substeps = integer("simulate", "substeps", substeps)
+        raise ValueError(f"{caller}: duration = {duration!r}: must be > 0 s")
+    substeps = integer(caller, "substeps", substeps)
     if isinstance(x0, (str, bytes)) or not hasattr(x0, "__len__") or len(x0) != 3:
-        raise ValueError(f"simulate: x0 = {x0!r}: must be three finite numbers (θ, ω, z)")
-    x0 = tuple(real("simulate", "x0", v) for v in x0)
+        raise ValueError(f"{caller}: x0 = {x0!r}: must be three finite numbers (θ, ω, z)")
+    x0 = tuple(real(caller, "x0", v) for v in x0)
     if substeps < 1:
-        raise ValueError(f"simulate: substeps = {substeps!r}: must be an integer >= 1")
+        raise ValueError(f"{caller}: substeps = {substeps!r}: must be an integer >= 1")
     if not isinstance(reference, Reference):
-        raise ValueError(f"simulate: reference = {reference!r} must be a Reference "
+        raise ValueError(f"{caller}: reference = {reference!r} must be a Reference "
                          "(frictionlab.signals.sine/step/ramp/from_callable)")
     try:
         n = run_length(duration, T, substeps)
     except ValueError as exc:
-        raise ValueError(f"simulate: {exc}") from None
+        raise ValueError(f"{caller}: {exc}") from None
     return duration, T, substeps, x0, n
 
 
@@ -247,69 +249,237 @@ def simulate(plant: PlantParams, controller, reference: Reference = PAPER_REFERE
     >>> r.n_samples
     500
     """
-    sensor = SensorParams() if sensor is None else sensor
-    actuator = ActuatorParams() if actuator is None else actuator
-    duration, T, substeps, x0, n = _check_settings(plant, duration, T, substeps, x0, reference,
-                                                   disturbance, sensor, actuator)
-    progress = flag("simulate", "progress", progress)
-    if backend not in ("auto", "kernel", "python"):
-        raise ValueError(f"simulate: backend = {backend!r}: choose 'auto', 'kernel' or 'python'")
-    if backend == "kernel" and not _backend.HAVE_EXTENSION:
-        raise ValueError("simulate: backend = 'kernel' but the compiled kernels are not available")
-    use_kernel = backend == "kernel" or (backend == "auto" and _backend.HAVE_EXTENSION)
+    run = Simulation(plant, controller, reference, duration=duration, T=T, substeps=substeps,
+                     sensor=sensor, actuator=actuator, disturbance=disturbance, x0=x0,
+                     backend=backend, caller="simulate")
+    run._advance(run.n_samples, flag("simulate", "progress", progress))
+    return run.result()
 
-    controller, builtin = prepare(controller, plant, reference)
-    names = controller.channel_names if builtin else controller_names(controller)
-    # states 3, samples 6, channels, a tabulated reference 3, noise 1
-    _check_memory(n, 9 + len(names) + 3 * (reference.kind == "callable")
-                  + (sensor.noise_std > 0), duration, T)
-    drive = (controller.signal if isinstance(controller, OpenLoop) and not controller.sampled
-             else _ZERO)
-    noise = _noise(sensor, n)
-    backend_used = "kernel" if use_kernel else "python"
 
-    def meta(n=n):                  # built when first read (Result.meta)
-        return {"plant": plant.as_dict(), "sensor": sensor.as_dict(),
-                "actuator": actuator.as_dict(), "controller": repr(controller),
-                "reference": repr(reference), "disturbance": repr(disturbance), "T": T,
-                "substeps": substeps, "duration": n * T, "x0": list(x0),
-                "backend": backend_used}
+class Simulation:
+    """A closed-loop run that pauses and resumes: advance, change a gain or the load, go on.
 
-    states = _zeros(3 * (n + 1))
-    samples = _zeros(6 * n)
+    The run of :func:`frictionlab.simulate`, taken in steps in the manner of Drake's
+    ``Simulator.AdvanceTo``: :meth:`advance_to` runs the loop up to a time, and between two
+    calls :meth:`set_gains` or :meth:`set_disturbance` change the controller's gains or the
+    load torque, every state (the plant's, the sensor's, the actuator's and the controller's)
+    carrying over. A run taken in steps computes what one run with the same schedule computes,
+    bit for bit (docs/scenarios.md §f.2a item 9). ``simulate(...)`` is ``Simulation(...)``
+    advanced to its end.
 
-    if use_kernel:
-        kernel = _backend.kernel_for(controller, T) if builtin else None
-        if kernel is None:
-            py_ctrl = controller.stepper(T) if builtin else controller
-            kernel = _backend.engine.PythonControllerKernel(py_ctrl, Measurement)
-        kernel.reset()
-        channels = _zeros(len(kernel.channel_names) * n)
-        loop = kernel_loop(plant, sensor, actuator, reference, drive, disturbance, kernel, T,
-                           substeps, x0, noise, n)
-        with contextlib.closing(chunks(n, progress, "simulate")) as ranges:
-            for k0, k1 in ranges:
-                if not loop.run(k0, k1, states, samples, channels):
-                    break
-        fault = None if loop.fault < 0 else (loop.fault, loop.fault_k, loop.fault_value)
-        names = kernel.channel_names
-    else:
-        if backend == "auto":
-            _backend.warn_slow_path("simulate")
-        stepper = controller.stepper(T) if builtin else controller
-        channels = _zeros(len(names) * n)
-        fault = _run_python(plant, stepper, names, Sensor(sensor, T), Actuator(actuator, T),
-                            reference, drive, disturbance, T, substeps, n, x0, noise, states,
-                            samples, channels, progress)
-    if fault is not None:
-        code, k, value = fault
-        partial = Result(T, states[:3 * (k + 1)], samples[:6 * k],
-                         channels[:len(names) * k], names, lambda: meta(k))
-        raise SimulationDiverged(partial, k, k * T, _quantity(code, names), value)
-    result = Result(T, states, samples, channels, names, meta)
-    if builtin and hasattr(controller, "diagnostics"):
-        _add_diagnostics(result, controller, plant)
-    return result
+    Parameters
+    ----------
+    plant, controller, reference, duration, T, substeps, sensor, actuator, disturbance, x0, backend
+        As for :func:`frictionlab.simulate`; ``duration`` is the length of the whole run
+        (its records are allocated once).
+    caller : str
+        The name the error messages begin with.
+
+    Attributes
+    ----------
+    T : float
+        The sample period, s.
+    n_samples : int
+        The samples of the whole run, round(duration / T).
+
+    Examples
+    --------
+    >>> import frictionlab as fl
+    >>> sim = fl.Simulation(fl.TABLE1_CORRECTED, fl.SMC(), duration=2.0)
+    >>> sim.advance_to(1.0).t
+    1.0
+    >>> sim.set_gains(alpha=0.05)
+    >>> sim.advance_to(2.0).result().n_samples
+    500
+    """
+
+    def __init__(self, plant: PlantParams, controller, reference: Reference = PAPER_REFERENCE,
+                 *, duration: float = 20.0, T: float = 0.004, substeps: int = 10,
+                 sensor: SensorParams | None = None, actuator: ActuatorParams | None = None,
+                 disturbance: Signal = _ZERO, x0=(0.0, 0.0, 0.0), backend: str = "auto",
+                 caller: str = "Simulation"):
+        sensor = SensorParams() if sensor is None else sensor
+        actuator = ActuatorParams() if actuator is None else actuator
+        duration, T, substeps, x0, n = _check_settings(plant, duration, T, substeps, x0,
+                                                       reference, disturbance, sensor, actuator,
+                                                       caller)
+        if backend not in ("auto", "kernel", "python"):
+            raise ValueError(f"{caller}: backend = {backend!r}: choose 'auto', 'kernel' or "
+                             "'python'")
+        if backend == "kernel" and not _backend.HAVE_EXTENSION:
+            raise ValueError(f"{caller}: backend = 'kernel' but the compiled kernels are not "
+                             "available")
+        use_kernel = backend == "kernel" or (backend == "auto" and _backend.HAVE_EXTENSION)
+        controller, builtin = prepare(controller, plant, reference, caller)
+        names = controller.channel_names if builtin else controller_names(controller)
+        # states 3, samples 6, channels, a tabulated reference 3, noise 1
+        _check_memory(n, 9 + len(names) + 3 * (reference.kind == "callable")
+                      + (sensor.noise_std > 0), duration, T, caller)
+        drive = (controller.signal if isinstance(controller, OpenLoop) and not controller.sampled
+                 else _ZERO)
+        noise = _noise(sensor, n)
+        self._caller, self._plant, self._controller, self._builtin = (caller, plant, controller,
+                                                                     builtin)
+        self._settings = {"plant": plant.as_dict(), "sensor": sensor.as_dict(),
+                          "actuator": actuator.as_dict(), "controller": repr(controller),
+                          "reference": repr(reference), "disturbance": repr(disturbance),
+                          "T": T, "substeps": substeps, "duration": n * T, "x0": list(x0),
+                          "backend": "kernel" if use_kernel else "python"}
+        self._schedule = []         # the changes between the steps, in meta["schedule"]
+        self.T, self.n_samples, self._k, self._fault, self._broken = T, n, 0, None, None
+        self._twin = not use_kernel
+        self._states, self._samples = _zeros(3 * (n + 1)), _zeros(6 * n)
+        if use_kernel:
+            kernel = _backend.kernel_for(controller, T) if builtin else None
+            if kernel is None:
+                py_ctrl = controller.stepper(T) if builtin else controller
+                kernel = _backend.engine.PythonControllerKernel(py_ctrl, Measurement)
+            kernel.reset()
+            self._kernel = kernel
+            self._loop = kernel_loop(plant, sensor, actuator, reference, drive, disturbance,
+                                     kernel, T, substeps, x0, noise, n)
+            self._names = kernel.channel_names
+        else:
+            if backend == "auto":
+                _backend.warn_slow_path(caller)
+            self._kernel = controller.stepper(T) if builtin else controller
+            self._loop = _TwinLoop(plant, self._kernel, names, Sensor(sensor, T),
+                                   Actuator(actuator, T), reference, drive, disturbance, T,
+                                   substeps, x0, noise)
+            self._names = names
+        self._channels = _zeros(len(self._names) * n)
+
+    @property
+    def k(self) -> int:
+        """The samples run so far: the run stands at t_k = k·T."""
+        return self._k
+
+    @property
+    def t(self) -> float:
+        """The time the run stands at, s."""
+        return self._k * self.T
+
+    @property
+    def state(self) -> tuple:
+        """The plant state (θ, ω, z) now."""
+        return self._loop.state
+
+    def advance_to(self, t: float, progress: bool = False) -> "Simulation":
+        """Run the loop up to time ``t`` (s), the sample t_k nearest to it; returns self.
+
+        Raises
+        ------
+        ValueError
+            ``t`` before the run's present time or after its end, or the run diverged before.
+        SimulationDiverged
+            As :func:`frictionlab.simulate`; the run up to there is on the exception.
+        """
+        caller = f"{self._caller}.advance_to"
+        t = real(caller, "t", t)
+        k1 = round(t / self.T) if math.isfinite(t / self.T) else -1
+        if not self._k <= k1 <= self.n_samples:
+            raise ValueError(f"{caller}: t = {t!r} s: must be between the run's present time "
+                             f"{self.t:g} s and its end {self.n_samples * self.T:g} s")
+        self._advance(k1, flag(caller, "progress", progress))
+        return self
+
+    def set_gains(self, **gains) -> None:
+        """Change gains of a built-in controller from the next sample on.
+
+        Parameters
+        ----------
+        **gains
+            New values of the controller's gains: ``J, k1, alpha, K_sw, phi, u_max`` of an
+            SMC (SMC_OB, SMC_RFNS), ``kp, ki, kd, u_max`` of a PID, checked as the
+            controller checks them. Every state (observer, RFNN, bound, integral) carries
+            over. A controller following the protocol is the user's object: change it
+            between two calls of :meth:`advance_to` directly.
+
+        Raises
+        ------
+        ValueError
+            Not a built-in controller with gains, a name that is not one of its gains, a
+            value its rule refuses, or φ of an SMC with an adaptive bound (whose boundary
+            layer it sets too).
+        """
+        caller = f"{self._caller}.set_gains"
+        config = self._controller.kernel_config(self.T) if self._builtin and hasattr(
+            self._controller, "kernel_config") else None
+        fields = {"smc": ("J", "k1", "alpha", "K_sw", "phi", "u_max"),
+                  "pid": ("kp", "ki", "kd", "u_max")}.get(config[0] if config else None)
+        if fields is None:
+            raise ValueError(f"{caller}: {self._controller!r} is not a built-in SMC or PID")
+        for name in gains:
+            if name not in fields:
+                raise ValueError(f"{caller}: {name!r} is not a gain of "
+                                 f"{type(self._controller).__name__}; its gains: "
+                                 f"{', '.join(fields)}")
+        new = dataclasses.replace(self._controller, **gains)        # checked here
+        new_config = new.kernel_config(self.T)
+        if new_config[2:] != config[2:]:
+            raise ValueError(f"{caller}: phi is also the adaptive bound's boundary layer; "
+                             "it cannot change during a run")
+        if self._twin:
+            self._kernel.retune(new)
+        else:
+            self._kernel.set_gains(*new_config[1])
+        self._controller = new
+        self._schedule.append({"t": self.t, "k": self._k, "gains": dict(gains)})
+
+    def set_disturbance(self, disturbance: Signal) -> None:
+        """A new load torque τ_d(t), N·m, from the next sample on (its value at every
+        integrator stage from t_k on; the last sample ran with the one before)."""
+        if not isinstance(disturbance, Signal):
+            raise ValueError(f"{self._caller}.set_disturbance: disturbance = {disturbance!r} "
+                             "must be a Signal")
+        self._loop.set_load(disturbance if self._twin else disturbance.kernel_config())
+        self._schedule.append({"t": self.t, "k": self._k, "disturbance": repr(disturbance)})
+
+    def _advance(self, k1: int, progress: bool) -> None:
+        """Run samples k..k1−1 (in chunks behind a progress bar)."""
+        if self._fault is not None or self._broken is not None:
+            raise ValueError(f"{self._caller}: the run " + (
+                f"diverged at sample k = {self._fault[1]}" if self._fault is not None
+                else f"was stopped by {self._broken} after t = {self.t:g} s")
+                + "; it cannot go on")
+        k0 = self._k
+        try:
+            with contextlib.closing(chunks(k1 - k0, progress, self._caller)) as ranges:
+                for a, b in ranges:
+                    if not self._loop.run(k0 + a, k0 + b, self._states, self._samples,
+                                          self._channels):
+                        self._fault = (self._loop.fault, self._loop.fault_k,
+                                       self._loop.fault_value)
+                        break
+                    self._k = k0 + b
+        except BaseException as exc:    # Ctrl-C, a controller's error: within a chunk
+            self._broken = type(exc).__name__
+            raise
+        if self._fault is not None:
+            code, k, value = self._fault
+            self._k = k
+            raise SimulationDiverged(self.result(), k, k * self.T,
+                                     _quantity(code, self._names), value)
+
+    def result(self) -> Result:
+        """The run so far as a :class:`~frictionlab.results.Result`: samples 0..k−1, states
+        0..k; ``meta["schedule"]`` lists the changes made between the steps (``t``, ``k``
+        and the ``gains`` or the ``disturbance``)."""
+        k, n, nch = self._k, self.n_samples, len(self._names)
+        settings, schedule, T = self._settings, list(self._schedule), self.T
+
+        def meta():                 # built when first read (Result.meta)
+            return {**settings, "duration": k * T,
+                    **({"schedule": schedule} if schedule else {})}
+
+        if k == n:
+            result = Result(T, self._states, self._samples, self._channels, self._names, meta)
+        else:                       # copies: the run may go on
+            result = Result(T, self._states[:3 * (k + 1)], self._samples[:6 * k],
+                            self._channels[:nch * k], self._names, meta)
+        if self._fault is None and self._builtin and hasattr(self._controller, "diagnostics"):
+            _add_diagnostics(result, self._controller, self._plant)
+        return result
 
 
 def _add_diagnostics(result: Result, controller, plant: PlantParams) -> None:
@@ -351,42 +521,63 @@ def kernel_loop(plant: PlantParams, sensor: SensorParams, actuator: ActuatorPara
         substeps, x0, array.array("d", noise) if noise is not None else None)
 
 
-def _run_python(plant, stepper, names, sensor, actuator, reference, drive, load, T, substeps,
-                n, x0, noise, states, samples, channels, progress):
-    """The readable loop: the same order of operations and checks as ``_engine.Loop.run``.
+class _TwinLoop:
+    """The readable loop: the same order of operations and checks as ``_engine.Loop``, and
+    resumable as it is (``run(k0, k1, ...)``, ``fault``, ``state``, ``set_load``)."""
 
-    Returns None, or ``(fault number, k, value)`` at the first non-finite value.
-    """
-    reset = getattr(stepper, "reset", None)
-    if reset is not None:
-        reset()
-    nch = len(names)
-    x = x0
-    with contextlib.closing(chunks(n, progress, "simulate")) as ranges:
-        for k0, k1 in ranges:
-            for k in range(k0, k1):
-                t = k * T
-                states[3 * k: 3 * k + 3] = array.array("d", x)
-                if (i := _first_nonfinite(x)) >= 0:
-                    return i, k, x[i]
-                n_k = noise[k] if noise is not None else 0.0
-                y = (*sensor.measure(x[0], x[1], n_k), *reference(t))
-                if (i := _first_nonfinite(y)) >= 0:
-                    return 3 + i, k, y[i]
-                u = controller_output(stepper, k, t, stepper.step(t, Measurement(*y)))
-                if not math.isfinite(u):            # before the actuator (math.floor) sees it
-                    return 8, k, u
-                ua = actuator.apply(u)
-                samples[6 * k: 6 * k + 6] = array.array("d", (*y[:4], u, ua))
-                if not math.isfinite(ua):
-                    return 9, k, ua
-                if nch:
-                    values = controller_channels(stepper, k, t, names, stepper.channels())
-                    channels[nch * k: nch * (k + 1)] = array.array("d", values)
-                    if (i := _first_nonfinite(values)) >= 0:
-                        return _FAULT_CHANNEL + i, k, values[i]
-                x = advance(plant, x, ua, t, T, substeps, drive, load)
-    states[3 * n: 3 * n + 3] = array.array("d", x)
-    if (i := _first_nonfinite(x)) >= 0:
-        return i, n, x[i]
-    return None
+    def __init__(self, plant, stepper, names, sensor, actuator, reference, drive, load, T,
+                 substeps, x0, noise):
+        self.plant, self.stepper, self.names = plant, stepper, names
+        self.sensor, self.actuator, self.reference = sensor, actuator, reference
+        self.drive, self.load, self.T, self.substeps = drive, load, T, substeps
+        self.x, self.noise = x0, noise
+        self.fault, self.fault_k, self.fault_value = -1, -1, 0.0
+        reset = getattr(stepper, "reset", None)
+        if reset is not None:
+            reset()
+
+    @property
+    def state(self) -> tuple:
+        return tuple(self.x)
+
+    def set_load(self, load: Signal) -> None:
+        self.load = load
+
+    def run(self, k0: int, k1: int, states, samples, channels) -> bool:
+        """Samples k0..k1−1 as ``_engine.Loop.run``: False, with ``fault``, ``fault_k`` and
+        ``fault_value`` set, at the first non-finite value."""
+        fault = self._run(k0, k1, states, samples, channels)
+        if fault is not None:
+            self.fault, self.fault_k, self.fault_value = fault
+        return fault is None
+
+    def _run(self, k0, k1, states, samples, channels):
+        stepper, names, noise, T = self.stepper, self.names, self.noise, self.T
+        nch = len(names)
+        x = self.x
+        for k in range(k0, k1):
+            t = k * T
+            states[3 * k: 3 * k + 3] = array.array("d", x)
+            if (i := _first_nonfinite(x)) >= 0:
+                return i, k, x[i]
+            n_k = noise[k] if noise is not None else 0.0
+            y = (*self.sensor.measure(x[0], x[1], n_k), *self.reference(t))
+            if (i := _first_nonfinite(y)) >= 0:
+                return 3 + i, k, y[i]
+            u = controller_output(stepper, k, t, stepper.step(t, Measurement(*y)))
+            if not math.isfinite(u):            # before the actuator (math.floor) sees it
+                return 8, k, u
+            ua = self.actuator.apply(u)
+            samples[6 * k: 6 * k + 6] = array.array("d", (*y[:4], u, ua))
+            if not math.isfinite(ua):
+                return 9, k, ua
+            if nch:
+                values = controller_channels(stepper, k, t, names, stepper.channels())
+                channels[nch * k: nch * (k + 1)] = array.array("d", values)
+                if (i := _first_nonfinite(values)) >= 0:
+                    return _FAULT_CHANNEL + i, k, values[i]
+            x = self.x = advance(self.plant, x, ua, t, T, self.substeps, self.drive, self.load)
+        states[3 * k1: 3 * k1 + 3] = array.array("d", x)
+        if (i := _first_nonfinite(x)) >= 0:
+            return i, k1, x[i]
+        return None

@@ -1,5 +1,5 @@
-# Type stubs of the compiled engine (_engine.pyx): the plain tuples its builders take are
-# documented there and in frictionlab/simulate.py, which is the only caller.
+# Type stubs of the compiled engine (_engine.pyx): the plain tuples its builders take are the
+# settings' kernel_config() (frictionlab/params.py, signals.py, controllers.py).
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -17,11 +17,14 @@ class OpenLoopKernel(ControllerKernel):
 class PIDKernel(ControllerKernel):
     def __init__(self, kp: float, ki: float, kd: float, u_max: float, T: float,
                  observer: dict | None = ...) -> None: ...
+    def set_gains(self, kp: float, ki: float, kd: float, u_max: float) -> None: ...
 
 class SMCKernel(ControllerKernel):
     def __init__(self, J: float, k1: float, alpha: float, K_sw: float, phi: float,
                  u_max: float, T: float, observer: dict | None = ..., rfnn: dict | None = ...,
                  bound: Sequence[float] | None = ...) -> None: ...
+    def set_gains(self, J: float, k1: float, alpha: float, K_sw: float, phi: float,
+                  u_max: float) -> None: ...
 
 class PythonControllerKernel(ControllerKernel):
     def __init__(self, ctrl: Any, make_measurement: Callable[..., Any]) -> None: ...
@@ -35,6 +38,7 @@ class Loop:
                  x0: Sequence[float], noise: Any) -> None: ...
     @property
     def state(self) -> tuple[float, float, float]: ...
+    def set_load(self, load: tuple) -> None: ...
     def run(self, k0: int, k1: int, states: Any, samples: Any, channels: Any) -> bool: ...
 
 def advance_plant(plant: tuple, x: Sequence[float], u: float, t0: float, T: float, nsub: int,

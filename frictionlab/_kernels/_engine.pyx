@@ -212,15 +212,23 @@ cdef Bound _bound(b) except *:
     return B
 
 
+cdef int smc_gains(SMC* C, J, k1, alpha, K_sw, phi, u_max) except -1:
+    # the gains of an SMC struct, every value checked before any is set
+    J, k1, alpha, K_sw, phi = [
+        _real("SMC " + name, value, rule) for name, value, rule in (
+            ("J", J, ">0"), ("k1", k1, ">0"), ("alpha", alpha, ">=0"), ("K_sw", K_sw, ">=0"),
+            ("phi", phi, ">0"))]
+    C.u_max = _real("SMC u_max", u_max, ">0", allow_inf=True)
+    C.J, C.k1, C.alpha, C.K_sw, C.phi = J, k1, alpha, K_sw, phi
+    return 0
+
+
 cdef SMC smc_from(J, k1, alpha, K_sw, phi, u_max, T, observer, rfnn, bound) except *:
     # SMCKernel's and the batch's SMC struct, every value checked
     cdef SMC C
     memset(&C, 0, sizeof(SMC))
-    C.J, C.k1, C.alpha, C.K_sw, C.phi, C.T = [
-        _real("SMC " + name, value, rule) for name, value, rule in (
-            ("J", J, ">0"), ("k1", k1, ">0"), ("alpha", alpha, ">=0"), ("K_sw", K_sw, ">=0"),
-            ("phi", phi, ">0"), ("T", T, ">0"))]
-    C.u_max = _real("SMC u_max", u_max, ">0", allow_inf=True)
+    smc_gains(&C, J, k1, alpha, K_sw, phi, u_max)
+    C.T = _real("SMC T", T, ">0")
     for name, cfg in (("observer", observer), ("rfnn", rfnn)):
         if cfg is not None and not isinstance(cfg, dict):
             raise ValueError(f"SMC {name} = {cfg!r}: must be a kernel_config() dict")
@@ -241,13 +249,19 @@ cdef SMC smc_from(J, k1, alpha, K_sw, phi, u_max, T, observer, rfnn, bound) exce
     return C
 
 
+cdef int pid_gains(PID* C, kp, ki, kd, u_max) except -1:
+    # the gains of a PID struct, every value checked before any is set
+    kp, ki, kd = [_real("PID " + n, v, ">=0") for n, v in (("kp", kp), ("ki", ki), ("kd", kd))]
+    C.u_max = _real("PID u_max", u_max, ">0", allow_inf=True)
+    C.kp, C.ki, C.kd = kp, ki, kd
+    return 0
+
+
 cdef PID pid_from(kp, ki, kd, u_max, T, observer) except *:
     # PIDKernel's and the batch's PID struct, every value checked
     cdef PID C
     memset(&C, 0, sizeof(PID))
-    C.kp, C.ki, C.kd = [_real("PID " + n, v, ">=0")
-                        for n, v in (("kp", kp), ("ki", ki), ("kd", kd))]
-    C.u_max = _real("PID u_max", u_max, ">0", allow_inf=True)
+    pid_gains(&C, kp, ki, kd, u_max)
     C.T = _real("PID T", T, ">0")
     if observer is not None and not isinstance(observer, dict):
         raise ValueError(f"PID observer = {observer!r}: must be a kernel_config() dict")
@@ -336,6 +350,11 @@ cdef class PIDKernel(ControllerKernel):
         self.c = pid_from(kp, ki, kd, u_max, T, observer)
         self.rec[0] = self.rec[1] = self.rec[2] = self.rec[3] = 0.0
 
+    def set_gains(self, kp, ki, kd, u_max):
+        """New gains from the next sample on; every state (the integral, ẑ) carries over."""
+        pid_gains(&self.c, kp, ki, kd, u_max)
+        self._args = (kp, ki, kd, u_max) + self._args[4:]
+
     cdef int step(self, double t, const double* y, double* u) except -1 nogil:
         u[0] = pid_step(&self.c, y, self.rec)
         return 0
@@ -364,6 +383,11 @@ cdef class SMCKernel(ControllerKernel):
             self.rec[i] = 0.0
         J, k1, alpha, K_sw, phi, u_max, T, observer, rfnn, bound = self._args
         self.c = smc_from(J, k1, alpha, K_sw, phi, u_max, T, observer, rfnn, bound)
+
+    def set_gains(self, J, k1, alpha, K_sw, phi, u_max):
+        """New gains from the next sample on; every state (ẑ, μ̂, Ŵ, Ê) carries over."""
+        smc_gains(&self.c, J, k1, alpha, K_sw, phi, u_max)
+        self._args = (J, k1, alpha, K_sw, phi, u_max) + self._args[6:]
 
     cdef int step(self, double t, const double* y, double* u) except -1 nogil:
         u[0] = smc_step(&self.c, y, self.rec)
@@ -601,6 +625,13 @@ cdef class Loop:
     def state(self):
         """The plant state (θ, ω, z) now."""
         return (self.x[0], self.x[1], self.x[2])
+
+    def set_load(self, load):
+        """A new load torque τ_d(t) (a ``Signal.kernel_config()``) from the next sample on."""
+        cdef Signal s
+        owned = fill_signal(&s, load, "load")           # checked before the loop's is replaced
+        self.load = s
+        self._keep = (self._keep[0], owned)
 
     cdef inline bint _faulty(self, Py_ssize_t k, int base, const double* v,
                              Py_ssize_t n) noexcept nogil:

@@ -24,8 +24,8 @@ from .batch import BatchResult, simulate_batch
 from . import identify as identify  # friction identification (numpy only when it runs)
 
 __all__ = [
-    "simulate", "Simulation", "SimulationDiverged", "simulate_batch", "BatchResult", "Result", "load",
-    "show_config", "HAVE_EXTENSION",
+    "simulate", "Simulation", "SimulationDiverged", "simulate_batch", "BatchResult", "Result",
+    "load", "show_config", "HAVE_EXTENSION",
     "PlantParams", "LuGreParams", "SensorParams", "ActuatorParams", "preset",
     "TABLE1_PRINTED", "TABLE1_CORRECTED", "CANUDAS1995",
     "Signal", "Reference", "sine", "step", "ramp", "PAPER_REFERENCE", "paper_disturbance",

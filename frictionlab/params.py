@@ -195,7 +195,8 @@ class PlantParams(_Validated):
         return self.replace(friction=self.friction.scaled(**factors))
 
     def kernel_config(self) -> tuple:
-        """The kernel's plant: ``(J, spring, friction.kernel_config())`` (``_kernels/plant.pxd``)."""
+        """The kernel's plant: ``(J, spring, friction.kernel_config())``
+        (``_kernels/plant.pxd``)."""
         return (self.J, self.spring, self.friction.kernel_config())
 
 

@@ -6,7 +6,7 @@ Per sample k, at t_k = kT (docs/algorithms.md, docs/scenarios.md §f.2a):
    velocity through a low-pass, optional seeded noise; or the true θ, ω);
 2. the reference gives θ_d, ω_d, ω̇_d;
 3. the controller computes u_k from its current states, then updates them;
-4. the actuator saturates (and optionally quantises) u_k;
+4. the actuator saturates (and optionally quantises and lags) u_k;
 5. the plant is integrated over [t_k, t_k + T] with u_k held (ZOH) by the
    hybrid exp-z/RK4 scheme with ``substeps`` sub-steps; the load τ_d(t) and any
    continuous drive are evaluated at every RK4 stage.
@@ -19,6 +19,9 @@ give the same accuracy (docs/integrator.md §e.2: ≤ 1.0e-10 rad against Radau)
 small fraction of the cost, and make the kernel and its Python twin agree to
 rounding. ``frictionlab.control_compat`` shows python-control's
 ``input_output_response`` agreeing with it on an open-loop input.
+
+:func:`simulate` runs the loop at once; :class:`Simulation` runs it in steps, with gains or
+the load changed between them (docs/scenarios.md §f.2a item 9).
 """
 
 from __future__ import annotations

@@ -34,7 +34,8 @@ from .friction import bristle_rate, lugre_force, lugre_z_dot, z_exact_step
 from .params import ActuatorParams, PlantParams, SensorParams
 from .signals import Signal
 
-__all__ = ["rhs", "omega_dot", "advance", "Sensor", "Actuator", "rk4_step", "strang_step"]
+__all__ = ["rhs", "omega_dot", "advance", "Sensor", "Actuator", "ActuatorLag", "rk4_step",
+           "strang_step"]
 
 _ZERO = Signal()
 
@@ -224,8 +225,36 @@ class Sensor:
         return th, self.estimate(th)
 
 
+class ActuatorLag:
+    """The torque's first-order lag with state: the Python twin of the lag in ``io.pxd:actuate``.
+
+    Parameters
+    ----------
+    params : ActuatorParams
+        Its ``lag`` (0: none).
+    T : float
+        Sample period of the loop, s: the lag's discretisation (docs/models.md §b.4).
+    """
+
+    def __init__(self, params: ActuatorParams, T: float):
+        self.pole, self.mean = params.lag_coefficients(T)
+        self.reset()
+
+    def reset(self) -> None:
+        """At rest: the lag's output 0 N·m."""
+        self.output = 0.0
+
+    def apply(self, command: float) -> float:
+        """The torque applied over the sample for the command held over it: the lag's mean."""
+        if self.mean == 0.0:
+            return command
+        d = self.output - command
+        self.output = command + self.pole * d
+        return command + self.mean * d
+
+
 class Actuator:
-    """Torque request → applied torque with state: the Python twin of ``io.pxd:actuate``.
+    """Torque request → applied torque: the Python twin of ``io.pxd:actuate``.
 
     Parameters
     ----------
@@ -238,27 +267,21 @@ class Actuator:
 
     def __init__(self, params: ActuatorParams, T: float | None = None):
         self.params = params
-        self.T = T
         bits = params.dac_bits
         self.code_min = -(2.0 ** (bits - 1)) if bits else 0.0
         self.code_max = 2.0 ** (bits - 1) - 1.0 if bits else 0.0
-        self.lag_pole, self.lag_mean = (params.lag_coefficients(T) if T is not None
-                                        else (0.0, 0.0))
-        self.reset()
+        self.lag = ActuatorLag(params, T) if T is not None else None
 
     def reset(self) -> None:
-        """The lag at rest: its output 0 N·m."""
-        self.lagged = 0.0
+        """The lag at rest."""
+        if self.lag is not None:
+            self.lag.reset()
 
     def apply(self, u: float) -> float:
         """The torque applied over the sample: the command through the lag, as its mean over
         the sample (docs/models.md §b.4)."""
-        uc = self.command(u)
-        if self.lag_mean == 0.0:
-            return uc
-        d = self.lagged - uc
-        self.lagged = uc + self.lag_pole * d
-        return uc + self.lag_mean * d
+        command = self.command(u)
+        return command if self.lag is None else self.lag.apply(command)
 
     def command(self, u: float) -> float:
         """Saturate at ±gain·v_max and, with a DAC, quantise the voltage."""

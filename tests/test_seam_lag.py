@@ -93,3 +93,19 @@ def test_the_kernel_refuses_lag_coefficients_out_of_range(pole, mean):
                              (0.52, 10.0, 0.0, 0, pole, mean),
                              fl.PAPER_REFERENCE.kernel_config(10, T), fl.Signal().kernel_config(),
                              fl.Signal().kernel_config(), kernel, T, 10, (0.0, 0.0, 0.0), None)
+
+
+def test_the_emulated_rig_lags_as_simulate_does():
+    from frictionlab.lab import SimRig
+
+    actuator, load = fl.ActuatorParams(lag=0.003, dac_bits=12), fl.paper_disturbance()
+    ref = fl.simulate(fl.TABLE1_CORRECTED, fl.SMC_OB(), duration=2.0, actuator=actuator,
+                      disturbance=load)
+    r = SimRig(actuator=actuator, disturbance=load).run(fl.SMC_OB(), duration=2.0)
+    for name in ("u_applied", "theta", "omega", "z", "theta_m"):
+        np.testing.assert_allclose(r[name], ref[name], rtol=0, atol=1e-12, err_msg=name)
+    # the lag acts: from rest, the first torque is (1 − (τ/T)(1 − e^(−T/τ))) of the command
+    plain = SimRig(actuator=actuator.replace(lag=0.0), disturbance=load).run(fl.SMC_OB(),
+                                                                             duration=0.004)
+    share = 1.0 - 0.003 / T * (1.0 - math.exp(-T / 0.003))
+    assert r.u_applied[0] == pytest.approx(share * plain.u_applied[0], rel=1e-12)

@@ -4,8 +4,9 @@ Each ``read`` advances the plant over one period with the last written torque
 held (ZOH) by :func:`frictionlab.plant.advance` (the hybrid exp-z/RK4
 integrator of docs/integrator.md §e.1, the readable twin of the kernel's), then latches the
 encoder through :class:`frictionlab.plant.Sensor` (quantisation, phase offset,
-seeded noise). Driven by :meth:`Rig.run` it is the loop of
-:func:`frictionlab.simulate`, sample by sample, to rounding.
+seeded noise). The actuator's lag (``ActuatorParams.lag``) is the device's own: the torque
+the host writes goes through :class:`frictionlab.plant.ActuatorLag` here. Driven by
+:meth:`Rig.run` it is the loop of :func:`frictionlab.simulate`, sample by sample, to rounding.
 
 ======================  ==========  =====================================
 state (``true_state``)  unit        meaning
@@ -21,7 +22,7 @@ from __future__ import annotations
 import time
 
 from ..params import TABLE1_CORRECTED, ActuatorParams, PlantParams, SensorParams
-from ..plant import Sensor, advance
+from ..plant import ActuatorLag, Sensor, advance
 from ..signals import Signal
 from .base import Rig
 from .safety import SafetyLimits
@@ -87,6 +88,7 @@ class SimRig(Rig):
         self.disturbance, self.substeps, self.realtime = disturbance, substeps, bool(realtime)
         self._seed = sensor.seed if seed is None else seed
         self._encoder = Sensor(sensor, self.T)
+        self._lag = ActuatorLag(actuator, self.T)      # the motor's: the host only clips
         self._rng = None
         self._x, self._u, self._wall0 = (0.0, 0.0, 0.0), 0.0, 0.0
 
@@ -97,6 +99,7 @@ class SimRig(Rig):
 
             self._rng = np.random.default_rng(self._seed if seed is None else seed)
         self._x, self._u = (0.0, 0.0, 0.0), 0.0
+        self._lag.reset()
         self._wall0 = time.perf_counter()
 
     def _read(self):
@@ -113,11 +116,12 @@ class SimRig(Rig):
         return k * self.T, self._encoder.quantise(self._x[0] + noise)
 
     def _apply(self, u_applied):
-        self._u = u_applied
-        return u_applied
+        self._u = self._lag.apply(u_applied)           # held over the coming period
+        return self._u
 
     def _zero(self):
         self._u = 0.0
+        self._lag.reset()
 
     def true_state(self):
         """The emulated plant's (θ, ω, z) at the last sample (rad, rad/s, rad)."""

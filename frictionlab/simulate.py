@@ -323,11 +323,8 @@ class Simulation:
         noise = _noise(sensor, n)
         self._caller, self._plant, self._controller, self._builtin = (caller, plant, controller,
                                                                      builtin)
-        self._settings = {"plant": plant.as_dict(), "sensor": sensor.as_dict(),
-                          "actuator": actuator.as_dict(), "controller": repr(controller),
-                          "reference": repr(reference), "disturbance": repr(disturbance),
-                          "T": T, "substeps": substeps, "duration": n * T, "x0": list(x0),
-                          "backend": "kernel" if use_kernel else "python"}
+        self._parts = (plant, sensor, actuator, controller, reference, disturbance, substeps,
+                       x0, "kernel" if use_kernel else "python")     # for meta, when read
         self._schedule = []         # the changes between the steps, in meta["schedule"]
         self.T, self.n_samples, self._k, self._fault, self._broken = T, n, 0, None, None
         self._twin = not use_kernel
@@ -469,10 +466,15 @@ class Simulation:
         0..k; ``meta["schedule"]`` lists the changes made between the steps (``t``, ``k``
         and the ``gains`` or the ``disturbance``)."""
         k, n, nch = self._k, self.n_samples, len(self._names)
-        settings, schedule, T = self._settings, list(self._schedule), self.T
+        schedule, T = list(self._schedule), self.T
+        plant, sensor, actuator, controller, reference, disturbance, substeps, x0, used = (
+            self._parts)
 
         def meta():                 # built when first read (Result.meta)
-            return {**settings, "duration": k * T,
+            return {"plant": plant.as_dict(), "sensor": sensor.as_dict(),
+                    "actuator": actuator.as_dict(), "controller": repr(controller),
+                    "reference": repr(reference), "disturbance": repr(disturbance), "T": T,
+                    "substeps": substeps, "duration": k * T, "x0": list(x0), "backend": used,
                     **({"schedule": schedule} if schedule else {})}
 
         if k == n:

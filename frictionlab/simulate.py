@@ -399,8 +399,8 @@ class Simulation:
         ------
         ValueError
             Not a built-in controller with gains, a name that is not one of its gains, a
-            value its rule refuses, or φ of an SMC with an adaptive bound (whose boundary
-            layer it sets too).
+            value its rule refuses (or J = None), or φ of an SMC with an adaptive bound (whose
+            boundary layer it sets too).
         """
         caller = f"{self._caller}.set_gains"
         config = self._controller.kernel_config(self.T) if self._builtin and hasattr(
@@ -414,6 +414,9 @@ class Simulation:
                 raise ValueError(f"{caller}: {name!r} is not a gain of "
                                  f"{type(self._controller).__name__}; its gains: "
                                  f"{', '.join(fields)}")
+        if gains.get("J", 0.0) is None:
+            raise ValueError(f"{caller}: J = None (the plant's) is bound at the start; give "
+                             "the new nominal inertia in kg·m²")
         new = dataclasses.replace(self._controller, **gains)        # checked here
         new_config = new.kernel_config(self.T)
         if new_config[2:] != config[2:]:

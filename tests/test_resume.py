@@ -160,6 +160,7 @@ def test_a_partial_result_is_the_run_so_far_and_stays_so():
     (lambda s: s.set_gains(kp=1.0), r"'kp' is not a gain of SMC; its gains: J, k1, alpha"),
     (lambda s: s.set_gains(alpha=-1.0), r"SMC.*alpha.*>= 0"),
     (lambda s: s.set_gains(phi=0.2), r"phi is also the adaptive bound's boundary layer"),
+    (lambda s: s.set_gains(J=None), r"J = None \(the plant's\) is bound at the start"),
     (lambda s: s.set_disturbance(0.002), r"disturbance = 0.002 must be a Signal"),
 ])
 def test_bad_requests_are_refused_by_name_and_change_nothing(call, message):

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import os
 import pathlib
+import sys
 import warnings
 
 __all__ = ["engine", "HAVE_EXTENSION", "FALLBACK_REASON", "PURE_INSTALL",
@@ -95,13 +96,18 @@ _slow_path_told = False
 
 
 def warn_slow_path(caller: str) -> None:
-    """Once per process, in the pure-Python install: the first simulation says it is slow."""
+    """Once per process, in the pure-Python install: the first simulation says it is slow,
+    pointing at the line outside the package that started it."""
     global _slow_path_told
     if PURE_INSTALL and not _slow_path_told:
         _slow_path_told = True
+        frame, level = sys._getframe(1), 2          # level 2: warn_slow_path's caller
+        while frame.f_back is not None and frame.f_globals.get("__name__", "").partition(
+                ".")[0] == __package__:
+            frame, level = frame.f_back, level + 1
         warnings.warn(f"frictionlab: {caller} runs on the Python twins of the pure-Python "
                       f"install, the slow path: {slow_path_note()}", KernelsUnavailableWarning,
-                      stacklevel=3)
+                      stacklevel=level)
 
 
 def kernel_for(controller, T: float):

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import os
 import pathlib
+import sys
 import warnings
 
 __all__ = ["engine", "HAVE_EXTENSION", "FALLBACK_REASON", "PURE_INSTALL",
@@ -95,44 +96,30 @@ _slow_path_told = False
 
 
 def warn_slow_path(caller: str) -> None:
-    """Once per process, in the pure-Python install: the first simulation says it is slow."""
+    """Once per process, in the pure-Python install: the first simulation says it is slow,
+    pointing at the line outside the package that started it."""
     global _slow_path_told
     if PURE_INSTALL and not _slow_path_told:
         _slow_path_told = True
+        frame, level = sys._getframe(1), 2          # level 2: warn_slow_path's caller
+        while frame.f_back is not None and frame.f_globals.get("__name__", "").partition(
+                ".")[0] == __package__:
+            frame, level = frame.f_back, level + 1
         warnings.warn(f"frictionlab: {caller} runs on the Python twins of the pure-Python "
                       f"install, the slow path: {slow_path_note()}", KernelsUnavailableWarning,
-                      stacklevel=3)
-
-
-def signal_tuple(sig) -> tuple:
-    """A Signal as the plain tuple the kernel reads."""
-    import array
-    import math
-
-    times = array.array("d", sig.times) if sig.times else None
-    values = array.array("d", sig.values) if sig.values else None
-    return (sig.offset, sig.slope, sig.amplitude, 2.0 * math.pi * sig.frequency, sig.phase,
-            times, values)
+                      stacklevel=level)
 
 
 def kernel_for(controller, T: float):
-    """The compiled kernel of a bound built-in controller, or None if it has none."""
-    from .controllers import PID, SMC, OpenLoop
+    """The compiled kernel of a bound built-in controller, or None if it has none.
 
-    if isinstance(controller, SMC):
-        c = controller
-        return engine.SMCKernel(
-            c.J, c.k1, c.alpha, c.K_sw, c.phi, c.u_max, T,
-            c.observer.kernel_config() if c.observer else None,
-            c.rfnn.kernel_config(T) if c.rfnn else None,
-            c.bound.kernel_config(T, c.phi) if c.bound else None)
-    if isinstance(controller, PID):
-        obs = controller.observer.kernel_config() if controller.observer else None
-        return engine.PIDKernel(controller.kp, controller.ki, controller.kd, controller.u_max,
-                                T, obs)
-    if isinstance(controller, OpenLoop):
-        from .signals import Signal
-
-        return engine.OpenLoopKernel(signal_tuple(controller.signal if controller.sampled
-                                                  else Signal()))
-    return None
+    Built from the controller's ``kernel_config(T)`` (:meth:`frictionlab.SMC.kernel_config`).
+    """
+    if not hasattr(controller, "kernel_config"):
+        return None
+    kind, settings, observer, rfnn, bound = controller.kernel_config(T)
+    if kind == "smc":
+        return engine.SMCKernel(*settings, T, observer, rfnn, bound)
+    if kind == "pid":
+        return engine.PIDKernel(*settings, T, observer)
+    return engine.OpenLoopKernel(settings)

@@ -301,7 +301,13 @@ def _values(section: str, table: dict, schema: dict, extra=(), subtables=()) -> 
 
 
 def _build(section: str, factory, *args, **kwargs):
-    """Call a constructor; prefix its ``ValueError`` with the section."""
+    """Call a constructor; prefix its ``ValueError`` with the section, and refuse a call
+    that lacks a required key by name (a TypeError of the call would not say which)."""
+    params = list(inspect.signature(factory).parameters.values())[len(args):]
+    missing = [p.name for p in params if p.default is p.empty and p.name not in kwargs
+               and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
+    if missing:
+        raise ValueError(f"[{section}] missing key {missing[0]!r}")
     try:
         return factory(*args, **kwargs)
     except ValueError as exc:

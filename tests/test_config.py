@@ -136,6 +136,7 @@ def _with(section, table):
     ({"controller": {}},
      r"^\[controller\] missing key 'type' \(one of: open_loop, pid, smc, smc_ob, smc_rfns\)"),
     (_with("reference", {"amplitude": 1}), r"^\[reference\] missing key 'type'"),
+    (_with("reference", {"type": "ramp"}), r"^\[reference\] missing key 'slope'$"),
     # types name the field
     ({**SMC, "plant": 3}, r"^\[plant\] must be a table, not int 3$"),
     (_with("plant", {"scale": 1.3}), r"^\[plant.scale\] must be a table"),

@@ -29,11 +29,14 @@ import dataclasses
 import math
 import time
 
+import numpy as np
+
 from .._validate import real, require
 from ..controllers import SMC_OB
 from ..signals import PAPER_REFERENCE
 
-__all__ = ["identify", "Identification", "write", "load_identified", "NAMES", "SETTINGS"]
+__all__ = ["identify", "Identification", "IdentificationError", "write", "load_identified",
+           "NAMES", "SETTINGS"]
 
 #: The parameters, in this order everywhere (keys of identification.json).
 NAMES = ("J", "Fc", "Fs", "vs", "sigma0", "sigma1", "sigma2")
@@ -45,12 +48,14 @@ def _geomspace(lo: float, hi: float, n: int) -> tuple:
 
 #: Run lengths of the full procedure and of the quick one (tests, a first look).
 SETTINGS = {
-    False: {"speeds": _geomspace(0.01, 4.0, 10), "settle_travel": 0.35, "window": 1.0,
-            "breakaway_time": 16.0, "ramp_time": 3.0, "hold": 0.5, "inertia_time": 2.0,
-            "compare_time": 10.0},
-    True: {"speeds": _geomspace(0.01, 4.0, 7), "settle_travel": 0.3, "window": 0.5,
-           "breakaway_time": 5.0, "ramp_time": 2.0, "hold": 0.4, "inertia_time": 1.0,
-           "compare_time": 5.0},
+    False: {"speeds": _geomspace(0.01, 4.0, 10), "settle_lengths": 8.0, "window": 1.0,
+            "dip_speeds": 4,
+            "probe_time": 20.0, "breakaway_time": 16.0, "ramp_time": 3.0, "hold": 0.5,
+            "inertia_time": 2.0, "compare_time": 10.0},
+    True: {"speeds": _geomspace(0.01, 4.0, 7), "settle_lengths": 7.0, "window": 0.5,
+           "dip_speeds": 4,
+           "probe_time": 20.0, "breakaway_time": 5.0, "ramp_time": 2.0, "hold": 0.4,
+           "inertia_time": 1.0, "compare_time": 5.0},
 }
 
 
@@ -97,15 +102,38 @@ def _truth(rig) -> dict | None:
     return {"J": P.J, **{k: getattr(P.friction, k) for k in NAMES[1:]}}
 
 
+class IdentificationError(ValueError):
+    """A parameter cannot be identified from the data the rig gave.
+
+    Attributes
+    ----------
+    parameters : dict
+        name → the reason, for each parameter that cannot be identified (keys of
+        :data:`NAMES`).
+    stage : str
+        The step that found it (docs/identification.md).
+    """
+
+    def __init__(self, stage: str, parameters: dict):
+        self.stage, self.parameters = stage, dict(parameters)
+        reasons = "; ".join(f"{k}: {why}" for k, why in self.parameters.items())
+        super().__init__(f"identify: {stage}: cannot identify {', '.join(self.parameters)} "
+                         f"({reasons})")
+
+
 def identify(rig, *, quick: bool = False, dead_zone: float = 0.005, compare: bool = True,
              progress: bool = False) -> Identification:
     """Run the identification procedure on a rig (docs/identification.md).
 
+    Only what the rig measures is used: the runs are designed from the probes of step 0
+    (break-away torque, presliding stiffness, J from an acceleration run), never from
+    ``rig.plant`` (on a SimRig the true plant; it is read only to report the errors and,
+    in step 7, as the model the identified one is compared with).
+
     Parameters
     ----------
     rig : frictionlab.lab.Rig
-        Any rig; its ``plant.J`` (the nominal inertia) sets the velocity PID's gains
-        and the inertia run's frequency, its ``limits`` the travel of every run.
+        Any rig with a finite torque limit; its ``limits`` set the travel of every run.
     quick : bool
         Fewer and shorter runs (:data:`SETTINGS`).
     dead_zone : float
@@ -118,6 +146,13 @@ def identify(rig, *, quick: bool = False, dead_zone: float = 0.005, compare: boo
     Returns
     -------
     Identification
+
+    Raises
+    ------
+    IdentificationError
+        A parameter cannot be identified from these runs (which, and why).
+    ValueError
+        Bad arguments, or a rig that does not give what the procedure needs.
     """
     from ..lab import Rig
     from . import estimate, experiments
@@ -131,18 +166,45 @@ def identify(rig, *, quick: bool = False, dead_zone: float = 0.005, compare: boo
     timing, stages, clock = {}, {}, time.perf_counter
 
     start = clock()
+    probe = experiments.breakaway_probe(rig, cfg["probe_time"])
+    tau_probe, _ = estimate.breakaway_torque(probe, 0.5 * probe.setting["theta_trip"])
+    if not (math.isfinite(tau_probe) and tau_probe > 2 * probe.setting["start"]):
+        raise IdentificationError("break-away probe", {
+            k: "the shaft " + ("did not slide up to the rig's torque limit"
+                               if not math.isfinite(tau_probe) else
+                               "slid at the probe's first torque (friction below 1e-4 of the "
+                               "torque limit)") for k in ("Fc", "Fs")})
+    presliding = experiments.presliding_run(rig, tau_probe, cfg["ramp_time"], cfg["hold"])
+    sigma0_probe = estimate.fit_sigma0(presliding, tau_probe)
+    acceleration = experiments.acceleration_run(rig, 4.0 * tau_probe, cfg["inertia_time"])
+    J_probe = estimate.fit_acceleration(acceleration)
+    design = {"torque": tau_probe, "sigma0": sigma0_probe, "J": J_probe,
+              "pole_min": experiments.low_speed_pole(J_probe, sigma0_probe),
+              "settle_travel": cfg["settle_lengths"] * tau_probe / sigma0_probe}
+    stages["probe"] = design
+    timing["probes"] = clock() - start
+
+    start = clock()
     speeds = cfg["speeds"] + tuple(-v for v in cfg["speeds"])
-    velocity = experiments.velocity_runs(rig, speeds, cfg["settle_travel"], cfg["window"],
-                                         progress)
+    velocity = experiments.velocity_runs(rig, speeds, design["settle_travel"], cfg["window"],
+                                         J_probe, design["pole_min"], progress)
     v, u, steady = estimate.steady_points(velocity, rig.sensor.resolution)
+    # step 1b: more speeds below the slowest point found off the dip (measured, not fitted)
+    extra = estimate.dip_speeds(v, u, steady & (np.abs(v) >= dead_zone),
+                                max(2.0 * dead_zone, 0.5 * min(cfg["speeds"])), cfg["dip_speeds"])
+    if extra:
+        velocity += experiments.velocity_runs(rig, extra + tuple(-x for x in extra),
+                                              design["settle_travel"], cfg["window"], J_probe,
+                                              design["pole_min"], progress)
+        v, u, steady = estimate.steady_points(velocity, rig.sensor.resolution)
     static = estimate.fit_static_map(v, u, dead_zone, steady)
     stages["static_map"] = {**{k: static[k] for k in ("Fc", "Fs", "vs", "sigma2", "rms")},
                             "speeds": v.tolist(), "torques": u.tolist(),
-                            "used": static["used"].tolist()}
+                            "used": static["used"].tolist(), "dip": static["dip"].tolist(),
+                            "poles": [r.setting["pole"] for r in velocity]}
     timing["velocity runs + static map"] = clock() - start
 
     start = clock()
-    presliding = experiments.presliding_run(rig, static["Fs"], cfg["ramp_time"], cfg["hold"])
     sigma0 = estimate.fit_sigma0(presliding, static["Fs"])
     theta_b = 4.0 * static["Fs"] / sigma0    # gross sliding: 4 bristle ranges
     breakaway = experiments.breakaway_run(rig, static["Fs"], cfg["breakaway_time"], theta_b)
@@ -150,13 +212,13 @@ def identify(rig, *, quick: bool = False, dead_zone: float = 0.005, compare: boo
     stages["breakaway"] = {"torque": tau_b, "time": t_b, "theta_b": theta_b,
                            "rate": breakaway.setting["rate"]}
     inertia = experiments.inertia_run(rig, 4.0 * max(static["Fc"], static["Fs"]),
-                                      cfg["inertia_time"])
+                                      cfg["inertia_time"], J_probe)
     J = estimate.fit_inertia(inertia, static)
     sigma1 = estimate.critical_damping_sigma1(sigma0, J, static["sigma2"])
     stages["presliding"] = {"sigma0": sigma0}
     stages["inertia"] = {"J": J}
     stages["damping_rule"] = {"sigma1": sigma1, "rule": "sigma1 = 2 sqrt(sigma0 J) - sigma2"}
-    timing["break-away, presliding, inertia runs"] = clock() - start
+    timing["break-away, inertia runs"] = clock() - start
 
     start = clock()
     first = {"J": J, "Fc": static["Fc"], "Fs": static["Fs"], "vs": static["vs"],
@@ -174,7 +236,7 @@ def identify(rig, *, quick: bool = False, dead_zone: float = 0.005, compare: boo
         comparison = _compare(rig, plant_from(fit["estimates"]), cfg["compare_time"])
         timing["SMC_OB comparison"] = clock() - start
     runs = {"velocity": velocity, "breakaway": breakaway, "presliding": presliding,
-            "inertia": inertia}
+            "inertia": inertia, "probe": probe, "acceleration": acceleration}
     return Identification(
         estimates=fit["estimates"], ci95=fit["ci95"], stages=stages, truth=_truth(rig),
         comparison=comparison, timing=timing, runs=runs,

@@ -12,8 +12,10 @@ import math
 
 import numpy as np
 
+from . import IdentificationError
+
 __all__ = ["steady_points", "stribeck_map", "fit_static_map", "breakaway_torque",
-           "fit_sigma0", "fit_inertia", "critical_damping_sigma1"]
+           "fit_sigma0", "fit_inertia", "fit_acceleration", "measured_dip", "dip_speeds", "critical_damping_sigma1"]
 
 
 def stribeck_map(v, Fc: float, Fs: float, vs: float, sigma2: float):
@@ -22,7 +24,8 @@ def stribeck_map(v, Fc: float, Fs: float, vs: float, sigma2: float):
     return np.sign(v) * (Fc + (Fs - Fc) * np.exp(-(v / vs) ** 2)) + sigma2 * v
 
 
-def steady_points(runs, resolution: float = 0.0, max_spread: float = 0.5):
+def steady_points(runs, resolution: float = 0.0, max_spread: float = 0.5,
+                  loop_tolerance: float = 0.005):
     """Mean velocity and mean torque of each constant-velocity run after it settled.
 
     The velocity is the position difference over the window (no filter lag, the
@@ -31,24 +34,40 @@ def steady_points(runs, resolution: float = 0.0, max_spread: float = 0.5):
     Whether it was constant is checked on ten sub-windows: their speeds may spread
     by ``max_spread`` of the mean plus two encoder counts (``resolution``, rad). On
     the falling (Stribeck) branch a PID may *hunt* instead (Olsson et al. 1998): such
-    a point is flagged not steady.
+    a point is flagged not steady. A run with a check run (``setting["check"]``, the same
+    speed under a stiffer loop, :func:`~frictionlab.identify.experiments.velocity_runs`)
+    is steady only if the check is steady too and their mean torques agree within
+    ``loop_tolerance`` (relative): the jitter of a loop that is too stiff for the encoder
+    lowers the mean torque on the dip, and that depends on the loop (the standard errors
+    of the two means, from their ten sub-windows, widen the tolerance by 3 of theirs).
 
     Returns
     -------
     v, u, steady : ndarray
         Signed speed (rad/s), torque (N·m), and True where the speed was constant.
     """
-    v, u, steady = [], [], []
-    for run in runs:
+    def point(run):
         k0 = int(round(run.setting["settle"] / run.T))
         dt = run.t[-1] - run.t[k0]
         speed = (run.theta_m[-1] - run.theta_m[k0]) / dt
-        v.append(speed)
-        u.append(float(np.mean(run.u[k0:])))
         edges = np.linspace(k0, len(run.t) - 1, 11).round().astype(int)
         blocks = np.diff(run.theta_m[edges]) / np.diff(run.t[edges])
         allowed = max_spread * abs(speed) + 2.0 * resolution / (dt / 10.0)
-        steady.append(bool(np.ptp(blocks) <= allowed))
+        means = [np.mean(run.u[a:b]) for a, b in zip(edges[:-1], edges[1:])]
+        return (speed, float(np.mean(run.u[k0:])), bool(np.ptp(blocks) <= allowed),
+                float(np.std(means, ddof=1) / math.sqrt(len(means))))
+
+    v, u, steady = [], [], []
+    for run in runs:
+        speed, torque, ok, error = point(run)
+        check = run.setting.get("check")
+        if check is not None:       # agree within the tolerance and 3 standard errors
+            _, other, check_ok, other_error = point(check)
+            allowed = loop_tolerance * abs(torque) + 3.0 * math.hypot(error, other_error)
+            ok = ok and check_ok and abs(other - torque) <= allowed
+        v.append(speed)
+        u.append(torque)
+        steady.append(ok)
     return np.array(v), np.array(u), np.array(steady)
 
 
@@ -73,13 +92,15 @@ def fit_static_map(v, u, dead_zone: float, steady=None, vs_bounds=(1e-4, 10.0)):
     Returns
     -------
     dict
-        ``Fc, Fs, vs, sigma2`` and ``rms`` (N·m), ``used`` (a boolean mask).
+        ``Fc, Fs, vs, sigma2`` and ``rms`` (N·m), ``used`` (a boolean mask), ``dip``
+        (the points measurably on the Stribeck dip, :func:`measured_dip`).
 
     Raises
     ------
-    ValueError
-        Fewer than 5 usable points, or fewer than 2 on the Stribeck dip (speeds
-        below 2 vs), where Fs and vs would not be determined.
+    IdentificationError
+        Fewer than 5 usable points, or fewer than 2 speeds with points measurably on the Stribeck dip (judged on the points, not
+        on the fitted vs, which is then arbitrary itself): Fs and vs are not determined; or
+        a fitted vs below 1/1.5 of the slowest such point (Fs extrapolated beyond the data).
     """
     from scipy.optimize import least_squares, minimize_scalar
 
@@ -88,8 +109,9 @@ def fit_static_map(v, u, dead_zone: float, steady=None, vs_bounds=(1e-4, 10.0)):
     if steady is not None:
         used &= np.asarray(steady, bool)
     if used.sum() < 5:
-        raise ValueError(f"fit_static_map: {int(used.sum())} steady points outside the dead "
-                         f"zone |v| >= {dead_zone:g} rad/s; need at least 5")
+        raise IdentificationError("static map", {k: (
+            f"{int(used.sum())} steady points outside the dead zone |v| >= {dead_zone:g} "
+            "rad/s; need at least 5") for k in ("Fc", "Fs", "vs", "sigma2")})
     speed, torque = np.abs(v[used]), np.sign(v[used]) * u[used]
 
     def linear(vs):
@@ -114,13 +136,71 @@ def fit_static_map(v, u, dead_zone: float, steady=None, vs_bounds=(1e-4, 10.0)):
                                                                     vs, abs(sigma2) or 1e-6],
                         xtol=1e-14, ftol=1e-14, gtol=1e-14)
     Fc, dF, vs, sigma2 = fit.x
-    in_dip = int(np.sum(speed < 2.0 * abs(vs)))
-    if in_dip < 2:      # one point cannot fix both Fs and vs: the fit would be arbitrary there
-        raise ValueError(f"fit_static_map: {in_dip} steady point(s) below 2·vs = "
-                         f"{2.0 * abs(vs):.3g} rad/s, so the Stribeck dip (Fs, vs) is not "
-                         "determined; add steady runs at lower speeds or narrow the dead zone")
+    dip = measured_dip(v, u, used)
+    levels = _speed_levels(np.abs(v[dip]))
+    slowest = float(np.min(np.abs(v[dip]))) if dip.any() else math.nan
+    reason = None
+    if levels < 2:      # one speed cannot fix both Fs and vs: the fit would be arbitrary there
+        reason = (f"{levels} speed(s) with steady points measurably above the sliding line of "
+                  "the fast points, so the Stribeck dip is not determined; add steady runs at "
+                  "lower speeds or narrow the dead zone")
+    elif slowest > 1.5 * abs(vs):
+        reason = (f"the fitted dip (vs = {abs(vs):.3g} rad/s) lies below the slowest measured "
+                  f"point on it ({slowest:.3g} rad/s): Fs would be an extrapolation")
+    if reason is not None:
+        raise IdentificationError("static map", {"Fs": reason, "vs": reason})
     return {"Fc": float(Fc), "Fs": float(Fc + dF), "vs": float(abs(vs)), "sigma2": float(sigma2),
-            "rms": float(np.sqrt(np.mean(fit.fun ** 2))), "used": used}
+            "rms": float(np.sqrt(np.mean(fit.fun ** 2))), "used": used, "dip": dip}
+
+
+def _speed_levels(speeds, tolerance: float = 0.1) -> int:
+    """How many distinct speeds (within ``tolerance``, relative) ``speeds`` holds."""
+    levels = 0
+    last = -math.inf
+    for s in np.sort(speeds):
+        if s > last * (1.0 + tolerance):
+            levels, last = levels + 1, s
+    return levels
+
+
+def measured_dip(v, u, used):
+    """Which points lie on the Stribeck dip, judged on the points alone (no fitted vs).
+
+    The sliding line Fc + σ2 v is fitted to the faster half of the ``used`` points (at or
+    above their median speed, both directions folded together); a slower point is on the
+    dip when it rises above that line by more than three of the line's rms residuals (and
+    by 10⁻⁶ of its level, for exact data). Returns a mask over all points.
+    """
+    v, u, used = np.asarray(v, float), np.asarray(u, float), np.asarray(used, bool)
+    dip = np.zeros(v.size, bool)
+    if used.sum() >= 4:
+        dip[np.flatnonzero(used)] = _above_line(np.abs(v[used]), np.sign(v[used]) * u[used])
+    return dip
+
+
+def dip_speeds(v, u, used, floor: float, n: int) -> tuple:
+    """``n`` speeds (rad/s, positive) to add on the Stribeck dip, from the points alone.
+
+    Geometrically spaced strictly between ``floor`` and the slowest used point that is not
+    on the dip (:func:`measured_dip`): the dip lies below that point, whatever vs is.
+    Empty when no such point lies above ``floor``.
+    """
+    v, used = np.asarray(v, float), np.asarray(used, bool)
+    off = used & ~measured_dip(v, u, used)
+    knee = float(np.min(np.abs(v[off]))) if off.any() else math.nan
+    if not knee > floor:
+        return ()
+    ratio = (knee / floor) ** (1.0 / (n + 1))
+    return tuple(floor * ratio ** (i + 1) for i in range(n))
+
+
+def _above_line(speed, torque):
+    fast = speed >= np.median(speed)
+    A = np.column_stack([np.ones(int(fast.sum())), speed[fast]])
+    coef, *_ = np.linalg.lstsq(A, torque[fast], rcond=None)
+    line = coef[0] + coef[1] * speed
+    spread = float(np.sqrt(np.sum((torque[fast] - line[fast]) ** 2) / max(fast.sum() - 2, 1)))
+    return (~fast) & (torque - line > max(3.0 * spread, 1e-6 * abs(coef[0])))
 
 
 def breakaway_torque(run, theta_b: float):
@@ -173,6 +253,31 @@ def fit_inertia(run, static: dict) -> float:
     if not J > 0:
         raise ValueError("fit_inertia: the inertia run gave J <= 0")
     return J
+
+
+def fit_acceleration(run) -> float:
+    """J from the acceleration run (:func:`~frictionlab.identify.experiments.acceleration_run`).
+
+    A parabola θ = c₀ + c₁t + c₂t² is fitted by least squares to θ_m over each phase of
+    constant torque, +A and −A (the samples the torque of the phase acted on): the
+    accelerations 2c₂ are (A − F)/J and −(A + F)/J while the shaft slides one way with a
+    friction F, so J = 2A/(a₊ − a₋), free of F. Raises ``ValueError`` when a phase has
+    fewer than 10 samples or the accelerations do not differ by the sign the torque gives.
+    """
+    A = run.setting["amplitude"]
+    acc = []
+    for sign in (1.0, -1.0):
+        k = np.flatnonzero(np.sign(run.u) == sign)
+        k = k[1:] + 1 if k.size else k          # θ at t_{k+1} shows the torque of period k
+        k = k[k < len(run.t)]
+        if k.size < 10:
+            raise ValueError(f"fit_acceleration: the {'+' if sign > 0 else '-'}A phase of the "
+                             f"acceleration run has {k.size} samples; need at least 10")
+        acc.append(2.0 * np.polyfit(run.t[k] - run.t[k[0]], run.theta_m[k], 2)[0])
+    if not acc[0] - acc[1] > 0:
+        raise ValueError("fit_acceleration: the torque +A did not accelerate the shaft more "
+                         "than -A (the rig does not follow its torque command)")
+    return float(2.0 * A / (acc[0] - acc[1]))
 
 
 def critical_damping_sigma1(sigma0: float, J: float, sigma2: float) -> float:

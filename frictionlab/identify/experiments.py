@@ -1,9 +1,12 @@
-"""The rig runs of the identification procedure (docs/identification.md, steps 1, 3, 4, 5).
+"""The rig runs of the identification procedure (docs/identification.md, steps 0–5).
 
 Every run starts from ``rig.reset`` (θ_m = 0), an open-loop one from rest
 (:func:`come_to_rest`), and stays within 75 % of the rig's position limit, so it works
 on any :class:`~frictionlab.lab.Rig` with its own safety layer. Only what a real rig
-measures is kept: t, θ_m, ω_m and the applied torque u_applied.
+measures is kept: t, θ_m, ω_m and the applied torque u_applied. No run reads the rig's
+nominal plant (``rig.plant``, on a SimRig the true one): the runs are designed from the
+probes of step 0 (:func:`breakaway_probe`, :func:`acceleration_run`), which measure the
+friction level and J on the rig itself.
 """
 
 from __future__ import annotations
@@ -18,7 +21,9 @@ from ..controllers import PID
 from ..signals import ramp
 
 __all__ = ["Run", "come_to_rest", "velocity_runs", "breakaway_run", "presliding_run", "inertia_run",
-           "TorqueProgram", "tracking_pid"]
+           "breakaway_probe", "acceleration_run", "torque_limit", "TorqueProgram",
+           "tracking_pid", "low_speed_pole"]
+
 
 @dataclasses.dataclass(frozen=True)
 class Run:
@@ -96,28 +101,59 @@ def tracking_pid(J: float, pole: float) -> PID:
     return PID(kp=3.0 * J * pole**2, ki=J * pole**3, kd=3.0 * J * pole)
 
 
-def velocity_runs(rig, speeds, settle_travel: float, window: float,
-                  progress: bool = False) -> list:
+def low_speed_pole(J: float, sigma0: float) -> float:
+    """The slowest pole (rad/s) of the velocity PID that does not hunt on the Stribeck dip.
+
+    At a constant speed v the LuGre friction answers a slow position change δθ with a
+    *negative* stiffness up to |dτ_ss/dv|·σ0|v|/S(v) ≤ (2/e)(Fs − Fc)σ0/Fs
+    (docs/identification.md, step 1); the PID's kp = 3 J p² must exceed it. With
+    (Fs − Fc)/Fs ≤ 0.2 assumed (Fs, Fc are not known yet; a run that hunts all the same is
+    repeated stiffer, :func:`velocity_runs`) that is kp ≥ 0.15 σ0, with J and σ0 the
+    values the probes measured; at least 5 rad/s.
+    """
+    return max(5.0, math.sqrt(0.15 * sigma0 / (3.0 * J)))
+
+
+def velocity_runs(rig, speeds, settle_travel: float, window: float, J: float,
+                  pole_min: float = 5.0, progress: bool = False, retries: int = 3) -> list:
     """Step 1: constant-velocity runs, one per signed speed (rad/s), PID on a ramp.
 
-    The PID's pole grows with the speed, from 5 rad/s (slow: few jitter reversals) to
-    30 rad/s (fast: a short transient within the travel). A run lasts until the
+    The PID (:func:`tracking_pid`, for the measured inertia ``J``) has its pole grow with
+    the speed, from ``pole_min`` (slow: few jitter reversals; :func:`low_speed_pole`)
+    to 30 rad/s (fast: a short transient within the travel). A run lasts until the
     transient has died out (10/pole s) and the shaft has travelled
     ``settle_travel`` (the bristle state settles over a few bristle lengths S(v)/σ0,
     docs/models.md §b.3), then ``window`` seconds (and at least 0.05 rad) more, within
-    the allowed travel.
+    the allowed travel. A run that hunts (:func:`~frictionlab.identify.estimate.steady_points`
+    on its own record) is repeated with the pole 1.3 times higher, at most ``retries``
+    times (``setting["attempts"]``). Each speed then runs once more with the pole 1.5 times
+    higher (``setting["check"]``, a :class:`Run`): a point of the static map does not
+    depend on the loop that holds the speed, so :func:`~frictionlab.identify.estimate.steady_points`
+    keeps only the points on which both runs agree.
     """
+    from .estimate import steady_points
+
     travel = _travel(rig)
+
+    def one(v, pole, attempt):
+        settle = max(10.0 / pole, settle_travel / abs(v))
+        duration = min(settle + max(window, 0.05 / abs(v)), travel / abs(v))
+        r = rig.run(tracking_pid(J, pole), ramp(float(v)), duration=duration)
+        return Run.from_result(f"velocity {v:+.4g}", r, {
+            "speed": float(v), "duration": duration, "pole": pole,
+            "settle": min(settle, 0.75 * duration), "attempts": attempt})
+
     runs = []
     for k0, k1 in chunks(len(speeds), progress, "velocity runs"):
         for v in speeds[k0:k1]:
-            pole = min(30.0, max(5.0, 40.0 * abs(v)))
-            settle = max(10.0 / pole, settle_travel / abs(v))
-            duration = min(settle + max(window, 0.05 / abs(v)), travel / abs(v))
-            r = rig.run(tracking_pid(rig.plant.J, pole), ramp(float(v)), duration=duration)
-            runs.append(Run.from_result(f"velocity {v:+.4g}", r, {
-                "speed": float(v), "duration": duration, "pole": pole,
-                "settle": min(settle, 0.75 * duration)}))
+            pole = min(max(30.0, pole_min), max(pole_min, 40.0 * abs(v)))
+            for attempt in range(1, retries + 2):
+                run = one(v, pole, attempt)
+                if steady_points([run], rig.sensor.resolution)[2][0]:
+                    break
+                pole *= 1.3
+            run.setting["check"] = one(v, 1.5 * pole, 1)
+            runs.append(run)
     return runs
 
 
@@ -153,14 +189,84 @@ def presliding_run(rig, Fs_guess: float, ramp_time: float, hold: float) -> Run:
     return Run.from_result("presliding", r, {"top": top, "ramp_time": ramp_time, "hold": hold})
 
 
-def inertia_run(rig, amplitude: float, duration: float) -> Run:
+def inertia_run(rig, amplitude: float, duration: float, J: float) -> Run:
     """Step 5: u = A cos(2π f t), well above friction; f keeps the swing within the travel.
 
     Free of friction the swing is θ = A (1 − cos)/(J (2πf)²) ≤ 2A/(J (2πf)²); f is
-    chosen from the rig's nominal J so that this is half the allowed travel.
+    chosen from ``J`` (the acceleration run's, :func:`acceleration_run`) so that this is
+    half the allowed travel.
     """
-    w = math.sqrt(2.0 * amplitude / (rig.plant.J * 0.5 * _travel(rig)))
+    w = math.sqrt(2.0 * amplitude / (J * 0.5 * _travel(rig)))
     program = TorqueProgram(lambda t: amplitude * math.cos(w * t), theta_trip=_travel(rig))
     come_to_rest(rig)
     r = rig.run(program, duration=duration)
     return Run.from_result("inertia", r, {"amplitude": amplitude, "frequency": w / (2 * math.pi)})
+
+
+def torque_limit(rig) -> float:
+    """The largest torque the rig applies, N·m: its safety limit or its actuator's gain·v_max."""
+    limits = [rig.actuator.u_max] + ([] if rig.limits.u_max is None else [rig.limits.u_max])
+    return min(limits)
+
+
+def breakaway_probe(rig, duration: float) -> Run:
+    """Step 0: the friction level, before anything is known about the rig.
+
+    A torque growing geometrically, u = u_0 e^{t/τ}, from 10⁻⁴ of the rig's torque limit
+    (:func:`torque_limit`) to the limit over ``duration``: every friction level within
+    four decades meets the same relative rate 1/τ. Zero once the shaft has moved by 5 %
+    of the allowed travel, far beyond a presliding deflection. Raises ``ValueError`` for a
+    rig without a finite torque limit, which leaves the ramp without a scale.
+    """
+    top = torque_limit(rig)
+    if not math.isfinite(top):
+        raise ValueError("identify: the rig has no finite torque limit (SafetyLimits.u_max or "
+                         "the actuator's gain·v_max); the break-away probe needs one to scale "
+                         "its torque ramp")
+    start, rate = 1e-4 * top, math.log(1e4) / duration
+    program = TorqueProgram(lambda t: start * math.exp(rate * t),
+                            theta_trip=0.05 * _travel(rig))
+    come_to_rest(rig)
+    r = rig.run(program, duration=duration)
+    return Run.from_result("break-away probe", r, {"start": start, "rate": rate,
+                                                   "theta_trip": program.theta_trip})
+
+
+class _BangBang:
+    """+A until θ_m passes ``theta_turn``, then −A until the shaft turns back (ω_m < 0),
+    then zero (the controller protocol ``step(t, meas) -> u``)."""
+
+    channel_names = ()
+
+    def __init__(self, amplitude: float, theta_turn: float):
+        self.amplitude, self.theta_turn = amplitude, theta_turn
+        self.phase = 0
+
+    def reset(self):
+        self.phase = 0
+
+    def step(self, t, meas):
+        if self.phase == 0 and meas.theta >= self.theta_turn:
+            self.phase = 1
+        elif self.phase == 1 and meas.omega < 0.0:
+            self.phase = 2
+        return (self.amplitude, -self.amplitude, 0.0)[self.phase]
+
+    def channels(self):
+        return ()
+
+
+def acceleration_run(rig, amplitude: float, duration: float) -> Run:
+    """Step 0: J before any model — a torque +A until the shaft has turned a quarter of the
+    allowed travel, then −A until it turns back, then zero.
+
+    While it slides one way the friction F is nearly constant, so the two phases accelerate
+    at (A − F)/J and −(A + F)/J: their difference is 2A/J whatever F is
+    (:func:`~frictionlab.identify.estimate.fit_acceleration`). ``amplitude`` should be
+    a few times the friction level (the probe's break-away torque).
+    """
+    program = _BangBang(amplitude, 0.25 * _travel(rig))
+    come_to_rest(rig)
+    r = rig.run(program, duration=duration)
+    return Run.from_result("acceleration", r, {"amplitude": amplitude,
+                                               "theta_turn": program.theta_turn})

@@ -22,10 +22,17 @@ from .. import _backend
 from ..params import LuGreParams, PlantParams
 from ..plant import advance
 from ..signals import Signal
-from . import NAMES
+from . import NAMES, IdentificationError
 from .estimate import stribeck_map
 
-__all__ = ["plant_from", "replay", "refine"]
+__all__ = ["plant_from", "replay", "refine", "SEARCH_BOX", "MAX_HALF_WIDTH", "MAX_EVALUATIONS"]
+
+#: Each parameter is searched within this factor of its first estimate (either way).
+SEARCH_BOX = 10.0
+#: The widest 95 % interval (relative half-width in log p) a parameter is reported with.
+MAX_HALF_WIDTH = 0.025
+#: The evaluation budget of each of the two least-squares passes.
+MAX_EVALUATIONS = 200
 
 _ZERO = Signal()
 
@@ -108,17 +115,19 @@ def refine(runs, steady: tuple, start: dict, sigma_theta: float, sigma_u: float,
         return residual(logp) * weights
 
     x = np.log([start[k] for k in NAMES])
+    box = (x - math.log(SEARCH_BOX), x + math.log(SEARCH_BOX))
+    options = {"method": "trf", "x_scale": 1.0, "diff_step": 1e-4, "xtol": 1e-10,
+               "ftol": 1e-10, "max_nfev": MAX_EVALUATIONS, "bounds": box}
     try:
         # two passes: the second weights each block by 1/(s_b √τ_b) of the first (_covariance)
-        first = least_squares(weighted, x, method="trf", x_scale=1.0, diff_step=1e-4,
-                              xtol=1e-10, ftol=1e-10, max_nfev=200)
+        first = _solve(least_squares, weighted, x, options)
         weights = _block_weights(first.fun, sizes)
-        fit = least_squares(weighted, first.x, method="trf", x_scale=1.0, diff_step=1e-4,
-                            xtol=1e-10, ftol=1e-10, max_nfev=200)
+        fit = _solve(least_squares, weighted, first.x, options)
     finally:
         if bar is not None:
             bar.close()
     sd = np.sqrt(np.clip(np.diag(_covariance(fit.fun, fit.jac, sizes)), 0.0, None))
+    _check(fit, box, sd)
     estimates = values(fit.x)
     # ±1.96 sd in log parameter: [p·e^(−1.96 s), p·e^(1.96 s)] (docs/identification.md, step 6)
     ci95 = {k: [float(estimates[k] * math.exp(-1.96 * s)), float(estimates[k] * math.exp(1.96 * s))]
@@ -132,6 +141,43 @@ def refine(runs, steady: tuple, start: dict, sigma_theta: float, sigma_u: float,
                     "static map": float(np.sqrt(np.mean(static**2)))},
             "evaluations": int(first.nfev + fit.nfev), "residuals": resid,
             "status": fit.message}
+
+
+def _solve(least_squares, weighted, x, options):
+    """One pass of the least squares; its exit status checked (docs/identification.md, step 6).
+
+    A plant that diverges along the recorded input, or a pass that stops at its evaluation
+    budget (status 0), identifies nothing: :class:`IdentificationError` for all seven.
+    """
+    try:
+        fit = least_squares(weighted, x, **options)
+    except ValueError as exc:          # replay: the plant diverged (or the kernel refused NaN)
+        raise IdentificationError("refinement", {k: f"the model diverged along the recorded "
+                                                    f"input ({exc})" for k in NAMES}) from None
+    if fit.status <= 0:
+        raise IdentificationError("refinement", {k: f"the least squares did not converge "
+                                                    f"({fit.message})" for k in NAMES})
+    return fit
+
+
+def _check(fit, box, sd) -> None:
+    """The parameters the refinement could not pin down, named with the reason.
+
+    A parameter at the edge of its search box (:data:`SEARCH_BOX` of its first estimate)
+    is not determined by the data (the minimum lies outside, or nowhere); one whose 95 %
+    interval is wider than ±:data:`MAX_HALF_WIDTH` in log p is too loosely determined to
+    report within 5 %.
+    """
+    bad = {}
+    for k, x, lo, hi, s in zip(NAMES, fit.x, *box, sd):
+        if min(x - lo, hi - x) < 1e-6:
+            bad[k] = (f"it ran to the edge of its search box ({SEARCH_BOX:g}x its first "
+                      "estimate), so the data do not fix it")
+        elif not 1.96 * s <= math.log1p(MAX_HALF_WIDTH):
+            bad[k] = (f"its 95 % interval is ±{math.expm1(1.96 * s):.1%}, wider than "
+                      f"±{MAX_HALF_WIDTH:.1%}")
+    if bad:
+        raise IdentificationError("refinement", bad)
 
 
 def _correlation_time(r) -> float:

@@ -167,6 +167,11 @@ def _parser() -> _Parser:
     p.add_argument("--rig", required=True, choices=("sim", "serial"),
                    help="sim: the emulator (noise_std 2e-4 rad); serial: the device on --port")
     p.add_argument("--port", help="serial port of the real rig (--rig serial)")
+    p.add_argument("--plant", type=pathlib.Path, metavar="CONFIG.toml",
+                   help="--rig sim: emulate the [plant] of this simulation config (the file "
+                   "simulate --config reads) instead of Table 1")
+    p.add_argument("--noise", type=float, metavar="STD",
+                   help="--rig sim: the encoder's position noise, rad (default 2e-4)")
     _required_path(p, "--out", "DIR", "output directory (replaced as a whole)")
     p.add_argument("--quick", action="store_true", help="fewer and shorter runs")
     p.set_defaults(run=_identify)
@@ -351,22 +356,33 @@ def _course(args) -> int:
 
 
 def _identify(args) -> int:
-    from . import identify
+    from . import config, identify
     from .identify.report import FILES, write
     from .lab import RigError, setup
     from .params import SensorParams
 
     if (args.rig == "serial") != (args.port is not None):
         raise ValueError("--port is needed with --rig serial, and only with it")
+    if args.rig == "serial" and (args.plant is not None or args.noise is not None):
+        raise ValueError("--plant and --noise are for the emulator (--rig sim), not --rig serial")
+    noise = 2e-4 if args.noise is None else args.noise
+    options = {}
+    if args.rig == "sim":
+        try:
+            options["sensor"] = SensorParams(noise_std=noise, seed=1)
+        except ValueError as exc:
+            raise ValueError(f"--noise {args.noise!r}: {exc}") from None
+        if args.plant is not None:
+            options["plant"] = config.load(args.plant).plant     # simulate --config's reader
     _output.check_out(args.out, replace="identify", option="--out")    # before the runs
-    options = {} if args.port else {"sensor": SensorParams(noise_std=2e-4, seed=1)}
     try:
         with setup(connected=args.rig == "serial", port=args.port, **options) as rig:
             ident = identify.identify(rig, quick=args.quick, progress=args.progress)
     except RigError as exc:              # a safety trip or a device fault: one line, no trace
         raise ValueError(f"identify --rig {args.rig}: {exc}") from None
-    write(ident, args.out, parameters={"rig": args.rig, "port": args.port,
-                                      "quick": args.quick})
+    write(ident, args.out, parameters={"rig": args.rig, "port": args.port, "quick": args.quick,
+                                      "plant": None if args.plant is None else str(args.plant),
+                                      "noise": None if args.rig == "serial" else noise})
     print(f"identify --rig {args.rig}: wrote {args.out} ({', '.join(FILES)})")
     errors = ident.rel_error or {}
     for name in identify.NAMES:

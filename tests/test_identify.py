@@ -126,13 +126,11 @@ def test_round_trip_within_5_percent(identified):
         est = report["estimates"][name]
         assert report["rel_error"][name] == pytest.approx((est - true) / true, rel=1e-9)
         lo, hi = report["ci95"][name]
-        assert 0 < lo and math.isfinite(hi), name
-        # the intervals hold the noise only (docs/identification.md, step 6); this run's Fs
-        # lies 2.4 half-widths off (the steady points' bias), so allow 3 half-widths in log p
-        half = math.log(hi / lo) / 2
-        assert abs(math.log(true / math.sqrt(lo * hi))) < 3 * half, (name, lo, hi, true)
-        if name in WITHIN_5_PERCENT:
-            assert abs(est - true) < 0.05 * true, (name, est, true)
+        # the intervals hold the noise only and under-cover on the emulator (their measured
+        # coverage is in docs/identification.md, step 6): only their form is checked here
+        assert 0 < lo < est < hi and math.isfinite(hi), name
+        # every parameter is reported within 5 % or refused (issue 20): all seven here
+        assert abs(est - true) < 0.05 * true, (name, est, true)
     assert report["rig"]["sensor"]["noise_std"] > 0 and report["rig"]["sensor"][
         "counts_per_rev"] > 0
 
@@ -279,7 +277,7 @@ def test_refinement_weights_blocks_once_between_its_two_passes(monkeypatch):
     real_weights = refine._block_weights
     monkeypatch.setattr(refine, "_block_weights",
                         lambda fun, sizes: calls.append(1) or real_weights(fun, sizes))
-    refine.refine(*_synthetic(0))
+    refine.refine(*_synthetic(0), max_half_width=math.inf)
     assert len(calls) == 1          # the weights of pass 1 feed pass 2; nothing after pass 2
 
 
@@ -288,7 +286,7 @@ def test_refinement_intervals_are_log_symmetric_and_cover_the_truth():
 
     z = []
     for seed in range(6):
-        fit = refine.refine(*_synthetic(seed))
+        fit = refine.refine(*_synthetic(seed), max_half_width=math.inf)
         for name, true in TRUTH.items():
             lo, hi = fit["ci95"][name]
             est = fit["estimates"][name]

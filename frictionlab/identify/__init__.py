@@ -116,9 +116,11 @@ class IdentificationError(ValueError):
 
     def __init__(self, stage: str, parameters: dict):
         self.stage, self.parameters = stage, dict(parameters)
-        reasons = "; ".join(f"{k}: {why}" for k, why in self.parameters.items())
-        super().__init__(f"identify: {stage}: cannot identify {', '.join(self.parameters)} "
-                         f"({reasons})")
+        by_reason = {}
+        for name, why in self.parameters.items():
+            by_reason.setdefault(why, []).append(name)
+        reasons = "; ".join(f"{', '.join(names)}: {why}" for why, names in by_reason.items())
+        super().__init__(f"identify: {stage}: cannot identify {reasons}")
 
 
 def identify(rig, *, quick: bool = False, dead_zone: float = 0.005, compare: bool = True,

@@ -66,7 +66,7 @@ def replay(plant: PlantParams, u, T: float, substeps: int = 10) -> np.ndarray:
 
 
 def refine(runs, steady: tuple, start: dict, sigma_theta: float, sigma_u: float,
-           progress: bool = False) -> dict:
+           progress: bool = False, max_half_width: float = None) -> dict:
     """Nonlinear least squares of all seven parameters (:data:`NAMES`).
 
     Parameters
@@ -79,12 +79,24 @@ def refine(runs, steady: tuple, start: dict, sigma_theta: float, sigma_u: float,
         First estimates (the keys :data:`NAMES`), all > 0.
     sigma_theta, sigma_u : float
         Position (rad) and steady-torque (N·m) uncertainties that weight the residuals.
+    progress : bool
+        A tqdm bar over the evaluations.
+    max_half_width : float, optional
+        The widest relative 95 % half-width a parameter is reported with (default
+        :data:`MAX_HALF_WIDTH`; ``math.inf`` reports every interval).
 
     Returns
     -------
     dict
         ``estimates`` and ``ci95`` ([low, high]) per name, ``rms`` per residual block
-        (rad; N·m), ``evaluations``, ``residuals`` (per run, rad, for the figure).
+        (rad; N·m), ``evaluations``, ``residuals`` (per run, rad, for the figure),
+        ``status`` (the least squares' exit message).
+
+    Raises
+    ------
+    IdentificationError
+        The plant diverged along the input, a pass stopped at its evaluation budget, or a
+        parameter ended at the edge of its search box or with too wide an interval.
     """
     from scipy.optimize import least_squares
 
@@ -127,7 +139,7 @@ def refine(runs, steady: tuple, start: dict, sigma_theta: float, sigma_u: float,
         if bar is not None:
             bar.close()
     sd = np.sqrt(np.clip(np.diag(_covariance(fit.fun, fit.jac, sizes)), 0.0, None))
-    _check(fit, box, sd)
+    _check(fit, box, sd, MAX_HALF_WIDTH if max_half_width is None else max_half_width)
     estimates = values(fit.x)
     # ±1.96 sd in log parameter: [p·e^(−1.96 s), p·e^(1.96 s)] (docs/identification.md, step 6)
     ci95 = {k: [float(estimates[k] * math.exp(-1.96 * s)), float(estimates[k] * math.exp(1.96 * s))]
@@ -160,12 +172,12 @@ def _solve(least_squares, weighted, x, options):
     return fit
 
 
-def _check(fit, box, sd) -> None:
+def _check(fit, box, sd, max_half_width: float) -> None:
     """The parameters the refinement could not pin down, named with the reason.
 
     A parameter at the edge of its search box (:data:`SEARCH_BOX` of its first estimate)
     is not determined by the data (the minimum lies outside, or nowhere); one whose 95 %
-    interval is wider than ±:data:`MAX_HALF_WIDTH` in log p is too loosely determined to
+    interval is wider than ±``max_half_width`` in log p is too loosely determined to
     report within 5 %.
     """
     bad = {}
@@ -173,9 +185,9 @@ def _check(fit, box, sd) -> None:
         if min(x - lo, hi - x) < 1e-6:
             bad[k] = (f"it ran to the edge of its search box ({SEARCH_BOX:g}x its first "
                       "estimate), so the data do not fix it")
-        elif not 1.96 * s <= math.log1p(MAX_HALF_WIDTH):
+        elif not 1.96 * s <= math.log1p(max_half_width):
             bad[k] = (f"its 95 % interval is ±{math.expm1(1.96 * s):.1%}, wider than "
-                      f"±{MAX_HALF_WIDTH:.1%}")
+                      f"±{max_half_width:.1%}")
     if bad:
         raise IdentificationError("refinement", bad)
 

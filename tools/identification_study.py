@@ -15,7 +15,6 @@ tests/test_identify_study.py runs the same plants through :func:`run`.
 from __future__ import annotations
 
 import argparse
-import math
 
 import frictionlab as fl
 from frictionlab import identify

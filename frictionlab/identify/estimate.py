@@ -15,7 +15,8 @@ import numpy as np
 from . import IdentificationError
 
 __all__ = ["steady_points", "stribeck_map", "fit_static_map", "breakaway_torque",
-           "fit_sigma0", "fit_inertia", "fit_acceleration", "measured_dip", "dip_speeds", "critical_damping_sigma1"]
+           "fit_sigma0", "fit_inertia", "fit_acceleration", "measured_dip", "dip_speeds",
+           "critical_damping_sigma1"]
 
 
 def stribeck_map(v, Fc: float, Fs: float, vs: float, sigma2: float):
@@ -98,9 +99,10 @@ def fit_static_map(v, u, dead_zone: float, steady=None, vs_bounds=(1e-4, 10.0)):
     Raises
     ------
     IdentificationError
-        Fewer than 5 usable points, or fewer than 2 speeds with points measurably on the Stribeck dip (judged on the points, not
-        on the fitted vs, which is then arbitrary itself): Fs and vs are not determined; or
-        a fitted vs below 1/1.5 of the slowest such point (Fs extrapolated beyond the data).
+        Fewer than 5 usable points; fewer than 2 speeds with points measurably on the
+        Stribeck dip (judged on the points, not on the fitted vs, which is then arbitrary
+        itself): Fs and vs are not determined; or a fitted vs below 1/1.5 of the slowest
+        such point (Fs extrapolated beyond the data).
     """
     from scipy.optimize import least_squares, minimize_scalar
 

@@ -227,9 +227,9 @@ def identify(rig, *, quick: bool = False, dead_zone: float = 0.005, compare: boo
              "sigma0": sigma0, "sigma1": max(sigma1, 1e-3 * math.sqrt(sigma0 * J)),
              "sigma2": max(static["sigma2"], 1e-9)}
     sigma_theta = math.hypot(rig.sensor.resolution / math.sqrt(12.0), rig.sensor.noise_std)
-    sigma_u = max(static["rms"], 1e-12)
-    fit = refine([presliding, breakaway, inertia], (v, u, static["used"]), first,
-                 sigma_theta, sigma_u, progress)
+    # the replays alone: the steady points read ~1 % low on the dip in closed loop, a bias
+    # that would pull Fs, vs and sigma0 (docs/identification.md, step 6)
+    fit = refine([presliding, breakaway, inertia], None, first, sigma_theta, None, progress)
     timing["refinement"] = clock() - start
 
     comparison = {}

@@ -73,12 +73,16 @@ def refine(runs, steady: tuple, start: dict, sigma_theta: float, sigma_u: float,
     ----------
     runs : list of Run
         Open-loop runs replayed from rest.
-    steady : (v, u, used)
-        Steady points of the constant-velocity runs and the mask outside the dead zone.
+    steady : (v, u, used) or None
+        Steady points of the constant-velocity runs and the mask outside the dead zone,
+        a residual block of their own; None leaves them out (what :func:`identify` does,
+        docs/identification.md, step 6: on the emulator they carry a bias the replays do
+        not).
     start : dict
         First estimates (the keys :data:`NAMES`), all > 0.
     sigma_theta, sigma_u : float
-        Position (rad) and steady-torque (N·m) uncertainties that weight the residuals.
+        Position (rad) and steady-torque (N·m; unused without ``steady``) uncertainties
+        that weight the residuals.
     progress : bool
         A tqdm bar over the evaluations.
     max_half_width : float, optional
@@ -89,7 +93,7 @@ def refine(runs, steady: tuple, start: dict, sigma_theta: float, sigma_u: float,
     -------
     dict
         ``estimates`` and ``ci95`` ([low, high]) per name, ``rms`` per residual block
-        (rad; N·m), ``evaluations``, ``residuals`` (per run, rad, for the figure),
+        (rad; N·m for the static map, with ``steady``), ``evaluations``, ``residuals`` (per run, rad, for the figure),
         ``status`` (the least squares' exit message).
 
     Raises
@@ -100,8 +104,9 @@ def refine(runs, steady: tuple, start: dict, sigma_theta: float, sigma_u: float,
     """
     from scipy.optimize import least_squares
 
-    v, u, used = (np.asarray(a) for a in steady)
-    v, u = v[used], u[used]
+    if steady is not None:
+        v, u, used = (np.asarray(a) for a in steady)
+        v, u = v[used], u[used]
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -115,12 +120,13 @@ def refine(runs, steady: tuple, start: dict, sigma_theta: float, sigma_u: float,
         p = values(logp)
         plant = plant_from(p)
         parts = [(replay(plant, run.u, run.T) - run.theta_m) / sigma_theta for run in runs]
-        parts.append((stribeck_map(v, p["Fc"], p["Fs"], p["vs"], p["sigma2"]) - u) / sigma_u)
+        if steady is not None:
+            parts.append((stribeck_map(v, p["Fc"], p["Fs"], p["vs"], p["sigma2"]) - u) / sigma_u)
         if bar is not None:
             bar.update()
         return np.concatenate(parts)
 
-    sizes = [len(run.u) for run in runs] + [len(v)]
+    sizes = [len(run.u) for run in runs] + ([] if steady is None else [len(v)])
     weights = np.ones(sum(sizes))
 
     def weighted(logp):
@@ -146,11 +152,13 @@ def refine(runs, steady: tuple, start: dict, sigma_theta: float, sigma_u: float,
             for k, s in zip(NAMES, sd)}
     best = plant_from(estimates)
     resid = {run.name: replay(best, run.u, run.T) - run.theta_m for run in runs}
-    static = stribeck_map(v, estimates["Fc"], estimates["Fs"], estimates["vs"],
-                          estimates["sigma2"]) - u
+    rms = {k: float(np.sqrt(np.mean(r**2))) for k, r in resid.items()}
+    if steady is not None:
+        static = stribeck_map(v, estimates["Fc"], estimates["Fs"], estimates["vs"],
+                              estimates["sigma2"]) - u
+        rms["static map"] = float(np.sqrt(np.mean(static**2)))
     return {"estimates": {k: float(x) for k, x in estimates.items()}, "ci95": ci95,
-            "rms": {**{k: float(np.sqrt(np.mean(r**2))) for k, r in resid.items()},
-                    "static map": float(np.sqrt(np.mean(static**2)))},
+            "rms": rms,
             "evaluations": int(first.nfev + fit.nfev), "residuals": resid,
             "status": fit.message}
 

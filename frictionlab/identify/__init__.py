@@ -6,13 +6,18 @@ device) and returns an :class:`Identification`; :func:`write` saves it
 ``frictionlab identify --rig sim --out DIR``. The procedure, its models and its
 limits are described in ``docs/identification.md``:
 
-1. constant-velocity runs (PID on ramps, both directions) → steady points;
+0. probes: a geometric torque ramp → the friction level; presliding (a slow ramp and steps
+   below break-away) → σ0; ±A torque → J. The runs below are designed from these;
+1. constant-velocity runs (PID on ramps, both directions, each under two loops), then more
+   speeds on the measured dip → steady points;
 2. the static map: least squares for Fc, Fs, vs, σ2, dead zone excluded;
-3. presliding (a slow ramp and steps below break-away) → σ0;
+3. σ0 again from the presliding run, with the Fs of step 2;
 4. a slow torque ramp → break-away torque;
 5. a large torque cosine → J; σ1 from the critical-damping rule;
-6. nonlinear least squares of all seven along the recorded inputs, 95 % intervals;
+6. nonlinear least squares of all seven along the recorded open-loop inputs, 95 % intervals;
 7. SMC_OB with the identified model vs the rig's nominal (on SimRig: true) model.
+
+A parameter the data cannot fix ends it with :class:`IdentificationError`, naming which and why.
 
 Examples
 --------
@@ -54,7 +59,7 @@ SETTINGS = {
             "inertia_time": 2.0, "compare_time": 10.0},
     True: {"speeds": _geomspace(0.01, 4.0, 7), "settle_lengths": 7.0, "window": 0.5,
            "dip_speeds": 4,
-           "probe_time": 20.0, "breakaway_time": 5.0, "ramp_time": 2.0, "hold": 0.4,
+           "probe_time": 20.0, "breakaway_time": 10.0, "ramp_time": 2.0, "hold": 0.4,
            "inertia_time": 1.0, "compare_time": 5.0},
 }
 

@@ -194,8 +194,8 @@ def _check(fit, box, sd, max_half_width: float) -> None:
             bad[k] = (f"it ran to the edge of its search box ({SEARCH_BOX:g}x its first "
                       "estimate), so the data do not fix it")
         elif not 1.96 * s <= math.log1p(max_half_width):
-            bad[k] = (f"its 95 % interval is ±{math.expm1(1.96 * s):.1%}, wider than "
-                      f"±{max_half_width:.1%}")
+            bad[k] = (f"its 95 % interval is ±{math.expm1(1.96 * s):.2%}, wider than "
+                      f"±{max_half_width:.2%}")
     if bad:
         raise IdentificationError("refinement", bad)
 

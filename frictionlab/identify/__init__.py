@@ -51,16 +51,16 @@ def _geomspace(lo: float, hi: float, n: int) -> tuple:
     return tuple(lo * (hi / lo) ** (i / (n - 1)) for i in range(n))
 
 
-#: Run lengths of the full procedure and of the quick one (tests, a first look).
+#: Run lengths of the full procedure and of the quick one (tests, a first look): the first
+#: sweep's speeds (rad/s) and how many to add on the dip, the settling travel in bristle
+#: lengths τ_probe/σ0, the averaging window and the open-loop runs' durations (s).
 SETTINGS = {
-    False: {"speeds": _geomspace(0.01, 4.0, 10), "settle_lengths": 8.0, "window": 1.0,
-            "dip_speeds": 4,
-            "probe_time": 20.0, "breakaway_time": 16.0, "ramp_time": 3.0, "hold": 0.5,
-            "inertia_time": 2.0, "compare_time": 10.0},
-    True: {"speeds": _geomspace(0.01, 4.0, 7), "settle_lengths": 7.0, "window": 0.5,
-           "dip_speeds": 4,
-           "probe_time": 20.0, "breakaway_time": 10.0, "ramp_time": 2.0, "hold": 0.4,
-           "inertia_time": 1.0, "compare_time": 5.0},
+    False: {"speeds": _geomspace(0.01, 4.0, 10), "dip_speeds": 4, "settle_lengths": 8.0,
+            "window": 1.0, "probe_time": 20.0, "breakaway_time": 16.0, "ramp_time": 3.0,
+            "hold": 0.5, "inertia_time": 2.0, "compare_time": 10.0},
+    True: {"speeds": _geomspace(0.01, 4.0, 7), "dip_speeds": 4, "settle_lengths": 7.0,
+           "window": 0.5, "probe_time": 20.0, "breakaway_time": 10.0, "ramp_time": 2.0,
+           "hold": 0.4, "inertia_time": 1.0, "compare_time": 5.0},
 }
 
 

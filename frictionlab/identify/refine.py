@@ -93,8 +93,8 @@ def refine(runs, steady: tuple, start: dict, sigma_theta: float, sigma_u: float,
     -------
     dict
         ``estimates`` and ``ci95`` ([low, high]) per name, ``rms`` per residual block
-        (rad; N·m for the static map, with ``steady``), ``evaluations``, ``residuals`` (per run, rad, for the figure),
-        ``status`` (the least squares' exit message).
+        (rad; N·m for the static map, with ``steady``), ``evaluations``, ``residuals``
+        (per run, rad, for the figure), ``status`` (the least squares' exit message).
 
     Raises
     ------

@@ -247,7 +247,8 @@ def test_cli_bad_plant_config_exits_2_with_one_line(table, words, tmp_path, caps
 
 
 @pytest.mark.parametrize("argv, words", [
-    (["--noise", "-1"], "--noise"), (["--noise", "nan"], "--noise"),
+    (["--noise", "-1"], "--noise -1.0: SensorParams.noise_std = -1.0: must be >= 0"),
+    (["--noise", "nan"], "--noise nan: SensorParams.noise_std = nan: must be finite"),
     (["--rig", "serial", "--port", "/dev/null", "--noise", "1e-4"], "--rig sim")])
 def test_cli_bad_noise_or_option_exits_2_with_one_line(argv, words, tmp_path, capsys):
     base = ["identify"] + ([] if "--rig" in argv else ["--rig", "sim"])
@@ -260,4 +261,5 @@ def test_cli_missing_plant_file_exits_2_with_one_line(tmp_path, capsys):
     status = cli.main(["identify", "--rig", "sim", "--plant", str(tmp_path / "none.toml"),
                        "--out", str(tmp_path / "out")])
     err = capsys.readouterr().err
-    assert status == 2 and err.count("\n") == 1 and "none.toml" in err, err
+    assert status == 2 and err.count("\n") == 1, err
+    assert err.strip().endswith("none.toml: No such file or directory"), err

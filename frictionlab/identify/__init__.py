@@ -34,18 +34,13 @@ import dataclasses
 import math
 import time
 
-import numpy as np
-
 from .._validate import real, require
 from ..controllers import SMC_OB
 from ..signals import PAPER_REFERENCE
+from ._common import NAMES, IdentificationError
 
 __all__ = ["identify", "Identification", "IdentificationError", "write", "load_identified",
            "NAMES", "SETTINGS"]
-
-#: The parameters, in this order everywhere (keys of identification.json).
-NAMES = ("J", "Fc", "Fs", "vs", "sigma0", "sigma1", "sigma2")
-
 
 def _geomspace(lo: float, hi: float, n: int) -> tuple:
     return tuple(lo * (hi / lo) ** (i / (n - 1)) for i in range(n))
@@ -105,27 +100,6 @@ def _truth(rig) -> dict | None:
         return None
     P = rig.plant
     return {"J": P.J, **{k: getattr(P.friction, k) for k in NAMES[1:]}}
-
-
-class IdentificationError(ValueError):
-    """A parameter cannot be identified from the data the rig gave.
-
-    Attributes
-    ----------
-    parameters : dict
-        name → the reason, for each parameter that cannot be identified (keys of
-        :data:`NAMES`).
-    stage : str
-        The step that found it (docs/identification.md).
-    """
-
-    def __init__(self, stage: str, parameters: dict):
-        self.stage, self.parameters = stage, dict(parameters)
-        by_reason = {}
-        for name, why in self.parameters.items():
-            by_reason.setdefault(why, []).append(name)
-        reasons = "; ".join(f"{', '.join(names)}: {why}" for why, names in by_reason.items())
-        super().__init__(f"identify: {stage}: cannot identify {reasons}")
 
 
 def identify(rig, *, quick: bool = False, dead_zone: float = 0.005, compare: bool = True,
@@ -197,7 +171,7 @@ def identify(rig, *, quick: bool = False, dead_zone: float = 0.005, compare: boo
                                          J_probe, design["pole_min"], progress)
     v, u, steady = estimate.steady_points(velocity, rig.sensor.resolution)
     # step 1b: more speeds below the slowest point found off the dip (measured, not fitted)
-    extra = estimate.dip_speeds(v, u, steady & (np.abs(v) >= dead_zone),
+    extra = estimate.dip_speeds(v, u, steady & (abs(v) >= dead_zone),
                                 max(2.0 * dead_zone, 0.5 * min(cfg["speeds"])), cfg["dip_speeds"])
     if extra:
         velocity += experiments.velocity_runs(rig, extra + tuple(-x for x in extra),

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from . import IdentificationError
+from ._common import IdentificationError
 
 __all__ = ["steady_points", "stribeck_map", "fit_static_map", "breakaway_torque",
            "fit_sigma0", "fit_inertia", "fit_acceleration", "measured_dip", "dip_speeds",

@@ -22,7 +22,7 @@ from .. import _backend
 from ..params import LuGreParams, PlantParams
 from ..plant import advance
 from ..signals import Signal
-from . import NAMES, IdentificationError
+from ._common import NAMES, IdentificationError
 from .estimate import stribeck_map
 
 __all__ = ["plant_from", "replay", "refine", "SEARCH_BOX", "MAX_HALF_WIDTH", "MAX_EVALUATIONS"]

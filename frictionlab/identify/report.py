@@ -18,7 +18,7 @@ import numpy as np
 
 from .. import _output
 from .estimate import stribeck_map
-from . import NAMES
+from ._common import NAMES
 
 __all__ = ["write", "FILES"]
 

@@ -392,6 +392,16 @@ def _fmt(x, spec):
     return format(x, spec) if isinstance(x, (int, float)) and x is not None else "—"
 
 
+def _shown(r: dict, key: str) -> dict | None:
+    """The results' section ``key``; None when it is absent, empty or failed (the failure
+    printed as ``key: failed: ...``)."""
+    section = r.get(key, {})
+    if "error" in section:
+        print(f"{key}: failed: {section['error']}")
+        return None
+    return section or None
+
+
 def _print_table(r: dict) -> None:
     med, ratios, agr = r["medians_s"], r["ratios"], r["agreement_rad"]
     tgt = r["targets"]
@@ -429,10 +439,7 @@ def _print_table(r: dict) -> None:
         if m.get("c_reference"):
             line += f"; C reference {m['c_reference'] * 1e3:.2f} ms"
         print(line)
-    b = r.get("batch", {})
-    if "error" in b:
-        print(f"batch: failed: {b['error']}")
-    elif b:
+    if b := _shown(r, "batch"):
         ra = b["ratios"]
         print(f"batch ({b['build'].get('isa', 'not compiled')}): "
               f"{b['sims_per_s_per_core']:.0f} sims/s per core, "
@@ -447,18 +454,12 @@ def _print_table(r: dict) -> None:
             print("batch per built level (1 thread): " + "; ".join(
                 f"{level} {v['sims_per_s']:.0f} sims/s ({v['over_generic']:.2f}x generic)"
                 for level, v in b["levels"].items()))
-    wd = r.get("widgets", {})
-    if "error" in wd:
-        print(f"widgets: failed: {wd['error']}")
-    elif wd:
+    if wd := _shown(r, "widgets"):
         print("widgets: " + "; ".join(
             f"{k} {v['ms_per_update']:.0f} ms per update ({v['ratio_to_reference']:.1f} "
             f"single runs)" for k, v in wd.items() if isinstance(v, dict))
             + " (target <= 100 ms)")
-    rp = r.get("reproductions", {})
-    if "error" in rp:
-        print(f"reproductions: failed: {rp['error']}")
-    elif rp:
+    if rp := _shown(r, "reproductions"):
         ratio = rp["ratios_to_reference"]
         print("reproductions: " + "; ".join(
             f"{k[:-2]} {rp[k]:.2f} s ({ratio[k]:.0f}x the single run"
@@ -467,10 +468,7 @@ def _print_table(r: dict) -> None:
                             "canudas1995_full_s") if rp[k] is not None)
             + f"; single run {rp['reference_s'] * 1e3:.2f} ms"
             + ("; QUICK: paper on scenario A only, not for reporting" if rp["quick"] else ""))
-    pn = r.get("png", {})
-    if "error" in pn:
-        print(f"png: failed: {pn['error']}")
-    elif pn:
+    if pn := _shown(r, "png"):
         print("png: " + "; ".join(
             f"{k} package {v['ms_per_encode']['package']:.1f} ms per encode, Pillow "
             f"{v['ratios']['pillow_over_package']:.1f}x, matplotlib "

@@ -92,6 +92,11 @@ class PlantSampler:
     nominal_first: bool = True
 
     def __post_init__(self):
+        # one 32-bit word: numpy's SeedSequence splits a larger one, and [2**32, 0] would be
+        # the entropy of [0, 1] (row 0 of seed 2**32 = row 1 of seed 0)
+        seed = integer("PlantSampler", "seed", self.seed)
+        require(0 <= seed < 2**32, "PlantSampler", "seed", "must be an integer in 0 … 2**32 − 1",
+                seed)
         for name, dist in self.factors.items():
             if name not in PARAMETERS:
                 raise ValueError(f"factor {name!r}: choose from {', '.join(PARAMETERS)}")
@@ -187,7 +192,7 @@ def monte_carlo(base: PlantParams, controllers: dict, factors: dict, n: int, *, 
     n : int
         Rows per controller.
     seed : int
-        The study's seed (row i uses ``default_rng([seed, i])``).
+        The study's seed, 0 … 2**32 − 1 (row i uses ``default_rng([seed, i])``).
     nominal_first : bool
         Row 0 is the nominal plant.
     **batch_kwargs
@@ -205,7 +210,8 @@ def monte_carlo(base: PlantParams, controllers: dict, factors: dict, n: int, *, 
     n = integer("monte_carlo", "n", n)
     require(n >= 1, "monte_carlo", "n", "must be an integer >= 1", n)
     seed = integer("monte_carlo", "seed", seed)
-    require(seed >= 0, "monte_carlo", "seed", "must be an integer >= 0", seed)
+    require(0 <= seed < 2**32, "monte_carlo", "seed", "must be an integer in 0 … 2**32 − 1",
+            seed)
     sampler = PlantSampler(base, dict(factors), seed, flag("monte_carlo", "nominal_first",
                                                            nominal_first))
     columns = list(factors)
@@ -259,7 +265,8 @@ def sweep(base: PlantParams, controllers: dict, grid: dict, **batch_kwargs):
 
 def summary(table) -> dict:
     """Per controller: rows, ok / invalid / diverged / failed counts and RMS-error statistics
-    (rad)."""
+    (rad) of the ok rows: median, 95th percentile (linear between order statistics) and
+    maximum, None without ok rows."""
     import numpy as np
 
     out = {}
@@ -459,8 +466,8 @@ def run_config(path, n: int, out_dir, progress: bool = True) -> dict:
         raise ValueError(f"{path}: unknown key(s) {sorted(unknown)}; known: {sorted(known)}")
     base = preset(cfg.get("plant", "table1_corrected"))
     seed, duration, threads = cfg.get("seed", 0), cfg.get("duration", 20.0), cfg.get("threads", 1)
-    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        raise ValueError(f"seed = {seed!r}: must be an integer >= 0")
+    if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed < 2**32:
+        raise ValueError(f"seed = {seed!r}: must be an integer in 0 … 2**32 − 1")
     if not (isinstance(threads, int) and not isinstance(threads, bool) and threads >= 1):
         raise ValueError(f"threads = {threads!r}: must be an integer >= 1")
     controllers, factors = _config_controllers(cfg), _config_factors(cfg)

@@ -399,7 +399,11 @@ def test_watchdog_trip_time_real_time(session, capsys):
         print(f"\n[watchdog] W = 3, T = 4 ms: trip after the last U = "
               f"{', '.join(f'{t:.2f}' for t in trips)} ms")
     # the U lands inside a period; the third tick after it trips: (2 ... 3) T, plus the
-    # scheduling delay of a loaded machine (a late tick catches up, it never waits longer)
+    # scheduling delay of a loaded machine (a late tick catches up, it never waits longer).
+    # Only real time is checked here, with its margin: 7 ms (2 T less 1 ms of clock
+    # granularity) to 40 ms (7 periods of delay), and the fastest of five within 13 ms (3 T
+    # plus 1 ms). The period count itself is pinned exactly on the emulated clock:
+    # test_watchdog_count.py.
     assert all(7.0 <= t <= 40.0 for t in trips) and min(trips) <= 13.0
 
 

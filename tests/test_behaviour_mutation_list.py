@@ -41,9 +41,21 @@ def test_the_list_covers_every_part_and_twins_with_kernels():
             "reference", "paper", "canudas"} <= parts
     for m in tool.MUTATIONS:
         files = {path for path, _, _ in m.edits}
-        kernels = {p for p in files if p.endswith((".pxd", ".pyx"))}
+        kernels = {p for p in files if p.endswith((".pxd", ".pyx")) and p != tool.BATCH_K}
         # an equation kept twice is mutated twice: a kernel edit comes with a Python twin edit
+        # (the batch kernel has none: its rows are held to the single runs, tests/test_batch.py)
         assert not kernels or files - kernels, m.name
+
+
+def test_every_area_has_ten_mutations_and_the_quick_sample_is_seeded():
+    tool = _tool()
+    counts = {area: sum(1 for m in tool.MUTATIONS if m.area == area) for area, _ in tool.AREAS}
+    assert all(n >= 10 for n in counts.values()), counts
+    first, again = tool.sample(tool.MUTATIONS, 2, seed=3), tool.sample(tool.MUTATIONS, 2, seed=3)
+    assert first == again
+    assert [m.area for m in first].count("batch kernel") == 2
+    assert len(first) == 2 * (len(tool.AREAS) + 1)
+    assert tool.sample(tool.MUTATIONS, 2, seed=4) != first
 
 
 def test_applying_a_mutation_changes_exactly_its_files(tmp_path):

@@ -25,8 +25,13 @@ Usage::
     python tools/mutate.py --narrow        # only each mutation's own test files (fast)
     python tools/mutate.py --full          # the whole suite, notebooks and labs too (nbmake)
     python tools/mutate.py --only plant.sigma2_sign sensor.zeroing
-    python tools/mutate.py --list          # the mutations and their test files
+    python tools/mutate.py --quick         # a seeded sample: 2 mutations of each area
+    python tools/mutate.py --quick 3 --seed 7
+    python tools/mutate.py --list          # the mutations, their areas and test files
     python tools/mutate.py --check         # only check that every edit applies (no build)
+
+Each mutation belongs to the area of the code it edits (:data:`AREAS`, by file); the summary
+counts the caught ones per area.
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ import argparse
 import dataclasses
 import os
 import pathlib
+import random
 import re
 import shutil
 import signal
@@ -66,6 +72,32 @@ class Mutation:
     @property
     def touches_kernel(self) -> bool:
         return any(path.endswith(_KERNEL_SUFFIXES) for path, _, _ in self.edits)
+
+    @property
+    def area(self) -> str:
+        """The area of the first edited file that has one (:data:`AREAS`)."""
+        for path, _, _ in self.edits:
+            for area, prefixes in AREAS:
+                if path.startswith(prefixes):
+                    return area
+        return MODELS
+
+
+#: The areas of the code, by the files a mutation edits; any other file: :data:`MODELS` (the
+#: equations kept as twin and kernel).
+AREAS = (
+    ("batch kernel", ("frictionlab/_kernels/_batch.pyx",)),
+    ("Monte-Carlo", ("frictionlab/montecarlo.py",)),
+    ("identification", ("frictionlab/identify/",)),
+    ("grading", ("frictionlab/grading/",)),
+    ("statistics", ("frictionlab/experiments/statistics.py",)),
+    ("report verdicts", ("frictionlab/experiments/paper_report.py",
+                         "frictionlab/experiments/canudas1995_report.py",
+                         "frictionlab/experiments/sensitivity.py")),
+    ("baselines", ("frictionlab/baselines.py", "frictionlab/experiments/baselines.py")),
+    ("firmware core", ("firmware/core/",)),
+)
+MODELS = "models and controllers"
 
 
 def _m(name, description, tests, *edits):
@@ -100,6 +132,17 @@ SAFETY, RIG_CORE = "frictionlab/lab/safety.py", "firmware/core/rig_core.c"
 L01, L02, L03 = ("frictionlab/grading/l01.py", "frictionlab/grading/l02.py",
                  "frictionlab/grading/l03.py")
 T_TOLERANCES = "tests/test_pinned_tolerances.py"
+BATCH_K, MC = "frictionlab/_kernels/_batch.pyx", "frictionlab/montecarlo.py"
+ESTIMATE = "frictionlab/identify/estimate.py"
+STATS = "frictionlab/experiments/statistics.py"
+RIG_PROTO = "firmware/core/rig_proto.c"
+T_BATCH, T_PINNED_BATCH = "tests/test_batch.py", "tests/test_pinned_batch.py"
+T_MC, T_MC_PROMISES = "tests/test_montecarlo.py", "tests/test_montecarlo_promises.py"
+T_IDENTIFY, T_PINNED_IDENTIFY = "tests/test_identify.py", "tests/test_pinned_identify.py"
+T_STATS = "tests/test_pinned_statistics.py"
+T_BASELINES = "tests/test_pinned_baselines.py"
+T_FIRMWARE, T_WATCHDOG = "tests/test_firmware.py", "tests/test_watchdog_count.py"
+T_GRADING_L03 = "tests/test_grading.py"
 
 #: The mutation list. Every entry edits the twin and the kernel alike where the equation has both.
 MUTATIONS = (
@@ -608,6 +651,257 @@ MUTATIONS = (
        [T_TOLERANCES],
        (L01, "rtol = 1e-6 if name == \"rms_smc\" else 0.05",
         "rtol = 1e-4 if name == \"rms_smc\" else 0.05")),
+    # --- the batch kernel: every row equals its single run (tests/test_batch.py) -----------
+    _m("batch.rms_divisor", "the window's RMS error divided by all samples, not the window's",
+       [T_BATCH],
+       (BATCH_K, "metrics[j, 2] = sqrt(L.sum_e2 / n_e)",
+        "metrics[j, 2] = sqrt(L.sum_e2 / n_samples)")),
+    _m("batch.du_count", "Δu's RMS counts k = 0, which has no increment",
+       [T_BATCH],
+       (BATCH_K, "n_du = k_hi - (k_lo if k_lo > 0 else 1) + 1", "n_du = k_hi - k_lo + 1")),
+    _m("batch.du_first_sample", "the first increment taken from u_−1 = 0 (k ≥ 1 dropped)",
+       [T_BATCH],
+       (BATCH_K, "if k >= 1 and k_lo <= k <= k_hi:", "if k_lo <= k <= k_hi:")),
+    _m("batch.du_applied", "rms_du_applied from the requested torque, not the applied one",
+       [T_BATCH],
+       (BATCH_K, "L.sum_dua2 += (ua - L.ua_prev) * (ua - L.ua_prev)",
+        "L.sum_dua2 += (u - L.u_prev) * (u - L.u_prev)")),
+    _m("batch.max_error_last", "max |e_k| holds the last |e_k|, not the largest",
+       [T_BATCH],
+       (BATCH_K, "L.max_e = fabs(e) if fabs(e) > L.max_e else L.max_e", "L.max_e = fabs(e)")),
+    _m("batch.load_midpoint", "RK4's midpoint load τ_d(t + h), not τ_d(t + h/2)",
+       [T_BATCH, T_PINNED_BATCH],
+       (BATCH_K, "dm[d] = signal_eval(&loads[d], t + 0.5 * h)",
+        "dm[d] = signal_eval(&loads[d], t + h)")),
+    _m("batch.load_sign", "the load τ_d added to u at the sub-step's start",
+       [T_BATCH, T_PINNED_BATCH],
+       (BATCH_K, "w0[j] = ua[j] - d0[d]", "w0[j] = ua[j] + d0[d]")),
+    _m("batch.rk4_third_stage", "RK4's third stage on every lane reads τ_d at t + h",
+       [T_BATCH, T_PINNED_BATCH],
+       (BATCH_K, "_stage_lanes(S, 2, x, k, wm, h)", "_stage_lanes(S, 2, x, k, w1, h)")),
+    _m("batch.substep_time", "every sub-step reads the load at the sample's start t_k",
+       [T_BATCH, T_PINNED_BATCH],
+       (BATCH_K, "t = t0 + i * h", "t = t0")),
+    _m("batch.hybrid_after_step", "a lane keeps the RK4 trial without checking λ(ω⁺)h",
+       [T_BATCH],
+       (BATCH_K, "and rk4_allowed(&P[j], trial[LANES + j], h):", ":")),
+    _m("batch.noise_index", "every sample reads the lane's first noise value",
+       [T_BATCH],
+       (BATCH_K, "nz = L.noise[k] if L.noise != NULL else 0.0",
+        "nz = L.noise[0] if L.noise != NULL else 0.0")),
+    _m("batch.theta_end", "θ(end) reported from the velocity plane",
+       [T_BATCH],
+       (BATCH_K, "metrics[j, 0] = self.x[j]", "metrics[j, 0] = self.x[LANES + j]")),
+    # --- Monte-Carlo studies (tests/test_montecarlo_promises.py, docs/batch.md) ------------
+    _m("montecarlo.seed_plus_row", "row i drawn from default_rng(seed + i): row i+1 of seed − 1",
+       [T_MC_PROMISES],
+       (MC, "rng = np.random.default_rng([self.seed, i])",
+        "rng = np.random.default_rng(self.seed + i)")),
+    _m("montecarlo.seed_row_swapped", "row i drawn from default_rng([i, seed])",
+       [T_MC_PROMISES],
+       (MC, "rng = np.random.default_rng([self.seed, i])",
+        "rng = np.random.default_rng([i, self.seed])")),
+    _m("montecarlo.seed_word", "seeds of 2**32 and more accepted (SeedSequence splits them)",
+       [T_MC_PROMISES],
+       (MC, "require(0 <= seed < 2**32, \"PlantSampler\"", "require(0 <= seed, \"PlantSampler\"")),
+    _m("montecarlo.nominal_first_ignored", "row 0 nominal even with nominal_first=False",
+       [T_MC_PROMISES],
+       (MC, "if i == 0 and self.nominal_first:", "if i == 0:")),
+    _m("montecarlo.uniform_scale", "Uniform draws over [lo, (lo + hi)/2]",
+       [T_MC_PROMISES],
+       (MC, "return float(rng.uniform(self.lo, self.hi))",
+        "return float(rng.uniform(self.lo, 0.5 * (self.lo + self.hi)))")),
+    _m("montecarlo.normal_variance", "Normal's std read as a variance",
+       [T_MC_PROMISES],
+       (MC, "return float(rng.normal(self.mean, self.std))",
+        "return float(rng.normal(self.mean, self.std ** 2))")),
+    _m("montecarlo.j_on_friction", "the J factor applied to the friction as well",
+       [T_MC_PROMISES],
+       (MC, "friction = {k: v for k, v in factors.items() if k != \"J\"}",
+        "friction = dict(factors)")),
+    _m("montecarlo.median_mean", "summary's median is the mean",
+       [T_MC_PROMISES],
+       (MC, "\"rms_error_median\": float(np.median(ok))",
+        "\"rms_error_median\": float(np.mean(ok))")),
+    _m("montecarlo.p95_level", "summary's p95 is the 90th percentile",
+       [T_MC_PROMISES],
+       (MC, "float(np.percentile(ok, 95))", "float(np.percentile(ok, 90))")),
+    _m("montecarlo.p95_nearest", "summary's p95 a sample (nearest rank), not interpolated",
+       [T_MC_PROMISES],
+       (MC, "float(np.percentile(ok, 95))", "float(np.percentile(ok, 95, method=\"nearest\"))")),
+    _m("montecarlo.stats_all_rows", "the statistics over every row, not the ok ones",
+       [T_MC_PROMISES],
+       (MC, "ok = t[\"rms_error\"][t[\"status\"] == \"ok\"]",
+        "ok = t[\"rms_error\"][t[\"status\"] != \"failed\"]")),
+    _m("montecarlo.diverged_count", "summary counts every row not ok as diverged",
+       [T_MC_PROMISES],
+       (MC, "\"diverged\": int((t[\"status\"] == \"diverged\").sum())",
+        "\"diverged\": int((t[\"status\"] != \"ok\").sum())")),
+    _m("montecarlo.controller_unbound", "controllers re-filled from each sampled plant",
+       [T_MC_PROMISES],
+       (MC, "return ctrl.bind(base, PAPER_REFERENCE)", "return ctrl")),
+    # --- identification's first estimates (docs/identification.md steps 1-5) --------------
+    _m("identify.stribeck_exponent", "the map's dip exp(−|v|/vs) instead of exp(−(v/vs)²)",
+       [T_PINNED_IDENTIFY, T_IDENTIFY],
+       (ESTIMATE, "return np.sign(v) * (Fc + (Fs - Fc) * np.exp(-(v / vs) ** 2)) + sigma2 * v",
+        "return np.sign(v) * (Fc + (Fs - Fc) * np.exp(-np.abs(v / vs))) + sigma2 * v")),
+    _m("identify.fit_unfolded", "both directions not folded: u against |v| without sgn(v)",
+       [T_PINNED_IDENTIFY, T_IDENTIFY],
+       (ESTIMATE, "speed, torque = np.abs(v[used]), np.sign(v[used]) * u[used]",
+        "speed, torque = np.abs(v[used]), u[used]")),
+    _m("identify.dead_zone_one_sided", "the dead zone applied to v, not |v|: v < 0 all dropped",
+       [T_PINNED_IDENTIFY, T_IDENTIFY],
+       (ESTIMATE, "used = np.abs(v) >= dead_zone", "used = v >= dead_zone")),
+    _m("identify.dip_points", "the Stribeck dip counted below 20 vs, not 2 vs",
+       [T_PINNED_IDENTIFY, T_IDENTIFY],
+       (ESTIMATE, "in_dip = int(np.sum(speed < 2.0 * abs(vs)))",
+        "in_dip = int(np.sum(speed < 20.0 * abs(vs)))")),
+    _m("identify.sigma0_linear", "presliding read as a linear spring θ = u/σ0",
+       [T_PINNED_IDENTIFY, T_IDENTIFY],
+       (ESTIMATE, "x = -Fs * np.log1p(-np.clip(u / Fs, 0.0, 0.99))", "x = u")),
+    _m("identify.inertia_u_mean", "the inertia fit uses u_k, not the mean of u_{k−1} and u_k",
+       [T_PINNED_IDENTIFY],
+       (ESTIMATE, "net = 0.5 * (run.u[1:-1] + run.u[:-2])",
+        "net = 0.5 * (run.u[1:-1] + run.u[1:-1])")),
+    _m("identify.inertia_friction_sign", "the inertia fit adds the friction to u",
+       [T_PINNED_IDENTIFY],
+       (ESTIMATE, "+ run.u[:-2]) - stribeck_map(vel,", "+ run.u[:-2]) + stribeck_map(vel,")),
+    _m("identify.inertia_acc_scale", "θ̈ as the second difference over T, not T²",
+       [T_PINNED_IDENTIFY],
+       (ESTIMATE, "acc = (th[2:] - 2.0 * th[1:-1] + th[:-2]) / T**2",
+        "acc = (th[2:] - 2.0 * th[1:-1] + th[:-2]) / T")),
+    _m("identify.critical_damping", "σ1 = √(σ0 J) − σ2: ζ = 1/2, not critical",
+       [T_PINNED_IDENTIFY, T_IDENTIFY],
+       (ESTIMATE, "return max(0.0, 2.0 * math.sqrt(sigma0 * J) - sigma2)",
+        "return max(0.0, math.sqrt(sigma0 * J) - sigma2)")),
+    _m("identify.breakaway_sample", "break-away torque read at the first sliding sample",
+       [T_PINNED_IDENTIFY],
+       (ESTIMATE, "return float(run.u[max(k - 1, 0)]), float(run.t[k])",
+        "return float(run.u[k]), float(run.t[k])")),
+    _m("identify.steady_resolution", "the steadiness test without the encoder's two counts",
+       [T_PINNED_IDENTIFY, T_IDENTIFY],
+       (ESTIMATE, "allowed = max_spread * abs(speed) + 2.0 * resolution / (dt / 10.0)",
+        "allowed = max_spread * abs(speed)")),
+    _m("identify.tracking_pid_ki", "the identification PID's ki = Jω_c² (no triple pole)",
+       [T_DESIGNS],
+       (IDENTIFY_X, "ki=J * pole**3,", "ki=J * pole**2,")),
+    # --- statistics over noise seeds (tests/test_pinned_statistics.py) ---------------------
+    _m("statistics.t_level", "the t quantile at level, not 0.5 + level/2 (one-sided)",
+       [T_STATS],
+       (STATS, "_st.t.ppf(0.5 + level / 2, x.size - 1)", "_st.t.ppf(level, x.size - 1)")),
+    _m("statistics.t_dof", "the t quantile with n degrees of freedom, not n − 1",
+       [T_STATS],
+       (STATS, "_st.t.ppf(0.5 + level / 2, x.size - 1)", "_st.t.ppf(0.5 + level / 2, x.size)")),
+    _m("statistics.std_ddof", "the sample std with ddof = 0",
+       [T_STATS],
+       (STATS, "* x.std(ddof=1) / math.sqrt(x.size)", "* x.std() / math.sqrt(x.size)")),
+    _m("statistics.sqrt_n", "the standard error std/n, not std/√n",
+       [T_STATS],
+       (STATS, "* x.std(ddof=1) / math.sqrt(x.size)", "* x.std(ddof=1) / x.size")),
+    _m("statistics.min_values", "an interval of one value accepted (NaN half-width)",
+       [T_STATS],
+       (STATS, "if x.size < 2:", "if x.size < 1:")),
+    _m("statistics.paired_sign", "the paired difference RMS(b) − RMS(a)",
+       [T_STATS],
+       (STATS, "d = rms[index[a]] - rms[index[b]]", "d = rms[index[b]] - rms[index[a]]")),
+    _m("statistics.unpaired_test", "Welch's unpaired t-test for the paired seeds",
+       [T_STATS],
+       (STATS, "_st.ttest_rel(rms[index[a]], rms[index[b]])",
+        "_st.ttest_ind(rms[index[a]], rms[index[b]], equal_var=False)")),
+    _m("statistics.worse_fraction_ties", "ties counted as a worse a",
+       [T_STATS],
+       (STATS, "\"a_worse_fraction\": float(np.mean(d > 0))",
+        "\"a_worse_fraction\": float(np.mean(d >= 0))")),
+    _m("statistics.mean_ratio", "the mean of the per-seed ratios, not the ratio of the means",
+       [T_STATS],
+       (STATS, "\"mean_ratio\": float(rms[index[a]].mean() / rms[index[b]].mean())",
+        "\"mean_ratio\": float(np.mean(rms[index[a]] / rms[index[b]]))")),
+    _m("statistics.no_spread", "no_spread read from a's errors, not the differences",
+       [T_STATS],
+       (STATS, "no_spread = bool(np.ptp(d) == 0.0)",
+        "no_spread = bool(np.ptp(rms[index[a]]) == 0.0)")),
+    _m("statistics.seed_reused", "every task runs noise seed 0",
+       [T_STATS],
+       (STATS, "sc.sensor.replace(noise_std=noise_std, seed=seed)",
+        "sc.sensor.replace(noise_std=noise_std, seed=0)")),
+    _m("statistics.noise_std", "the noise std half the encoder's quantum, not a quarter",
+       [T_STATS],
+       (STATS, "NOISE_STD = 0.25 * 2.0 * math.pi / 8000",
+        "NOISE_STD = 0.5 * 2.0 * math.pi / 8000")),
+    _m("statistics.reshape_order", "the per-task results read seed-major, not variant-major",
+       [T_STATS],
+       (STATS, ").reshape(len(variants), seeds)", ").reshape(seeds, len(variants)).T")),
+    # --- the baselines: PID_FF and SMC_DOB, one sample by hand (test_pinned_baselines.py) --
+    _m("baselines.pid_ff_error_sign", "PID_FF's error θ − θ_d",
+       [T_BASELINES],
+       (BASELINES, "e = theta_d - theta\n", "e = theta - theta_d\n")),
+    _m("baselines.pid_ff_derivative", "PID_FF's D term on −ω only (ω_d dropped)",
+       [T_BASELINES],
+       (BASELINES, "self.kd * (omega_d - omega)", "self.kd * (0.0 - omega)")),
+    _m("baselines.pid_ff_feedforward_velocity", "PID_FF's feed-forward at the measured ω",
+       [T_BASELINES],
+       (BASELINES, "+ steady_state_force(omega_d, self.nominal))",
+        "+ steady_state_force(omega, self.nominal))")),
+    _m("baselines.pid_ff_integral_step", "PID_FF integrates e, not T e",
+       [T_BASELINES],
+       (BASELINES, "self.integral += self.T * e", "self.integral += e")),
+    _m("baselines.pid_ff_integral_order", "PID_FF uses the integral after this sample's update",
+       [T_BASELINES],
+       (BASELINES, "u = (self.kp * e + self.ki * self.integral",
+        "u = (self.kp * e + self.ki * (self.integral + self.T * e)")),
+    _m("baselines.dob_raw_sign", "SMC_DOB's raw disturbance u + J Δω/T",
+       [T_BASELINES],
+       (BASELINES, "raw = self.u_prev - J * (omega - self.omega_prev) / T",
+        "raw = self.u_prev + J * (omega - self.omega_prev) / T")),
+    _m("baselines.dob_filter_weights", "SMC_DOB's Q-filter weights a and 1 − a swapped",
+       [T_BASELINES],
+       (BASELINES, "self.d_hat = self.a * self.d_hat + (1.0 - self.a) * raw",
+        "self.d_hat = (1.0 - self.a) * self.d_hat + self.a * raw")),
+    _m("baselines.dob_compensation_sign", "SMC_DOB subtracts d̂ instead of adding it",
+       [T_BASELINES],
+       (BASELINES, "+ self.alpha * s + self.d_hat, self.u_max)",
+        "+ self.alpha * s - self.d_hat, self.u_max)")),
+    _m("baselines.dob_surface_sign", "SMC_DOB's surface s = ė − k1 e",
+       [T_BASELINES],
+       (BASELINES, "s = ed + k1 * (theta_d - theta)", "s = ed + k1 * (theta - theta_d)")),
+    _m("baselines.dob_clip", "the baselines' clip at ±2 u_max",
+       [T_BASELINES, T_SYMMETRY],
+       (BASELINES, "return max(-limit, min(limit, x))",
+        "return max(-2.0 * limit, min(2.0 * limit, x))")),
+    # --- the firmware core: watchdog and wire duties (test_watchdog_count.py, test_firmware.py)
+    _m("firmware.watchdog_late", "the watchdog trips one period late (> for >=)",
+       [T_WATCHDOG],
+       (RIG_CORE, "if (c->since_command >= c->watchdog) {",
+        "if (c->since_command > c->watchdog) {")),
+    _m("firmware.watchdog_not_rearmed", "a U does not restart the watchdog's count",
+       [T_WATCHDOG],
+       (RIG_CORE, "        c->since_command = 0;\n        c->commanded = 1;",
+        "        c->commanded = 1;")),
+    _m("firmware.watchdog_catch_up", "a catch-up tick counts one period, not those it covers",
+       [T_WATCHDOG],
+       (RIG_CORE, "(elapsed > 1000u ? 1000u : elapsed)", "1u")),
+    _m("firmware.watchdog_not_safe", "the trip reports but leaves the output on",
+       [T_WATCHDOG],
+       (RIG_CORE, "        safe(c);\n        c->watchdog_trips++;",
+        "        c->watchdog_trips++;")),
+    _m("firmware.watchdog_trips_uncounted", "the trip counter (Q) not incremented",
+       [T_WATCHDOG],
+       (RIG_CORE, "        c->watchdog_trips++;\n", "")),
+    _m("firmware.watchdog_zero_allowed", "W 0 accepted (the watchdog off)",
+       [T_WATCHDOG],
+       (RIG_CORE, "if (a[0] < 1 || a[0] > RIG_WATCHDOG_MAX) {",
+        "if (a[0] < 0 || a[0] > RIG_WATCHDOG_MAX) {")),
+    _m("firmware.watchdog_max_boundary", "W 1000 refused (>= for >)",
+       [T_WATCHDOG],
+       (RIG_CORE, "if (a[0] < 1 || a[0] > RIG_WATCHDOG_MAX) {",
+        "if (a[0] < 1 || a[0] >= RIG_WATCHDOG_MAX) {")),
+    _m("firmware.lost_lines", "the lost-line count includes the line that arrived",
+       [T_FIRMWARE],
+       (RIG_CORE, "c->lost_lines += (uint32_t)(gap - 1u);", "c->lost_lines += (uint32_t)gap;")),
+    _m("firmware.repeat_accepted", "a repeated sequence number accepted",
+       [T_FIRMWARE],
+       (RIG_CORE, "if (!c->rx_synced || gap == 0 || gap >= 32768u) {",
+        "if (!c->rx_synced || gap >= 32768u) {")),
 )
 
 
@@ -745,6 +1039,16 @@ class Sandbox:
         return f"error (pytest exit {proc.returncode})", proc.stdout[-2000:] + proc.stderr[-2000:]
 
 
+def sample(mutations, per_area: int, seed: int) -> tuple:
+    """``per_area`` mutations of each area (all of a smaller one), drawn with ``seed``."""
+    rng = random.Random(seed)
+    picked = set()
+    for area in [a for a, _ in AREAS] + [MODELS]:
+        names = sorted(m.name for m in mutations if m.area == area)
+        picked.update(rng.sample(names, min(per_area, len(names))))
+    return tuple(m for m in mutations if m.name in picked)
+
+
 def _selection(mutation: Mutation | None, mode: str) -> list:
     own = list(mutation.tests) if mutation else []
     if mode == "narrow":
@@ -763,6 +1067,9 @@ def main(argv=None) -> int:
     group.add_argument("--full", action="store_true",
                        help="run the whole suite including the notebooks and labs (nbmake)")
     parser.add_argument("--only", nargs="+", metavar="NAME", help="mutations to run (by name)")
+    parser.add_argument("--quick", nargs="?", type=int, const=2, metavar="N",
+                        help="a seeded sample: N mutations of each area (default 2)")
+    parser.add_argument("--seed", type=int, default=0, help="the --quick sample's seed (0)")
     parser.add_argument("--list", action="store_true", help="list the mutations and exit")
     parser.add_argument("--check", action="store_true",
                         help="check that every edit applies to the sources and exit")
@@ -775,8 +1082,10 @@ def main(argv=None) -> int:
     if args.list:
         for m in MUTATIONS:
             files = sorted({p for p, _, _ in m.edits})
-            log(f"{m.name:32s} {m.description}\n{'':32s} edits {', '.join(files)}; "
+            log(f"{m.name:32s} {m.description}\n{'':32s} [{m.area}] edits {', '.join(files)}; "
                 f"tests {', '.join(m.tests)}")
+        for area in [a for a, _ in AREAS] + [MODELS]:
+            log(f"{area}: {sum(1 for m in MUTATIONS if m.area == area)} mutations")
         return 0
     problems = check_sources()
     if problems:
@@ -793,6 +1102,13 @@ def main(argv=None) -> int:
             log(f"mutate.py: unknown mutation(s) {sorted(unknown)}; see --list")
             return 2
         selected = tuple(m for m in MUTATIONS if m.name in args.only)
+    if args.quick is not None:
+        if args.quick < 1:
+            log(f"mutate.py: --quick {args.quick}: must be >= 1")
+            return 2
+        selected = sample(selected, args.quick, args.seed)
+        log(f"quick: {len(selected)} of {len(MUTATIONS)} mutations (seed {args.seed}): "
+            f"{' '.join(m.name for m in selected)}")
     # Python-only mutations first: after a kernel mutation even the restore needs a rebuild
     selected = tuple(sorted(selected, key=lambda m: m.touches_kernel))
     mode = "narrow" if args.narrow else ("full" if args.full else "default")
@@ -847,9 +1163,14 @@ def main(argv=None) -> int:
     for m, verdict, _, _ in rows:
         if verdict != "caught":
             log(f"  {verdict}: {m.name} — {m.description}")
-    log("\n| mutation | deliberate error | caught by |\n|---|---|---|")
+    log("\n| area | caught | of |\n|---|---|---|")
+    for area in [a for a, _ in AREAS] + [MODELS]:
+        mine = [v for m, v, _, _ in rows if m.area == area]
+        if mine:
+            log(f"| {area} | {mine.count('caught')} | {len(mine)} |")
+    log("\n| mutation | area | deliberate error | caught by |\n|---|---|---|---|")
     for m, verdict, detail, _ in rows:
-        log(f"| `{m.name}` | {m.description} | "
+        log(f"| `{m.name}` | {m.area} | {m.description} | "
             f"{f'`{detail}`' if verdict == 'caught' else '**' + verdict + '**'} |")
     return 0 if caught == len(rows) == len(selected) else 1
 

@@ -54,6 +54,10 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 # kernel sources: a change to one of these needs the extension rebuilt
 _KERNEL_SUFFIXES = (".pyx", ".pxd")
+# tests left out of every run: they measure a wall-clock goal (the browser explorer's median
+# latency from a slider move to its image), which a loaded machine misses whatever the code;
+# no mutation of the list touches what they check (the widgets' front end)
+_TIMED = ("tests/test_browser.py",)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -1025,7 +1029,8 @@ class Sandbox:
         env.pop("VIRTUAL_ENV", None)
         env["PATH"] = f"{self.venv / 'bin'}{os.pathsep}{env.get('PATH', '')}"
         cmd = [str(self.python), "-m", "pytest", "-x", "-q", "-rf", "-p", "no:cacheprovider",
-               "--ignore=tests/test_behaviour_mutation_list.py"] + args
+               "--ignore=tests/test_behaviour_mutation_list.py"] + [
+                   f"--ignore={path}" for path in _TIMED] + args
         try:
             proc = subprocess.run(cmd, cwd=self.dir, env=env, capture_output=True, text=True,
                                   timeout=timeout)

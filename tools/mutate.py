@@ -967,6 +967,10 @@ class Sandbox:
             dest.parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(root / rel, dest)
         self.originals = {rel: (root / rel).read_bytes() for rel in self.files}
+        # a repository of its own, its index the copied files: tests that ask git which files
+        # the project has (test_docs.py) see the same list in the copy
+        for git in (["git", "init", "-q"], ["git", "add", "-A"]):
+            subprocess.run(git, cwd=self.dir, check=True, capture_output=True)
         self.venv = workdir / "venv"
         self.python = self.venv / "bin" / "python"
         self._dirty: set = set()

@@ -1043,6 +1043,7 @@ class Sandbox:
         failed = re.findall(r"^(?:FAILED|ERROR) (\S+)", proc.stdout, flags=re.M)
         if proc.returncode == 0:
             return "passed", ""
+        self.last_output = proc.stdout[-4000:] + proc.stderr[-2000:]
         if proc.returncode == 1 and failed:
             return "failed", failed[0]
         return f"error (pytest exit {proc.returncode})", proc.stdout[-2000:] + proc.stderr[-2000:]
@@ -1136,7 +1137,8 @@ def main(argv=None) -> int:
         log(f"baseline: the unmutated copy on {' '.join(baseline)} ...")
         status, detail = box.pytest(baseline, args.timeout)
         if status != "passed":
-            log(f"mutate.py: the unmutated copy does not pass ({status}) {detail}")
+            log(f"mutate.py: the unmutated copy does not pass ({status}) {detail}\n"
+                f"{box.last_output}")
             return 2
         for i, m in enumerate(selected, 1):
             t0 = time.perf_counter()

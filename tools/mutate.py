@@ -1119,8 +1119,12 @@ def main(argv=None) -> int:
         selected = sample(selected, args.quick, args.seed)
         log(f"quick: {len(selected)} of {len(MUTATIONS)} mutations (seed {args.seed}): "
             f"{' '.join(m.name for m in selected)}")
-    # Python-only mutations first: after a kernel mutation even the restore needs a rebuild
-    selected = tuple(sorted(selected, key=lambda m: m.touches_kernel))
+    # cheapest rebuild first: Python-only mutations (after a kernel mutation even the restore
+    # needs a rebuild), then those of the batch kernel alone (its levels recompile), then the
+    # .pxd ones (inlined into _engine and every batch level: everything recompiles)
+    selected = tuple(sorted(selected, key=lambda m: (
+        m.touches_kernel, any(p.endswith(_KERNEL_SUFFIXES) and p != BATCH_K
+                              for p, _, _ in m.edits))))
     mode = "narrow" if args.narrow else ("full" if args.full else "default")
 
     start = time.perf_counter()

@@ -143,6 +143,7 @@ RIG_PROTO = "firmware/core/rig_proto.c"
 T_BATCH, T_PINNED_BATCH = "tests/test_batch.py", "tests/test_pinned_batch.py"
 T_MC, T_MC_PROMISES = "tests/test_montecarlo.py", "tests/test_montecarlo_promises.py"
 T_IDENTIFY, T_PINNED_IDENTIFY = "tests/test_identify.py", "tests/test_pinned_identify.py"
+T_IDENTIFY_PLANTS = "tests/test_identify_plants.py"
 T_STATS = "tests/test_pinned_statistics.py"
 T_BASELINES = "tests/test_pinned_baselines.py"
 T_FIRMWARE, T_WATCHDOG = "tests/test_firmware.py", "tests/test_watchdog_count.py"
@@ -504,12 +505,12 @@ MUTATIONS = (
         ">= 0.9 * p[\"E_max\"]")),
     _m("verdict.factor_worse_band", "an error ratio above 1 is worse (the 10 % band dropped)",
        [T_VERDICTS],
-       (REPORT, "if q > 1.0 + SAME_WITHIN:",
-        "if q > 1.0:")),
+       (REPORT, 'if q > 1.0 + SAME_WITHIN:\n        return f"{q:.1f}× worse"',
+        'if q > 1.0:\n        return f"{q:.1f}× worse"')),
     _m("verdict.factor_better_band", "better below 1 − 0.1 instead of 1/(1 + 0.1)",
        [T_VERDICTS],
-       (REPORT, "if q < 1.0 / (1.0 + SAME_WITHIN):",
-        "if q < 1.0 - SAME_WITHIN:")),
+       (REPORT, 'if q < 1.0 / (1.0 + SAME_WITHIN):\n        return f"{1.0 / q:.1f}× better"',
+        'if q < 1.0 - SAME_WITHIN:\n        return f"{1.0 / q:.1f}× better"')),
     _m("verdict.recurrence_band", "the recurrence helps when any r > 0 is smaller at all",
        [T_VERDICTS],
        (REPORT, "helps = rms_by_r[best] < rms_by_r[0.0] / (1.0 + SAME_WITHIN)",
@@ -765,10 +766,10 @@ MUTATIONS = (
     _m("identify.dead_zone_one_sided", "the dead zone applied to v, not |v|: v < 0 all dropped",
        [T_PINNED_IDENTIFY, T_IDENTIFY],
        (ESTIMATE, "used = np.abs(v) >= dead_zone", "used = v >= dead_zone")),
-    _m("identify.dip_points", "the Stribeck dip counted below 20 vs, not 2 vs",
-       [T_PINNED_IDENTIFY, T_IDENTIFY],
-       (ESTIMATE, "in_dip = int(np.sum(speed < 2.0 * abs(vs)))",
-        "in_dip = int(np.sum(speed < 20.0 * abs(vs)))")),
+    _m("identify.dip_points", "a point is on the Stribeck dip 10⁻³ of the level above the "
+       "sliding line, not 10⁻⁶", [T_IDENTIFY_PLANTS],
+       (ESTIMATE, "max(3.0 * spread, 1e-6 * abs(coef[0]))",
+        "max(3.0 * spread, 1e-3 * abs(coef[0]))")),
     _m("identify.sigma0_linear", "presliding read as a linear spring θ = u/σ0",
        [T_PINNED_IDENTIFY, T_IDENTIFY],
        (ESTIMATE, "x = -Fs * np.log1p(-np.clip(u / Fs, 0.0, 0.99))", "x = u")),

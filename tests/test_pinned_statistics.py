@@ -9,7 +9,7 @@
   fraction of seeds with d > 0 (a tie is not worse), the ratio of the means, and
   ``no_spread`` when d is the same on every seed (then no p-value).
 
-The runs are replaced by a table: ``paper.evaluate`` answers each task from its variant and
+The runs are replaced by a table: ``scenarios.evaluate`` answers each task from its variant and
 its sensor's seed, so the study's bookkeeping is checked, not the simulations.
 """
 
@@ -43,7 +43,7 @@ def test_noise_is_a_quarter_of_the_encoder_quantum():
 
 @pytest.fixture
 def table_runs(monkeypatch):
-    """paper.evaluate answering from TABLE; the tasks it was given."""
+    """scenarios.evaluate answering from TABLE; the tasks it was given."""
     seen = []
 
     def evaluate(tasks, workers, progress, desc):
@@ -51,8 +51,8 @@ def table_runs(monkeypatch):
         return [{"rms_error": table[task[1][1]][task[3].seed]} for task in tasks]
 
     table = dict(TABLE)
-    monkeypatch.setattr(statistics.paper, "builder", lambda name: ("builder", name))
-    monkeypatch.setattr(statistics.paper, "evaluate", evaluate)
+    monkeypatch.setattr(statistics.scenarios, "builder", lambda name: ("builder", name))
+    monkeypatch.setattr(statistics.scenarios, "evaluate", evaluate)
     return table, seen
 
 

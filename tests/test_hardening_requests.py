@@ -62,7 +62,7 @@ def test_monte_carlo_refuses_a_huge_study_before_drawing_a_factor():
     ({"n": 1.5}, r"monte_carlo.n = 1.5: must be an integer"),
     ({"n": 0}, r"monte_carlo.n = 0: must be an integer >= 1"),
     ({"n": 3, "seed": 1.5}, r"monte_carlo.seed = 1.5: must be an integer"),
-    ({"n": 3, "seed": -1}, r"monte_carlo.seed = -1: must be an integer >= 0"),
+    ({"n": 3, "seed": -1}, r"monte_carlo.seed = -1: must be an integer in 0 … 2\*\*32 − 1"),
     ({"n": 3, "nominal_first": 1}, r"monte_carlo.nominal_first = 1: must be True or False"),
 ])
 def test_monte_carlo_settings_are_value_errors(kwargs, message):

@@ -140,12 +140,16 @@ def reach(obj, limit: int = 300):
         at ``limit`` items.
     """
     import linecache
+    import os
+    import sys
     import types
 
-    import sys
-
     items, files, seen, todo = [], {}, set(), [(obj, "answer", getattr(obj, "__name__", "?"))]
-    installed = tuple(p for p in {sys.prefix, sys.base_prefix} if p)
+    # the Python installation: its prefixes, and every package folder on the path (a venv
+    # may see another environment's packages through a path file)
+    installed = tuple({p for p in (sys.prefix, sys.base_prefix) if p}
+                      | {p for p in sys.path if os.path.basename(os.path.normpath(p))
+                         in ("site-packages", "dist-packages")})
 
     def own(module, filename=None):
         """Code to enter: the notebook's (``__main__``) or a module outside the package and

@@ -1141,6 +1141,8 @@ def main(argv=None) -> int:
     # a terminated run still removes its copy (the finally clause below)
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))
     workdir = pathlib.Path(tempfile.mkdtemp(prefix="frictionlab-mutate-"))
+    # readable by all, as a clone is: the sealed-grading tests read the copy as another user
+    workdir.chmod(0o755)
     rows = []
     try:
         box = Sandbox(ROOT, workdir, log)

@@ -54,10 +54,11 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 # kernel sources: a change to one of these needs the extension rebuilt
 _KERNEL_SUFFIXES = (".pyx", ".pxd")
-# tests left out of every run: they measure a wall-clock goal (the browser explorer's median
-# latency from a slider move to its image), which a loaded machine misses whatever the code;
-# no mutation of the list touches what they check (the widgets' front end)
-_TIMED = ("tests/test_browser.py",)
+# tests left out of every run: the browser test measures a wall-clock goal (the explorer's
+# median latency from a slider move to its image), which a loaded machine misses whatever the
+# code; the wheel test packages the copy's git HEAD (without the mutation) for minutes. No
+# mutation of the list touches what they check (the widgets' front end, the packaging).
+_TIMED = ("tests/test_browser.py", "tests/test_wheels.py")
 
 
 @dataclasses.dataclass(frozen=True)

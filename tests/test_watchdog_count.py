@@ -19,7 +19,8 @@ import sys
 
 import pytest
 
-from frictionlab.lab.emulator import EmulatedDevice, build
+from frictionlab.lab.emulator import build
+from test_firmware import session  # noqa: F401 - the firmware tests' session fixture
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="the emulated device needs a pty")
 
@@ -36,22 +37,9 @@ def rigemu():
 
 
 @pytest.fixture
-def device(rigemu):
+def device(session):  # noqa: F811 - the fixture imported above
     """A raw session on the emulated clock without lock-step: (wire, device)."""
-    from test_firmware import Wire
-
-    made = []
-
-    def make(**kwargs):
-        dev = EmulatedDevice(rigemu, lockstep=False, **kwargs)
-        wire = Wire(dev.port)
-        made.append((wire, dev))
-        return wire, dev
-
-    yield make
-    for wire, dev in made:
-        wire.close()
-        dev.close()
+    return lambda **kwargs: session(lockstep=False, **kwargs)
 
 
 def _tick(wire, dev):
